@@ -1,0 +1,232 @@
+//! The instance: state machine, experiment time, the model, and the FMU states it issued.
+
+use std::ffi::CString;
+
+use fmi2_types::fmi2Status;
+use serde::{Deserialize, Serialize};
+
+use crate::logger::Logger;
+use crate::meta::{BaseType, Causality, Kind, VarIndex, Variability, Variable};
+use crate::snapshot::Snapshot;
+use crate::Model;
+
+/// The states of the FMI 2.0 co-simulation state machine (standard, section 4.2.4).
+/// `StepFailed`/`StepCanceled`/`StepPending` never occur: steps are synchronous and a
+/// failing step is an error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum State {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    Terminated,
+    Error,
+}
+
+impl State {
+    pub const fn bit(self) -> u8 {
+        1 << (self as u8)
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            State::Instantiated => "instantiated",
+            State::InitializationMode => "initialization mode",
+            State::StepComplete => "step complete",
+            State::Terminated => "terminated",
+            State::Error => "error",
+        }
+    }
+}
+
+/// Sets of states in which a function may be called.
+pub mod allowed {
+    use super::State::*;
+    pub const ANY: u8 = Instantiated.bit() | InitializationMode.bit() | StepComplete.bit() | Terminated.bit() | Error.bit();
+    pub const INSTANTIATED: u8 = Instantiated.bit();
+    pub const INIT: u8 = InitializationMode.bit();
+    pub const STEP: u8 = StepComplete.bit();
+    pub const GET: u8 = InitializationMode.bit() | StepComplete.bit() | Terminated.bit() | Error.bit();
+    pub const SET: u8 = Instantiated.bit() | InitializationMode.bit() | StepComplete.bit();
+    pub const TERMINATE: u8 = StepComplete.bit();
+    pub const STATUS: u8 = StepComplete.bit() | Terminated.bit();
+    pub const FMU_STATE: u8 = ANY;
+}
+
+/// How a call failed. `Refused` leaves the instance as it was (bad arguments, illegal
+/// order); `Failed` means the model could not go on, and the instance enters `Error`.
+#[derive(Debug)]
+pub enum Fail {
+    Refused(String),
+    Failed(String),
+}
+
+pub type CallResult = Result<fmi2Status, Fail>;
+
+pub fn refuse<T>(message: impl Into<String>) -> Result<T, Fail> {
+    Err(Fail::Refused(message.into()))
+}
+
+/// Distinguishes our instances from foreign pointers (and a ServoPlant instance from a
+/// ServoIdentifier one): a hash of the GUID, checked on every call.
+pub const fn magic_for(guid: &str) -> u64 {
+    let bytes = guid.as_bytes();
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325; // FNV-1a
+    let mut i = 0;
+    while i < bytes.len() {
+        hash ^= bytes[i] as u64;
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+        i += 1;
+    }
+    hash
+}
+
+/// The experiment clock and the state machine: what a snapshot stores besides the model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    pub state: State,
+    pub time: f64,
+    pub start_time: f64,
+    pub stop_time: Option<f64>,
+}
+
+impl Clock {
+    pub fn new() -> Self {
+        Clock { state: State::Instantiated, time: 0.0, start_time: 0.0, stop_time: None }
+    }
+}
+
+pub struct Instance<M: Model> {
+    pub magic: u64,
+    pub logger: Logger,
+    pub clock: Clock,
+    pub model: M,
+    pub index: VarIndex,
+    /// FMU states handed out and not yet freed; a pointer the importer passes back must
+    /// be one of these before it is dereferenced.
+    pub snapshots: Vec<*mut Snapshot<M>>,
+    /// Keeps the strings returned by `fmi2GetString` alive until the next call.
+    pub strings: Vec<CString>,
+}
+
+// The raw snapshot pointers are owned by this instance alone.
+unsafe impl<M: Model> Send for Instance<M> {}
+
+impl<M: Model> Instance<M> {
+    pub fn new(logger: Logger) -> Result<Self, String> {
+        let mut instance = Instance {
+            magic: magic_for(M::GUID),
+            logger,
+            clock: Clock::new(),
+            model: M::new(),
+            index: VarIndex::new(M::VARIABLES),
+            snapshots: Vec::new(),
+            strings: Vec::new(),
+        };
+        instance.apply_start_values()?;
+        Ok(instance)
+    }
+
+    /// The modelDescription is the source of truth for start values: apply them all, so a
+    /// Rust default that drifted from the XML cannot reach an importer.
+    pub fn apply_start_values(&mut self) -> Result<(), String> {
+        for v in M::VARIABLES {
+            if !matches!(v.causality, Causality::Parameter | Causality::Input) {
+                continue;
+            }
+            let ok = match v.kind {
+                Kind::Real { start: Some(x), .. } => self.model.set_real(v.vr, x),
+                Kind::Integer { start: Some(x), .. } => self.model.set_integer(v.vr, x),
+                Kind::Boolean { start: Some(x) } => self.model.set_boolean(v.vr, x),
+                Kind::String { start: Some(x) } => self.model.set_string(v.vr, x),
+                _ => true,
+            };
+            if !ok {
+                return Err(format!("model does not accept the start value of \"{}\"", v.name));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn reset(&mut self) -> Result<(), String> {
+        self.clock = Clock::new();
+        self.model = M::new();
+        self.apply_start_values()
+    }
+
+    pub fn variable(&self, ty: BaseType, vr: u32) -> Result<&'static Variable, Fail> {
+        match self.index.find(ty, vr) {
+            Some(i) => Ok(&M::VARIABLES[i]),
+            None => refuse(format!("unknown value reference {vr} for type {}", ty.name())),
+        }
+    }
+
+    /// May this variable be set now? (FMI 2.0, section 4.2.4, the rules on fmi2SetXXX.)
+    pub fn check_settable(&self, v: &Variable) -> Result<(), Fail> {
+        let state = self.clock.state;
+        let ok = match (state, v.causality, v.variability) {
+            (_, _, Variability::Constant) => false,
+            (_, Causality::Output | Causality::Local | Causality::CalculatedParameter | Causality::Independent, _) => {
+                false
+            }
+            (State::Instantiated | State::InitializationMode, _, _) => v.has_start(),
+            (State::StepComplete, Causality::Input, _) => true,
+            (State::StepComplete, Causality::Parameter, Variability::Tunable) => true,
+            _ => false,
+        };
+        if ok {
+            Ok(())
+        } else {
+            refuse(format!(
+                "variable \"{}\" (causality {:?}, variability {:?}) cannot be set in state {}",
+                v.name,
+                v.causality,
+                v.variability,
+                state.name()
+            ))
+        }
+    }
+
+    pub fn check_real(&self, v: &Variable, value: f64) -> Result<(), Fail> {
+        if !value.is_finite() {
+            return refuse(format!("value {value} for \"{}\" is not finite", v.name));
+        }
+        if let Kind::Real { min, max, .. } = v.kind {
+            if min.is_some_and(|m| value < m) || max.is_some_and(|m| value > m) {
+                return refuse(format!(
+                    "value {value} for \"{}\" is outside [{}, {}]",
+                    v.name,
+                    min.map_or("-inf".into(), |m| m.to_string()),
+                    max.map_or("inf".into(), |m| m.to_string())
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn check_integer(&self, v: &Variable, value: i32) -> Result<(), Fail> {
+        if let Kind::Integer { min, max, .. } = v.kind {
+            if min.is_some_and(|m| value < m) || max.is_some_and(|m| value > m) {
+                return refuse(format!(
+                    "value {value} for \"{}\" is outside [{}, {}]",
+                    v.name,
+                    min.map_or("-inf".into(), |m| m.to_string()),
+                    max.map_or("inf".into(), |m| m.to_string())
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn is_snapshot(&self, ptr: *mut Snapshot<M>) -> bool {
+        self.snapshots.contains(&ptr)
+    }
+}
+
+impl<M: Model> Drop for Instance<M> {
+    fn drop(&mut self) {
+        for ptr in self.snapshots.drain(..) {
+            // SAFETY: every pointer in the list came from Box::into_raw and is freed once.
+            drop(unsafe { Box::from_raw(ptr) });
+        }
+        self.magic = 0;
+    }
+}

@@ -1,0 +1,267 @@
+//! One FMI 2.0 co-simulation export layer, generic over [`Model`].
+//!
+//! The layer owns everything an importer can get wrong: the state machine, pointer and
+//! argument checks, value-reference lookup, logging, FMU state snapshots and their byte
+//! format, and panics (caught at the C boundary). A model only knows its variables and its
+//! maths; [`export_fmu!`] turns it into the 34 exported `fmi2*` functions.
+//!
+//! Nothing is global: every piece of state lives in the instance, so any number of
+//! instances may run in any number of threads (one thread per instance at a time, as FMI
+//! requires of importers).
+
+pub mod api;
+mod instance;
+pub mod logger;
+pub mod meta;
+mod snapshot;
+
+pub use instance::State;
+pub use logger::Logger;
+pub use snapshot::{SnapshotError, FORMAT_VERSION};
+
+/// A co-simulation model: its variable table (generated from modelDescription.xml), its
+/// start state and its behaviour. Everything else is the layer's job.
+///
+/// The layer only calls `get_*`/`set_*` with value references of the right type that
+/// exist in [`Model::VARIABLES`], with finite values inside declared min/max, and only
+/// in states where FMI allows them; a `false`/`None` answer therefore means the model and
+/// its table disagree, which the layer reports as an internal error.
+pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned + 'static {
+    const MODEL_IDENTIFIER: &'static str;
+    const GUID: &'static str;
+    const VARIABLES: &'static [meta::Variable];
+    const LOG_CATEGORIES: &'static [&'static str];
+    /// Version of the model's serialized state; bump whenever its fields change so that a
+    /// state from an older build is refused instead of misread.
+    const STATE_VERSION: u16;
+
+    /// A fresh model with every variable at the start value of the modelDescription.
+    fn new() -> Self;
+
+    fn get_real(&mut self, vr: u32) -> Option<f64>;
+    fn set_real(&mut self, vr: u32, value: f64) -> bool;
+    fn get_integer(&mut self, _vr: u32) -> Option<i32> {
+        None
+    }
+    fn set_integer(&mut self, _vr: u32, _value: i32) -> bool {
+        false
+    }
+    fn get_boolean(&mut self, _vr: u32) -> Option<bool> {
+        None
+    }
+    fn set_boolean(&mut self, _vr: u32, _value: bool) -> bool {
+        false
+    }
+    fn get_string(&mut self, _vr: u32) -> Option<String> {
+        None
+    }
+    fn set_string(&mut self, _vr: u32, _value: &str) -> bool {
+        false
+    }
+
+    /// `fmi2EnterInitializationMode`, after `fmi2SetupExperiment`.
+    fn enter_initialization(&mut self, _start_time: f64, _log: &Logger) -> Result<(), String> {
+        Ok(())
+    }
+    /// `fmi2ExitInitializationMode`: check the parameters as a whole and build the run
+    /// state. An `Err` refuses the call and leaves the instance in initialization mode.
+    fn exit_initialization(&mut self, log: &Logger) -> Result<(), String>;
+    /// Advance from `time` to `time + h` (`h > 0`, finite, checked by the layer).
+    /// An `Err` puts the instance into the error state.
+    fn do_step(&mut self, time: f64, h: f64, log: &Logger) -> Result<(), String>;
+    /// Checks a state read back from bytes (finite numbers, sizes that agree, parameters
+    /// in range) before it replaces the live one.
+    fn check_restored(&self) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Generates the 34 `#[no_mangle] extern "C"` FMI 2.0 functions for a [`Model`] type.
+/// Call it once, in the `cdylib` crate of the FMU.
+#[macro_export]
+macro_rules! export_fmu {
+    ($model:ty) => {
+        const _: () = {
+            use ::std::ffi::{c_char, c_int};
+            use $crate::api;
+            use ::fmi2_types::*;
+            type M = $model;
+
+            #[unsafe(no_mangle)]
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+                api::get_types_platform()
+            }
+            #[unsafe(no_mangle)]
+            pub extern "C" fn fmi2GetVersion() -> *const c_char {
+                api::get_version()
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String,
+            ) -> c_int {
+                unsafe { api::set_debug_logging::<M>(c, on, n, cats) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: fmi2String, kind: fmi2Type, guid: fmi2String, resources: fmi2String,
+                functions: *const fmi2CallbackFunctions, visible: fmi2Boolean, logging_on: fmi2Boolean,
+            ) -> fmi2Component {
+                unsafe { api::instantiate::<M>(name, kind, guid, resources, functions, visible, logging_on) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+                unsafe { api::free_instance::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: fmi2Component, tol_defined: fmi2Boolean, tol: fmi2Real, start: fmi2Real,
+                stop_defined: fmi2Boolean, stop: fmi2Real,
+            ) -> c_int {
+                unsafe { api::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> c_int {
+                unsafe { api::enter_initialization_mode::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> c_int {
+                unsafe { api::exit_initialization_mode::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> c_int {
+                unsafe { api::terminate::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> c_int {
+                unsafe { api::reset::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Real,
+            ) -> c_int {
+                unsafe { api::get_real::<M>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Integer,
+            ) -> c_int {
+                unsafe { api::get_integer::<M>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Boolean,
+            ) -> c_int {
+                unsafe { api::get_boolean::<M>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetString(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2String,
+            ) -> c_int {
+                unsafe { api::get_string::<M>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Real,
+            ) -> c_int {
+                unsafe { api::set_real::<M>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Integer,
+            ) -> c_int {
+                unsafe { api::set_integer::<M>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Boolean,
+            ) -> c_int {
+                unsafe { api::set_boolean::<M>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetString(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2String,
+            ) -> c_int {
+                unsafe { api::set_string::<M>(c, vr, n, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> c_int {
+                unsafe { api::get_fmu_state::<M>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> c_int {
+                unsafe { api::set_fmu_state::<M>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> c_int {
+                unsafe { api::free_fmu_state::<M>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: fmi2Component, s: fmi2FMUstate, size: *mut usize,
+            ) -> c_int {
+                unsafe { api::serialized_fmu_state_size::<M>(c, s, size) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: fmi2Component, s: fmi2FMUstate, bytes: *mut fmi2Byte, size: usize,
+            ) -> c_int {
+                unsafe { api::serialize_fmu_state::<M>(c, s, bytes, size) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: fmi2Component, bytes: *const fmi2Byte, size: usize, s: *mut fmi2FMUstate,
+            ) -> c_int {
+                unsafe { api::deserialize_fmu_state::<M>(c, bytes, size, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: fmi2Component, unknowns: *const fmi2ValueReference, nu: usize,
+                knowns: *const fmi2ValueReference, nk: usize, dv_known: *const fmi2Real, dv_unknown: *mut fmi2Real,
+            ) -> c_int {
+                unsafe { api::unsupported::<M>(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, order: *const fmi2Integer, v: *const fmi2Real,
+            ) -> c_int {
+                unsafe { api::unsupported::<M>(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs=\"false\"") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, order: *const fmi2Integer, v: *mut fmi2Real,
+            ) -> c_int {
+                unsafe { api::unsupported::<M>(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder=\"0\"") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2DoStep(
+                c: fmi2Component, t: fmi2Real, h: fmi2Real, no_prior: fmi2Boolean,
+            ) -> c_int {
+                unsafe { api::do_step::<M>(c, t, h, no_prior) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> c_int {
+                unsafe { api::unsupported::<M>(c, "fmi2CancelStep", "canRunAsynchronuously=\"false\": fmi2DoStep never returns fmi2Pending") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut c_int) -> c_int {
+                unsafe { api::get_status::<M>(c, kind, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Real) -> c_int {
+                unsafe { api::get_real_status::<M>(c, kind, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Integer) -> c_int {
+                unsafe { api::get_integer_status::<M>(c, kind, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Boolean) -> c_int {
+                unsafe { api::get_boolean_status::<M>(c, kind, v) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2String) -> c_int {
+                unsafe { api::get_string_status::<M>(c, kind, v) }
+            }
+        };
+    };
+}

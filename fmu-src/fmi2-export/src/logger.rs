@@ -1,0 +1,125 @@
+//! The importer's logger callback, with the categories of the modelDescription.
+
+use std::ffi::{CStr, CString, c_char};
+
+use fmi2_types::*;
+
+/// What a category mask means when logging is switched on without naming categories.
+const ALL: u64 = u64::MAX;
+
+#[derive(Clone)]
+pub struct Logger {
+    callback: fmi2CallbackLogger,
+    env: fmi2ComponentEnvironment,
+    name: CString,
+    categories: &'static [&'static str],
+    enabled: u64,
+}
+
+// The environment pointer belongs to the importer, which owns the threading of its
+// instance; the layer only hands it back to the importer's own callback.
+unsafe impl Send for Logger {}
+
+pub const CATEGORY_EVENTS: &str = "logEvents";
+pub const CATEGORY_WARNING: &str = "logStatusWarning";
+pub const CATEGORY_ERROR: &str = "logStatusError";
+pub const CATEGORY_CALLS: &str = "logCalls";
+
+impl Logger {
+    pub fn new(
+        callback: fmi2CallbackLogger,
+        env: fmi2ComponentEnvironment,
+        name: &CStr,
+        categories: &'static [&'static str],
+        logging_on: bool,
+    ) -> Self {
+        Logger {
+            callback,
+            env,
+            name: name.to_owned(),
+            categories,
+            enabled: if logging_on { ALL } else { 0 },
+        }
+    }
+
+    pub fn instance_name(&self) -> &str {
+        self.name.to_str().unwrap_or("?")
+    }
+
+    /// `fmi2SetDebugLogging`: all categories when none are named, else the named ones.
+    pub fn set_debug_logging(&mut self, on: bool, names: &[&str]) -> Result<(), String> {
+        if names.is_empty() {
+            self.enabled = if on { ALL } else { 0 };
+            return Ok(());
+        }
+        let mut mask = 0u64;
+        for name in names {
+            match self.categories.iter().position(|c| c == name) {
+                Some(i) => mask |= 1 << i,
+                None => {
+                    return Err(format!(
+                        "unknown log category \"{name}\" (known: {})",
+                        self.categories.join(", ")
+                    ));
+                }
+            }
+        }
+        if on {
+            self.enabled |= mask;
+        } else {
+            self.enabled &= !mask;
+        }
+        Ok(())
+    }
+
+    pub fn is_enabled(&self, category: &str) -> bool {
+        match self.categories.iter().position(|c| *c == category) {
+            Some(i) => self.enabled & (1 << i) != 0,
+            None => false,
+        }
+    }
+
+    /// Sends one message. Errors and warnings always go out, so a refused call is never
+    /// silent; other categories only when switched on.
+    pub fn log(&self, status: fmi2Status, category: &str, message: &str) {
+        let always = status >= fmi2Status::fmi2Warning;
+        if !always && !self.is_enabled(category) {
+            return;
+        }
+        let Some(callback) = self.callback else { return };
+        let category = CString::new(category).unwrap_or_default();
+        let message = CString::new(message.replace('\0', " ")).unwrap_or_default();
+        let format = c"%s";
+        // SAFETY: the importer gave us this callback for this instance; all strings are
+        // NUL-terminated and live until the call returns. The message is passed as a `%s`
+        // argument so that a '%' in it is never read as a format directive.
+        unsafe {
+            callback(
+                self.env,
+                self.name.as_ptr(),
+                status as i32,
+                category.as_ptr(),
+                format.as_ptr() as *const c_char,
+                message.as_ptr(),
+            );
+        }
+    }
+
+    pub fn error(&self, message: &str) {
+        self.log(fmi2Status::fmi2Error, CATEGORY_ERROR, message);
+    }
+
+    pub fn warning(&self, message: &str) {
+        self.log(fmi2Status::fmi2Warning, CATEGORY_WARNING, message);
+    }
+
+    pub fn event(&self, message: &str) {
+        self.log(fmi2Status::fmi2OK, CATEGORY_EVENTS, message);
+    }
+
+    pub fn call(&self, function: &str) {
+        if self.is_enabled(CATEGORY_CALLS) {
+            self.log(fmi2Status::fmi2OK, CATEGORY_CALLS, function);
+        }
+    }
+}

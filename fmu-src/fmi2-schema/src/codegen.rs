@@ -1,0 +1,111 @@
+//! Rust source generated from a modelDescription, so that an FMU's value references,
+//! types, causalities and start values have one source of truth: the XML file.
+//!
+//! The output refers to `::fmi2_export::meta`, the export layer's variable table types.
+
+use std::fmt::Write;
+
+use crate::model::*;
+
+fn causality(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "Parameter",
+        Causality::CalculatedParameter => "CalculatedParameter",
+        Causality::Input => "Input",
+        Causality::Output => "Output",
+        Causality::Local => "Local",
+        Causality::Independent => "Independent",
+    }
+}
+
+fn variability(v: Variability) -> &'static str {
+    match v {
+        Variability::Constant => "Constant",
+        Variability::Fixed => "Fixed",
+        Variability::Tunable => "Tunable",
+        Variability::Discrete => "Discrete",
+        Variability::Continuous => "Continuous",
+    }
+}
+
+fn is_identifier(name: &str) -> bool {
+    let mut chars = name.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+fn opt_f64(v: Option<f64>) -> String {
+    match v {
+        Some(x) => format!("Some({x:?}_f64)"),
+        None => "None".into(),
+    }
+}
+
+fn opt_i32(v: Option<i32>) -> String {
+    match v {
+        Some(x) => format!("Some({x}_i32)"),
+        None => "None".into(),
+    }
+}
+
+/// Generates `MODEL_IDENTIFIER`, `GUID`, `LOG_CATEGORIES`, a `vr` module with one constant
+/// per variable, and `VARIABLES`, the table the export layer checks every call against.
+pub fn rust_source(md: &ModelDescription) -> Result<String, String> {
+    let cs = md.co_simulation.as_ref().ok_or("no CoSimulation element")?;
+    let mut out = String::new();
+    let w = &mut out;
+    writeln!(w, "// Generated from modelDescription.xml by fmi2-schema; do not edit.").unwrap();
+    writeln!(w, "pub const MODEL_IDENTIFIER: &str = {:?};", cs.model_identifier).unwrap();
+    writeln!(w, "pub const GUID: &str = {:?};", md.guid).unwrap();
+    let cats: Vec<String> = md
+        .log_categories
+        .iter()
+        .flat_map(|l| &l.categories)
+        .map(|c| format!("{:?}", c.name))
+        .collect();
+    writeln!(w, "pub const LOG_CATEGORIES: &[&str] = &[{}];", cats.join(", ")).unwrap();
+    writeln!(w, "#[allow(non_upper_case_globals, dead_code)]\npub mod vr {{").unwrap();
+    for v in &md.model_variables.variables {
+        if !is_identifier(&v.name) {
+            return Err(format!("variable name {:?} is not a Rust identifier", v.name));
+        }
+        writeln!(w, "    pub const {}: u32 = {};", v.name, v.value_reference).unwrap();
+    }
+    writeln!(w, "}}").unwrap();
+    writeln!(w, "pub static VARIABLES: &[::fmi2_export::meta::Variable] = &[").unwrap();
+    for v in &md.model_variables.variables {
+        let kind = if let Some(r) = &v.real {
+            format!(
+                "Real {{ start: {}, min: {}, max: {} }}",
+                opt_f64(r.start),
+                opt_f64(r.min),
+                opt_f64(r.max)
+            )
+        } else if let Some(i) = v.integer.as_ref().or(v.enumeration.as_ref()) {
+            format!(
+                "Integer {{ start: {}, min: {}, max: {} }}",
+                opt_i32(i.start),
+                opt_i32(i.min),
+                opt_i32(i.max)
+            )
+        } else if let Some(b) = &v.boolean {
+            format!("Boolean {{ start: {:?} }}", b.start)
+        } else if let Some(s) = &v.string {
+            format!("String {{ start: {:?} }}", s.start)
+        } else {
+            return Err(format!("variable {:?} has no type", v.name));
+        };
+        writeln!(
+            w,
+            "    ::fmi2_export::meta::Variable {{ name: {:?}, vr: {}, causality: ::fmi2_export::meta::Causality::{}, variability: ::fmi2_export::meta::Variability::{}, kind: ::fmi2_export::meta::Kind::{} }},",
+            v.name,
+            v.value_reference,
+            causality(v.causality),
+            variability(v.variability),
+            kind
+        )
+        .unwrap();
+    }
+    writeln!(w, "];").unwrap();
+    Ok(out)
+}

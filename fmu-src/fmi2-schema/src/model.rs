@@ -1,0 +1,326 @@
+use serde::Deserialize;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename = "fmiModelDescription")]
+pub struct ModelDescription {
+    #[serde(rename = "@fmiVersion")]
+    pub fmi_version: String,
+    #[serde(rename = "@modelName")]
+    pub model_name: String,
+    #[serde(rename = "@guid")]
+    pub guid: String,
+    #[serde(rename = "@description", default)]
+    pub description: Option<String>,
+    #[serde(rename = "@generationTool", default)]
+    pub generation_tool: Option<String>,
+    #[serde(rename = "CoSimulation", default)]
+    pub co_simulation: Option<CoSimulation>,
+    #[serde(rename = "ModelExchange", default)]
+    pub model_exchange: Option<ModelExchange>,
+    #[serde(rename = "LogCategories", default)]
+    pub log_categories: Option<LogCategories>,
+    #[serde(rename = "DefaultExperiment", default)]
+    pub default_experiment: Option<DefaultExperiment>,
+    #[serde(rename = "ModelVariables")]
+    pub model_variables: ModelVariables,
+    #[serde(rename = "ModelStructure")]
+    pub model_structure: ModelStructure,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct CoSimulation {
+    #[serde(rename = "@modelIdentifier")]
+    pub model_identifier: String,
+    #[serde(rename = "@needsExecutionTool", default)]
+    pub needs_execution_tool: bool,
+    #[serde(rename = "@canHandleVariableCommunicationStepSize", default)]
+    pub can_handle_variable_communication_step_size: bool,
+    #[serde(rename = "@canInterpolateInputs", default)]
+    pub can_interpolate_inputs: bool,
+    #[serde(rename = "@maxOutputDerivativeOrder", default)]
+    pub max_output_derivative_order: u32,
+    #[serde(rename = "@canRunAsynchronuously", default)]
+    pub can_run_asynchronuously: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess", default)]
+    pub can_be_instantiated_only_once_per_process: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions", default)]
+    pub can_not_use_memory_management_functions: bool,
+    #[serde(rename = "@canGetAndSetFMUstate", default)]
+    pub can_get_and_set_fmu_state: bool,
+    #[serde(rename = "@canSerializeFMUstate", default)]
+    pub can_serialize_fmu_state: bool,
+    #[serde(rename = "@providesDirectionalDerivative", default)]
+    pub provides_directional_derivative: bool,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct ModelExchange {
+    #[serde(rename = "@modelIdentifier")]
+    pub model_identifier: String,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct LogCategories {
+    #[serde(rename = "Category", default)]
+    pub categories: Vec<Category>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Category {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "@description", default)]
+    pub description: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+pub struct DefaultExperiment {
+    #[serde(rename = "@startTime", default)]
+    pub start_time: Option<f64>,
+    #[serde(rename = "@stopTime", default)]
+    pub stop_time: Option<f64>,
+    #[serde(rename = "@tolerance", default)]
+    pub tolerance: Option<f64>,
+    #[serde(rename = "@stepSize", default)]
+    pub step_size: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct ModelVariables {
+    #[serde(rename = "ScalarVariable", default)]
+    pub variables: Vec<ScalarVariable>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+/// The FMI 2.0 base types of a scalar variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    Enumeration,
+}
+
+impl VarType {
+    pub fn name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+            VarType::String => "String",
+            VarType::Enumeration => "Enumeration",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct ScalarVariable {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "@valueReference")]
+    pub value_reference: u32,
+    #[serde(rename = "@description", default)]
+    pub description: Option<String>,
+    #[serde(rename = "@causality", default = "default_causality")]
+    pub causality: Causality,
+    #[serde(rename = "@variability", default = "default_variability")]
+    pub variability: Variability,
+    #[serde(rename = "@initial", default)]
+    pub initial: Option<Initial>,
+    #[serde(rename = "Real", default)]
+    pub real: Option<RealAttributes>,
+    #[serde(rename = "Integer", default)]
+    pub integer: Option<IntegerAttributes>,
+    #[serde(rename = "Boolean", default)]
+    pub boolean: Option<BooleanAttributes>,
+    #[serde(rename = "String", default)]
+    pub string: Option<StringAttributes>,
+    #[serde(rename = "Enumeration", default)]
+    pub enumeration: Option<IntegerAttributes>,
+}
+
+fn default_causality() -> Causality {
+    Causality::Local
+}
+fn default_variability() -> Variability {
+    Variability::Continuous
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct RealAttributes {
+    #[serde(rename = "@declaredType", default)]
+    pub declared_type: Option<String>,
+    #[serde(rename = "@unit", default)]
+    pub unit: Option<String>,
+    #[serde(rename = "@min", default)]
+    pub min: Option<f64>,
+    #[serde(rename = "@max", default)]
+    pub max: Option<f64>,
+    #[serde(rename = "@start", default)]
+    pub start: Option<f64>,
+    #[serde(rename = "@derivative", default)]
+    pub derivative: Option<u32>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct IntegerAttributes {
+    #[serde(rename = "@declaredType", default)]
+    pub declared_type: Option<String>,
+    #[serde(rename = "@min", default)]
+    pub min: Option<i32>,
+    #[serde(rename = "@max", default)]
+    pub max: Option<i32>,
+    #[serde(rename = "@start", default)]
+    pub start: Option<i32>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct BooleanAttributes {
+    #[serde(rename = "@start", default)]
+    pub start: Option<bool>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct StringAttributes {
+    #[serde(rename = "@start", default)]
+    pub start: Option<String>,
+}
+
+/// A start value, typed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StartValue {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+impl ScalarVariable {
+    /// The variable's type; `None` when the element has no type child (refused by `validate`).
+    pub fn var_type(&self) -> Option<VarType> {
+        if self.real.is_some() {
+            Some(VarType::Real)
+        } else if self.integer.is_some() {
+            Some(VarType::Integer)
+        } else if self.boolean.is_some() {
+            Some(VarType::Boolean)
+        } else if self.string.is_some() {
+            Some(VarType::String)
+        } else if self.enumeration.is_some() {
+            Some(VarType::Enumeration)
+        } else {
+            None
+        }
+    }
+
+    pub fn start(&self) -> Option<StartValue> {
+        if let Some(r) = &self.real {
+            return r.start.map(StartValue::Real);
+        }
+        if let Some(i) = &self.integer {
+            return i.start.map(StartValue::Integer);
+        }
+        if let Some(e) = &self.enumeration {
+            return e.start.map(StartValue::Integer);
+        }
+        if let Some(b) = &self.boolean {
+            return b.start.map(StartValue::Boolean);
+        }
+        self.string.as_ref().and_then(|s| s.start.clone().map(StartValue::String))
+    }
+
+    /// The `initial` attribute, or its default for the causality and variability
+    /// (FMI 2.0 standard, section 2.2.7, table of combinations).
+    pub fn effective_initial(&self) -> Option<Initial> {
+        if self.initial.is_some() {
+            return self.initial;
+        }
+        use Causality as C;
+        use Variability as V;
+        match (self.causality, self.variability) {
+            (_, V::Constant) => Some(Initial::Exact),
+            (C::Parameter, _) => Some(Initial::Exact),
+            (C::CalculatedParameter, _) => Some(Initial::Calculated),
+            (C::Output | C::Local, _) => Some(Initial::Calculated),
+            (C::Input | C::Independent, _) => None,
+        }
+    }
+
+    pub fn min_real(&self) -> Option<f64> {
+        self.real.as_ref().and_then(|r| r.min)
+    }
+    pub fn max_real(&self) -> Option<f64> {
+        self.real.as_ref().and_then(|r| r.max)
+    }
+    pub fn unit(&self) -> Option<&str> {
+        self.real.as_ref().and_then(|r| r.unit.as_deref())
+    }
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct ModelStructure {
+    #[serde(rename = "Outputs", default)]
+    pub outputs: Option<UnknownList>,
+    #[serde(rename = "Derivatives", default)]
+    pub derivatives: Option<UnknownList>,
+    #[serde(rename = "InitialUnknowns", default)]
+    pub initial_unknowns: Option<UnknownList>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct UnknownList {
+    #[serde(rename = "Unknown", default)]
+    pub unknowns: Vec<Unknown>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Unknown {
+    /// 1-based index into ModelVariables.
+    #[serde(rename = "@index")]
+    pub index: usize,
+    /// Whitespace-separated 1-based indices; absent means "depends on all knowns".
+    #[serde(rename = "@dependencies", default)]
+    pub dependencies: Option<String>,
+    #[serde(rename = "@dependenciesKind", default)]
+    pub dependencies_kind: Option<String>,
+}
+
+impl Unknown {
+    /// The parsed dependency indices; `None` when the attribute is absent.
+    pub fn dependency_indices(&self) -> Option<Result<Vec<usize>, String>> {
+        self.dependencies.as_ref().map(|d| {
+            d.split_whitespace()
+                .map(|t| t.parse::<usize>().map_err(|_| t.to_string()))
+                .collect()
+        })
+    }
+}

@@ -1,0 +1,123 @@
+use std::collections::{HashMap, HashSet};
+
+use crate::model::*;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SchemaError {
+    #[error("modelDescription.xml is not valid UTF-8 (first bad byte at offset {offset})")]
+    NotUtf8 { offset: usize },
+    #[error("modelDescription.xml: {0}")]
+    Xml(String),
+    #[error("fmiModelDescription: attribute fmiVersion is \"{0}\", expected \"2.0\"")]
+    Version(String),
+    #[error("ScalarVariable \"{name}\": {problem}")]
+    Variable { name: String, problem: String },
+    #[error("ModelVariables: duplicate variable name \"{0}\"")]
+    DuplicateName(String),
+    #[error("ModelVariables: value reference {vr} of type {ty} is used by both \"{first}\" and \"{second}\"")]
+    DuplicateValueReference { vr: u32, ty: &'static str, first: String, second: String },
+    #[error("ModelStructure/{list}: Unknown index=\"{index}\": {problem}")]
+    Structure { list: &'static str, index: usize, problem: String },
+}
+
+impl ModelDescription {
+    pub fn validate(&self) -> Result<(), SchemaError> {
+        if self.fmi_version.trim() != "2.0" {
+            return Err(SchemaError::Version(self.fmi_version.clone()));
+        }
+        let vars = &self.model_variables.variables;
+        let mut names = HashSet::new();
+        let mut refs: HashMap<(u32, &'static str), &str> = HashMap::new();
+        for v in vars {
+            let bad = |problem: String| SchemaError::Variable { name: v.name.clone(), problem };
+            if v.name.is_empty() {
+                return Err(bad("empty name".into()));
+            }
+            if !names.insert(v.name.as_str()) {
+                return Err(SchemaError::DuplicateName(v.name.clone()));
+            }
+            let types = [
+                v.real.is_some(),
+                v.integer.is_some(),
+                v.boolean.is_some(),
+                v.string.is_some(),
+                v.enumeration.is_some(),
+            ];
+            match types.iter().filter(|t| **t).count() {
+                1 => {}
+                0 => return Err(bad("no type element (Real, Integer, Boolean, String or Enumeration)".into())),
+                _ => return Err(bad("more than one type element".into())),
+            }
+            let ty = v.var_type().expect("one type element").name();
+            // Aliases (same reference, same type) are legal in FMI 2.0 only between variables
+            // that are not both inputs or parameters; this project's FMUs have none, and the
+            // importer treats a shared reference of a settable variable as an error.
+            if let Some(first) = refs.insert((v.value_reference, ty), &v.name) {
+                let settable = |c: Causality| matches!(c, Causality::Input | Causality::Parameter);
+                let other = vars.iter().find(|o| o.name == first).expect("seen");
+                if settable(v.causality) || settable(other.causality) {
+                    return Err(SchemaError::DuplicateValueReference {
+                        vr: v.value_reference,
+                        ty,
+                        first: first.to_string(),
+                        second: v.name.clone(),
+                    });
+                }
+            }
+            let needs_start = matches!(v.causality, Causality::Input | Causality::Parameter)
+                || matches!(v.effective_initial(), Some(Initial::Exact | Initial::Approx));
+            if needs_start && v.start().is_none() {
+                return Err(bad(format!(
+                    "causality {:?} with initial {:?} requires a start value",
+                    v.causality,
+                    v.effective_initial()
+                )));
+            }
+            if v.initial == Some(Initial::Calculated) && v.start().is_some() {
+                return Err(bad("initial=\"calculated\" must not have a start value".into()));
+            }
+            if let Some(r) = &v.real {
+                if let (Some(lo), Some(hi)) = (r.min, r.max) {
+                    if lo > hi {
+                        return Err(bad(format!("min {lo} > max {hi}")));
+                    }
+                }
+            }
+        }
+        let n = vars.len();
+        let lists = [
+            ("Outputs", &self.model_structure.outputs),
+            ("Derivatives", &self.model_structure.derivatives),
+            ("InitialUnknowns", &self.model_structure.initial_unknowns),
+        ];
+        for (list, unknowns) in lists {
+            for u in unknowns.iter().flat_map(|l| &l.unknowns) {
+                let bad = |problem: String| SchemaError::Structure { list, index: u.index, problem };
+                if u.index == 0 || u.index > n {
+                    return Err(bad(format!("index out of range 1..={n}")));
+                }
+                if list == "Outputs" && vars[u.index - 1].causality != Causality::Output {
+                    return Err(bad(format!("\"{}\" is not an output", vars[u.index - 1].name)));
+                }
+                if let Some(deps) = u.dependency_indices() {
+                    let deps = deps.map_err(|t| bad(format!("dependency \"{t}\" is not an index")))?;
+                    if let Some(d) = deps.iter().find(|d| **d == 0 || **d > n) {
+                        return Err(bad(format!("dependency {d} out of range 1..={n}")));
+                    }
+                }
+            }
+        }
+        if let Some(outputs) = &self.model_structure.outputs {
+            let listed: HashSet<usize> = outputs.unknowns.iter().map(|u| u.index).collect();
+            for (i, v) in vars.iter().enumerate() {
+                if v.causality == Causality::Output && !listed.contains(&(i + 1)) {
+                    return Err(SchemaError::Variable {
+                        name: v.name.clone(),
+                        problem: "output missing from ModelStructure/Outputs".into(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
