@@ -1,0 +1,326 @@
+//! The ServoIdentifier FMU: `servo_models::Identifier` behind the fmi2-export layer.
+//!
+//! This file only maps value references to the model; the maths is in servo-models and
+//! the FMI rules are in fmi2-export.
+
+#![allow(non_snake_case)] // the library is named after the FMU's modelIdentifier
+
+use fmi2_export::{Logger, Model};
+use serde::{Deserialize, Serialize};
+use servo_models::{Identifier, IdentifierParams};
+
+mod md {
+    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
+}
+use md::vr;
+
+#[derive(Clone, Serialize, Deserialize)]
+pub struct ServoIdentifier {
+    params: IdentifierParams,
+    start_time: f64,
+    x: f64,
+    xd_in: [f64; 3],
+    adapt: bool,
+    /// Built from the parameters on first use; dropped whenever a parameter changes
+    /// (only possible before initialization ends).
+    ident: Option<Identifier>,
+}
+
+impl ServoIdentifier {
+    fn ident(&mut self) -> Result<&mut Identifier, String> {
+        if self.ident.is_none() {
+            let mut ident = Identifier::new(self.params.clone(), self.start_time)?;
+            ident.set_x(self.x);
+            ident.set_reference_input(self.xd_in[0], self.xd_in[1], self.xd_in[2]);
+            ident.set_adapt(self.adapt);
+            self.ident = Some(ident);
+        }
+        Ok(self.ident.as_mut().expect("just built"))
+    }
+
+    fn param_real(&mut self, vr: u32) -> Option<&mut f64> {
+        let p = &mut self.params;
+        Some(match vr {
+            vr::kp => &mut p.kp,
+            vr::kd => &mut p.kd,
+            vr::u_max => &mut p.u_max,
+            vr::filter_a1 => &mut p.filter_a1,
+            vr::filter_a0 => &mut p.filter_a0,
+            vr::mu => &mut p.mu,
+            vr::Gamma_gamma1 => &mut p.gamma_gamma1,
+            vr::Gamma_gamma2 => &mut p.gamma_gamma2,
+            vr::Gamma_b => &mut p.gamma_b,
+            vr::Gamma_d => &mut p.gamma_d,
+            vr::gamma1_0 => &mut p.gamma1_0,
+            vr::gamma2_0 => &mut p.gamma2_0,
+            vr::b_0 => &mut p.b_0,
+            vr::d_0 => &mut p.d_0,
+            vr::b_min => &mut p.b_min,
+            vr::ls_l1 => &mut p.ls_l1,
+            vr::ls_l2 => &mut p.ls_l2,
+            vr::ls_lambda => &mut p.ls_lambda,
+            vr::ls_p0 => &mut p.ls_p0,
+            vr::ref_power => &mut p.ref_power,
+            vr::ref_ts => &mut p.ref_ts,
+            vr::ref_amplitude => &mut p.ref_amplitude,
+            vr::ref_omega => &mut p.ref_omega,
+            vr::t_switch => &mut p.t_switch,
+            vr::track_gamma1 => &mut p.track_gamma1,
+            vr::track_gamma2 => &mut p.track_gamma2,
+            vr::track_b => &mut p.track_b,
+            vr::k1 => &mut p.k1,
+            vr::k2 => &mut p.k2,
+            vr::pe_window => &mut p.pe_window,
+            vr::max_substep => &mut p.max_substep,
+            _ => return None,
+        })
+    }
+
+    fn param_integer(&mut self, vr: u32) -> Option<&mut i32> {
+        let p = &mut self.params;
+        Some(match vr {
+            vr::dac_bits => &mut p.dac_bits,
+            vr::reference => &mut p.reference,
+            vr::ref_seed => &mut p.ref_seed,
+            vr::track => &mut p.track,
+            _ => return None,
+        })
+    }
+}
+
+impl Model for ServoIdentifier {
+    const MODEL_IDENTIFIER: &'static str = md::MODEL_IDENTIFIER;
+    const GUID: &'static str = md::GUID;
+    const VARIABLES: &'static [fmi2_export::meta::Variable] = md::VARIABLES;
+    const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+    const STATE_VERSION: u16 = 1;
+
+    fn new() -> Self {
+        ServoIdentifier {
+            params: IdentifierParams::default(),
+            start_time: 0.0,
+            x: 0.0,
+            xd_in: [0.0; 3],
+            adapt: true,
+            ident: None,
+        }
+    }
+
+    fn get_real(&mut self, vr: u32) -> Option<f64> {
+        match vr {
+            vr::x => return Some(self.x),
+            vr::xd_in => return Some(self.xd_in[0]),
+            vr::xd_dot_in => return Some(self.xd_in[1]),
+            vr::xd_ddot_in => return Some(self.xd_in[2]),
+            _ => {}
+        }
+        if let Some(p) = self.param_real(vr) {
+            return Some(*p);
+        }
+        let ident = self.ident().ok()?;
+        if vr == vr::excitation {
+            return Some(ident.excitation());
+        }
+        let o = ident.outputs();
+        Some(match vr {
+            vr::u => o.u,
+            vr::xd => o.xd,
+            vr::v => o.v,
+            vr::xe => o.xe,
+            vr::eps => o.eps,
+            vr::ue => o.ue,
+            vr::e => o.e,
+            vr::gamma1_hat => o.gamma1_hat,
+            vr::gamma2_hat => o.gamma2_hat,
+            vr::b_hat => o.b_hat,
+            vr::d_hat => o.d_hat,
+            vr::gamma1_ls => o.gamma1_ls,
+            vr::gamma2_ls => o.gamma2_ls,
+            vr::b_ls => o.b_ls,
+            vr::d_ls => o.d_ls,
+            _ => return None,
+        })
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> bool {
+        match vr {
+            vr::x => {
+                self.x = value;
+                if let Some(i) = &mut self.ident {
+                    i.set_x(value);
+                }
+            }
+            vr::xd_in | vr::xd_dot_in | vr::xd_ddot_in => {
+                self.xd_in[(vr - vr::xd_in) as usize] = value;
+                if let Some(i) = &mut self.ident {
+                    i.set_reference_input(self.xd_in[0], self.xd_in[1], self.xd_in[2]);
+                }
+            }
+            _ => match self.param_real(vr) {
+                Some(p) => {
+                    *p = value;
+                    self.ident = None;
+                }
+                None => return false,
+            },
+        }
+        true
+    }
+
+    fn get_integer(&mut self, vr: u32) -> Option<i32> {
+        self.param_integer(vr).map(|p| *p)
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32) -> bool {
+        match self.param_integer(vr) {
+            Some(p) => {
+                *p = value;
+                self.ident = None;
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn get_boolean(&mut self, vr: u32) -> Option<bool> {
+        match vr {
+            vr::adapt => Some(self.adapt),
+            vr::bias => Some(self.params.bias),
+            vr::tracking => Some(self.ident().ok()?.outputs().tracking),
+            _ => None,
+        }
+    }
+
+    fn set_boolean(&mut self, vr: u32, value: bool) -> bool {
+        match vr {
+            vr::adapt => {
+                self.adapt = value;
+                if let Some(i) = &mut self.ident {
+                    i.set_adapt(value);
+                }
+            }
+            vr::bias => {
+                self.params.bias = value;
+                self.ident = None;
+            }
+            _ => return false,
+        }
+        true
+    }
+
+    fn enter_initialization(&mut self, start_time: f64, _log: &Logger) -> Result<(), String> {
+        if start_time != self.start_time {
+            self.start_time = start_time;
+            self.ident = None;
+        }
+        Ok(())
+    }
+
+    fn exit_initialization(&mut self, log: &Logger) -> Result<(), String> {
+        self.ident = None;
+        let p = &self.params;
+        if p.track != 0 {
+            log.event(&format!("tracking controller (track = {}) takes over at t = {} s", p.track, p.t_switch));
+        }
+        self.ident().map(|_| ())
+    }
+
+    fn do_step(&mut self, time: f64, h: f64, log: &Logger) -> Result<(), String> {
+        let ident = self.ident()?;
+        let was_tracking = ident.outputs().tracking;
+        ident.step(h)?;
+        if !was_tracking && ident.outputs().tracking {
+            log.event(&format!("t = {} s: estimates frozen, tracking controller in charge", time + h));
+        }
+        Ok(())
+    }
+
+    fn check_restored(&self) -> Result<(), String> {
+        Identifier::new(self.params.clone(), self.start_time)?;
+        let inputs = [self.x, self.xd_in[0], self.xd_in[1], self.xd_in[2], self.start_time];
+        if inputs.iter().any(|v| !v.is_finite()) {
+            return Err("non-finite input".into());
+        }
+        match &self.ident {
+            Some(i) => {
+                // The outputs are a function of the whole run state: if any is not finite,
+                // the state is not one this model can continue from.
+                let mut probe = i.clone();
+                let o = probe.outputs().clone();
+                let values = [o.u, o.v, o.xe, o.eps, o.gamma1_hat, o.gamma2_hat, o.b_hat, o.d_hat, o.gamma1_ls, o.gamma2_ls, o.b_ls, o.d_ls];
+                if values.iter().all(|v| v.is_finite()) && probe.excitation().is_finite() {
+                    Ok(())
+                } else {
+                    Err("non-finite identifier state".into())
+                }
+            }
+            None => Ok(()),
+        }
+    }
+}
+
+fmi2_export::export_fmu!(ServoIdentifier);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fmi2_export::meta::{Causality, Kind};
+
+    /// Every variable of the modelDescription is readable, and every parameter and input
+    /// writable, so the XML and this file cannot drift apart unnoticed.
+    #[test]
+    fn every_variable_of_the_model_description_is_handled() {
+        let mut m = ServoIdentifier::new();
+        for v in ServoIdentifier::VARIABLES {
+            let settable = matches!(v.causality, Causality::Parameter | Causality::Input);
+            match v.kind {
+                Kind::Real { start, .. } => {
+                    assert!(m.get_real(v.vr).is_some(), "{}", v.name);
+                    if settable {
+                        assert!(m.set_real(v.vr, start.unwrap()), "{}", v.name);
+                    }
+                }
+                Kind::Integer { start, .. } => {
+                    assert!(m.get_integer(v.vr).is_some(), "{}", v.name);
+                    if settable {
+                        assert!(m.set_integer(v.vr, start.unwrap()), "{}", v.name);
+                    }
+                }
+                Kind::Boolean { start } => {
+                    assert!(m.get_boolean(v.vr).is_some(), "{}", v.name);
+                    if settable {
+                        assert!(m.set_boolean(v.vr, start.unwrap()), "{}", v.name);
+                    }
+                }
+                Kind::String { .. } => panic!("unexpected type of {}", v.name),
+            }
+        }
+    }
+
+    /// The Rust defaults (used when the model runs without FMI) equal the XML start values.
+    #[test]
+    fn rust_defaults_equal_the_xml_start_values() {
+        let mut m = ServoIdentifier::new();
+        for v in ServoIdentifier::VARIABLES {
+            if !matches!(v.causality, Causality::Parameter | Causality::Input) {
+                continue;
+            }
+            match v.kind {
+                Kind::Real { start, .. } => assert_eq!(m.get_real(v.vr), start, "{}", v.name),
+                Kind::Integer { start, .. } => assert_eq!(m.get_integer(v.vr), start, "{}", v.name),
+                Kind::Boolean { start } => assert_eq!(m.get_boolean(v.vr), start, "{}", v.name),
+                Kind::String { .. } => panic!("unexpected type of {}", v.name),
+            }
+        }
+    }
+
+    #[test]
+    fn the_generated_table_matches_the_xml_file() {
+        let xml = include_str!("../../../modelDescription/ServoIdentifier.xml");
+        let md = fmi2_schema::ModelDescription::parse(xml).unwrap();
+        assert_eq!(md.guid, ServoIdentifier::GUID);
+        let names: Vec<_> = md.model_variables.variables.iter().map(|v| (v.name.as_str(), v.value_reference)).collect();
+        let table: Vec<_> = ServoIdentifier::VARIABLES.iter().map(|v| (v.name, v.vr)).collect();
+        assert_eq!(names, table);
+    }
+}

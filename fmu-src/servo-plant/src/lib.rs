@@ -1,0 +1,217 @@
+//! The ServoPlant FMU: `servo_models::Plant` behind the fmi2-export layer.
+//!
+//! This file only maps value references to the model; the maths is in servo-models and
+//! the FMI rules are in fmi2-export.
+
+#![allow(non_snake_case)] // the library is named after the FMU's modelIdentifier
+
+use fmi2_export::{Logger, Model};
+use serde::{Deserialize, Serialize};
+use servo_models::{Plant, PlantParams};
+
+mod md {
+    include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
+}
+use md::vr;
+
+#[derive(Clone, Serialize, Deserialize)]
+pub struct ServoPlant {
+    params: PlantParams,
+    u: f64,
+    d: f64,
+    /// Built from the parameters on first use; dropped whenever a parameter changes
+    /// (only possible before initialization ends), so outputs read in initialization mode
+    /// always reflect the parameters set so far.
+    plant: Option<Plant>,
+}
+
+impl ServoPlant {
+    fn plant(&mut self) -> Result<&mut Plant, String> {
+        if self.plant.is_none() {
+            let mut plant = Plant::new(self.params.clone())?;
+            plant.set_u(self.u);
+            plant.set_d(self.d);
+            self.plant = Some(plant);
+        }
+        Ok(self.plant.as_mut().expect("just built"))
+    }
+
+    fn param_real(&mut self, vr: u32) -> Option<&mut f64> {
+        let p = &mut self.params;
+        Some(match vr {
+            vr::gamma1 => &mut p.gamma1,
+            vr::gamma2 => &mut p.gamma2,
+            vr::b => &mut p.b,
+            vr::x0 => &mut p.x0,
+            vr::v0 => &mut p.v0,
+            vr::u_max => &mut p.u_max,
+            vr::noise_counts => &mut p.noise_counts,
+            vr::coulomb => &mut p.coulomb,
+            vr::max_substep => &mut p.max_substep,
+            _ => return None,
+        })
+    }
+
+    fn param_integer(&mut self, vr: u32) -> Option<&mut i32> {
+        let p = &mut self.params;
+        Some(match vr {
+            vr::counts_per_rev => &mut p.counts_per_rev,
+            vr::dac_bits => &mut p.dac_bits,
+            vr::seed => &mut p.seed,
+            _ => return None,
+        })
+    }
+}
+
+impl Model for ServoPlant {
+    const MODEL_IDENTIFIER: &'static str = md::MODEL_IDENTIFIER;
+    const GUID: &'static str = md::GUID;
+    const VARIABLES: &'static [fmi2_export::meta::Variable] = md::VARIABLES;
+    const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+    const STATE_VERSION: u16 = 1;
+
+    fn new() -> Self {
+        ServoPlant { params: PlantParams::default(), u: 0.0, d: 0.0, plant: None }
+    }
+
+    fn get_real(&mut self, vr: u32) -> Option<f64> {
+        match vr {
+            vr::u => return Some(self.u),
+            vr::d => return Some(self.d),
+            _ => {}
+        }
+        if let Some(p) = self.param_real(vr) {
+            return Some(*p);
+        }
+        let plant = self.plant().ok()?;
+        match vr {
+            vr::x => Some(plant.x_measured()),
+            vr::x_true => Some(plant.x_true()),
+            vr::v_true => Some(plant.v_true()),
+            vr::u_applied => Some(plant.u_applied()),
+            _ => None,
+        }
+    }
+
+    fn set_real(&mut self, vr: u32, value: f64) -> bool {
+        match vr {
+            vr::u => {
+                self.u = value;
+                if let Some(p) = &mut self.plant {
+                    p.set_u(value);
+                }
+            }
+            vr::d => {
+                self.d = value;
+                if let Some(p) = &mut self.plant {
+                    p.set_d(value);
+                }
+            }
+            _ => match self.param_real(vr) {
+                Some(p) => {
+                    *p = value;
+                    self.plant = None;
+                }
+                None => return false,
+            },
+        }
+        true
+    }
+
+    fn get_integer(&mut self, vr: u32) -> Option<i32> {
+        self.param_integer(vr).map(|p| *p)
+    }
+
+    fn set_integer(&mut self, vr: u32, value: i32) -> bool {
+        match self.param_integer(vr) {
+            Some(p) => {
+                *p = value;
+                self.plant = None;
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> {
+        // Start from the parameters as they are now, whatever was read before.
+        self.plant = None;
+        self.plant().map(|_| ())
+    }
+
+    fn do_step(&mut self, _time: f64, h: f64, _log: &Logger) -> Result<(), String> {
+        self.plant()?.step(h)
+    }
+
+    fn check_restored(&self) -> Result<(), String> {
+        Plant::new(self.params.clone())?;
+        if !(self.u.is_finite() && self.d.is_finite()) {
+            return Err("non-finite input".into());
+        }
+        match &self.plant {
+            Some(p) if !(p.x_true().is_finite() && p.v_true().is_finite() && p.x_measured().is_finite()) => {
+                Err("non-finite plant state".into())
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+fmi2_export::export_fmu!(ServoPlant);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fmi2_export::meta::{Causality, Kind};
+
+    /// Every variable of the modelDescription is readable, and every parameter and input
+    /// writable, so the XML and this file cannot drift apart unnoticed.
+    #[test]
+    fn every_variable_of_the_model_description_is_handled() {
+        let mut m = ServoPlant::new();
+        for v in ServoPlant::VARIABLES {
+            let settable = matches!(v.causality, Causality::Parameter | Causality::Input);
+            match v.kind {
+                Kind::Real { start, .. } => {
+                    assert!(m.get_real(v.vr).is_some(), "{}", v.name);
+                    if settable {
+                        assert!(m.set_real(v.vr, start.unwrap()), "{}", v.name);
+                    }
+                }
+                Kind::Integer { start, .. } => {
+                    assert!(m.get_integer(v.vr).is_some(), "{}", v.name);
+                    if settable {
+                        assert!(m.set_integer(v.vr, start.unwrap()), "{}", v.name);
+                    }
+                }
+                _ => panic!("unexpected type of {}", v.name),
+            }
+        }
+    }
+
+    /// The Rust defaults (used when the model runs without FMI) equal the XML start values.
+    #[test]
+    fn rust_defaults_equal_the_xml_start_values() {
+        let mut m = ServoPlant::new();
+        for v in ServoPlant::VARIABLES {
+            if !matches!(v.causality, Causality::Parameter | Causality::Input) {
+                continue;
+            }
+            match v.kind {
+                Kind::Real { start, .. } => assert_eq!(m.get_real(v.vr), start, "{}", v.name),
+                Kind::Integer { start, .. } => assert_eq!(m.get_integer(v.vr), start, "{}", v.name),
+                _ => panic!("unexpected type of {}", v.name),
+            }
+        }
+    }
+
+    #[test]
+    fn the_generated_table_matches_the_xml_file() {
+        let xml = include_str!("../../../modelDescription/ServoPlant.xml");
+        let md = fmi2_schema::ModelDescription::parse(xml).unwrap();
+        assert_eq!(md.guid, ServoPlant::GUID);
+        let names: Vec<_> = md.model_variables.variables.iter().map(|v| (v.name.as_str(), v.value_reference)).collect();
+        let table: Vec<_> = ServoPlant::VARIABLES.iter().map(|v| (v.name, v.vr)).collect();
+        assert_eq!(names, table);
+    }
+}
