@@ -1,0 +1,638 @@
+//! The ServoIdentifier FMU's logic: the PD loop around the plant, the estimated model closed by
+//! its own PD loop, the proposed (passivity-based) estimator, recursive least squares on
+//! filtered signals, the tracking controller, the reference generator and the excitation monitor.
+//!
+//! # Sampling (DESIGN.md sec. 2)
+//! The controller samples at every communication point `t_k`. Its output `u_k` depends on the
+//! measured `x_k` of the same instant, and the filters are advanced over `[t_{k-1}, t_k]` with a
+//! first-order hold of `x`, which needs `x_k`. So the work of instant `t_k` is done when the
+//! outputs are first read after the inputs were set ("compute on demand, mark dirty on set"),
+//! and [`Identifier::step`] only commits it and integrates the model over `[t_k, t_k + h]`.
+//! The computation of `t_k` is a pure function of the committed state and the current inputs:
+//! setting `x` again and reading again recomputes from the same committed state, so a master
+//! that iterates inputs at one communication point does not apply an RLS update twice.
+
+use serde::{Deserialize, Serialize};
+
+use crate::excitation::ExcitationWindow;
+use crate::filter::{CachedFilter, SecondOrderFilter};
+use crate::quantize;
+use crate::reference::{self, RandomSteps, ReferenceSample};
+use crate::rk4::{self, ServoCoefficients};
+use crate::rls::Rls;
+
+/// Parameters of the identifier; names follow ServoIdentifier.xml (`Gamma_gamma1` is
+/// `gamma_gamma1` and so on); `Default` gives its start values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IdentifierParams {
+    pub kp: f64,
+    pub kd: f64,
+    pub u_max: f64,
+    pub dac_bits: i32,
+    pub filter_a1: f64,
+    pub filter_a0: f64,
+    pub mu: f64,
+    pub gamma_gamma1: f64,
+    pub gamma_gamma2: f64,
+    pub gamma_b: f64,
+    pub gamma_d: f64,
+    pub gamma1_0: f64,
+    pub gamma2_0: f64,
+    pub b_0: f64,
+    pub d_0: f64,
+    pub b_min: f64,
+    pub bias: bool,
+    pub ls_l1: f64,
+    pub ls_l2: f64,
+    pub ls_lambda: f64,
+    pub ls_p0: f64,
+    pub reference: i32,
+    pub ref_power: f64,
+    pub ref_ts: f64,
+    pub ref_seed: i32,
+    pub ref_amplitude: f64,
+    pub ref_omega: f64,
+    pub track: i32,
+    pub t_switch: f64,
+    pub track_gamma1: f64,
+    pub track_gamma2: f64,
+    pub track_b: f64,
+    pub k1: f64,
+    pub k2: f64,
+    pub pe_window: f64,
+    pub max_substep: f64,
+}
+
+impl Default for IdentifierParams {
+    fn default() -> Self {
+        IdentifierParams {
+            kp: 20.0,
+            kd: 1.3,
+            u_max: 5.0,
+            dac_bits: 12,
+            filter_a1: 1100.0,
+            filter_a0: 300000.0,
+            mu: 0.5,
+            // Converging gains in SI units (DESIGN.md sec. 3); the paper's 500, 15000, 10000
+            // diverge here.
+            gamma_gamma1: 17000.0,
+            gamma_gamma2: 280.0,
+            gamma_b: 12.0,
+            gamma_d: 300.0,
+            gamma1_0: 13.0,
+            gamma2_0: 5.0,
+            b_0: 1.5,
+            d_0: 0.0,
+            b_min: 0.05,
+            bias: false,
+            ls_l1: 40.0,
+            ls_l2: 400.0,
+            ls_lambda: 0.999,
+            ls_p0: 500.0,
+            reference: 1,
+            ref_power: 0.00225,
+            ref_ts: 0.1,
+            ref_seed: 12121,
+            ref_amplitude: 0.25,
+            ref_omega: 4.0,
+            track: 0,
+            t_switch: 10.0,
+            track_gamma1: 26.0,
+            track_gamma2: 10.0,
+            track_b: 3.0,
+            k1: 40.0,
+            k2: 400.0,
+            pe_window: 1.0,
+            max_substep: 1e-4,
+        }
+    }
+}
+
+/// Most random-step values drawn in one step (a guard against `h / ref_ts` absurdly large).
+const MAX_DRAWS_PER_STEP: f64 = 1e8;
+
+impl IdentifierParams {
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = [
+            ("kp", self.kp),
+            ("kd", self.kd),
+            ("u_max", self.u_max),
+            ("filter_a1", self.filter_a1),
+            ("filter_a0", self.filter_a0),
+            ("mu", self.mu),
+            ("Gamma_gamma1", self.gamma_gamma1),
+            ("Gamma_gamma2", self.gamma_gamma2),
+            ("Gamma_b", self.gamma_b),
+            ("Gamma_d", self.gamma_d),
+            ("gamma1_0", self.gamma1_0),
+            ("gamma2_0", self.gamma2_0),
+            ("b_0", self.b_0),
+            ("d_0", self.d_0),
+            ("b_min", self.b_min),
+            ("ls_l1", self.ls_l1),
+            ("ls_l2", self.ls_l2),
+            ("ls_lambda", self.ls_lambda),
+            ("ls_p0", self.ls_p0),
+            ("ref_power", self.ref_power),
+            ("ref_ts", self.ref_ts),
+            ("ref_amplitude", self.ref_amplitude),
+            ("ref_omega", self.ref_omega),
+            ("t_switch", self.t_switch),
+            ("track_gamma1", self.track_gamma1),
+            ("track_gamma2", self.track_gamma2),
+            ("track_b", self.track_b),
+            ("k1", self.k1),
+            ("k2", self.k2),
+            ("pe_window", self.pe_window),
+            ("max_substep", self.max_substep),
+        ];
+        for (name, value) in finite {
+            if !value.is_finite() {
+                return Err(format!("{name} must be finite, got {value}"));
+            }
+        }
+        let positive = [
+            ("u_max", self.u_max),
+            ("filter_a1", self.filter_a1),
+            ("filter_a0", self.filter_a0),
+            ("ls_l1", self.ls_l1),
+            ("ls_l2", self.ls_l2),
+            ("ls_lambda", self.ls_lambda),
+            ("ref_ts", self.ref_ts),
+            ("pe_window", self.pe_window),
+            ("max_substep", self.max_substep),
+        ];
+        for (name, value) in positive {
+            if value <= 0.0 {
+                return Err(format!("{name} must be > 0, got {value}"));
+            }
+        }
+        let non_negative = [
+            ("mu", self.mu),
+            ("Gamma_gamma1", self.gamma_gamma1),
+            ("Gamma_gamma2", self.gamma_gamma2),
+            ("Gamma_b", self.gamma_b),
+            ("Gamma_d", self.gamma_d),
+            ("b_min", self.b_min),
+            ("ls_p0", self.ls_p0),
+            ("ref_power", self.ref_power),
+        ];
+        for (name, value) in non_negative {
+            if value < 0.0 {
+                return Err(format!("{name} must be >= 0, got {value}"));
+            }
+        }
+        if self.ls_lambda > 1.0 {
+            return Err(format!("ls_lambda must be in (0, 1], got {}", self.ls_lambda));
+        }
+        if !(0..=31).contains(&self.dac_bits) {
+            return Err(format!("dac_bits must be in 0..=31, got {}", self.dac_bits));
+        }
+        if !(0..=2).contains(&self.reference) {
+            return Err(format!("reference must be 0, 1 or 2, got {}", self.reference));
+        }
+        if !(0..=3).contains(&self.track) {
+            return Err(format!("track must be 0, 1, 2 or 3, got {}", self.track));
+        }
+        // The tracking controller divides by the frozen b estimate.
+        if (self.track == 1 || self.track == 2) && self.b_min <= 0.0 {
+            return Err(format!("track = {} needs b_min > 0 (got {})", self.track, self.b_min));
+        }
+        if self.track == 3 && self.track_b <= 0.0 {
+            return Err(format!("track = 3 needs track_b > 0 (got {})", self.track_b));
+        }
+        Ok(())
+    }
+}
+
+/// Everything the identifier outputs at the current communication point (the excitation is
+/// separate: see [`Identifier::excitation`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct IdentifierOutputs {
+    /// Control voltage for the plant (before the plant's saturation and DAC).
+    pub u: f64,
+    pub xd: f64,
+    /// Filtered plant velocity.
+    pub v: f64,
+    pub xe: f64,
+    pub eps: f64,
+    /// Model control voltage after saturation and DAC.
+    pub ue: f64,
+    /// Tracking error `xd - x`.
+    pub e: f64,
+    pub tracking: bool,
+    pub gamma1_hat: f64,
+    pub gamma2_hat: f64,
+    pub b_hat: f64,
+    pub d_hat: f64,
+    pub gamma1_ls: f64,
+    pub gamma2_ls: f64,
+    pub b_ls: f64,
+    pub d_ls: f64,
+}
+
+/// States of the six filter channels at one sampling instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct FilterStates {
+    /// Velocity filter on the measured position: `[w, v]`.
+    velocity_x: [f64; 2],
+    /// Velocity filter on the model position: `[w_e, ve]`.
+    velocity_xe: [f64; 2],
+    /// `F[x]`: `[q, q']`.
+    ls_x: [f64; 2],
+    ls_sin_x: [f64; 2],
+    ls_u: [f64; 2],
+    ls_one: [f64; 2],
+}
+
+/// What the previous instant `t_{k-1}` leaves for completing the interval `[t_{k-1}, t_k]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct PreviousSample {
+    x: f64,
+    sin_x: f64,
+    xe: f64,
+    /// `dac(u_{k-1})`: what the plant applied over the interval.
+    u_applied: f64,
+    h: f64,
+    filters: FilterStates,
+}
+
+/// The computation of instant `t_k`, not yet committed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+struct Sample {
+    filters: FilterStates,
+    rls: Rls,
+    steps: RandomSteps,
+    theta_bar: Option<[f64; 4]>,
+    tracking: bool,
+    u: f64,
+    ue: f64,
+    /// `mu eps + (v - ve)`.
+    s: f64,
+    /// `[sin xe, xe', -ue, -1]`.
+    phi: [f64; 4],
+}
+
+/// The identifier's complete state; serializing and restoring it continues bit for bit.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Identifier {
+    params: IdentifierParams,
+    velocity_filter: CachedFilter,
+    regressor_filter: CachedFilter,
+    /// Diagonal of Gamma (zero for the bias when `bias` is off).
+    gains: [f64; 4],
+    /// Time `t_k`, summed with Neumaier compensation so that thousands of steps of 1 ms land on
+    /// the boundaries of the random steps and `t_switch`.
+    t: f64,
+    t_compensation: f64,
+    stepped: bool,
+    // Inputs.
+    x: f64,
+    external: ReferenceSample,
+    adapt: bool,
+    // Committed state.
+    previous: PreviousSample,
+    /// Model `[xe, xe']` at `t_k`.
+    model: [f64; 2],
+    /// Proposed estimates `[gamma1, gamma2, b, d]` at `t_k`.
+    theta_hat: [f64; 4],
+    /// LS after the update of `t_{k-1}`.
+    rls: Rls,
+    steps: RandomSteps,
+    theta_bar: Option<[f64; 4]>,
+    window: ExcitationWindow,
+    excitation: Option<f64>,
+    // The computation of t_k (valid when not dirty).
+    dirty: bool,
+    sample: Sample,
+    outputs: IdentifierOutputs,
+}
+
+impl Identifier {
+    pub fn new(params: IdentifierParams, t0: f64) -> Result<Identifier, String> {
+        params.validate()?;
+        if !t0.is_finite() {
+            return Err(format!("start time must be finite, got {t0}"));
+        }
+        if params.reference == 1 && t0 / params.ref_ts > MAX_DRAWS_PER_STEP {
+            return Err(format!("start time {t0} is {:e} random-step intervals from 0", t0 / params.ref_ts));
+        }
+        // Initial estimates, projected like every later one.
+        let theta0 = [params.gamma1_0, params.gamma2_0, params.b_0.max(params.b_min), params.d_0];
+        let active = [true, true, true, params.bias];
+        let gains = [
+            params.gamma_gamma1,
+            params.gamma_gamma2,
+            params.gamma_b,
+            if params.bias { params.gamma_d } else { 0.0 },
+        ];
+        let rls = Rls::new(theta0, params.ls_p0, params.ls_lambda, active);
+        let steps = RandomSteps::new(params.ref_seed, params.ref_power, params.ref_ts);
+        let mut ident = Identifier {
+            velocity_filter: CachedFilter::new(SecondOrderFilter::velocity(params.filter_a1, params.filter_a0)),
+            regressor_filter: CachedFilter::new(SecondOrderFilter::regressor(params.ls_l1, params.ls_l2)),
+            gains,
+            t: t0,
+            t_compensation: 0.0,
+            stepped: false,
+            x: 0.0,
+            external: ReferenceSample::default(),
+            adapt: true,
+            previous: PreviousSample::default(),
+            model: [0.0, 0.0],
+            theta_hat: theta0,
+            rls,
+            steps,
+            theta_bar: None,
+            window: ExcitationWindow::new(params.pe_window, if params.bias { 4 } else { 3 }),
+            excitation: None,
+            dirty: true,
+            sample: Sample {
+                filters: FilterStates::default(),
+                rls,
+                steps,
+                theta_bar: None,
+                tracking: false,
+                u: 0.0,
+                ue: 0.0,
+                s: 0.0,
+                phi: [0.0; 4],
+            },
+            outputs: IdentifierOutputs::default(),
+            params,
+        };
+        ident.compute();
+        Ok(ident)
+    }
+
+    pub fn params(&self) -> &IdentifierParams {
+        &self.params
+    }
+
+    pub fn set_x(&mut self, x: f64) {
+        self.x = x;
+        self.dirty = true;
+    }
+
+    /// External reference, used when `reference = 0` (and not tracking).
+    pub fn set_reference_input(&mut self, xd: f64, xd_dot: f64, xd_ddot: f64) {
+        self.external = ReferenceSample { xd, xd_dot, xd_ddot };
+        self.dirty = true;
+    }
+
+    /// `false` freezes both estimators (from this instant's LS update on).
+    pub fn set_adapt(&mut self, adapt: bool) {
+        self.adapt = adapt;
+        self.dirty = true;
+    }
+
+    pub fn x(&self) -> f64 {
+        self.x
+    }
+
+    pub fn adapt(&self) -> bool {
+        self.adapt
+    }
+
+    /// The outputs at the current time, computed first if an input changed.
+    pub fn outputs(&mut self) -> &IdentifierOutputs {
+        self.compute();
+        &self.outputs
+    }
+
+    /// Smallest eigenvalue of the windowed, normalized integral of `phi phi^T` over the steps
+    /// taken so far (it does not depend on the current inputs). Computed on the first call
+    /// after a step and cached: an eigen-decomposition per step would be wasted when no one
+    /// reads it.
+    pub fn excitation(&mut self) -> f64 {
+        match self.excitation {
+            Some(e) => e,
+            None => {
+                let e = self.window.smallest_eigenvalue();
+                self.excitation = Some(e);
+                e
+            }
+        }
+    }
+
+    /// The current communication point `t_k`.
+    pub fn time(&self) -> f64 {
+        self.t + self.t_compensation
+    }
+
+    /// Proposed estimates `[gamma1, gamma2, b, d]`.
+    pub fn theta_hat(&self) -> [f64; 4] {
+        self.theta_hat
+    }
+
+    /// Least-squares estimates `[gamma1, gamma2, b, d]` after the update of the current
+    /// instant.
+    pub fn theta_ls(&mut self) -> [f64; 4] {
+        self.compute();
+        self.sample.rls.theta.into()
+    }
+
+    /// Whether the identifier has taken a step (before that, it re-initializes its filters and
+    /// model from the current `x` on each computation).
+    pub fn has_stepped(&self) -> bool {
+        self.stepped
+    }
+
+    /// Time within which a sample counts as being at `t_switch`.
+    fn switch_tolerance(&self) -> f64 {
+        1e-9 * (1.0 + self.params.t_switch.abs())
+    }
+
+    /// The computation of instant `t_k` (see the module notes). Idempotent.
+    fn compute(&mut self) {
+        if !self.dirty {
+            return;
+        }
+        let p = &self.params;
+        let x = self.x;
+        let t = self.t + self.t_compensation;
+        let filters = if !self.stepped {
+            // First instant: start every filter at rest at the current measurement (the plant
+            // is assumed at rest before t0), and the model at the plant's position. Until the
+            // first step this is redone on every recompute, so a master may set x repeatedly.
+            self.model = [x, 0.0];
+            let v = &self.velocity_filter.filter;
+            let f = &self.regressor_filter.filter;
+            FilterStates {
+                velocity_x: v.steady_state(x),
+                velocity_xe: v.steady_state(x),
+                ls_x: f.steady_state(x),
+                ls_sin_x: f.steady_state(x.sin()),
+                // The input before t0 is taken as zero: F[u] starts empty.
+                ls_u: [0.0, 0.0],
+                ls_one: f.steady_state(1.0),
+            }
+        } else {
+            let last = &self.previous;
+            let vd = *self.velocity_filter.get(last.h);
+            let fd = *self.regressor_filter.get(last.h);
+            let l = &last.filters;
+            FilterStates {
+                // FOH: v_k depends directly on x_k, by design (DESIGN.md sec. 2).
+                velocity_x: vd.step_foh(l.velocity_x, last.x, x),
+                velocity_xe: vd.step_foh(l.velocity_xe, last.xe, self.model[0]),
+                ls_x: fd.step_foh(l.ls_x, last.x, x),
+                ls_sin_x: fd.step_foh(l.ls_sin_x, last.sin_x, x.sin()),
+                // ZOH is exact here: the plant held dac(u_{k-1}) over the interval.
+                ls_u: fd.step_zoh(l.ls_u, last.u_applied),
+                ls_one: fd.step_zoh(l.ls_one, 1.0),
+            }
+        };
+        let v = filters.velocity_x[1];
+        let ve = filters.velocity_xe[1];
+
+        // Mode and reference.
+        let tracking = p.track > 0 && t >= p.t_switch - self.switch_tolerance();
+        let theta_bar = if tracking {
+            Some(self.theta_bar.unwrap_or(match p.track {
+                1 => self.theta_hat,
+                2 => self.rls.theta.into(),
+                _ => [p.track_gamma1, p.track_gamma2, p.track_b, 0.0],
+            }))
+        } else {
+            None
+        };
+        let mut steps = self.steps;
+        let r = if tracking {
+            reference::sine(p.ref_amplitude, p.ref_omega, t - p.t_switch)
+        } else {
+            match p.reference {
+                0 => self.external,
+                1 => ReferenceSample { xd: steps.value_at(t), xd_dot: 0.0, xd_ddot: 0.0 },
+                _ => reference::sine(p.ref_amplitude, p.ref_omega, t),
+            }
+        };
+
+        // Control of the plant.
+        let u = match theta_bar {
+            // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
+            // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.
+            Some(tb) => {
+                (tb[0] * x.sin() + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x))
+                    / tb[2]
+            }
+            None => p.kp * (r.xd - x) - p.kd * v,
+        };
+
+        // The model's loop, saturated and quantized exactly like the plant's (DESIGN.md sec. 2).
+        let [xe, xe_dot] = self.model;
+        let ue = quantize::dac(p.kp * (r.xd - xe) - p.kd * ve, p.u_max, p.dac_bits);
+        let eps = x - xe;
+        // Both velocities went through the same filter, so its lag cancels in v - ve.
+        let s = p.mu * eps + (v - ve);
+        let phi = [xe.sin(), xe_dot, -ue, -1.0];
+
+        // Least squares: z = s^2 F[x] = x - l1 sF[x] - l2 F[x] = theta^T phi_LS.
+        let z = x - p.ls_l1 * filters.ls_x[1] - p.ls_l2 * filters.ls_x[0];
+        let phi_ls = [-filters.ls_sin_x[0], -filters.ls_x[1], filters.ls_u[0], filters.ls_one[0]];
+        let mut rls = self.rls;
+        // No update at the first instant: its regressor is the assumed rest state, not data.
+        if self.stepped && self.adapt && !tracking {
+            rls.update(&phi_ls, z);
+            rls.theta[2] = rls.theta[2].max(p.b_min);
+        }
+
+        self.sample = Sample { filters, rls, steps, theta_bar, tracking, u, ue, s, phi };
+        let th = self.theta_hat;
+        self.outputs = IdentifierOutputs {
+            u,
+            xd: r.xd,
+            v,
+            xe,
+            eps,
+            ue,
+            e: r.xd - x,
+            tracking,
+            gamma1_hat: th[0],
+            gamma2_hat: th[1],
+            b_hat: th[2],
+            d_hat: th[3],
+            gamma1_ls: rls.theta[0],
+            gamma2_ls: rls.theta[1],
+            b_ls: rls.theta[2],
+            d_ls: rls.theta[3],
+        };
+        self.dirty = false;
+    }
+
+    /// Advance from `t_k` to `t_k + h`: commit the computation of `t_k`, integrate the model
+    /// over the step with `ue_k` and the estimates of `t_k` held, and update the proposed
+    /// estimates by explicit Euler. On error nothing changes.
+    pub fn step(&mut self, h: f64) -> Result<(), String> {
+        let n = rk4::substep_count(h, self.params.max_substep)?;
+        if self.params.reference == 1 && h / self.params.ref_ts > MAX_DRAWS_PER_STEP {
+            return Err(format!("step {h} spans more than {MAX_DRAWS_PER_STEP:e} random-step intervals"));
+        }
+        self.window.check(h)?;
+        self.compute();
+        let smp = self.sample;
+        let p = &self.params;
+
+        // Model: xe'' = -g1 sin xe - g2 xe' + b ue + d with the current estimates, by the same
+        // integrator and substep rule as the plant.
+        let th = self.theta_hat;
+        let c = ServoCoefficients { gamma1: th[0], gamma2: th[1], b: th[2], coulomb: 0.0 };
+        let model = rk4::integrate(&c, self.model, smp.ue, th[3], h, n);
+
+        // Proposed estimator, eq. 5: theta' = -Gamma phi s (DESIGN.md sec. 1 proves this sign;
+        // the other one diverges), with b kept >= b_min by projection.
+        let mut theta = th;
+        if self.adapt && !smp.tracking {
+            for i in 0..4 {
+                theta[i] -= h * self.gains[i] * smp.phi[i] * smp.s;
+            }
+            theta[2] = theta[2].max(p.b_min);
+        }
+        let rls_theta: [f64; 4] = smp.rls.theta.into();
+        if !(model.iter().chain(theta.iter()).chain(rls_theta.iter()).all(|v| v.is_finite()) && smp.u.is_finite()) {
+            return Err(format!(
+                "identifier diverged at t = {}: xe = {:?}, proposed = {:?}, LS = {:?}, u = {}",
+                self.time(),
+                model,
+                theta,
+                rls_theta,
+                smp.u
+            ));
+        }
+        let mut phi_window = smp.phi;
+        if !p.bias {
+            phi_window[3] = 0.0;
+        }
+        self.window.push(h, phi_window)?;
+
+        self.previous = PreviousSample {
+            x: self.x,
+            sin_x: self.x.sin(),
+            xe: self.model[0],
+            u_applied: quantize::dac(smp.u, p.u_max, p.dac_bits),
+            h,
+            filters: smp.filters,
+        };
+        self.rls = smp.rls;
+        self.steps = smp.steps;
+        self.theta_bar = smp.theta_bar;
+        self.model = model;
+        self.theta_hat = theta;
+        self.advance_time(h);
+        self.stepped = true;
+        self.dirty = true;
+        self.excitation = None;
+        Ok(())
+    }
+
+    /// Neumaier-compensated `t += h`.
+    fn advance_time(&mut self, h: f64) {
+        let sum = self.t + h;
+        if self.t.abs() >= h.abs() {
+            self.t_compensation += (self.t - sum) + h;
+        } else {
+            self.t_compensation += (h - sum) + self.t;
+        }
+        self.t = sum;
+    }
+}
