@@ -1,0 +1,94 @@
+"""The documented fmpy snippets run as a user would run them, and the documents show
+them unchanged.
+
+The snippets are the files in tests/examples/; they open ``dist/...`` relative to the
+working directory, so they run in a folder whose ``dist`` is the FMU folder under test.
+A document that carries the marker ``<!-- fmpy examples: tests/examples -->`` (the draft
+tests/README_fmpy.md, and README.md once the section is merged there) must contain
+each example file verbatim in a ```python block.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from servo_testkit import paths
+from servo_testkit.cosim import PLANT_TRUTH
+
+EXAMPLES = paths.TESTS_DIR / "examples"
+MARKER = "<!-- fmpy examples: tests/examples -->"
+DOCS = [paths.TESTS_DIR / "README_fmpy.md", paths.REPO_ROOT / "README.md"]
+SNIPPETS = ("fmpy_simulate.py", "fmpy_loop.py")
+
+
+@pytest.fixture(scope="module")
+def workdir(fmu_dir, tmp_path_factory) -> Path:
+    """A folder whose dist/ is the FMU folder under test."""
+    if fmu_dir == paths.REPO_ROOT / "dist":
+        return paths.REPO_ROOT
+    folder = tmp_path_factory.mktemp("examples")
+    (folder / "dist").symlink_to(fmu_dir, target_is_directory=True)
+    return folder
+
+
+def run_example(name: str, cwd: Path, timeout: float = 600) -> str:
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / name)], cwd=cwd, capture_output=True, text=True,
+        timeout=timeout, stdin=subprocess.DEVNULL, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"},
+    )
+    assert proc.returncode == 0, f"{name} exited with {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
+    return proc.stdout
+
+
+def python_blocks(markdown: str) -> list[str]:
+    return [m.group(1) for m in re.finditer(r"^```python\n(.*?)^```", markdown, re.S | re.M)]
+
+
+def test_the_draft_carries_the_marker():
+    assert MARKER in (paths.TESTS_DIR / "README_fmpy.md").read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.relative_to(paths.REPO_ROOT).as_posix())
+def test_documents_show_the_examples_unchanged(doc):
+    if not doc.is_file() or MARKER not in doc.read_text(encoding="utf-8"):
+        pytest.skip(f"{doc.name} has no fmpy examples section (no marker)")
+    blocks = [b.strip() for b in python_blocks(doc.read_text(encoding="utf-8"))]
+    for name in SNIPPETS:
+        code = (EXAMPLES / name).read_text(encoding="utf-8").strip()
+        assert code in blocks, f"{doc.name} does not show tests/examples/{name} verbatim"
+
+
+def test_simulate_fmu_example(workdir):
+    out = run_example("fmpy_simulate.py", workdir)
+    values = {}
+    for line in out.splitlines():
+        parts = line.split()
+        if parts and parts[0] in ("samples", "t_end", "x_true", "x"):
+            values[parts[0]] = parts[1:]
+    assert set(values) == {"samples", "t_end", "x_true", "x"}, out
+    assert int(values["samples"][0]) == 60_001, out  # 0..60 s every 1 ms, both ends
+    assert float(values["t_end"][0]) == pytest.approx(60.0, abs=1e-9)
+    x_true_0, x_true_end = float(values["x_true"][0]), float(values["x_true"][2])
+    assert x_true_0 == 0.5
+    assert abs(x_true_end) < 1e-6, "the free pendulum (gamma2 = 10) should have come to rest at 0"
+    # The measured position is quantized to 2 pi / 10000 rad.
+    q = 2 * math.pi / 10_000
+    x0 = float(values["x"][0])
+    assert abs(x0 / q - round(x0 / q)) < 1e-6 and abs(x0 - 0.5) <= q / 2 + 1e-12, x0
+
+
+def test_closed_loop_example(workdir):
+    out = run_example("fmpy_loop.py", workdir)
+    found = dict(re.findall(r"^(gamma1_hat|gamma2_hat|b_hat|gamma1_ls|gamma2_ls|b_ls)\s+(\S+)$", out, re.M))
+    assert len(found) == 6, out
+    for name, text in found.items():
+        truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
+        value = float(text)
+        assert abs(value - truth) <= 0.01 * truth, f"{name} = {value}, plant {truth}:\n{out}"

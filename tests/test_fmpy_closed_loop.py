@@ -1,0 +1,81 @@
+"""The paper's identification experiment run by fmpy: both FMUs with all defaults, the
+master loop of servo_testkit.cosim, 1 ms for 60 s. Both estimators end within 1 % of the
+plant's parameters (26, 10, 3), and the run logs no error."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from servo_testkit import logs, report
+from servo_testkit.cosim import COLUMNS, PLANT_TRUTH
+
+ESTIMATORS = {
+    "proposed": {"gamma1": "gamma1_hat", "gamma2": "gamma2_hat", "b": "b_hat"},
+    "ls": {"gamma1": "gamma1_ls", "gamma2": "gamma2_ls", "b": "b_ls"},
+}
+TOLERANCE = 0.01
+
+
+def relative_errors(values: dict[str, float], estimator: str) -> dict[str, float]:
+    return {p: (values[name] - PLANT_TRUTH[p]) / PLANT_TRUTH[p] for p, name in ESTIMATORS[estimator].items()}
+
+
+def test_the_run_covers_60_seconds(reference_run):
+    assert reference_run.loop.k == reference_run.K_END
+    assert reference_run.loop.time == pytest.approx(60.0, abs=1e-9)
+    assert reference_run.rows[-1][0] == reference_run.K_END
+
+
+@pytest.mark.parametrize("estimator", ESTIMATORS)
+def test_estimates_within_1_percent_at_60_s(reference_run, estimator):
+    final = reference_run.final
+    errors = relative_errors(final, estimator)
+    for p, e in errors.items():
+        report.record(f"fmpy loop: {estimator} {p} at 60 s (relative error)",
+                      f"{final[ESTIMATORS[estimator][p]]:.6g} ({e:+.3%})")
+    bad = {p: f"{final[ESTIMATORS[estimator][p]]:.6g} ({e:+.2%})" for p, e in errors.items()
+           if not (math.isfinite(e) and abs(e) <= TOLERANCE)}
+    assert not bad, f"{estimator} estimates off by more than 1 % at 60 s: {bad}"
+
+
+@pytest.mark.parametrize("estimator", ESTIMATORS)
+def test_estimates_mean_over_last_10_s_within_1_percent(reference_run, estimator):
+    """The summary's statistic (INTERFACE.md): the mean over 50..60 s, here sampled every 10 ms."""
+    col = {c.removeprefix("identifier."): i for i, c in enumerate(COLUMNS)}
+    tail = [r for r in reference_run.rows if r[0] >= 50_000]
+    assert len(tail) >= 1000
+    means = {name: sum(r[col[name]] for r in tail) / len(tail) for name in ESTIMATORS[estimator].values()}
+    errors = relative_errors(means, estimator)
+    worst = {p: max(abs(r[col[name]] - PLANT_TRUTH[p]) / PLANT_TRUTH[p] for r in tail)
+             for p, name in ESTIMATORS[estimator].items()}
+    for p in errors:
+        report.record(f"fmpy loop: {estimator} {p} mean over 50-60 s (rel. err; worst sample)",
+                      f"{errors[p]:+.3%}; {worst[p]:.3%}")
+    bad = {p: f"{e:+.2%}" for p, e in errors.items() if not (math.isfinite(e) and abs(e) <= TOLERANCE)}
+    assert not bad, f"{estimator} mean estimates over 50..60 s off by more than 1 %: {bad}"
+
+
+def test_the_loop_actually_moves_the_servo(reference_run):
+    """Guards the estimator test against a loop that never exchanged values: the
+    reference moves, the plant follows it, the voltage is not stuck."""
+    col = {c: i for i, c in enumerate(COLUMNS)}
+    rows = reference_run.rows
+    xd = [r[col["identifier.xd"]] for r in rows]
+    x = [r[col["plant.x"]] for r in rows]
+    u = [r[col["plant.u_applied"]] for r in rows]
+    assert max(xd) - min(xd) > 0.1
+    assert max(x) - min(x) > 0.1
+    assert max(u) - min(u) > 1.0
+    # Position tracks the reference loosely (PD loop): RMS error well below the reference's spread.
+    rms = math.sqrt(sum((a - b) ** 2 for a, b in zip(x, xd)) / len(x))
+    spread = math.sqrt(sum(v * v for v in xd) / len(xd))
+    report.record("fmpy loop: RMS(x - xd) / RMS(xd) with the PD loop", rms / spread)
+    assert rms < spread
+
+
+def test_the_run_logs_no_error(reference_run):
+    loop = reference_run.loop
+    bad = [str(m) for name in (loop.plant_name, loop.identifier_name)
+           for m in logs.messages(name) if m.status >= 3]
+    assert not bad, "the default run logged errors:\n" + "\n".join(bad[:20])
