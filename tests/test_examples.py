@@ -10,9 +10,12 @@ each example file verbatim in a ```python block.
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 import re
+import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -30,9 +33,7 @@ SNIPPETS = ("fmpy_simulate.py", "fmpy_loop.py")
 
 @pytest.fixture(scope="module")
 def workdir(fmu_dir, tmp_path_factory) -> Path:
-    """A folder whose dist/ is the FMU folder under test."""
-    if fmu_dir == paths.REPO_ROOT / "dist":
-        return paths.REPO_ROOT
+    """A scratch folder whose dist/ is the FMU folder under test."""
     folder = tmp_path_factory.mktemp("examples")
     (folder / "dist").symlink_to(fmu_dir, target_is_directory=True)
     return folder
@@ -47,8 +48,12 @@ def run_example(name: str, cwd: Path, timeout: float = 600) -> str:
     return proc.stdout
 
 
+def code_blocks(markdown: str, language: str) -> list[str]:
+    return [m.group(1) for m in re.finditer(rf"^```{language}\n(.*?)^```", markdown, re.S | re.M)]
+
+
 def python_blocks(markdown: str) -> list[str]:
-    return [m.group(1) for m in re.finditer(r"^```python\n(.*?)^```", markdown, re.S | re.M)]
+    return code_blocks(markdown, "python")
 
 
 def test_the_draft_carries_the_marker():
@@ -92,3 +97,22 @@ def test_closed_loop_example(workdir):
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
         value = float(text)
         assert abs(value - truth) <= 0.01 * truth, f"{name} = {value}, plant {truth}:\n{out}"
+
+
+def test_fmpy_command_line_example(workdir):
+    """The `fmpy simulate` command of the draft, run as written (with this venv's fmpy)."""
+    doc = (paths.TESTS_DIR / "README_fmpy.md").read_text(encoding="utf-8")
+    commands = [line for block in code_blocks(doc, "sh") for line in block.splitlines()
+                if line.startswith("fmpy simulate ")]
+    assert len(commands) == 1, commands
+    argv = shlex.split(commands[0])
+    fmpy_cli = Path(sys.executable).parent / "fmpy"
+    argv[0] = str(fmpy_cli) if fmpy_cli.is_file() else shutil.which("fmpy")
+    output = Path(workdir) / argv[argv.index("--output-file") + 1]
+    output.unlink(missing_ok=True)
+    proc = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, f"{commands[0]} exited with {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
+    with output.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 60_001
+    assert float(rows[0]["x_true"]) == 0.5 and float(rows[-1]["time"]) == pytest.approx(60.0)

@@ -57,8 +57,10 @@ def test_estimates_mean_over_last_10_s_within_1_percent(reference_run, estimator
 
 
 def test_the_loop_actually_moves_the_servo(reference_run):
-    """Guards the estimator test against a loop that never exchanged values: the
-    reference moves, the plant follows it, the voltage is not stuck."""
+    """Guards the estimator tests against a loop that never exchanged values: the
+    reference moves, the plant moves, the voltage is not stuck, and the voltage the
+    plant applied over each step is the identifier's u of the step before, through the
+    12-bit DAC over +-5 V (codes -2048..2047, so the top level is 5 V - 1 LSB)."""
     col = {c: i for i, c in enumerate(COLUMNS)}
     rows = reference_run.rows
     xd = [r[col["identifier.xd"]] for r in rows]
@@ -67,11 +69,12 @@ def test_the_loop_actually_moves_the_servo(reference_run):
     assert max(xd) - min(xd) > 0.1
     assert max(x) - min(x) > 0.1
     assert max(u) - min(u) > 1.0
-    # Position tracks the reference loosely (PD loop): RMS error well below the reference's spread.
-    rms = math.sqrt(sum((a - b) ** 2 for a, b in zip(x, xd)) / len(x))
-    spread = math.sqrt(sum(v * v for v in xd) / len(xd))
-    report.record("fmpy loop: RMS(x - xd) / RMS(xd) with the PD loop", rms / spread)
-    assert rms < spread
+    lsb = 10.0 / 4096
+    stretch = reference_run.rows_30_40  # every step
+    worst = max(abs(now[col["plant.u_applied"]] - max(-5.0, min(5.0 - lsb, before[col["identifier.u"]])))
+                for before, now in zip(stretch, stretch[1:]))
+    report.record("fmpy loop: max |u_applied - DAC(u of the step before)| over 30-40 s [V]", worst)
+    assert worst <= lsb / 2 * (1 + 1e-9), f"the plant did not apply the identifier's voltage: off by {worst} V"
 
 
 def test_the_run_logs_no_error(reference_run):
