@@ -1,0 +1,188 @@
+//! Closed-loop experiments of DESIGN.md sec. 3 with the models wired directly (no FMI).
+//! Each test prints what it measured (run with `--nocapture` to see the numbers).
+
+mod common;
+use common::*;
+use servo_models::{ClosedLoop, IdentifierParams, Plant, PlantParams};
+
+fn ideal_plant() -> PlantParams {
+    PlantParams { counts_per_rev: 0, dac_bits: 0, ..Default::default() }
+}
+
+#[test]
+fn exact_model_tracks_plant_with_ideal_sensing() {
+    let ident = IdentifierParams { gamma1_0: 26.0, gamma2_0: 10.0, b_0: 3.0, dac_bits: 0, ..Default::default() };
+    let r = run(ideal_plant(), ident, 0.0, 60.0, |_| 1e-3, 10.0, 0);
+    println!("exact model, ideal sensing: max |x_true - xe| over 60 s = {:e}", r.max_abs_eps);
+    assert!(r.error.is_none());
+    assert!(r.max_abs_eps < 1e-10, "max |x - xe| = {:e}", r.max_abs_eps);
+    let est = proposed(&r.last);
+    assert!(max_abs(rel_err(est, TRUTH)) < 1e-12, "{est:?}");
+}
+
+#[test]
+fn model_side_dac_mismatch_is_visible() {
+    // The same run with the model's DAC off while the plant quantizes: the exactness above is
+    // not trivially true.
+    let ident = IdentifierParams { gamma1_0: 26.0, gamma2_0: 10.0, b_0: 3.0, dac_bits: 0, ..Default::default() };
+    let plant = PlantParams { counts_per_rev: 0, ..Default::default() };
+    let r = run(plant, ident, 0.0, 10.0, |_| 1e-3, 1.0, 0);
+    assert!(r.max_abs_eps > 1e-6, "max |x - xe| = {:e}", r.max_abs_eps);
+}
+
+#[test]
+fn rk4_substeps_match_a_much_finer_integration() {
+    // Record the voltages of a 10 s closed-loop run, replay them open loop on a plant with
+    // 100x smaller substeps, and compare the true positions.
+    let mut cl = ClosedLoop::new(PlantParams::default(), IdentifierParams::default()).unwrap();
+    let mut fine = Plant::new(PlantParams { max_substep: 1e-6, ..Default::default() }).unwrap();
+    let mut max_err = 0.0f64;
+    let mut max_x = 0.0f64;
+    for _ in 0..10_000 {
+        cl.step(1e-3).unwrap();
+        fine.set_u(cl.plant.u());
+        fine.step(1e-3).unwrap();
+        max_err = max_err.max((fine.x_true() - cl.plant.x_true()).abs());
+        max_x = max_x.max(cl.plant.x_true().abs());
+    }
+    println!("RK4 with 0.1 ms substeps vs 1 us substeps over 10 s: max |dx| = {max_err:e} rad (max |x| {max_x:.3})");
+    assert!(max_x > 0.1, "the run must move");
+    assert!(max_err < 1e-9, "max error {max_err:e}");
+}
+
+#[test]
+fn default_experiment_meets_accuracy_targets() {
+    let r = run(PlantParams::default(), IdentifierParams::default(), 0.0, 60.0, |_| 1e-3, 10.0, 1);
+    report("default experiment (1 ms, 60 s)", &r);
+    let (ls_spread, pr_spread) = spread(&r, 10.0);
+    println!("  spread (max-min)/truth over 10-60 s: LS {ls_spread:.4?}, proposed {pr_spread:.4?}");
+    assert!(r.error.is_none());
+    let ls_err = max_abs(rel_err(ls(&r.last), TRUTH));
+    let pr_err = max_abs(rel_err(proposed(&r.last), TRUTH));
+    assert!(ls_err < 1e-3, "LS at 60 s: {:?}", ls(&r.last));
+    assert!(pr_err < 5e-3, "proposed at 60 s: {:?}", proposed(&r.last));
+    // The means over the last 10 s are the robust figures (DESIGN.md: <= 0.3 %).
+    assert!(max_abs(rel_err(r.ls_mean, TRUTH)) < 1e-3);
+    assert!(max_abs(rel_err(r.proposed_mean, TRUTH)) < 3e-3);
+    assert_eq!((r.last.d_ls, r.last.d_hat), (0.0, 0.0));
+    // Convergence from 50 % of truth: within 5 % by 6 s (DESIGN.md: about 4-6 s).
+    let at6 = r.trace.iter().find(|(t, _)| *t >= 6.0 - 1e-9).unwrap().1;
+    assert!(max_abs(rel_err(proposed(&at6), TRUTH)) < 0.05, "proposed at 6 s {:?}", proposed(&at6));
+}
+
+#[test]
+fn ideal_sensing_makes_the_proposed_estimator_exact() {
+    // The proposed estimator's residual error in the default run comes from the encoder:
+    // with ideal sensing it converges to the truth to round-off, and LS to its discretization
+    // residual (first-order hold of x and sin x).
+    let r = run(ideal_plant(), IdentifierParams { dac_bits: 0, ..Default::default() }, 0.0, 60.0, |_| 1e-3, 10.0, 0);
+    report("ideal sensing", &r);
+    assert!(max_abs(rel_err(proposed(&r.last), TRUTH)) < 1e-9);
+    assert!(max_abs(rel_err(ls(&r.last), TRUTH)) < 2e-4);
+}
+
+#[test]
+fn paper_gamma_diverges_in_si_units() {
+    let ident = IdentifierParams { gamma_gamma1: 500.0, gamma_gamma2: 15000.0, gamma_b: 10000.0, ..Default::default() };
+    let b_min = ident.b_min;
+    let r = run(PlantParams::default(), ident, 0.0, 10.0, |_| 1e-3, 1.0, 1);
+    report("paper Gamma (500, 15000, 10000)", &r);
+    let first_floor = r.trace.iter().find(|(_, o)| o.b_hat <= b_min).map(|(t, _)| *t);
+    println!("  b_hat first at the projection floor at t = {first_floor:?}");
+    let t_floor = first_floor.expect("b_hat must hit the floor");
+    assert!(t_floor < 0.1, "b_hat reached the floor only at {t_floor}");
+    // Far from the truth at the end (whether or not the run survived).
+    assert!(r.error.is_some() || max_abs(rel_err(proposed(&r.last), TRUTH)) > 0.5);
+    // Same data, LS is fine: the divergence is the estimator's, not the experiment's.
+    assert!(max_abs(rel_err(ls(&r.last), TRUTH)) < 0.02, "LS {:?}", ls(&r.last));
+}
+
+#[test]
+fn constant_disturbance_without_bias_biases_ls_more() {
+    let r = run(PlantParams::default(), IdentifierParams::default(), 0.5, 60.0, |_| 1e-3, 10.0, 1);
+    report("d = 0.5, bias off", &r);
+    let (ls_spread, pr_spread) = spread(&r, 10.0);
+    println!("  spread (max-min)/truth over 10-60 s: LS {ls_spread:.4?}, proposed {pr_spread:.4?}");
+    // DESIGN.md sec. 3: LS wanders widely (g1 between about 15 and 36), the proposed estimates
+    // about 3 times less, but not near the undisturbed values.
+    assert!(ls_spread[0] > 0.3, "LS g1 spread {}", ls_spread[0]);
+    for i in 0..3 {
+        assert!(pr_spread[i] < 0.6 * ls_spread[i], "parameter {i}: {} vs {}", pr_spread[i], ls_spread[i]);
+    }
+    assert!(pr_spread[0] > 0.1, "proposed g1 spread {}", pr_spread[0]);
+}
+
+#[test]
+fn bias_parameter_removes_the_disturbance_bias() {
+    let ident = IdentifierParams { bias: true, ..Default::default() };
+    let r = run(PlantParams::default(), ident, 0.5, 60.0, |_| 1e-3, 10.0, 1);
+    report("d = 0.5, bias on", &r);
+    let (ls_spread, pr_spread) = spread(&r, 10.0);
+    println!(
+        "  d_ls {:.5} d_hat {:.5} (10 s means {:.5} {:.5}); spread LS {ls_spread:.4?} proposed {pr_spread:.4?}",
+        r.last.d_ls, r.last.d_hat, r.ls_mean[3], r.proposed_mean[3]
+    );
+    // LS is as exact as without the disturbance.
+    assert!(max_abs(rel_err(ls(&r.last), TRUTH)) < 2e-3);
+    assert!(max_abs(rel_err(r.ls_mean, TRUTH)) < 1e-3);
+    assert!((r.ls_mean[3] - 0.5).abs() < 5e-3);
+    // The proposed method nearly so (measured: 1.8 % at 60 s, 0.7 % as a 10 s mean).
+    assert!(max_abs(rel_err(proposed(&r.last), TRUTH)) < 0.04);
+    assert!(max_abs(rel_err(r.proposed_mean, TRUTH)) < 0.015);
+    assert!((r.proposed_mean[3] - 0.5).abs() < 0.02);
+    assert!(ls_spread[0] < 0.02 && pr_spread[0] < 0.12);
+}
+
+#[test]
+fn variable_step_sizes_give_the_same_estimates() {
+    let reference = run(PlantParams::default(), IdentifierParams::default(), 0.0, 60.0, |_| 1e-3, 10.0, 0);
+    let alternating = |k: usize| if k % 2 == 0 { 0.5e-3 } else { 1.5e-3 };
+    let r = run(PlantParams::default(), IdentifierParams::default(), 0.0, 60.0, alternating, 10.0, 0);
+    report("alternating 0.5 / 1.5 ms", &r);
+    assert!(r.error.is_none());
+    assert!((r.last.gamma1_ls - 26.0).abs() < 0.1); // within 0.4 % at the instant
+    for i in 0..3 {
+        let rel = |a: f64, b: f64| ((a - b) / b).abs();
+        assert!(rel(r.ls_mean[i], reference.ls_mean[i]) < 5e-4, "LS mean {i}");
+        assert!(rel(r.proposed_mean[i], reference.proposed_mean[i]) < 5e-3, "proposed mean {i}");
+        assert!(rel(r.ls_mean[i], TRUTH[i]) < 1e-3);
+        assert!(rel(r.proposed_mean[i], TRUTH[i]) < 3e-3);
+    }
+}
+
+#[test]
+fn tracking_controller_with_each_estimate() {
+    for track in 1..=3 {
+        let ident = IdentifierParams { track, ..Default::default() };
+        let r = run(PlantParams::default(), ident, 0.0, 30.0, |_| 1e-3, 20.0, 1);
+        assert!(r.error.is_none());
+        let rms_from = |t0: f64| {
+            let e: Vec<f64> = r.trace.iter().filter(|(t, _)| *t >= t0 - 1e-9).map(|(_, o)| o.e).collect();
+            (e.iter().map(|e| e * e).sum::<f64>() / e.len() as f64).sqrt()
+        };
+        let (all, settled) = (rms_from(10.0), rms_from(10.5));
+        let saturated = r.trace.iter().filter(|(t, o)| *t >= 10.0 && o.u.abs() > 5.0).count();
+        println!(
+            "track = {track}: RMS e over 10-30 s {all:.3e} rad, over 10.5-30 s {settled:.3e} rad, {saturated} saturated samples"
+        );
+        // Mode switch, frozen estimates.
+        let before = r.trace.iter().rev().find(|(t, _)| *t < 10.0 - 1e-6).unwrap().1;
+        let after = r.trace.iter().find(|(t, _)| *t >= 10.0 - 1e-9).unwrap();
+        assert!(!before.tracking && after.1.tracking && (after.0 - 10.0).abs() < 1e-9);
+        assert_eq!(proposed(&r.last), proposed(&after.1));
+        assert_eq!(ls(&r.last), ls(&before));
+        // Reference: 0.25 sin(4 (t - 10)).
+        let (t, o) = r.trace.last().unwrap();
+        assert!((o.xd - 0.25 * (4.0 * (t - 10.0)).sin()).abs() < 1e-12);
+        assert!(settled < 1.5e-3, "settled RMS {settled}");
+    }
+}
+
+#[test]
+fn time_accumulates_without_drift() {
+    let mut cl = ClosedLoop::new(PlantParams::default(), IdentifierParams::default()).unwrap();
+    for _ in 0..60_000 {
+        cl.step(1e-3).unwrap();
+    }
+    assert!((cl.time() - 60.0).abs() < 1e-12, "{}", cl.time());
+}
