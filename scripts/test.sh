@@ -130,10 +130,10 @@ elapsed "venv" "$t"
 
 # ---------------------------------------------------------------------------------------
 section "6/6 Python tests (pytest tests/)"
-t=$SECONDS
+echo "(so far: $(( SECONDS - START )) s)"
 rc=0
 "$VENV/bin/python" -m pytest tests || rc=$?
-elapsed "Python tests" "$t"
+# Nothing is printed after pytest's closing line when all passed.
 if (( rc == 5 )); then
     echo "error: pytest collected no tests" >&2
     exit 1
@@ -142,6 +142,3 @@ if (( rc != 0 )); then
     echo "error: Python tests failed (pytest exit status $rc)" >&2
     exit "$rc"
 fi
-
-section "all tests passed"
-elapsed "total" "$START"
