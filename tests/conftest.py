@@ -11,9 +11,10 @@ import time
 from dataclasses import dataclass
 
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from servo_testkit import fmu as fmutk
-from servo_testkit import paths, report
+from servo_testkit import logs, paths, report
 from servo_testkit.cosim import COLUMNS, ClosedLoop, States
 
 
@@ -97,6 +98,11 @@ def reference_run(plant, identifier):
         last = loop.final()
         rows.append(last)
         wall = t_first + (time.perf_counter() - t1)
+    except FMICallException as e:
+        log = "\n".join(str(m) for name in (loop.plant_name, loop.identifier_name) for m in logs.messages(name)[-10:])
+        loop.free()
+        pytest.fail(f"the default closed-loop run failed at t = {loop.time:.3f} s: {e}\nlast log messages:\n{log}",
+                    pytrace=False)
     except BaseException:
         loop.free()
         raise

@@ -113,15 +113,20 @@ class ClosedLoop:
         pc, ic = p.component, i.component
         p_step, i_step = p.fmi2DoStep, i.fmi2DoStep
         exchange = self.exchange
-        for k in range(self.k, k_end):
-            if record and k % record_every == 0:
-                self.k = k
-                rows.append(exchange(record=True))
-            else:
-                exchange()
-            t = k * h
-            p_step(pc, t, h, fmi2True)
-            i_step(ic, t, h, fmi2True)
+        k = self.k
+        try:
+            for k in range(self.k, k_end):
+                if record and k % record_every == 0:
+                    self.k = k
+                    rows.append(exchange(record=True))
+                else:
+                    exchange()
+                t = k * h
+                p_step(pc, t, h, fmi2True)
+                i_step(ic, t, h, fmi2True)
+        except BaseException:
+            self.k = k  # where it failed
+            raise
         self.k = k_end
         return rows
 
