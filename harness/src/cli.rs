@@ -1,0 +1,217 @@
+//! The commands of `servo-harness`, as library functions so tests can call them.
+
+use std::io::Write;
+use std::path::Path;
+
+use fmi2_schema::{Causality, StartValue, Variability};
+
+use crate::import::Fmu;
+
+/// Any error a command reports; each message is complete on its own.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error(transparent)]
+    Package(#[from] crate::package::PackageError),
+    #[error(transparent)]
+    Import(#[from] crate::import::ImportError),
+    #[error(transparent)]
+    Fmi(#[from] crate::import::FmiError),
+    #[error(transparent)]
+    Experiment(#[from] crate::experiment::ExperimentError),
+    #[error(transparent)]
+    Master(#[from] crate::master::MasterError),
+    #[error("{0}")]
+    Other(String),
+}
+
+struct StderrLogger {
+    level: log::LevelFilter,
+}
+
+impl log::Log for StderrLogger {
+    fn enabled(&self, m: &log::Metadata<'_>) -> bool {
+        m.level() <= self.level
+    }
+    fn log(&self, r: &log::Record<'_>) {
+        if self.enabled(r.metadata()) {
+            let mut err = std::io::stderr().lock();
+            let _ = writeln!(err, "{:<5} {}", r.level(), r.args());
+        }
+    }
+    fn flush(&self) {}
+}
+
+/// Log to stderr: warnings and errors by default, FMU info messages with -v, debug with -vv.
+pub fn init_logging(verbose: u8) {
+    let level = match verbose {
+        0 => log::LevelFilter::Warn,
+        1 => log::LevelFilter::Info,
+        2 => log::LevelFilter::Debug,
+        _ => log::LevelFilter::Trace,
+    };
+    let logger: &'static StderrLogger = Box::leak(Box::new(StderrLogger { level }));
+    if log::set_logger(logger).is_ok() {
+        log::set_max_level(level);
+    }
+}
+
+pub fn package(out: &Path, build: bool) -> Result<(), CliError> {
+    let written = crate::package::package(out, build, false)?;
+    for p in written {
+        let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
+        println!("wrote {} ({} kB, loads and resolves all 34 functions)", p.display(), size / 1024);
+    }
+    Ok(())
+}
+
+fn causality(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculatedParameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+        Causality::Independent => "independent",
+    }
+}
+
+fn variability(v: Variability) -> &'static str {
+    match v {
+        Variability::Constant => "constant",
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
+    }
+}
+
+/// The text `info` prints.
+pub fn info_text(fmu: &Fmu) -> String {
+    use std::fmt::Write;
+    let md = fmu.model_description();
+    let cs = fmu.co_simulation();
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(w, "{} (FMI {}, co-simulation)", md.model_name, md.fmi_version);
+    let _ = writeln!(w, "  archive:          {}", fmu.archive_path().display());
+    let _ = writeln!(w, "  modelIdentifier:  {}", cs.model_identifier);
+    let _ = writeln!(w, "  guid:             {}", md.guid);
+    if let Some(d) = &md.description {
+        let _ = writeln!(w, "  description:      {d}");
+    }
+    if let Some(g) = &md.generation_tool {
+        let _ = writeln!(w, "  generationTool:   {g}");
+    }
+    let _ = writeln!(w, "  binary:           {} (34 of 34 functions resolved)", fmu.files().iter().find(|f| f.starts_with("binaries/")).map(String::as_str).unwrap_or("?"));
+    let caps = [
+        ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
+        ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
+        ("canSerializeFMUstate", cs.can_serialize_fmu_state),
+        ("canInterpolateInputs", cs.can_interpolate_inputs),
+        ("providesDirectionalDerivative", cs.provides_directional_derivative),
+        ("canRunAsynchronuously", cs.can_run_asynchronuously),
+        ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
+        ("canNotUseMemoryManagementFunctions", cs.can_not_use_memory_management_functions),
+        ("needsExecutionTool", cs.needs_execution_tool),
+    ];
+    let yes: Vec<&str> = caps.iter().filter(|c| c.1).map(|c| c.0).collect();
+    let no: Vec<&str> = caps.iter().filter(|c| !c.1).map(|c| c.0).collect();
+    let _ = writeln!(w, "  capabilities:     {}", if yes.is_empty() { "none".into() } else { yes.join(", ") });
+    let _ = writeln!(w, "  not declared:     {}", no.join(", "));
+    let _ = writeln!(w, "  maxOutputDerivativeOrder: {}", cs.max_output_derivative_order);
+    if let Some(d) = &md.default_experiment {
+        let f = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            w,
+            "  default experiment: start {}, stop {}, step {}, tolerance {}",
+            f(d.start_time),
+            f(d.stop_time),
+            f(d.step_size),
+            f(d.tolerance)
+        );
+    }
+    if let Some(c) = &md.log_categories {
+        let names: Vec<&str> = c.categories.iter().map(|c| c.name.as_str()).collect();
+        let _ = writeln!(w, "  log categories:   {}", names.join(", "));
+    }
+    let vars = fmu.variables();
+    let _ = writeln!(w, "\n  {} variables:", vars.len());
+    let rows: Vec<[String; 7]> = vars
+        .iter()
+        .map(|v| {
+            let start = match v.start() {
+                Some(StartValue::Real(x)) => x.to_string(),
+                Some(StartValue::Integer(i)) => i.to_string(),
+                Some(StartValue::Boolean(b)) => b.to_string(),
+                Some(StartValue::String(s)) => format!("{s:?}"),
+                None => String::new(),
+            };
+            [
+                v.name.clone(),
+                v.value_reference.to_string(),
+                v.var_type().map(|t| t.name()).unwrap_or("?").to_string(),
+                causality(v.causality).to_string(),
+                variability(v.variability).to_string(),
+                start,
+                v.unit().unwrap_or("").to_string(),
+            ]
+        })
+        .collect();
+    let head = ["name", "vr", "type", "causality", "variability", "start", "unit"];
+    let mut widths = head.map(str::len);
+    for r in &rows {
+        for (i, c) in r.iter().enumerate() {
+            widths[i] = widths[i].max(c.len());
+        }
+    }
+    let line = |w: &mut String, cells: &[&str]| {
+        let mut l = String::from("  ");
+        for (i, c) in cells.iter().enumerate() {
+            if i == 1 {
+                l.push_str(&format!("{:>width$}  ", c, width = widths[i]));
+            } else {
+                l.push_str(&format!("{:<width$}  ", c, width = widths[i]));
+            }
+        }
+        let _ = writeln!(w, "{}", l.trim_end());
+    };
+    line(w, &head);
+    for r in &rows {
+        let cells: Vec<&str> = r.iter().map(String::as_str).collect();
+        line(w, &cells);
+    }
+    let mut feed = Vec::new();
+    for (i, v) in vars.iter().enumerate() {
+        if v.causality == Causality::Output {
+            let deps: Vec<&str> = match fmu.direct_dependencies(i) {
+                Some(d) => d.iter().map(|&j| vars[j].name.as_str()).collect(),
+                None => vec!["(all inputs: not declared)"],
+            };
+            if !deps.is_empty() {
+                feed.push(format!("{} <- {}", v.name, deps.join(", ")));
+            }
+        }
+    }
+    let _ = writeln!(w, "\n  direct feedthrough (ModelStructure):");
+    if feed.is_empty() {
+        let _ = writeln!(w, "    none");
+    }
+    for f in feed {
+        let _ = writeln!(w, "    {f}");
+    }
+    s
+}
+
+pub fn info(path: &Path) -> Result<(), CliError> {
+    let fmu = Fmu::load(path)?;
+    print!("{}", info_text(&fmu));
+    Ok(())
+}
+
+pub fn run(_experiment: &Path, _out: Option<&Path>, _fmus: &[String]) -> Result<(), CliError> {
+    Err(CliError::Other("not yet".into()))
+}
+
+pub fn paper(_out: &Path, _dist: &Path, _build: bool, _threads: Option<usize>) -> Result<(), CliError> {
+    Err(CliError::Other("not yet".into()))
+}

@@ -1,0 +1,344 @@
+//! Experiment files (TOML): which FMUs, how they are connected, what is set, what is recorded.
+//!
+//! ```toml
+//! name = "identify"
+//! stop = 60.0
+//! step = 0.001                      # or { size = 0.001, jitter = 0.2, seed = 1 }
+//!                                   # or { schedule = [[0.0, 0.001], [10.0, 0.002]] }
+//! record_every = 1
+//! connections = ["plant.x -> ident.x", "ident.u -> plant.u"]
+//! record = ["plant.x", "ident.u", "ident.*"]   # unit.* = every output of the unit
+//!
+//! [[fmu]]
+//! name = "plant"
+//! path = "../../dist/ServoPlant.fmu"   # relative to this file
+//! start = { d = 0.5 }
+//! ```
+//!
+//! Errors name the file, the line and the variable.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::import::{Fmu, ImportError, LoadOptions, Value};
+use crate::master::{MasterError, RunConfig, StepPlan, System};
+
+#[derive(Debug, thiserror::Error)]
+#[error("{}{}: {message}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct ExperimentError {
+    pub file: PathBuf,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum StepToml {
+    Size(f64),
+    Table(StepTable),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StepTable {
+    size: Option<f64>,
+    jitter: Option<f64>,
+    seed: Option<u64>,
+    schedule: Option<Vec<(f64, f64)>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileToml {
+    name: Option<String>,
+    description: Option<String>,
+    #[serde(default)]
+    start: f64,
+    stop: f64,
+    step: Spanned<StepToml>,
+    tolerance: Option<f64>,
+    #[serde(default = "one")]
+    record_every: u64,
+    step_time_limit: Option<f64>,
+    #[serde(default)]
+    connections: Vec<Spanned<String>>,
+    #[serde(default)]
+    record: Vec<Spanned<String>>,
+    fmu: Vec<Spanned<FmuToml>>,
+}
+
+fn one() -> u64 {
+    1
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FmuToml {
+    name: Spanned<String>,
+    path: Spanned<String>,
+    #[serde(default)]
+    start: toml::Table,
+}
+
+/// One FMU of an experiment.
+#[derive(Debug, Clone)]
+pub struct FmuEntry {
+    pub name: String,
+    pub path: PathBuf,
+    /// `(variable, value, line)` in file order.
+    pub starts: Vec<(String, toml::Value, Option<usize>)>,
+    pub line: Option<usize>,
+}
+
+/// A parsed experiment file.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    pub file: PathBuf,
+    pub name: String,
+    pub description: Option<String>,
+    pub start: f64,
+    pub stop: f64,
+    pub step: StepPlan,
+    pub tolerance: Option<f64>,
+    pub record_every: u64,
+    pub step_time_limit: Option<Duration>,
+    pub fmus: Vec<FmuEntry>,
+    /// `(from, to, line)`.
+    pub connections: Vec<(String, String, Option<usize>)>,
+    pub record: Vec<(String, Option<usize>)>,
+}
+
+/// 1-based line of a byte offset.
+fn line_of(text: &str, offset: usize) -> usize {
+    text.as_bytes()[..offset.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+/// Finds the line where `key` is assigned inside the span (start tables have no spans per key).
+fn key_line(text: &str, span: std::ops::Range<usize>, key: &str) -> Option<usize> {
+    let end = span.end.min(text.len());
+    let start = span.start.min(end);
+    let body = &text[start..end];
+    let mut pos = 0;
+    while let Some(i) = body[pos..].find(key) {
+        let at = pos + i;
+        let before = body[..at].chars().next_back();
+        let after = body[at + key.len()..].trim_start().chars().next();
+        let boundary = before.is_none_or(|c| !(c.is_alphanumeric() || c == '_'));
+        if boundary && after == Some('=') {
+            return Some(line_of(text, start + at));
+        }
+        pos = at + key.len();
+    }
+    None
+}
+
+impl Experiment {
+    pub fn from_file(path: &Path) -> Result<Experiment, ExperimentError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ExperimentError {
+            file: path.to_path_buf(),
+            line: None,
+            message: format!("cannot read the experiment file: {e}"),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses `text`; relative FMU paths are taken relative to `file`'s folder.
+    pub fn parse(text: &str, file: &Path) -> Result<Experiment, ExperimentError> {
+        let err = |line: Option<usize>, message: String| ExperimentError { file: file.to_path_buf(), line, message };
+        let raw: FileToml = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| line_of(text, s.start));
+            err(line, e.message().to_string())
+        })?;
+        let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
+        let step_line = Some(line_of(text, raw.step.span().start));
+        let step = match raw.step.into_inner() {
+            StepToml::Size(h) => StepPlan::Fixed(h),
+            StepToml::Table(t) => match (t.size, t.jitter, t.schedule) {
+                (Some(h), None, None) => StepPlan::Fixed(h),
+                (Some(h), Some(rel), None) => StepPlan::Jitter { h, rel, seed: t.seed.unwrap_or(1) },
+                (None, None, Some(s)) => StepPlan::Schedule(s),
+                _ => return Err(err(step_line, "step: give `size`, `size` and `jitter`, or `schedule`".into())),
+            },
+        };
+        if !(raw.stop > raw.start) {
+            return Err(err(None, format!("stop ({}) must be after start ({})", raw.stop, raw.start)));
+        }
+        let mut fmus = Vec::new();
+        for f in raw.fmu {
+            let line = Some(line_of(text, f.span().start));
+            let span = f.span();
+            let f = f.into_inner();
+            let name = f.name.into_inner();
+            if name.is_empty() || name.contains('.') {
+                return Err(err(line, format!("fmu name {name:?} must be non-empty and contain no '.'")));
+            }
+            let p = PathBuf::from(f.path.into_inner());
+            let path = if p.is_absolute() { p } else { base.join(p) };
+            let starts = f
+                .start
+                .into_iter()
+                .map(|(k, v)| {
+                    let l = key_line(text, span.clone(), &k);
+                    (k, v, l)
+                })
+                .collect::<Vec<_>>();
+            let mut starts = starts;
+            starts.sort_by_key(|s| s.2.unwrap_or(usize::MAX));
+            fmus.push(FmuEntry { name, path, starts, line });
+        }
+        let mut connections = Vec::new();
+        for c in raw.connections {
+            let line = Some(line_of(text, c.span().start));
+            let s = c.into_inner();
+            let (a, b) = s.split_once("->").ok_or_else(|| err(line, format!("connection {s:?} is not of the form \"unit.output -> unit.input\"")))?;
+            connections.push((a.trim().to_string(), b.trim().to_string(), line));
+        }
+        let record = raw.record.into_iter().map(|r| (r.get_ref().clone(), Some(line_of(text, r.span().start)))).collect();
+        let step_time_limit = match raw.step_time_limit {
+            Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
+            Some(s) => return Err(err(None, format!("step_time_limit {s} must be a positive number of seconds"))),
+            None => None,
+        };
+        let name = raw.name.unwrap_or_else(|| file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into()));
+        Ok(Experiment {
+            file: file.to_path_buf(),
+            name,
+            description: raw.description,
+            start: raw.start,
+            stop: raw.stop,
+            step,
+            tolerance: raw.tolerance,
+            record_every: raw.record_every.max(1),
+            step_time_limit,
+            fmus,
+            connections,
+            record,
+        })
+    }
+
+    fn error(&self, line: Option<usize>, message: impl std::fmt::Display) -> ExperimentError {
+        ExperimentError { file: self.file.clone(), line, message: message.to_string() }
+    }
+
+    /// Replaces the archive of the FMU named `name`.
+    pub fn set_fmu_path(&mut self, name: &str, path: PathBuf) -> Result<(), ExperimentError> {
+        match self.fmus.iter_mut().find(|f| f.name == name) {
+            Some(f) => {
+                f.path = path;
+                Ok(())
+            }
+            None => Err(self.error(None, format!("no fmu named {name:?}"))),
+        }
+    }
+
+    /// Adds or replaces a start value of one FMU.
+    pub fn set_start(&mut self, fmu: &str, var: &str, value: toml::Value) -> Result<(), ExperimentError> {
+        let f = self.fmus.iter_mut().find(|f| f.name == fmu).ok_or_else(|| ExperimentError {
+            file: self.file.clone(),
+            line: None,
+            message: format!("no fmu named {fmu:?}"),
+        })?;
+        f.starts.retain(|s| s.0 != var);
+        f.starts.push((var.to_string(), value, None));
+        Ok(())
+    }
+
+    /// Loads the FMUs this experiment names, each archive once.
+    pub fn load_fmus(&self, cache: &mut FmuCache) -> Result<Vec<Fmu>, ExperimentError> {
+        self.fmus
+            .iter()
+            .map(|f| cache.get(&f.path).map_err(|e| self.error(f.line, e)))
+            .collect()
+    }
+
+    /// Instantiates the FMUs and resolves every name; errors carry the line.
+    pub fn build(&self, fmus: &[Fmu]) -> Result<System, ExperimentError> {
+        let mut sys = System::new();
+        for (f, fmu) in self.fmus.iter().zip(fmus) {
+            sys.add_unit(&f.name, fmu).map_err(|e| self.error(f.line, e))?;
+        }
+        for f in &self.fmus {
+            for (var, value, line) in &f.starts {
+                let port = format!("{}.{var}", f.name);
+                let v = match value {
+                    toml::Value::Float(x) => Value::Real(*x),
+                    toml::Value::Integer(i) => match i32::try_from(*i) {
+                        Ok(i) => Value::Integer(i),
+                        Err(_) => Value::Real(*i as f64),
+                    },
+                    toml::Value::Boolean(b) => Value::Boolean(*b),
+                    toml::Value::String(s) => Value::String(s.clone()),
+                    other => return Err(self.error(*line, format!("{port}: unsupported value {other}"))),
+                };
+                sys.set_start(&port, v).map_err(|e| self.error(*line, e))?;
+            }
+        }
+        for (a, b, line) in &self.connections {
+            sys.connect(a, b).map_err(|e| self.error(*line, e))?;
+        }
+        for (r, line) in &self.record {
+            let res = match r.strip_suffix(".*") {
+                Some(unit) => sys.record_outputs(unit),
+                None => sys.record(r),
+            };
+            res.map_err(|e| self.error(*line, e))?;
+        }
+        sys.propagation_order().map_err(|e| self.error(None, e))?;
+        Ok(sys)
+    }
+
+    pub fn run_config(&self) -> RunConfig<'static> {
+        RunConfig {
+            start: self.start,
+            stop: self.stop,
+            step: self.step.clone(),
+            tolerance: self.tolerance,
+            record_every: self.record_every,
+            step_time_limit: self.step_time_limit,
+            on_hang: None,
+            progress: None,
+        }
+    }
+
+    /// Loads, builds and runs in one go.
+    pub fn run(&self, cache: &mut FmuCache) -> Result<crate::master::Recording, RunError> {
+        let fmus = self.load_fmus(cache)?;
+        let sys = self.build(&fmus)?;
+        Ok(sys.run(self.run_config())?)
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    #[error(transparent)]
+    Master(#[from] MasterError),
+}
+
+/// Loaded FMUs by archive path, so several experiments share one extraction and one library.
+#[derive(Default)]
+pub struct FmuCache {
+    map: HashMap<PathBuf, Fmu>,
+    pub options: LoadOptions,
+}
+
+impl FmuCache {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn get(&mut self, path: &Path) -> Result<Fmu, ImportError> {
+        let key = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        if let Some(f) = self.map.get(&key) {
+            return Ok(f.clone());
+        }
+        let f = Fmu::load_with(path, &self.options)?;
+        self.map.insert(key, f.clone());
+        Ok(f)
+    }
+}

@@ -1,0 +1,231 @@
+//! Safe extraction of an FMU archive.
+//!
+//! Every entry name is checked before anything is written: no absolute paths, no `..`, no
+//! backslashes or drive letters, no NUL, no symlinks, no duplicates. The number of entries and
+//! the total uncompressed size are bounded, and the size is enforced on the bytes actually
+//! decompressed, not on what the headers claim. Files are created with `create_new`, so an
+//! existing file is never overwritten or followed. The extraction folder is a temporary
+//! directory removed on drop (and on any error).
+
+use std::collections::HashSet;
+use std::fs;
+use std::io::{Read, Write};
+use std::path::{Component, Path, PathBuf};
+
+use super::error::ImportError;
+
+/// Bounds on what an archive may contain.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    pub max_entries: usize,
+    /// Total uncompressed bytes over all entries.
+    pub max_total_bytes: u64,
+    /// Largest modelDescription.xml accepted.
+    pub max_model_description_bytes: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_entries: 10_000,
+            max_total_bytes: 1 << 30,
+            max_model_description_bytes: 64 << 20,
+        }
+    }
+}
+
+/// The contents of an extracted archive: the folder and the relative names of its files.
+pub struct Extracted {
+    pub dir: tempfile::TempDir,
+    pub files: Vec<String>,
+    pub model_description: Vec<u8>,
+}
+
+/// Checks one entry name and returns its normalized relative path (components joined by `/`).
+pub fn check_entry_name(name: &str) -> Result<String, &'static str> {
+    if name.is_empty() {
+        return Err("empty name");
+    }
+    if name.contains('\0') {
+        return Err("NUL byte in the name");
+    }
+    if name.contains('\\') {
+        return Err("backslash in the name");
+    }
+    if name.starts_with('/') {
+        return Err("absolute path");
+    }
+    let bytes = name.as_bytes();
+    if bytes.len() >= 2 && bytes[1] == b':' && bytes[0].is_ascii_alphabetic() {
+        return Err("drive letter");
+    }
+    let mut parts = Vec::new();
+    for part in name.split('/') {
+        match part {
+            "" | "." => {}
+            ".." => return Err("parent-directory component (..)"),
+            p => parts.push(p),
+        }
+    }
+    if parts.is_empty() {
+        return Err("empty path");
+    }
+    let joined = parts.join("/");
+    // Belt and braces: the platform's own parsing must agree that this is a plain relative path.
+    if !Path::new(&joined).components().all(|c| matches!(c, Component::Normal(_))) {
+        return Err("not a plain relative path");
+    }
+    Ok(joined)
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ImportError + '_ {
+    move |source| ImportError::Io { path: path.to_path_buf(), source }
+}
+
+/// Extracts `archive` into a new temporary directory (under `parent` if given).
+pub fn extract(archive: &Path, parent: Option<&Path>, limits: &Limits) -> Result<Extracted, ImportError> {
+    let file = fs::File::open(archive).map_err(io(archive))?;
+    let zip_err = |source| ImportError::Zip { archive: archive.to_path_buf(), source };
+    let mut zip = zip::ZipArchive::new(std::io::BufReader::new(file)).map_err(zip_err)?;
+    if zip.is_empty() {
+        return Err(ImportError::EmptyArchive { archive: archive.to_path_buf() });
+    }
+    if zip.len() > limits.max_entries {
+        return Err(ImportError::TooManyEntries {
+            archive: archive.to_path_buf(),
+            count: zip.len(),
+            limit: limits.max_entries,
+        });
+    }
+
+    // First pass: validate every name and the declared sizes before writing anything.
+    let mut seen = HashSet::new();
+    let mut plan = Vec::with_capacity(zip.len());
+    let mut declared: u64 = 0;
+    for i in 0..zip.len() {
+        let entry = zip.by_index_raw(i).map_err(zip_err)?;
+        let raw_name = String::from_utf8_lossy(entry.name_raw()).into_owned();
+        let refuse = |reason| ImportError::UnsafeEntry {
+            archive: archive.to_path_buf(),
+            entry: raw_name.clone(),
+            reason,
+        };
+        let decoded = entry.name().map_err(|_| refuse("name cannot be decoded"))?;
+        if decoded != raw_name {
+            return Err(refuse("name is not ASCII or UTF-8"));
+        }
+        let name = check_entry_name(&raw_name).map_err(refuse)?;
+        if entry.is_symlink() {
+            return Err(refuse("symbolic link"));
+        }
+        if let Some(mode) = entry.unix_mode() {
+            let kind = mode & 0o170000;
+            if kind != 0 && kind != 0o100000 && kind != 0o040000 {
+                return Err(refuse("special file (device, FIFO, socket or link)"));
+            }
+        }
+        let is_dir = entry.is_dir();
+        if !seen.insert(name.clone()) {
+            return Err(ImportError::DuplicateEntry { archive: archive.to_path_buf(), entry: raw_name });
+        }
+        declared = declared.saturating_add(entry.size());
+        if declared > limits.max_total_bytes {
+            return Err(ImportError::TooLarge {
+                archive: archive.to_path_buf(),
+                entry: raw_name,
+                limit: limits.max_total_bytes,
+            });
+        }
+        plan.push((i, name, is_dir));
+    }
+    // A file and a directory of the same name, or a file used as a directory ("a" and "a/b").
+    for (_, name, is_dir) in &plan {
+        if !*is_dir {
+            let prefix = format!("{name}/");
+            if plan.iter().any(|(_, other, _)| other.starts_with(&prefix)) {
+                return Err(ImportError::UnsafeEntry {
+                    archive: archive.to_path_buf(),
+                    entry: name.clone(),
+                    reason: "a file that is also used as a directory",
+                });
+            }
+        }
+    }
+
+    let dir = match parent {
+        Some(p) => tempfile::Builder::new().prefix("fmu-").tempdir_in(p),
+        None => tempfile::Builder::new().prefix("fmu-").tempdir(),
+    }
+    .map_err(io(parent.unwrap_or(Path::new("temporary directory"))))?;
+    let root = dir.path().to_path_buf();
+
+    let mut total: u64 = 0;
+    let mut files = Vec::new();
+    let mut model_description = None;
+    let mut buf = vec![0u8; 64 * 1024];
+    for (i, name, is_dir) in plan {
+        let target: PathBuf = root.join(&name);
+        if is_dir {
+            fs::create_dir_all(&target).map_err(io(&target))?;
+            continue;
+        }
+        if let Some(parent) = target.parent() {
+            fs::create_dir_all(parent).map_err(io(parent))?;
+        }
+        let mut entry = zip.by_index(i).map_err(zip_err)?;
+        let mut out = fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&target)
+            .map_err(io(&target))?;
+        let keep = name == "modelDescription.xml";
+        let mut kept = Vec::new();
+        loop {
+            let n = entry.read(&mut buf).map_err(io(&target))?;
+            if n == 0 {
+                break;
+            }
+            total += n as u64;
+            if total > limits.max_total_bytes {
+                return Err(ImportError::TooLarge {
+                    archive: archive.to_path_buf(),
+                    entry: name,
+                    limit: limits.max_total_bytes,
+                });
+            }
+            if keep {
+                if kept.len() as u64 + n as u64 > limits.max_model_description_bytes {
+                    return Err(ImportError::TooLarge {
+                        archive: archive.to_path_buf(),
+                        entry: name,
+                        limit: limits.max_model_description_bytes,
+                    });
+                }
+                kept.extend_from_slice(&buf[..n]);
+            }
+            out.write_all(&buf[..n]).map_err(io(&target))?;
+        }
+        if keep {
+            model_description = Some(kept);
+        }
+        files.push(name);
+    }
+    let model_description = model_description
+        .ok_or_else(|| ImportError::MissingModelDescription { archive: archive.to_path_buf() })?;
+    Ok(Extracted { dir, files, model_description })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_entry_name;
+
+    #[test]
+    fn entry_names() {
+        assert_eq!(check_entry_name("modelDescription.xml").unwrap(), "modelDescription.xml");
+        assert_eq!(check_entry_name("./binaries//linux64/a.so").unwrap(), "binaries/linux64/a.so");
+        assert_eq!(check_entry_name("resources/").unwrap(), "resources");
+        for bad in ["../x", "a/../../x", "/etc/passwd", "C:/x", "a\\..\\x", "", "a\0b", ".", "./"] {
+            assert!(check_entry_name(bad).is_err(), "{bad:?} accepted");
+        }
+    }
+}

@@ -1,0 +1,142 @@
+//! Typed errors of the importer: loading an archive, and calling into an instance.
+
+use std::path::PathBuf;
+
+use fmi2_schema::SchemaError;
+use fmi2_types::fmi2Status;
+
+/// Everything that can go wrong between an `.fmu` file on disk and a loaded, checked binary.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: not a readable zip archive: {source}", archive.display())]
+    Zip {
+        archive: PathBuf,
+        #[source]
+        source: zip::result::ZipError,
+    },
+    #[error("{}: the archive is empty", archive.display())]
+    EmptyArchive { archive: PathBuf },
+    #[error("{}: entry {entry:?} refused: {reason}", archive.display())]
+    UnsafeEntry { archive: PathBuf, entry: String, reason: &'static str },
+    #[error("{}: entry {entry:?} appears more than once", archive.display())]
+    DuplicateEntry { archive: PathBuf, entry: String },
+    #[error("{}: {count} entries, more than the limit of {limit}", archive.display())]
+    TooManyEntries { archive: PathBuf, count: usize, limit: usize },
+    #[error(
+        "{}: uncompressed contents exceed the limit of {limit} bytes (at entry {entry:?}); \
+         a zip bomb or an unreasonably large FMU",
+        archive.display()
+    )]
+    TooLarge { archive: PathBuf, entry: String, limit: u64 },
+    #[error("{}: no modelDescription.xml at the root of the archive", archive.display())]
+    MissingModelDescription { archive: PathBuf },
+    #[error("{}: modelDescription.xml: {source}", archive.display())]
+    Schema {
+        archive: PathBuf,
+        #[source]
+        source: SchemaError,
+    },
+    #[error("{}: the FMU has no CoSimulation element; only FMI 2.0 co-simulation is supported", archive.display())]
+    NotCoSimulation { archive: PathBuf },
+    #[error(
+        "{}: no binary for platform {platform}: expected {expected}{}",
+        archive.display(),
+        if found.is_empty() { String::from(" (the archive has no binaries)") } else { format!(" (the archive has: {})", found.join(", ")) }
+    )]
+    NoBinary { archive: PathBuf, platform: &'static str, expected: String, found: Vec<String> },
+    #[error("{}: not a shared library for this platform: {reason}", path.display())]
+    WrongPlatform { path: PathBuf, reason: String },
+    #[error("{}: cannot load the shared library: {source}", path.display())]
+    Load {
+        path: PathBuf,
+        #[source]
+        source: libloading::Error,
+    },
+    #[error("{}: the binary does not export the FMI function {name}", path.display())]
+    MissingSymbol {
+        path: PathBuf,
+        name: &'static str,
+        #[source]
+        source: libloading::Error,
+    },
+    #[error("{}: {function} returned {found:?}, expected {expected:?}", path.display())]
+    Version { path: PathBuf, function: &'static str, found: String, expected: &'static str },
+}
+
+/// The status an FMU returned, kept raw when it is not a valid `fmi2Status`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReturnedStatus {
+    Known(fmi2Status),
+    Invalid(i32),
+}
+
+impl std::fmt::Display for ReturnedStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ReturnedStatus::Known(s) => f.write_str(s.name()),
+            ReturnedStatus::Invalid(raw) => write!(f, "an invalid status ({raw})"),
+        }
+    }
+}
+
+/// Errors of a loaded FMU and its instances: failed calls, refused names, misuse.
+#[derive(Debug, thiserror::Error)]
+pub enum FmiError {
+    #[error(
+        "{instance}: {function} returned {status}{}{}",
+        time.map(|t| format!(" at t = {t}")).unwrap_or_default(),
+        fmt_messages(messages)
+    )]
+    Status {
+        instance: String,
+        function: &'static str,
+        status: ReturnedStatus,
+        time: Option<f64>,
+        /// The FMU's most recent log messages, oldest first.
+        messages: Vec<String>,
+    },
+    #[error(
+        "{instance}: fmi2Instantiate returned NULL for model {model:?} with GUID {guid}{}",
+        fmt_messages(messages)
+    )]
+    InstantiateFailed { instance: String, model: String, guid: String, messages: Vec<String> },
+    #[error("{instance}: the FMU reported fmi2Fatal earlier; no further calls are made to any of its instances")]
+    Fatal { instance: String },
+    #[error(
+        "{fmu}: the FMU declares canBeInstantiatedOnlyOncePerProcess and already has an instance"
+    )]
+    OnlyOneInstance { fmu: String },
+    #[error("{fmu}: no variable named {name:?}{}", suggestion.as_ref().map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default())]
+    UnknownVariable { fmu: String, name: String, suggestion: Option<String> },
+    #[error("{fmu}: variable {name:?} is {found}, not {expected}")]
+    TypeMismatch { fmu: String, name: String, expected: &'static str, found: &'static str },
+    #[error("{instance}: {function}: {count} value references but {values} values")]
+    LengthMismatch { instance: String, function: &'static str, count: usize, values: usize },
+    #[error("{instance}: {function}: string value contains a NUL byte")]
+    NulInString { instance: String, function: &'static str },
+    #[error("{instance}: {function} returned a null pointer")]
+    NullPointer { instance: String, function: &'static str },
+    #[error("{instance}: the FMU state belongs to another instance")]
+    ForeignState { instance: String },
+    #[error("{instance}: the FMU does not support {capability}")]
+    Unsupported { instance: String, capability: &'static str },
+}
+
+fn fmt_messages(messages: &[String]) -> String {
+    if messages.is_empty() {
+        String::new()
+    } else {
+        let mut s = String::from("; the FMU logged:");
+        for m in messages {
+            s.push_str("\n    ");
+            s.push_str(m);
+        }
+        s
+    }
+}

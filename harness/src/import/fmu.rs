@@ -1,0 +1,265 @@
+//! A loaded FMU: extracted archive, parsed and validated model description, loaded binary.
+
+use std::collections::HashMap;
+use std::ffi::CString;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+
+use fmi2_schema::{Causality, CoSimulation, ModelDescription, ScalarVariable, VarType};
+
+use super::archive::{self, Limits};
+use super::error::{FmiError, ImportError};
+use super::library::{LIB_SUFFIX, Library, PLATFORM};
+use super::vars::*;
+
+/// Options for [`Fmu::load_with`].
+#[derive(Debug, Clone, Default)]
+pub struct LoadOptions {
+    pub limits: Limits,
+    /// Where the temporary extraction folder is made (default: the system temp dir).
+    pub temp_parent: Option<PathBuf>,
+}
+
+pub(crate) struct FmuInner {
+    // Field order is drop order: the library is unloaded before its folder is removed.
+    pub(crate) library: Library,
+    pub(crate) md: ModelDescription,
+    pub(crate) index: HashMap<String, usize>,
+    /// Per variable (by index): the 0-based indices of the inputs an output depends on
+    /// directly, or `None` when ModelStructure gives no list (then: all inputs).
+    pub(crate) output_deps: Vec<Option<Vec<usize>>>,
+    pub(crate) guid: CString,
+    pub(crate) resource_uri: CString,
+    pub(crate) archive: PathBuf,
+    pub(crate) files: Vec<String>,
+    pub(crate) fatal: AtomicBool,
+    pub(crate) live_instances: AtomicUsize,
+    pub(crate) dir: tempfile::TempDir,
+}
+
+/// A loaded FMU, cheap to clone and shareable between threads; each thread makes its own
+/// [`Instance`](super::Instance)s. The extraction folder is removed when the last clone and the
+/// last instance are dropped.
+#[derive(Clone)]
+pub struct Fmu {
+    pub(crate) inner: Arc<FmuInner>,
+}
+
+impl std::fmt::Debug for Fmu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Fmu")
+            .field("model", &self.inner.md.model_name)
+            .field("archive", &self.inner.archive)
+            .finish()
+    }
+}
+
+/// Percent-encodes a path as a `file://` URI.
+fn file_uri(path: &Path) -> String {
+    let mut s = String::from("file://");
+    for b in path.to_string_lossy().bytes() {
+        if b.is_ascii_alphanumeric() || b"/-._~".contains(&b) {
+            s.push(b as char);
+        } else {
+            s.push_str(&format!("%{b:02X}"));
+        }
+    }
+    s
+}
+
+fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+impl Fmu {
+    /// Loads an `.fmu` archive with the default limits.
+    pub fn load(path: impl AsRef<Path>) -> Result<Fmu, ImportError> {
+        Self::load_with(path, &LoadOptions::default())
+    }
+
+    pub fn load_with(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<Fmu, ImportError> {
+        let archive = path.as_ref();
+        let extracted = archive::extract(archive, opts.temp_parent.as_deref(), &opts.limits)?;
+        let md = ModelDescription::parse_bytes(&extracted.model_description)
+            .map_err(|source| ImportError::Schema { archive: archive.to_path_buf(), source })?;
+        let cs = md
+            .co_simulation
+            .as_ref()
+            .ok_or_else(|| ImportError::NotCoSimulation { archive: archive.to_path_buf() })?;
+        let id = cs.model_identifier.clone();
+        let rel = format!("binaries/{PLATFORM}/{id}{LIB_SUFFIX}");
+        if id.is_empty() || id.contains(['/', '\\', '\0']) || !extracted.files.contains(&rel) {
+            return Err(ImportError::NoBinary {
+                archive: archive.to_path_buf(),
+                platform: PLATFORM,
+                expected: rel,
+                found: extracted.files.iter().filter(|f| f.starts_with("binaries/")).cloned().collect(),
+            });
+        }
+        let binary = extracted.dir.path().join(&rel);
+        let library = Library::load(&binary)?;
+
+        let vars = &md.model_variables.variables;
+        let index = vars.iter().enumerate().map(|(i, v)| (v.name.clone(), i)).collect();
+        // Default `None`: an output ModelStructure does not list depends on all inputs.
+        let mut output_deps = vec![None; vars.len()];
+        if let Some(outputs) = &md.model_structure.outputs {
+            for u in &outputs.unknowns {
+                // Indices were range-checked by validation.
+                if let Some(Ok(deps)) = u.dependency_indices() {
+                    output_deps[u.index - 1] = Some(
+                        deps.into_iter()
+                            .map(|d| d - 1)
+                            .filter(|&d| vars[d].causality == Causality::Input)
+                            .collect(),
+                    );
+                }
+            }
+        }
+        let resources = extracted.dir.path().join("resources");
+        let to_c = |s: String| {
+            CString::new(s).map_err(|_| ImportError::Schema {
+                archive: archive.to_path_buf(),
+                source: fmi2_schema::SchemaError::Xml("NUL character in guid or path".into()),
+            })
+        };
+        let guid = to_c(md.guid.clone())?;
+        let resource_uri = to_c(file_uri(&resources))?;
+        Ok(Fmu {
+            inner: Arc::new(FmuInner {
+                library,
+                md,
+                index,
+                output_deps,
+                guid,
+                resource_uri,
+                archive: archive.to_path_buf(),
+                files: extracted.files,
+                fatal: AtomicBool::new(false),
+                live_instances: AtomicUsize::new(0),
+                dir: extracted.dir,
+            }),
+        })
+    }
+
+    pub fn model_description(&self) -> &ModelDescription {
+        &self.inner.md
+    }
+
+    pub fn co_simulation(&self) -> &CoSimulation {
+        self.inner.md.co_simulation.as_ref().expect("checked at load")
+    }
+
+    pub fn model_name(&self) -> &str {
+        &self.inner.md.model_name
+    }
+
+    pub fn archive_path(&self) -> &Path {
+        &self.inner.archive
+    }
+
+    pub fn extraction_dir(&self) -> &Path {
+        self.inner.dir.path()
+    }
+
+    pub fn binary_path(&self) -> &Path {
+        self.inner.library.path()
+    }
+
+    pub fn resource_uri(&self) -> &str {
+        self.inner.resource_uri.to_str().unwrap_or("")
+    }
+
+    /// The relative names of the files in the archive.
+    pub fn files(&self) -> &[String] {
+        &self.inner.files
+    }
+
+    pub fn variables(&self) -> &[ScalarVariable] {
+        &self.inner.md.model_variables.variables
+    }
+
+    /// The 0-based index of a variable in ModelVariables.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.inner.index.get(name).copied()
+    }
+
+    /// The variable of that name, or an error naming the closest existing one.
+    pub fn variable(&self, name: &str) -> Result<(usize, &ScalarVariable), FmiError> {
+        match self.index_of(name) {
+            Some(i) => Ok((i, &self.variables()[i])),
+            None => {
+                let suggestion = self
+                    .variables()
+                    .iter()
+                    .map(|v| (levenshtein(name, &v.name), &v.name))
+                    .filter(|(d, n)| *d <= 2.max(n.len() / 3))
+                    .min()
+                    .map(|(_, n)| n.clone());
+                Err(FmiError::UnknownVariable {
+                    fmu: self.model_name().to_string(),
+                    name: name.to_string(),
+                    suggestion,
+                })
+            }
+        }
+    }
+
+    pub fn var(&self, name: &str) -> Result<VarRef, FmiError> {
+        let (_, v) = self.variable(name)?;
+        let ty = v.var_type().expect("validated: one type element");
+        Ok(VarRef::new(ty, v.value_reference))
+    }
+
+    fn typed(&self, name: &str, want: VarType) -> Result<u32, FmiError> {
+        let (_, v) = self.variable(name)?;
+        let ty = v.var_type().expect("validated: one type element");
+        let ok = ty == want || (want == VarType::Integer && ty == VarType::Enumeration);
+        if !ok {
+            return Err(FmiError::TypeMismatch {
+                fmu: self.model_name().to_string(),
+                name: name.to_string(),
+                expected: want.name(),
+                found: ty.name(),
+            });
+        }
+        Ok(v.value_reference)
+    }
+
+    pub fn real(&self, name: &str) -> Result<RealRef, FmiError> {
+        self.typed(name, VarType::Real).map(RealRef)
+    }
+    pub fn integer(&self, name: &str) -> Result<IntegerRef, FmiError> {
+        self.typed(name, VarType::Integer).map(IntegerRef)
+    }
+    pub fn boolean(&self, name: &str) -> Result<BooleanRef, FmiError> {
+        self.typed(name, VarType::Boolean).map(BooleanRef)
+    }
+    pub fn string(&self, name: &str) -> Result<StringRef, FmiError> {
+        self.typed(name, VarType::String).map(StringRef)
+    }
+
+    /// The inputs (0-based variable indices) that output `index` depends on directly, per
+    /// ModelStructure; `None` means the FMU did not say, so all inputs must be assumed.
+    pub fn direct_dependencies(&self, index: usize) -> Option<&[usize]> {
+        self.inner.output_deps.get(index).and_then(|d| d.as_deref())
+    }
+
+    /// Whether `output` (0-based) depends directly on `input` (0-based).
+    pub fn depends_on(&self, output: usize, input: usize) -> bool {
+        match self.direct_dependencies(output) {
+            Some(deps) => deps.contains(&input),
+            None => self.variables().get(input).is_some_and(|v| v.causality == Causality::Input),
+        }
+    }
+}

@@ -1,0 +1,235 @@
+//! Loading an FMU's shared library and resolving all 34 FMI 2.0 functions up front.
+
+use std::ffi::CStr;
+use std::path::{Path, PathBuf};
+
+use fmi2_types::*;
+
+use super::error::ImportError;
+
+macro_rules! functions {
+    ($($field:ident : $ty:ident = $name:literal),* $(,)?) => {
+        /// The FMI 2.0 common and co-simulation API of one binary, every pointer resolved.
+        #[derive(Clone, Copy)]
+        pub struct Functions {
+            $(pub $field: $ty,)*
+        }
+
+        impl Functions {
+            /// The C names, in the order of the fields.
+            pub const NAMES: &'static [&'static str] = &[$($name),*];
+
+            fn resolve(lib: &libloading::Library, path: &Path) -> Result<Self, ImportError> {
+                Ok(Functions {
+                    $($field: {
+                        // SAFETY: the symbol is declared by the FMI 2.0 standard with this
+                        // signature; `$ty` is the standard's function type.
+                        let sym = unsafe { lib.get::<$ty>(concat!($name, "\0").as_bytes()) }
+                            .map_err(|source| ImportError::MissingSymbol {
+                                path: path.to_path_buf(),
+                                name: $name,
+                                source,
+                            })?;
+                        *sym
+                    },)*
+                })
+            }
+        }
+    };
+}
+
+functions! {
+    get_types_platform: fmi2GetTypesPlatformTYPE = "fmi2GetTypesPlatform",
+    get_version: fmi2GetVersionTYPE = "fmi2GetVersion",
+    set_debug_logging: fmi2SetDebugLoggingTYPE = "fmi2SetDebugLogging",
+    instantiate: fmi2InstantiateTYPE = "fmi2Instantiate",
+    free_instance: fmi2FreeInstanceTYPE = "fmi2FreeInstance",
+    setup_experiment: fmi2SetupExperimentTYPE = "fmi2SetupExperiment",
+    enter_initialization_mode: fmi2EnterInitializationModeTYPE = "fmi2EnterInitializationMode",
+    exit_initialization_mode: fmi2ExitInitializationModeTYPE = "fmi2ExitInitializationMode",
+    terminate: fmi2TerminateTYPE = "fmi2Terminate",
+    reset: fmi2ResetTYPE = "fmi2Reset",
+    get_real: fmi2GetRealTYPE = "fmi2GetReal",
+    get_integer: fmi2GetIntegerTYPE = "fmi2GetInteger",
+    get_boolean: fmi2GetBooleanTYPE = "fmi2GetBoolean",
+    get_string: fmi2GetStringTYPE = "fmi2GetString",
+    set_real: fmi2SetRealTYPE = "fmi2SetReal",
+    set_integer: fmi2SetIntegerTYPE = "fmi2SetInteger",
+    set_boolean: fmi2SetBooleanTYPE = "fmi2SetBoolean",
+    set_string: fmi2SetStringTYPE = "fmi2SetString",
+    get_fmu_state: fmi2GetFMUstateTYPE = "fmi2GetFMUstate",
+    set_fmu_state: fmi2SetFMUstateTYPE = "fmi2SetFMUstate",
+    free_fmu_state: fmi2FreeFMUstateTYPE = "fmi2FreeFMUstate",
+    serialized_fmu_state_size: fmi2SerializedFMUstateSizeTYPE = "fmi2SerializedFMUstateSize",
+    serialize_fmu_state: fmi2SerializeFMUstateTYPE = "fmi2SerializeFMUstate",
+    de_serialize_fmu_state: fmi2DeSerializeFMUstateTYPE = "fmi2DeSerializeFMUstate",
+    get_directional_derivative: fmi2GetDirectionalDerivativeTYPE = "fmi2GetDirectionalDerivative",
+    set_real_input_derivatives: fmi2SetRealInputDerivativesTYPE = "fmi2SetRealInputDerivatives",
+    get_real_output_derivatives: fmi2GetRealOutputDerivativesTYPE = "fmi2GetRealOutputDerivatives",
+    do_step: fmi2DoStepTYPE = "fmi2DoStep",
+    cancel_step: fmi2CancelStepTYPE = "fmi2CancelStep",
+    get_status: fmi2GetStatusTYPE = "fmi2GetStatus",
+    get_real_status: fmi2GetRealStatusTYPE = "fmi2GetRealStatus",
+    get_integer_status: fmi2GetIntegerStatusTYPE = "fmi2GetIntegerStatus",
+    get_boolean_status: fmi2GetBooleanStatusTYPE = "fmi2GetBooleanStatus",
+    get_string_status: fmi2GetStringStatusTYPE = "fmi2GetStringStatus",
+}
+
+/// The platform folder and file suffix of binaries this harness can load.
+#[cfg(all(target_os = "linux", target_pointer_width = "64"))]
+pub const PLATFORM: &str = "linux64";
+#[cfg(all(target_os = "linux", target_pointer_width = "32"))]
+pub const PLATFORM: &str = "linux32";
+#[cfg(target_os = "macos")]
+pub const PLATFORM: &str = "darwin64";
+#[cfg(target_os = "windows")]
+pub const PLATFORM: &str = "win64";
+#[cfg(target_os = "windows")]
+pub const LIB_SUFFIX: &str = ".dll";
+#[cfg(target_os = "macos")]
+pub const LIB_SUFFIX: &str = ".dylib";
+#[cfg(not(any(target_os = "windows", target_os = "macos")))]
+pub const LIB_SUFFIX: &str = ".so";
+
+/// A loaded binary. The function pointers are valid while this value lives.
+pub struct Library {
+    pub functions: Functions,
+    path: PathBuf,
+    // Dropped last: unloading invalidates `functions`.
+    _lib: libloading::Library,
+}
+
+// SAFETY: the function pointers are plain code addresses; whether calling them concurrently
+// is allowed is a property of the instances, which the harness never shares across threads.
+unsafe impl Send for Library {}
+unsafe impl Sync for Library {}
+
+/// Refuses a file that is not an ELF shared object for this machine, with a readable reason
+/// (dlopen's message for a wrong-architecture file is cryptic).
+#[cfg(target_os = "linux")]
+fn check_elf(path: &Path) -> Result<(), ImportError> {
+    use std::io::Read;
+    let wrong = |reason: String| ImportError::WrongPlatform { path: path.to_path_buf(), reason };
+    let mut header = [0u8; 20];
+    let mut f = std::fs::File::open(path)
+        .map_err(|source| ImportError::Io { path: path.to_path_buf(), source })?;
+    let n = f.read(&mut header).map_err(|source| ImportError::Io { path: path.to_path_buf(), source })?;
+    if n < 20 || &header[..4] != b"\x7fELF" {
+        return Err(wrong("not an ELF file".into()));
+    }
+    let class = header[4];
+    let want_class = if cfg!(target_pointer_width = "64") { 2 } else { 1 };
+    if class != want_class {
+        return Err(wrong(format!("ELF class {class}, expected {want_class} ({PLATFORM})")));
+    }
+    let little = header[5] == 1;
+    let machine = if little {
+        u16::from_le_bytes([header[18], header[19]])
+    } else {
+        u16::from_be_bytes([header[18], header[19]])
+    };
+    let e_type = if little {
+        u16::from_le_bytes([header[16], header[17]])
+    } else {
+        u16::from_be_bytes([header[16], header[17]])
+    };
+    let want_machine: Option<u16> = if cfg!(target_arch = "x86_64") {
+        Some(62)
+    } else if cfg!(target_arch = "aarch64") {
+        Some(183)
+    } else if cfg!(target_arch = "x86") {
+        Some(3)
+    } else {
+        None
+    };
+    if let Some(want) = want_machine {
+        if machine != want {
+            let name = match machine {
+                3 => "x86",
+                40 => "ARM",
+                62 => "x86-64",
+                183 => "AArch64",
+                243 => "RISC-V",
+                _ => "another architecture",
+            };
+            return Err(wrong(format!(
+                "built for {name} (ELF machine {machine}), this harness runs on {}",
+                std::env::consts::ARCH
+            )));
+        }
+    }
+    if e_type != 3 {
+        return Err(wrong(format!("ELF type {e_type} is not a shared object (3)")));
+    }
+    Ok(())
+}
+
+#[cfg(not(target_os = "linux"))]
+fn check_elf(_path: &Path) -> Result<(), ImportError> {
+    Ok(())
+}
+
+impl Library {
+    /// Loads the binary with immediate binding and resolves every FMI function.
+    pub fn load(path: &Path) -> Result<Self, ImportError> {
+        check_elf(path)?;
+        let load_err = |source| ImportError::Load { path: path.to_path_buf(), source };
+        #[cfg(unix)]
+        let lib: libloading::Library = {
+            use libloading::os::unix::{Library as UnixLibrary, RTLD_LOCAL, RTLD_NOW};
+            // SAFETY: loading runs the library's initializers; that is inherent in importing an FMU.
+            unsafe { UnixLibrary::open(Some(path), RTLD_NOW | RTLD_LOCAL) }.map_err(load_err)?.into()
+        };
+        #[cfg(not(unix))]
+        // SAFETY: as above.
+        let lib = unsafe { libloading::Library::new(path) }.map_err(load_err)?;
+        let functions = Functions::resolve(&lib, path)?;
+        let library = Library { functions, path: path.to_path_buf(), _lib: lib };
+        library.check_versions()?;
+        Ok(library)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn check_versions(&self) -> Result<(), ImportError> {
+        let read = |f: unsafe extern "C" fn() -> *const std::ffi::c_char| {
+            // SAFETY: both functions take no arguments and return a static string or NULL.
+            let p = unsafe { f() };
+            if p.is_null() {
+                "(null)".to_string()
+            } else {
+                // SAFETY: non-null, NUL-terminated by the standard's contract.
+                unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+            }
+        };
+        let version = read(self.functions.get_version);
+        if version != "2.0" {
+            return Err(ImportError::Version {
+                path: self.path.clone(),
+                function: "fmi2GetVersion",
+                found: version,
+                expected: "2.0",
+            });
+        }
+        let platform = read(self.functions.get_types_platform);
+        if platform != "default" {
+            return Err(ImportError::Version {
+                path: self.path.clone(),
+                function: "fmi2GetTypesPlatform",
+                found: platform,
+                expected: "default",
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn resolves_exactly_the_standard_functions() {
+        assert_eq!(super::Functions::NAMES, &fmi2_types::FUNCTION_NAMES[..]);
+    }
+}

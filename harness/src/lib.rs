@@ -1,0 +1,9 @@
+//! The servo harness: an FMI 2.0 co-simulation importer and master, and the commands that
+//! package this project's FMUs and reproduce the paper's experiments with them.
+
+pub mod cli;
+pub mod experiment;
+pub mod fsutil;
+pub mod import;
+pub mod master;
+pub mod package;

@@ -1,0 +1,72 @@
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use harness::cli;
+
+#[derive(Parser)]
+#[command(name = "servo-harness", version, about = "FMI 2.0 co-simulation harness for the servo identification FMUs")]
+struct Args {
+    /// More log output (-v: FMU messages, -vv: debug).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Build both FMUs and write DIR/ServoIdentifier.fmu and DIR/ServoPlant.fmu.
+    Package {
+        #[arg(long, default_value = "dist")]
+        out: PathBuf,
+        /// Package what is already built instead of running cargo.
+        #[arg(long)]
+        no_build: bool,
+    },
+    /// Print an FMU's variables and capabilities.
+    Info { fmu: PathBuf },
+    /// Run one experiment file.
+    Run {
+        experiment: PathBuf,
+        /// Output folder (default: results/<experiment name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Use this archive for an FMU of the experiment: NAME=PATH (repeatable).
+        #[arg(long = "fmu", value_name = "NAME=PATH")]
+        fmus: Vec<String>,
+    },
+    /// Package the FMUs, run the paper's experiments and write CSVs, figures and a summary.
+    Paper {
+        #[arg(long, default_value = "results/paper")]
+        out: PathBuf,
+        /// Where the FMUs are packaged.
+        #[arg(long, default_value = "dist")]
+        dist: PathBuf,
+        /// Use the FMUs already in --dist instead of building and packaging them.
+        #[arg(long)]
+        no_build: bool,
+        /// Worker threads (default: available cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    cli::init_logging(args.verbose);
+    let result = match args.command {
+        Cmd::Package { out, no_build } => cli::package(&out, !no_build),
+        Cmd::Info { fmu } => cli::info(&fmu),
+        Cmd::Run { experiment, out, fmus } => cli::run(&experiment, out.as_deref(), &fmus),
+        Cmd::Paper { out, dist, no_build, threads } => cli::paper(&out, &dist, !no_build, threads),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

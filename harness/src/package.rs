@@ -1,0 +1,147 @@
+//! `servo-harness package`: builds this project's two FMUs and writes them as `.fmu` archives.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use fmi2_schema::ModelDescription;
+
+use crate::fsutil::{self, atomic_write};
+
+/// The FMUs this project builds: (model identifier, cargo package).
+pub const FMUS: [(&str, &str); 2] = [("ServoIdentifier", "servo-identifier"), ("ServoPlant", "servo-plant")];
+
+#[derive(Debug, thiserror::Error)]
+pub enum PackageError {
+    #[error("cannot run {cargo}: {source}")]
+    Spawn {
+        cargo: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("`{command}` failed ({status})")]
+    Build { command: String, status: std::process::ExitStatus },
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {source}", path.display())]
+    Schema {
+        path: PathBuf,
+        #[source]
+        source: fmi2_schema::SchemaError,
+    },
+    #[error("{}: modelIdentifier is {found:?}, expected {expected:?}", path.display())]
+    Identifier { path: PathBuf, found: String, expected: String },
+    #[error("{}: {source}", path.display())]
+    Zip {
+        path: PathBuf,
+        #[source]
+        source: zip::result::ZipError,
+    },
+    #[error("the packaged FMU does not load: {0}")]
+    Verify(#[from] crate::import::ImportError),
+}
+
+/// The workspace root, from this crate's manifest directory at compile time.
+pub fn workspace_root() -> PathBuf {
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    here.parent().unwrap_or(here).to_path_buf()
+}
+
+/// Where cargo puts release artifacts (`CARGO_TARGET_DIR` if set, else `<root>/target`).
+pub fn release_dir(root: &Path) -> PathBuf {
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(d) => {
+            let d = PathBuf::from(d);
+            if d.is_absolute() { d.join("release") } else { root.join(d).join("release") }
+        }
+        None => root.join("target").join("release"),
+    }
+}
+
+/// Runs `cargo build --release -p servo-plant -p servo-identifier` in the workspace, with the
+/// cargo in `CARGO` when set (as under `cargo run`).
+pub fn build_fmus(root: &Path, quiet: bool) -> Result<(), PackageError> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(&cargo);
+    cmd.current_dir(root).args(["build", "--release"]);
+    for (_, pkg) in FMUS {
+        cmd.args(["-p", pkg]);
+    }
+    if quiet {
+        cmd.arg("--quiet");
+    }
+    let command = format!("{cargo} build --release -p servo-identifier -p servo-plant");
+    let status = cmd.status().map_err(|source| PackageError::Spawn { cargo: cargo.clone(), source })?;
+    if !status.success() {
+        return Err(PackageError::Build { command, status });
+    }
+    Ok(())
+}
+
+/// Writes `<out>/<name>.fmu` from `<root>/modelDescription/<name>.xml` and the built library.
+pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| PackageError::Io { path, source }
+    };
+    let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
+    let xml = fs::read(&xml_path).map_err(io(&xml_path))?;
+    let md = ModelDescription::parse_bytes(&xml)
+        .map_err(|source| PackageError::Schema { path: xml_path.clone(), source })?;
+    let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone()).unwrap_or_default();
+    if id != name {
+        return Err(PackageError::Identifier { path: xml_path, found: id, expected: name.into() });
+    }
+    let lib_path = release_dir(root).join(format!("lib{name}.so"));
+    let lib = fs::read(&lib_path).map_err(io(&lib_path))?;
+
+    fs::create_dir_all(out).map_err(io(out))?;
+    let target = out.join(format!("{name}.fmu"));
+    let zip_err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| PackageError::Zip { path, source }
+    };
+    atomic_write(&target, |file| {
+        let mut zip = zip::ZipWriter::new(file);
+        // A fixed timestamp makes the archive a function of its contents.
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default());
+        zip.start_file("modelDescription.xml", opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
+        zip.write_all(&xml).map_err(io(&target))?;
+        zip.add_directory("binaries/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
+        zip.add_directory(format!("binaries/{}/", crate::import::PLATFORM), opts.unix_permissions(0o755))
+            .map_err(zip_err(&target))?;
+        zip.start_file(format!("binaries/{}/{name}.so", crate::import::PLATFORM), opts.unix_permissions(0o755))
+            .map_err(zip_err(&target))?;
+        zip.write_all(&lib).map_err(io(&target))?;
+        let file = zip.finish().map_err(zip_err(&target))?;
+        file.sync_all().map_err(io(&target))?;
+        Ok(())
+    })
+    .map_err(|e| match e {
+        fsutil::AtomicError::Io(source) => PackageError::Io { path: target.clone(), source },
+        fsutil::AtomicError::Inner(e) => e,
+    })?;
+    Ok(target)
+}
+
+/// Builds (unless `build` is false), packages both FMUs into `out` and checks that each loads.
+pub fn package(out: &Path, build: bool, quiet: bool) -> Result<Vec<PathBuf>, PackageError> {
+    let root = workspace_root();
+    if build {
+        build_fmus(&root, quiet)?;
+    }
+    let mut written = Vec::new();
+    for (name, _) in FMUS {
+        let path = package_one(&root, name, out)?;
+        crate::import::Fmu::load(&path)?;
+        written.push(path);
+    }
+    Ok(written)
+}
