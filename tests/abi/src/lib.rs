@@ -1,0 +1,296 @@
+//! A raw loader of the project's FMU binaries for ABI tests: every one of the 34 functions
+//! as a C function pointer, with no safety net, so tests can make the calls a careless or
+//! hostile importer would make.
+
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+pub use fmi2_types::*;
+
+unsafe extern "C" {
+    fn abi_logger(env: *mut c_void, instance: fmi2String, status: c_int, category: fmi2String, format: fmi2String, ...);
+}
+
+macro_rules! api {
+    ($($name:ident : $ty:ty),* $(,)?) => {
+        /// The 34 functions of one loaded binary.
+        #[allow(non_snake_case)]
+        pub struct Api {
+            _lib: libloading::Library,
+            $(pub $name: $ty,)*
+        }
+        impl Api {
+            #[allow(non_snake_case)]
+            fn resolve(lib: libloading::Library) -> Result<Api, String> {
+                // SAFETY: the symbols are declared with the FMI 2.0 signatures.
+                unsafe {
+                    $(let $name = *lib
+                        .get::<$ty>(concat!(stringify!($name), "\0").as_bytes())
+                        .map_err(|e| format!("{}: {e}", stringify!($name)))?;)*
+                    Ok(Api { _lib: lib, $($name,)* })
+                }
+            }
+        }
+    };
+}
+
+api! {
+    fmi2GetTypesPlatform: fmi2GetTypesPlatformTYPE,
+    fmi2GetVersion: fmi2GetVersionTYPE,
+    fmi2SetDebugLogging: fmi2SetDebugLoggingTYPE,
+    fmi2Instantiate: fmi2InstantiateTYPE,
+    fmi2FreeInstance: fmi2FreeInstanceTYPE,
+    fmi2SetupExperiment: fmi2SetupExperimentTYPE,
+    fmi2EnterInitializationMode: fmi2EnterInitializationModeTYPE,
+    fmi2ExitInitializationMode: fmi2ExitInitializationModeTYPE,
+    fmi2Terminate: fmi2TerminateTYPE,
+    fmi2Reset: fmi2ResetTYPE,
+    fmi2GetReal: fmi2GetRealTYPE,
+    fmi2GetInteger: fmi2GetIntegerTYPE,
+    fmi2GetBoolean: fmi2GetBooleanTYPE,
+    fmi2GetString: fmi2GetStringTYPE,
+    fmi2SetReal: fmi2SetRealTYPE,
+    fmi2SetInteger: fmi2SetIntegerTYPE,
+    fmi2SetBoolean: fmi2SetBooleanTYPE,
+    fmi2SetString: fmi2SetStringTYPE,
+    fmi2GetFMUstate: fmi2GetFMUstateTYPE,
+    fmi2SetFMUstate: fmi2SetFMUstateTYPE,
+    fmi2FreeFMUstate: fmi2FreeFMUstateTYPE,
+    fmi2SerializedFMUstateSize: fmi2SerializedFMUstateSizeTYPE,
+    fmi2SerializeFMUstate: fmi2SerializeFMUstateTYPE,
+    fmi2DeSerializeFMUstate: fmi2DeSerializeFMUstateTYPE,
+    fmi2GetDirectionalDerivative: fmi2GetDirectionalDerivativeTYPE,
+    fmi2SetRealInputDerivatives: fmi2SetRealInputDerivativesTYPE,
+    fmi2GetRealOutputDerivatives: fmi2GetRealOutputDerivativesTYPE,
+    fmi2DoStep: fmi2DoStepTYPE,
+    fmi2CancelStep: fmi2CancelStepTYPE,
+    fmi2GetStatus: fmi2GetStatusTYPE,
+    fmi2GetRealStatus: fmi2GetRealStatusTYPE,
+    fmi2GetIntegerStatus: fmi2GetIntegerStatusTYPE,
+    fmi2GetBooleanStatus: fmi2GetBooleanStatusTYPE,
+    fmi2GetStringStatus: fmi2GetStringStatusTYPE,
+}
+
+pub const OK: c_int = fmi2Status::fmi2OK as c_int;
+pub const DISCARD: c_int = fmi2Status::fmi2Discard as c_int;
+pub const ERROR: c_int = fmi2Status::fmi2Error as c_int;
+
+/// One of the project's FMUs: its binary and its modelDescription.
+pub struct Fmu {
+    pub name: &'static str,
+    pub api: Api,
+    pub md: fmi2_schema::ModelDescription,
+    pub guid: CString,
+}
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+impl Fmu {
+    /// Loads `target/release/lib<name>.so` (built by `scripts/test.sh` before the tests).
+    pub fn load(name: &'static str) -> Fmu {
+        let root = repo_root();
+        let so = root.join(format!("target/release/lib{name}.so"));
+        assert!(
+            so.exists(),
+            "{} is missing: run `cargo build --release -p servo-plant -p servo-identifier` first (scripts/test.sh does)",
+            so.display()
+        );
+        let xml = std::fs::read_to_string(root.join(format!("modelDescription/{name}.xml"))).unwrap();
+        let md = fmi2_schema::ModelDescription::parse(&xml).unwrap();
+        // SAFETY: our own library; its initializers are Rust's and do nothing unusual.
+        let lib = unsafe { libloading::Library::new(&so) }.unwrap();
+        let api = Api::resolve(lib).unwrap();
+        let guid = CString::new(md.guid.clone()).unwrap();
+        Fmu { name, api, md, guid }
+    }
+
+    pub fn vr(&self, name: &str) -> u32 {
+        self.md.variable(name).unwrap_or_else(|| panic!("{}: no variable {name}", self.name)).value_reference
+    }
+}
+
+/// Messages the FMU sent to the logger.
+#[derive(Default)]
+pub struct Log {
+    messages: Mutex<Vec<(c_int, String, String)>>,
+}
+
+impl Log {
+    pub fn all(&self) -> Vec<(c_int, String, String)> {
+        self.messages.lock().unwrap().clone()
+    }
+    pub fn clear(&self) {
+        self.messages.lock().unwrap().clear();
+    }
+    pub fn last_error(&self) -> Option<String> {
+        self.messages.lock().unwrap().iter().rev().find(|m| m.0 >= ERROR).map(|m| m.2.clone())
+    }
+    pub fn count(&self) -> usize {
+        self.messages.lock().unwrap().len()
+    }
+}
+
+unsafe extern "C" fn sink(ctx: *mut c_void, status: c_int, category: *const c_char, message: *const c_char) {
+    let log = unsafe { &*(ctx as *const Log) };
+    let category = unsafe { CStr::from_ptr(category) }.to_string_lossy().into_owned();
+    let message = unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned();
+    log.messages.lock().unwrap().push((status, category, message));
+}
+
+#[repr(C)]
+struct Sink {
+    f: unsafe extern "C" fn(*mut c_void, c_int, *const c_char, *const c_char),
+    ctx: *mut c_void,
+}
+
+/// The callbacks an importer passes to `fmi2Instantiate`, logging into a [`Log`].
+/// Boxed so that the addresses handed to the FMU stay put.
+pub struct Callbacks {
+    pub log: Box<Log>,
+    _sink: Box<Sink>,
+    pub functions: Box<fmi2CallbackFunctions>,
+}
+
+unsafe impl Send for Callbacks {}
+unsafe impl Sync for Callbacks {}
+
+impl Callbacks {
+    pub fn new() -> Callbacks {
+        let log = Box::new(Log::default());
+        let sink = Box::new(Sink { f: sink, ctx: &*log as *const Log as *mut c_void });
+        let functions = Box::new(fmi2CallbackFunctions {
+            logger: Some(abi_logger),
+            allocateMemory: None,
+            freeMemory: None,
+            stepFinished: None,
+            componentEnvironment: &*sink as *const Sink as *mut c_void,
+        });
+        Callbacks { log, _sink: sink, functions }
+    }
+}
+
+impl Default for Callbacks {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// A raw instance handle; freed on drop unless `forget` was called.
+pub struct Raw<'a> {
+    pub fmu: &'a Fmu,
+    pub c: fmi2Component,
+    pub callbacks: Callbacks,
+}
+
+unsafe impl Send for Raw<'_> {}
+
+impl<'a> Raw<'a> {
+    pub fn new(fmu: &'a Fmu) -> Raw<'a> {
+        let callbacks = Callbacks::new();
+        let c = unsafe {
+            (fmu.api.fmi2Instantiate)(
+                c"abi".as_ptr(),
+                fmi2CoSimulation,
+                fmu.guid.as_ptr(),
+                c"file:///tmp".as_ptr(),
+                &*callbacks.functions,
+                fmi2False,
+                fmi2False,
+            )
+        };
+        assert!(!c.is_null(), "{} did not instantiate: {:?}", fmu.name, callbacks.log.all());
+        Raw { fmu, c, callbacks }
+    }
+
+    pub fn initialized(fmu: &'a Fmu) -> Raw<'a> {
+        let r = Raw::new(fmu);
+        r.init();
+        r
+    }
+
+    pub fn init(&self) {
+        let a = &self.fmu.api;
+        unsafe {
+            assert_eq!((a.fmi2SetupExperiment)(self.c, 0, 0.0, 0.0, 0, 0.0), OK);
+            assert_eq!((a.fmi2EnterInitializationMode)(self.c), OK);
+            assert_eq!((a.fmi2ExitInitializationMode)(self.c), OK);
+        }
+    }
+
+    pub fn get(&self, name: &str) -> f64 {
+        let mut v = f64::NAN;
+        let vr = self.fmu.vr(name);
+        assert_eq!(unsafe { (self.fmu.api.fmi2GetReal)(self.c, &vr, 1, &mut v) }, OK, "get {name}");
+        v
+    }
+
+    pub fn set(&self, name: &str, value: f64) -> c_int {
+        let vr = self.fmu.vr(name);
+        unsafe { (self.fmu.api.fmi2SetReal)(self.c, &vr, 1, &value) }
+    }
+
+    pub fn set_int(&self, name: &str, value: i32) -> c_int {
+        let vr = self.fmu.vr(name);
+        unsafe { (self.fmu.api.fmi2SetInteger)(self.c, &vr, 1, &value) }
+    }
+
+    pub fn step(&self, t: f64, h: f64) -> c_int {
+        unsafe { (self.fmu.api.fmi2DoStep)(self.c, t, h, fmi2True) }
+    }
+
+    pub fn last_error(&self) -> String {
+        self.callbacks.log.last_error().unwrap_or_default()
+    }
+
+    /// Hands the instance over to a test that frees it itself.
+    pub fn forget(mut self) {
+        self.c = std::ptr::null_mut();
+    }
+}
+
+impl Drop for Raw<'_> {
+    fn drop(&mut self) {
+        if !self.c.is_null() {
+            unsafe { (self.fmu.api.fmi2FreeInstance)(self.c) };
+        }
+    }
+}
+
+/// The two FMUs connected as the paper's loop, stepped through the C ABI: the ordering of
+/// DESIGN.md section 2 (set x, read u, set the plant's u, step both).
+pub struct Loop<'a> {
+    pub plant: Raw<'a>,
+    pub ident: Raw<'a>,
+    vr: [u32; 4],
+    pub t: f64,
+}
+
+impl<'a> Loop<'a> {
+    pub fn new(plant: &'a Fmu, ident: &'a Fmu) -> Loop<'a> {
+        let vr = [plant.vr("x"), ident.vr("x"), ident.vr("u"), plant.vr("u")];
+        Loop { plant: Raw::new(plant), ident: Raw::new(ident), vr, t: 0.0 }
+    }
+
+    pub fn init(&self) {
+        self.plant.init();
+        self.ident.init();
+    }
+
+    pub fn step(&mut self, h: f64) {
+        let (p, i) = (&self.plant.fmu.api, &self.ident.fmu.api);
+        let mut x = 0.0;
+        let mut u = 0.0;
+        unsafe {
+            assert_eq!((p.fmi2GetReal)(self.plant.c, &self.vr[0], 1, &mut x), OK);
+            assert_eq!((i.fmi2SetReal)(self.ident.c, &self.vr[1], 1, &x), OK);
+            assert_eq!((i.fmi2GetReal)(self.ident.c, &self.vr[2], 1, &mut u), OK);
+            assert_eq!((p.fmi2SetReal)(self.plant.c, &self.vr[3], 1, &u), OK);
+            assert_eq!((p.fmi2DoStep)(self.plant.c, self.t, h, fmi2True), OK, "{}", self.plant.last_error());
+            assert_eq!((i.fmi2DoStep)(self.ident.c, self.t, h, fmi2True), OK, "{}", self.ident.last_error());
+        }
+        self.t += h;
+    }
+}
