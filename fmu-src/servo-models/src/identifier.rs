@@ -583,8 +583,8 @@ impl Identifier {
         // the other one diverges), with b kept >= b_min by projection.
         let mut theta = th;
         if self.adapt && !smp.tracking {
-            for i in 0..4 {
-                theta[i] -= h * self.gains[i] * smp.phi[i] * smp.s;
+            for ((th_i, gain), phi_i) in theta.iter_mut().zip(self.gains).zip(smp.phi) {
+                *th_i -= h * gain * phi_i * smp.s;
             }
             theta[2] = theta[2].max(p.b_min);
         }

@@ -51,7 +51,8 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
         return Err(format!("max_substep must be finite and > 0, got {max_substep}"));
     }
     let ratio = h / max_substep;
-    if !(ratio <= MAX_SUBSTEPS) {
+    // Finite and positive inputs: the ratio is positive, possibly infinite, never NaN.
+    if ratio > MAX_SUBSTEPS {
         return Err(format!(
             "step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"
         ));

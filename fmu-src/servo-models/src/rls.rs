@@ -52,6 +52,7 @@ impl Rls {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
     use crate::rng::NormalRng;

@@ -1,5 +1,6 @@
 //! Closed-loop experiments of DESIGN.md sec. 3 with the models wired directly (no FMI).
 //! Each test prints what it measured (run with `--nocapture` to see the numbers).
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 use common::*;
@@ -136,7 +137,7 @@ fn bias_parameter_removes_the_disturbance_bias() {
 #[test]
 fn variable_step_sizes_give_the_same_estimates() {
     let reference = run(PlantParams::default(), IdentifierParams::default(), 0.0, 60.0, |_| 1e-3, 10.0, 0);
-    let alternating = |k: usize| if k % 2 == 0 { 0.5e-3 } else { 1.5e-3 };
+    let alternating = |k: usize| if k.is_multiple_of(2) { 0.5e-3 } else { 1.5e-3 };
     let r = run(PlantParams::default(), IdentifierParams::default(), 0.0, 60.0, alternating, 10.0, 0);
     report("alternating 0.5 / 1.5 ms", &r);
     assert!(r.error.is_none());

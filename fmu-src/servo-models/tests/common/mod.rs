@@ -1,5 +1,5 @@
 //! Shared helpers of the closed-loop experiments.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use servo_models::{ClosedLoop, IdentifierOutputs, IdentifierParams, PlantParams};
 
@@ -68,7 +68,7 @@ pub fn run(
             }
             n_mean += 1;
         }
-        if record_every > 0 && k % record_every == 0 {
+        if record_every > 0 && k.is_multiple_of(record_every) {
             trace.push((t, o));
         }
         if t >= duration - 1e-9 {
