@@ -11,6 +11,16 @@
 //! The computation of `t_k` is a pure function of the committed state and the current inputs:
 //! setting `x` again and reading again recomputes from the same committed state, so a master
 //! that iterates inputs at one communication point does not apply an RLS update twice.
+//!
+//! # Why the holds and the model-side DAC matter (measured on the default experiment)
+//! - Filtering `x` and `sin x` with a zero-order hold instead of the first-order hold biases
+//!   LS by about 1.5 % in `gamma1` and `b` (DESIGN.md sec. 2 says the same); with FOH the
+//!   residual is 3e-5 with ideal sensing.
+//! - Leaving the model's `ue` unsaturated and unquantized biases the proposed estimates by
+//!   5-6 % (DESIGN.md: 6-8 %).
+//! - With ideal sensing the proposed estimator converges to the truth to round-off; its
+//!   residual wander in the default run (about +-2 % in `gamma1`) comes from the encoder's
+//!   quantization reaching `s` through the velocity filter.
 
 use serde::{Deserialize, Serialize};
 
