@@ -447,6 +447,7 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: fmi2Real, h: fmi2Real, _no_
                     return refuse(format!("step to {} passes the stopTime {stop}", t + h));
                 }
             }
+            inst.model.check_step(h).map_err(Fail::Refused)?;
             inst.model.do_step(t, h, &inst.logger).map_err(Fail::Failed)?;
             inst.clock.time = t + h;
             Ok(fmi2OK)

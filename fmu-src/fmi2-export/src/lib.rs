@@ -66,6 +66,12 @@ pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned +
     /// `fmi2ExitInitializationMode`: check the parameters as a whole and build the run
     /// state. An `Err` refuses the call and leaves the instance in initialization mode.
     fn exit_initialization(&mut self, log: &Logger) -> Result<(), String>;
+    /// Whether a step of size `h` (finite, > 0) can be taken. An `Err` refuses the step and
+    /// leaves the instance as it was (for example a step needing absurdly many substeps);
+    /// only failures that happen during a step put the instance into the error state.
+    fn check_step(&self, _h: f64) -> Result<(), String> {
+        Ok(())
+    }
     /// Advance from `time` to `time + h` (`h > 0`, finite, checked by the layer).
     /// An `Err` puts the instance into the error state.
     fn do_step(&mut self, time: f64, h: f64, log: &Logger) -> Result<(), String>;

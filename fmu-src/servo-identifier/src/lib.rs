@@ -225,6 +225,13 @@ impl Model for ServoIdentifier {
         self.ident().map(|_| ())
     }
 
+    fn check_step(&self, h: f64) -> Result<(), String> {
+        match &self.ident {
+            Some(ident) => ident.check_step(h).map(|_| ()),
+            None => servo_models::rk4::substep_count(h, self.params.max_substep).map(|_| ()),
+        }
+    }
+
     fn do_step(&mut self, time: f64, h: f64, log: &Logger) -> Result<(), String> {
         let ident = self.ident()?;
         let was_tracking = ident.outputs().tracking;

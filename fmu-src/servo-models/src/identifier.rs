@@ -573,12 +573,19 @@ impl Identifier {
     /// Advance from `t_k` to `t_k + h`: commit the computation of `t_k`, integrate the model
     /// over the step with `ue_k` and the estimates of `t_k` held, and update the proposed
     /// estimates by explicit Euler. On error nothing changes.
-    pub fn step(&mut self, h: f64) -> Result<(), String> {
+    /// Whether a step of size `h` can be taken, checked before anything changes, so an
+    /// importer's absurd step is refused and the run can go on.
+    pub fn check_step(&self, h: f64) -> Result<u64, String> {
         let n = rk4::substep_count(h, self.params.max_substep)?;
         if self.params.reference == 1 && h / self.params.ref_ts > MAX_DRAWS_PER_STEP {
             return Err(format!("step {h} spans more than {MAX_DRAWS_PER_STEP:e} random-step intervals"));
         }
         self.window.check(h)?;
+        Ok(n)
+    }
+
+    pub fn step(&mut self, h: f64) -> Result<(), String> {
+        let n = self.check_step(h)?;
         self.compute();
         let smp = self.sample;
         let p = &self.params;

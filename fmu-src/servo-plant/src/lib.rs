@@ -139,6 +139,10 @@ impl Model for ServoPlant {
         self.plant().map(|_| ())
     }
 
+    fn check_step(&self, h: f64) -> Result<(), String> {
+        servo_models::rk4::substep_count(h, self.params.max_substep).map(|_| ())
+    }
+
     fn do_step(&mut self, _time: f64, h: f64, _log: &Logger) -> Result<(), String> {
         self.plant()?.step(h)
     }
