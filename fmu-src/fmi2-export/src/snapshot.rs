@@ -127,6 +127,7 @@ impl<M: Model> Snapshot<M> {
         if !finite {
             return Err(SnapshotError::Invalid("non-finite time".into()));
         }
+        crate::finite::check_finite(&self.model).map_err(SnapshotError::Invalid)?;
         self.model.check_restored().map_err(SnapshotError::Invalid)
     }
 }

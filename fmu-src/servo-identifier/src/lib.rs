@@ -243,24 +243,10 @@ impl Model for ServoIdentifier {
     }
 
     fn check_restored(&self) -> Result<(), String> {
-        Identifier::new(self.params.clone(), self.start_time)?;
-        let inputs = [self.x, self.xd_in[0], self.xd_in[1], self.xd_in[2], self.start_time];
-        if inputs.iter().any(|v| !v.is_finite()) {
-            return Err("non-finite input".into());
-        }
+        self.params.validate()?;
         match &self.ident {
-            Some(i) => {
-                // The outputs are a function of the whole run state: if any is not finite,
-                // the state is not one this model can continue from.
-                let mut probe = i.clone();
-                let o = probe.outputs().clone();
-                let values = [o.u, o.v, o.xe, o.eps, o.gamma1_hat, o.gamma2_hat, o.b_hat, o.d_hat, o.gamma1_ls, o.gamma2_ls, o.b_ls, o.d_ls];
-                if values.iter().all(|v| v.is_finite()) && probe.excitation().is_finite() {
-                    Ok(())
-                } else {
-                    Err("non-finite identifier state".into())
-                }
-            }
+            Some(ident) if *ident.params() != self.params => Err("identifier parameters disagree with the FMU's".into()),
+            Some(ident) => ident.check_state(),
             None => Ok(()),
         }
     }

@@ -142,6 +142,25 @@ impl ExcitationWindow {
     }
 }
 
+
+impl ExcitationWindow {
+    /// The ring buffer's indices and sizes are consistent with a window of `window` seconds
+    /// in `dim` dimensions (a restored state must not index out of its buffer).
+    pub fn check_consistent(&self, window: f64, dim: usize) -> Result<(), String> {
+        if self.window.to_bits() != window.to_bits() || self.dim != dim {
+            return Err("excitation window differs from the parameters".into());
+        }
+        let n = self.entries.len();
+        if n > MAX_ENTRIES || self.len > n || (n > 0 && self.head >= n) || (n == 0 && self.head != 0) {
+            return Err(format!("excitation window indices out of range (head {}, len {}, capacity {n})", self.head, self.len));
+        }
+        if self.covered < 0.0 {
+            return Err("excitation window covers negative time".into());
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

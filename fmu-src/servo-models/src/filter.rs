@@ -144,6 +144,26 @@ impl CachedFilter {
     }
 }
 
+
+impl CachedFilter {
+    /// A restored cache must hold exactly what `get` would compute: each cached
+    /// discretization is recomputed and compared bit for bit.
+    pub fn check_consistent(&self, expected: &SecondOrderFilter) -> Result<(), String> {
+        if self.filter != *expected {
+            return Err("filter coefficients differ from the parameters".into());
+        }
+        if self.victim >= self.slots.len() {
+            return Err(format!("cache slot index {} out of range", self.victim));
+        }
+        for d in self.slots.iter().flatten() {
+            if !(d.h.is_finite() && d.h > 0.0) || self.filter.discretize(d.h) != *d {
+                return Err(format!("cached discretization for h = {} is not the filter's", d.h));
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -653,3 +653,33 @@ impl Identifier {
         self.t = sum;
     }
 }
+
+impl Identifier {
+    /// A restored identifier is one `Identifier::new` could have made and stepped: valid
+    /// parameters, everything derived from them equal to a fresh derivation (gains,
+    /// filters and their cached discretizations, LS settings, reference generator), and
+    /// buffer indices in range. (Finiteness of every number is checked generically by the
+    /// export layer.)
+    pub fn check_state(&self) -> Result<(), String> {
+        let fresh = Identifier::new(self.params.clone(), self.t)?;
+        if self.gains.map(f64::to_bits) != fresh.gains.map(f64::to_bits) {
+            return Err("adaptation gains differ from the parameters".into());
+        }
+        self.velocity_filter.check_consistent(&fresh.velocity_filter.filter)?;
+        self.regressor_filter.check_consistent(&fresh.regressor_filter.filter)?;
+        self.rls.check_consistent(&fresh.rls)?;
+        self.sample.rls.check_consistent(&fresh.rls)?;
+        self.steps.check_consistent(&fresh.steps)?;
+        self.sample.steps.check_consistent(&fresh.steps)?;
+        self.window.check_consistent(self.params.pe_window, if self.params.bias { 4 } else { 3 })?;
+        if self.theta_hat[2] < self.params.b_min || self.rls.theta[2] < self.params.b_min {
+            return Err("b estimate below the projection floor".into());
+        }
+        if let Some(bar) = self.theta_bar.or(self.sample.theta_bar) {
+            if bar[2] <= 0.0 {
+                return Err("frozen b estimate is not positive".into());
+            }
+        }
+        Ok(())
+    }
+}

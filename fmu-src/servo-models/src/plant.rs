@@ -187,6 +187,20 @@ impl Plant {
     }
 }
 
+
+impl Plant {
+    /// A restored plant is one `Plant::new` could have made and stepped: valid parameters
+    /// and the coefficients derived from them. (Finiteness of every number is checked
+    /// generically by the export layer.)
+    pub fn check_state(&self) -> Result<(), String> {
+        self.params.validate()?;
+        if self.coefficients != self.params.coefficients() {
+            return Err("plant coefficients differ from the parameters".into());
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -60,6 +60,17 @@ impl RandomSteps {
     }
 }
 
+
+impl RandomSteps {
+    /// Same hold time and amplitude as a fresh generator for the same parameters.
+    pub fn check_consistent(&self, fresh: &RandomSteps) -> Result<(), String> {
+        if self.hold.to_bits() != fresh.hold.to_bits() || self.std.to_bits() != fresh.std.to_bits() || self.index < -1 {
+            return Err("random-step reference differs from the parameters".into());
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -51,6 +51,23 @@ impl Rls {
     }
 }
 
+
+impl Rls {
+    /// Same forgetting factor and active set as `fresh`, and an inactive parameter's row
+    /// and column of P exactly zero (the invariant that keeps P from winding up).
+    pub fn check_consistent(&self, fresh: &Rls) -> Result<(), String> {
+        if self.lambda.to_bits() != fresh.lambda.to_bits() || self.active != fresh.active {
+            return Err("least-squares settings differ from the parameters".into());
+        }
+        for i in (0..4).filter(|&i| !self.active[i]) {
+            if (0..4).any(|j| self.p[(i, j)] != 0.0 || self.p[(j, i)] != 0.0) {
+                return Err("covariance of an inactive parameter is not zero".into());
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {

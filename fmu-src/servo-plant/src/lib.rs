@@ -148,15 +148,11 @@ impl Model for ServoPlant {
     }
 
     fn check_restored(&self) -> Result<(), String> {
-        Plant::new(self.params.clone())?;
-        if !(self.u.is_finite() && self.d.is_finite()) {
-            return Err("non-finite input".into());
-        }
+        self.params.validate()?;
         match &self.plant {
-            Some(p) if !(p.x_true().is_finite() && p.v_true().is_finite() && p.x_measured().is_finite()) => {
-                Err("non-finite plant state".into())
-            }
-            _ => Ok(()),
+            Some(plant) if *plant.params() != self.params => Err("plant parameters disagree with the FMU's".into()),
+            Some(plant) => plant.check_state(),
+            None => Ok(()),
         }
     }
 }
