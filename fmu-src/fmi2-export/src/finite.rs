@@ -130,12 +130,12 @@ fields!(SerializeStruct, SerializeStructVariant);
 mod tests {
     use super::*;
 
-    #[derive(Serialize)]
+    #[derive(serde::Serialize)]
     struct Inner {
         values: Vec<f64>,
         pair: (f32, Option<f64>),
     }
-    #[derive(Serialize)]
+    #[derive(serde::Serialize)]
     struct Outer {
         n: i32,
         inner: Inner,
