@@ -208,10 +208,83 @@ pub fn info(path: &Path) -> Result<(), CliError> {
     Ok(())
 }
 
-pub fn run(_experiment: &Path, _out: Option<&Path>, _fmus: &[String]) -> Result<(), CliError> {
-    Err(CliError::Other("not yet".into()))
+pub fn progress_bar(len: u64, prefix: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{prefix:>18} [{bar:30}] {percent:>3}% {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(prefix.to_string());
+    bar
 }
 
-pub fn paper(_out: &Path, _dist: &Path, _build: bool, _threads: Option<usize>) -> Result<(), CliError> {
-    Err(CliError::Other("not yet".into()))
+/// `run FILE`: runs one experiment and writes `<out>/<name>.csv`.
+pub fn run(experiment: &Path, out: Option<&Path>, fmus: &[String]) -> Result<(), CliError> {
+    use crate::experiment::{Experiment, FmuCache};
+    let mut exp = Experiment::from_file(experiment)?;
+    for spec in fmus {
+        let (name, path) = spec
+            .split_once('=')
+            .ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
+        exp.set_fmu_path(name, path.into())?;
+    }
+    let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(&exp.name));
+    let mut cache = FmuCache::new();
+    let loaded = exp.load_fmus(&mut cache)?;
+    let sys = exp.build(&loaded)?;
+    let mut cfg = exp.run_config();
+    let bar = progress_bar(1000, &exp.name);
+    let b = bar.clone();
+    cfg.progress = Some(Box::new(move |f| b.set_position((f * 1000.0) as u64)));
+    let t0 = std::time::Instant::now();
+    let result = sys.run(cfg);
+    let wall = t0.elapsed();
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&out).map_err(|e| CliError::Other(format!("{}: {e}", out.display())))?;
+    let csv = out.join(format!("{}.csv", exp.name));
+    let rec = match result {
+        Ok(rec) => rec,
+        Err(e) => {
+            let partial = match &e {
+                crate::master::MasterError::Failed { partial, .. }
+                | crate::master::MasterError::Discarded { partial, .. } => Some(partial),
+                _ => None,
+            };
+            if let Some(p) = partial {
+                let path = out.join(format!("{}.partial.csv", exp.name));
+                if p.write_csv(&path).is_ok() {
+                    eprintln!("wrote the {} rows recorded before the failure to {}", p.rows(), path.display());
+                }
+            }
+            return Err(e.into());
+        }
+    };
+    rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
+    let steps = ((exp.stop - exp.start) / match &exp.step {
+        crate::master::StepPlan::Fixed(h) | crate::master::StepPlan::Jitter { h, .. } => *h,
+        crate::master::StepPlan::Schedule(s) => s[0].1,
+    })
+    .round();
+    println!(
+        "{}: {} s simulated in {:.1} ms wall ({} rows, about {:.0} steps), wrote {}",
+        exp.name,
+        exp.stop - exp.start,
+        wall.as_secs_f64() * 1e3,
+        rec.rows(),
+        steps,
+        csv.display()
+    );
+    if rec.rows() > 0 {
+        let last = rec.row(rec.rows() - 1);
+        println!("final values at t = {}:", last[0]);
+        for (n, v) in rec.names.iter().zip(&last[1..]) {
+            println!("  {n:<22} {v}");
+        }
+    }
+    Ok(())
+}
+
+pub fn paper(out: &Path, dist: &Path, build: bool, threads: Option<usize>) -> Result<(), CliError> {
+    crate::paper::run_paper(out, dist, build, threads)
 }

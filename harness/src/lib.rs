@@ -7,3 +7,5 @@ pub mod fsutil;
 pub mod import;
 pub mod master;
 pub mod package;
+pub mod paper;
+pub mod plot;
