@@ -51,6 +51,17 @@ pub mod allowed {
     pub const FMU_STATE: u8 = ANY;
 }
 
+/// Refuses a value outside the variable's declared `min`/`max`.
+fn check_range<T: PartialOrd + std::fmt::Display>(v: &Variable, value: T, min: Option<T>, max: Option<T>) -> Result<(), Fail> {
+    let below = min.as_ref().is_some_and(|m| value < *m);
+    let above = max.as_ref().is_some_and(|m| value > *m);
+    if below || above {
+        let bound = |b: Option<T>, none: &str| b.map_or(none.to_string(), |m| m.to_string());
+        return refuse(format!("value {value} for \"{}\" is outside [{}, {}]", v.name, bound(min, "-inf"), bound(max, "inf")));
+    }
+    Ok(())
+}
+
 /// How a call failed. `Refused` leaves the instance as it was (bad arguments, illegal
 /// order); `Failed` means the model could not go on, and the instance enters `Error`.
 #[derive(Debug)]
@@ -189,31 +200,17 @@ impl<M: Model> Instance<M> {
         if !value.is_finite() {
             return refuse(format!("value {value} for \"{}\" is not finite", v.name));
         }
-        if let Kind::Real { min, max, .. } = v.kind {
-            if min.is_some_and(|m| value < m) || max.is_some_and(|m| value > m) {
-                return refuse(format!(
-                    "value {value} for \"{}\" is outside [{}, {}]",
-                    v.name,
-                    min.map_or("-inf".into(), |m| m.to_string()),
-                    max.map_or("inf".into(), |m| m.to_string())
-                ));
-            }
+        match v.kind {
+            Kind::Real { min, max, .. } => check_range(v, value, min, max),
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     pub fn check_integer(&self, v: &Variable, value: i32) -> Result<(), Fail> {
-        if let Kind::Integer { min, max, .. } = v.kind {
-            if min.is_some_and(|m| value < m) || max.is_some_and(|m| value > m) {
-                return refuse(format!(
-                    "value {value} for \"{}\" is outside [{}, {}]",
-                    v.name,
-                    min.map_or("-inf".into(), |m| m.to_string()),
-                    max.map_or("inf".into(), |m| m.to_string())
-                ));
-            }
+        match v.kind {
+            Kind::Integer { min, max, .. } => check_range(v, value, min, max),
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     pub fn is_snapshot(&self, ptr: *mut Snapshot<M>) -> bool {

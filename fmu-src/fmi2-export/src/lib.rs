@@ -10,6 +10,7 @@
 //! requires of importers).
 
 pub mod api;
+pub mod conformance;
 pub mod finite;
 mod instance;
 pub mod logger;

@@ -5,6 +5,7 @@
 //! Unknown attributes and elements (vendor annotations, TypeDefinitions we do not use) are
 //! ignored, as the standard allows tools to add them.
 
+pub mod build;
 mod codegen;
 mod model;
 mod validate;

@@ -257,63 +257,15 @@ fmi2_export::export_fmu!(ServoIdentifier);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fmi2_export::meta::{Causality, Kind};
+    use fmi2_export::conformance;
 
-    /// Every variable of the modelDescription is readable, and every parameter and input
-    /// writable, so the XML and this file cannot drift apart unnoticed.
     #[test]
     fn every_variable_of_the_model_description_is_handled() {
-        let mut m = ServoIdentifier::new();
-        for v in ServoIdentifier::VARIABLES {
-            let settable = matches!(v.causality, Causality::Parameter | Causality::Input);
-            match v.kind {
-                Kind::Real { start, .. } => {
-                    assert!(m.get_real(v.vr).is_some(), "{}", v.name);
-                    if settable {
-                        assert!(m.set_real(v.vr, start.unwrap()), "{}", v.name);
-                    }
-                }
-                Kind::Integer { start, .. } => {
-                    assert!(m.get_integer(v.vr).is_some(), "{}", v.name);
-                    if settable {
-                        assert!(m.set_integer(v.vr, start.unwrap()), "{}", v.name);
-                    }
-                }
-                Kind::Boolean { start } => {
-                    assert!(m.get_boolean(v.vr).is_some(), "{}", v.name);
-                    if settable {
-                        assert!(m.set_boolean(v.vr, start.unwrap()), "{}", v.name);
-                    }
-                }
-                Kind::String { .. } => panic!("unexpected type of {}", v.name),
-            }
-        }
+        conformance::every_variable_is_handled::<ServoIdentifier>().unwrap();
     }
 
-    /// The Rust defaults (used when the model runs without FMI) equal the XML start values.
     #[test]
     fn rust_defaults_equal_the_xml_start_values() {
-        let mut m = ServoIdentifier::new();
-        for v in ServoIdentifier::VARIABLES {
-            if !matches!(v.causality, Causality::Parameter | Causality::Input) {
-                continue;
-            }
-            match v.kind {
-                Kind::Real { start, .. } => assert_eq!(m.get_real(v.vr), start, "{}", v.name),
-                Kind::Integer { start, .. } => assert_eq!(m.get_integer(v.vr), start, "{}", v.name),
-                Kind::Boolean { start } => assert_eq!(m.get_boolean(v.vr), start, "{}", v.name),
-                Kind::String { .. } => panic!("unexpected type of {}", v.name),
-            }
-        }
-    }
-
-    #[test]
-    fn the_generated_table_matches_the_xml_file() {
-        let xml = include_str!("../../../modelDescription/ServoIdentifier.xml");
-        let md = fmi2_schema::ModelDescription::parse(xml).unwrap();
-        assert_eq!(md.guid, ServoIdentifier::GUID);
-        let names: Vec<_> = md.model_variables.variables.iter().map(|v| (v.name.as_str(), v.value_reference)).collect();
-        let table: Vec<_> = ServoIdentifier::VARIABLES.iter().map(|v| (v.name, v.vr)).collect();
-        assert_eq!(names, table);
+        conformance::defaults_equal_start_values::<ServoIdentifier>().unwrap();
     }
 }
