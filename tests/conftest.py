@@ -53,9 +53,9 @@ def identifier(fmus) -> fmutk.FmuInfo:
     return fmus["ServoIdentifier"]
 
 
-@pytest.fixture(scope="session", params=paths.FMU_NAMES)
+@pytest.fixture(params=paths.FMU_NAMES)
 def each_fmu(request, fmus) -> fmutk.FmuInfo:
-    """Parametrizes a test over both FMUs."""
+    """Parametrizes a test over both FMUs (function scope, so pytest keeps the file order)."""
     return fmus[request.param]
 
 
