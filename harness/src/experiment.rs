@@ -168,9 +168,11 @@ impl Experiment {
             return Err(err(None, format!("stop ({}) must be after start ({})", raw.stop, raw.start)));
         }
         let mut fmus = Vec::new();
-        for f in raw.fmu {
+        // Start tables have no span per key: a key is looked for between this [[fmu]] and the next.
+        let starts_at: Vec<usize> = raw.fmu.iter().map(|f| f.span().start).collect();
+        for (i, f) in raw.fmu.into_iter().enumerate() {
             let line = Some(line_of(text, f.span().start));
-            let span = f.span();
+            let span = starts_at[i]..starts_at.get(i + 1).copied().unwrap_or(text.len());
             let f = f.into_inner();
             let name = f.name.into_inner();
             if name.is_empty() || name.contains('.') {

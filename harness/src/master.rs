@@ -17,6 +17,10 @@
 //!    unit in the order they were added;
 //! 6. `fmi2Terminate` on every unit, then free.
 //!
+//! Time grid of a fixed step `h`: `t_k = start + k * h` (computed from `k`, not accumulated),
+//! except that a point at or past the stop time, or within `1e-9 h` of it, is the stop time
+//! itself; `h_k = t_{k+1} - t_k`.
+//!
 //! Dependency order: a connection whose source output depends directly (ModelStructure
 //! `Outputs` dependencies; none declared means all inputs) on an input that another connection
 //! sets is propagated after that connection. For the servo loop this is `plant.x -> ident.x`

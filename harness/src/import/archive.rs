@@ -82,6 +82,44 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ImportError + '_ {
     move |source| ImportError::Io { path: path.to_path_buf(), source }
 }
 
+/// The raw entry names of the central directory, or `None` when the archive is not a plain
+/// (non-ZIP64, comment-free or short-comment) zip that this scan understands; the zip reader's
+/// own checks apply then.
+fn central_directory_names(archive: &Path) -> Option<Vec<Vec<u8>>> {
+    use std::io::{Seek, SeekFrom};
+    let mut f = fs::File::open(archive).ok()?;
+    let len = f.metadata().ok()?.len();
+    let tail_len = len.min(22 + 65_535);
+    f.seek(SeekFrom::Start(len - tail_len)).ok()?;
+    let mut tail = vec![0u8; tail_len as usize];
+    f.read_exact(&mut tail).ok()?;
+    let eocd = (0..tail.len().saturating_sub(21)).rev().find(|&i| tail[i..i + 4] == [0x50, 0x4b, 0x05, 0x06])?;
+    let e = &tail[eocd..];
+    let u16_at = |b: &[u8], i: usize| u16::from_le_bytes([b[i], b[i + 1]]) as usize;
+    let u32_at = |b: &[u8], i: usize| u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]) as u64;
+    let count = u16_at(e, 10);
+    let size = u32_at(e, 12);
+    let offset = u32_at(e, 16);
+    if count == 0xFFFF || size == 0xFFFF_FFFF || offset == 0xFFFF_FFFF || offset + size > len || size > 64 << 20 {
+        return None;
+    }
+    f.seek(SeekFrom::Start(offset)).ok()?;
+    let mut cd = vec![0u8; size as usize];
+    f.read_exact(&mut cd).ok()?;
+    let mut names = Vec::with_capacity(count);
+    let mut p = 0usize;
+    while p + 46 <= cd.len() && cd[p..p + 4] == [0x50, 0x4b, 0x01, 0x02] {
+        let (n, x, c) = (u16_at(&cd, p + 28), u16_at(&cd, p + 30), u16_at(&cd, p + 32));
+        let end = p + 46 + n;
+        if end > cd.len() {
+            return None;
+        }
+        names.push(cd[p + 46..end].to_vec());
+        p = end + x + c;
+    }
+    Some(names)
+}
+
 /// Extracts `archive` into a new temporary directory (under `parent` if given).
 pub fn extract(archive: &Path, parent: Option<&Path>, limits: &Limits) -> Result<Extracted, ImportError> {
     let file = fs::File::open(archive).map_err(io(archive))?;
@@ -96,6 +134,27 @@ pub fn extract(archive: &Path, parent: Option<&Path>, limits: &Limits) -> Result
             count: zip.len(),
             limit: limits.max_entries,
         });
+    }
+
+    // The zip reader keeps one entry per name, so duplicates are looked for in the central
+    // directory itself.
+    if let Some(names) = central_directory_names(archive) {
+        let mut seen = HashSet::new();
+        for n in &names {
+            if !seen.insert(n.as_slice()) {
+                return Err(ImportError::DuplicateEntry {
+                    archive: archive.to_path_buf(),
+                    entry: String::from_utf8_lossy(n).into_owned(),
+                });
+            }
+        }
+        if names.len() > limits.max_entries {
+            return Err(ImportError::TooManyEntries {
+                archive: archive.to_path_buf(),
+                count: names.len(),
+                limit: limits.max_entries,
+            });
+        }
     }
 
     // First pass: validate every name and the declared sizes before writing anything.

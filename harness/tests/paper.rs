@@ -1,0 +1,150 @@
+//! End to end with this project's FMUs: the paper's experiments through `run_experiments`,
+//! the numbers issue 3 asks for, and the master's documented calling sequence reproduced by a
+//! hand-written loop bit for bit.
+//!
+//! Needs `dist/ServoPlant.fmu` and `dist/ServoIdentifier.fmu` (scripts/test.sh packages them
+//! before the tests), or the built libraries in target/release, which are then packaged into a
+//! temporary folder. Without either the tests say so and pass without checking anything.
+
+use std::path::PathBuf;
+
+use harness::experiment::{Experiment, FmuCache};
+use harness::import::Fmu;
+use harness::package;
+
+fn dist() -> Option<(Option<tempfile::TempDir>, PathBuf)> {
+    let root = package::workspace_root();
+    let dist = root.join("dist");
+    if package::FMUS.iter().all(|(n, _)| dist.join(format!("{n}.fmu")).exists()) {
+        return Some((None, dist));
+    }
+    let rel = package::release_dir(&root);
+    if package::FMUS.iter().all(|(n, _)| rel.join(format!("lib{n}.so")).exists()) {
+        let tmp = tempfile::tempdir().unwrap();
+        for (n, _) in package::FMUS {
+            package::package_one(&root, n, tmp.path()).unwrap();
+        }
+        let p = tmp.path().to_path_buf();
+        return Some((Some(tmp), p));
+    }
+    eprintln!("SKIPPED: no packaged FMUs in {} and no built libraries in {}; run `servo-harness package`", dist.display(), rel.display());
+    None
+}
+
+#[test]
+fn the_paper_experiments_reproduce_the_expected_numbers() {
+    let Some((_keep, dist)) = dist() else { return };
+    let out = tempfile::tempdir().unwrap();
+    let s = harness::paper::run_experiments(out.path(), &dist, Some(2)).unwrap();
+
+    let mut files: Vec<String> = std::fs::read_dir(out.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    files.sort();
+    assert_eq!(
+        files,
+        [
+            "disturbance.csv", "fig4_estimates.png", "fig5_tracking.png", "fig6_disturbance.png", "identify.csv",
+            "identify_paper_gamma.csv", "summary.json", "summary.md", "tracking_ls.csv", "tracking_proposed.csv", "tracking_true.csv",
+        ]
+    );
+
+    // summary.json has the shape INTERFACE.md gives.
+    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(out.path().join("summary.json")).unwrap()).unwrap();
+    for p in ["gamma1", "gamma2", "b"] {
+        assert!(j["plant"][p].is_number());
+        for m in ["ls", "proposed"] {
+            assert!(j["identify"][m][p].is_number());
+            assert!(j["disturbance"][m][p].is_number());
+            assert!(j["disturbance"][format!("{m}_spread")][p].is_number());
+        }
+    }
+    for k in ["rms_true", "rms_ls", "rms_proposed"] {
+        assert!(j["tracking"][k].is_number());
+    }
+    assert_eq!(j["paper"]["ls"], serde_json::json!([28.0, 8.0, 2.0]));
+    assert_eq!(j["paper"]["proposed"], serde_json::json!([26.0, 10.0, 3.0]));
+    assert_eq!(j["plant"], serde_json::json!({"gamma1": 26.0, "gamma2": 10.0, "b": 3.0}));
+
+    // Issue 3: both estimators within 1 % of the truth in the identification run.
+    let truth = [s.plant.gamma1, s.plant.gamma2, s.plant.b];
+    for (m, est) in [("ls", &s.identify.ls), ("proposed", &s.identify.proposed)] {
+        for (e, t) in [est.gamma1, est.gamma2, est.b].iter().zip(truth) {
+            assert!(((e - t) / t).abs() < 0.01, "{m}: {e} vs {t}");
+        }
+    }
+    // Tracking RMS with LS and proposed estimates within 1.3 times the RMS with the truth,
+    // over the whole tracking phase and in the steady state.
+    let tr = &s.tracking;
+    assert!(tr.rms_true > 0.0 && tr.rms_true < 0.02, "{tr:?}");
+    assert!(tr.rms_ls <= 1.3 * tr.rms_true && tr.rms_proposed <= 1.3 * tr.rms_true, "{tr:?}");
+    assert!(tr.rms_steady_ls <= 1.3 * tr.rms_steady_true && tr.rms_steady_proposed <= 1.3 * tr.rms_steady_true, "{tr:?}");
+    // Under the disturbance the LS spread of gamma1 is at least twice the proposed spread.
+    let d = &s.disturbance;
+    assert!(d.ls_spread.gamma1 >= 2.0 * d.proposed_spread.gamma1, "{d:?}");
+
+    // summary.md states every claim with its verdict.
+    let md = std::fs::read_to_string(out.path().join("summary.md")).unwrap();
+    for c in &s.claims {
+        let verdict = if c.reproduced { "**Reproduced:**" } else { "**Not reproduced:**" };
+        assert!(md.contains(&format!("{verdict} {}", c.claim)), "{}", c.claim);
+    }
+    for png in ["fig4_estimates.png", "fig5_tracking.png", "fig6_disturbance.png"] {
+        let bytes = std::fs::read(out.path().join(png)).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(bytes.len() > 50_000, "{png} has content");
+    }
+}
+
+/// The calling sequence documented in `harness::master`, written out by hand with the
+/// importer's API, gives the master's trajectory bit for bit.
+#[test]
+fn the_documented_calling_sequence_reproduces_the_master() {
+    let Some((_keep, dist)) = dist() else { return };
+    let file = package::workspace_root().join("harness/experiments/identify.toml");
+    let mut exp = Experiment::from_file(&file).unwrap();
+    exp.stop = 2.0;
+    for f in &mut exp.fmus {
+        f.path = dist.join(f.path.file_name().unwrap());
+    }
+    let rec = exp.run(&mut FmuCache::new()).unwrap();
+
+    let plant_fmu = Fmu::load(dist.join("ServoPlant.fmu")).unwrap();
+    let ident_fmu = Fmu::load(dist.join("ServoIdentifier.fmu")).unwrap();
+    let mut plant = plant_fmu.instantiate("plant").unwrap();
+    let mut ident = ident_fmu.instantiate("ident").unwrap();
+    for i in [&mut plant, &mut ident] {
+        i.setup_experiment(None, 0.0, Some(2.0)).unwrap();
+    }
+    for (v, x) in [("gamma1", 26.0), ("gamma2", 10.0), ("b", 3.0)] {
+        plant.set_real(plant_fmu.real(v).unwrap(), x).unwrap();
+    }
+    ident.set_integer(ident_fmu.integer("reference").unwrap(), 1).unwrap();
+    ident.set_integer(ident_fmu.integer("track").unwrap(), 0).unwrap();
+    for i in [&mut plant, &mut ident] {
+        i.enter_initialization_mode().unwrap();
+    }
+    for i in [&mut plant, &mut ident] {
+        i.exit_initialization_mode().unwrap();
+    }
+    let (px, pu) = (plant_fmu.real("x").unwrap(), plant_fmu.real("u").unwrap());
+    let (ix, iu, g1) = (ident_fmu.real("x").unwrap(), ident_fmu.real("u").unwrap(), ident_fmu.real("gamma1_hat").unwrap());
+    let (cx, cu, cg) = (rec.index("plant.x").unwrap(), rec.index("ident.u").unwrap(), rec.index("ident.gamma1_hat").unwrap());
+    let h = 1e-3;
+    let n = 2000;
+    for k in 0..=n {
+        let t = if k == n { 2.0 } else { k as f64 * h };
+        let x = plant.get_real(px).unwrap();
+        ident.set_real(ix, x).unwrap();
+        let u = ident.get_real(iu).unwrap();
+        plant.set_real(pu, u).unwrap();
+        let row = rec.row(k);
+        assert_eq!(row[0].to_bits(), t.to_bits(), "time at {k}");
+        assert_eq!(row[cx].to_bits(), x.to_bits(), "plant.x at {k}");
+        assert_eq!(row[cu].to_bits(), u.to_bits(), "ident.u at {k}");
+        assert_eq!(row[cg].to_bits(), ident.get_real(g1).unwrap().to_bits(), "gamma1_hat at {k}");
+        if k < n {
+            let next = if k + 1 == n { 2.0 } else { (k + 1) as f64 * h };
+            plant.do_step(t, next - t, true).unwrap();
+            ident.do_step(t, next - t, true).unwrap();
+        }
+    }
+}
