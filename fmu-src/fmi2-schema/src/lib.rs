@@ -7,6 +7,7 @@
 
 pub mod build;
 mod codegen;
+mod locate;
 mod model;
 mod validate;
 
@@ -16,10 +17,15 @@ pub use validate::SchemaError;
 
 impl ModelDescription {
     /// Parses and validates a modelDescription document.
+    ///
+    /// Syntax errors, missing required attributes and attribute values of the wrong type are
+    /// reported with the line and the element; so are the consistency checks of
+    /// [`ModelDescription::validate`] that concern one element.
     pub fn parse(xml: &str) -> Result<Self, SchemaError> {
+        let positions = locate::scan(xml)?;
         let md: ModelDescription =
             quick_xml::de::from_str(xml).map_err(|e| SchemaError::Xml(e.to_string()))?;
-        md.validate()?;
+        md.validate().map_err(|e| locate::place(e, &positions))?;
         Ok(md)
     }
 

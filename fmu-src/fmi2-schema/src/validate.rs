@@ -18,6 +18,25 @@ pub enum SchemaError {
     DuplicateValueReference { vr: u32, ty: &'static str, first: String, second: String },
     #[error("ModelStructure/{list}: Unknown index=\"{index}\": {problem}")]
     Structure { list: &'static str, index: usize, problem: String },
+    #[error("line {line}: {message}")]
+    Syntax { line: usize, message: String },
+    #[error("attribute {attribute}=\"{value}\": {problem}")]
+    Attribute { attribute: String, value: String, problem: &'static str },
+    #[error("missing required attribute {attribute}")]
+    MissingAttribute { attribute: &'static str },
+    /// Another error, with the line and the element it was found at.
+    #[error("line {line}, <{element}>: {source}")]
+    At { line: usize, element: String, source: Box<SchemaError> },
+}
+
+impl SchemaError {
+    /// The 1-based line of the document the error is at, when known.
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            SchemaError::Syntax { line, .. } | SchemaError::At { line, .. } => Some(*line),
+            _ => None,
+        }
+    }
 }
 
 impl ModelDescription {
