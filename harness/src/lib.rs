@@ -1,6 +1,7 @@
 //! The servo harness: an FMI 2.0 co-simulation importer and master, and the commands that
 //! package this project's FMUs and reproduce the paper's experiments with them.
 
+pub mod bench;
 pub mod cli;
 pub mod experiment;
 pub mod fsutil;
@@ -9,3 +10,4 @@ pub mod master;
 pub mod package;
 pub mod paper;
 pub mod plot;
+pub mod sweep;

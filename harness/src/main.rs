@@ -51,6 +51,12 @@ enum Cmd {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Measure the identification run: model code called directly, the harness, and fmpy.
+    Bench(harness::bench::BenchArgs),
+    /// Run an experiment over many seeds, disturbances, gains and initial estimates, in parallel.
+    Sweep(harness::sweep::SweepArgs),
+    /// Join the outputs of `sweep --shard` runs into the summary a single run would give.
+    Merge(harness::sweep::MergeArgs),
 }
 
 fn main() -> ExitCode {
@@ -61,6 +67,9 @@ fn main() -> ExitCode {
         Cmd::Info { fmu } => cli::info(&fmu),
         Cmd::Run { experiment, out, fmus } => cli::run(&experiment, out.as_deref(), &fmus),
         Cmd::Paper { out, dist, no_build, threads } => cli::paper(&out, &dist, !no_build, threads),
+        Cmd::Bench(a) => harness::bench::main(&a),
+        Cmd::Sweep(a) => harness::sweep::main(&a),
+        Cmd::Merge(a) => harness::sweep::merge_main(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -14,6 +14,9 @@ pub struct Logger {
     name: CString,
     categories: &'static [&'static str],
     enabled: u64,
+    /// The bit of `logCalls` in `enabled` (0 if the model has no such category), found once so
+    /// that the check made on every call compares no strings.
+    calls_bit: u64,
 }
 
 // The environment pointer belongs to the importer, which owns the threading of its
@@ -39,6 +42,7 @@ impl Logger {
             name: name.to_owned(),
             categories,
             enabled: if logging_on { ALL } else { 0 },
+            calls_bit: categories.iter().position(|c| *c == CATEGORY_CALLS).map_or(0, |i| 1 << i),
         }
     }
 
@@ -117,8 +121,9 @@ impl Logger {
         self.log(fmi2Status::fmi2OK, CATEGORY_EVENTS, message);
     }
 
+    #[inline]
     pub fn call(&self, function: &str) {
-        if self.is_enabled(CATEGORY_CALLS) {
+        if self.enabled & self.calls_bit != 0 {
             self.log(fmi2Status::fmi2OK, CATEGORY_CALLS, function);
         }
     }

@@ -19,7 +19,9 @@ pub fn dac(u: f64, u_max: f64, bits: i32) -> f64 {
     if bits <= 0 {
         return clamped;
     }
-    let levels = (bits as f64).exp2(); // 2^bits, exact for bits <= 1023
+    // 2^bits, exactly (what `exp2` returns for an integer, without the library call):
+    // `bits` is at most 31 by the parameter checks, far inside the exponent range.
+    let levels = if bits < 64 { (1u64 << bits) as f64 } else { (bits as f64).exp2() };
     let step = 2.0 * u_max / levels;
     let half = 0.5 * levels;
     let code = (clamped / step).round().clamp(-half, half - 1.0);

@@ -62,23 +62,155 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     Ok(n.max(1.0) as u64)
 }
 
+/// Largest angle increment for which [`sin_cos_add`] uses its series; beyond it, `sin` and
+/// `cos` of the new angle are evaluated directly. At the default substep of 0.1 ms this covers
+/// velocities up to 20 rad/s.
+pub const SERIES_MAX_DELTA: f64 = 2e-3;
+
+/// Substeps after which [`integrate`] re-evaluates `sin` and `cos` of the position directly
+/// instead of carrying them forward, so the rounding of the angle-addition updates never
+/// accumulates over more than this many substeps.
+pub const REFRESH_SUBSTEPS: u64 = 16;
+
+/// `(sin δ, cos δ - 1)` by their Taylor series, for `|δ| <= SERIES_MAX_DELTA`: the first
+/// omitted terms, `δ^7/7!` and `δ^6/6!`, are below 2e-20 relative to `δ` and below 1e-19
+/// there, so the result is the correctly rounded value up to the rounding of the few
+/// operations. Multiplications only: the chain of stages in RK4 is latency-bound, and a
+/// division would lengthen it.
+#[inline(always)]
+fn sin_cosm1_small(d: f64) -> (f64, f64) {
+    const S3: f64 = -1.0 / 6.0;
+    const S5: f64 = 1.0 / 120.0;
+    const C2: f64 = -0.5;
+    const C4: f64 = 1.0 / 24.0;
+    let d2 = d * d;
+    let s = d + (d * d2) * (S3 + d2 * S5);
+    let cm1 = d2 * (C2 + d2 * C4);
+    (s, cm1)
+}
+
+/// `(sin(x + δ), cos(x + δ))` from `s = sin x`, `c = cos x`, by the angle-addition formula
+/// (written as corrections to `s` and `c`, which keeps the relative accuracy); `x + δ` is the
+/// position itself when `δ` is too large for the series.
+#[inline(always)]
+fn sin_cos_add(s: f64, c: f64, d: f64, x_plus_d: f64) -> (f64, f64) {
+    if d.abs() <= SERIES_MAX_DELTA {
+        let (sd, cdm1) = sin_cosm1_small(d);
+        (s + (c * sd + s * cdm1), c + (c * cdm1 - s * sd))
+    } else {
+        x_plus_d.sin_cos()
+    }
+}
+
+/// The gravity and drive terms of the acceleration at a stage whose position is `x + τ w`
+/// (`x` the substep's start, `w` the previous stage's velocity), as a polynomial in `w`:
+/// `-g1 sin(x + τ w) + b u + d` with `sin(x + τ w)` expanded by angle addition and the Taylor
+/// series of `sin(τ w)`, `cos(τ w)` to fifth order (the first omitted term, `(τ w)^6/6!`, is
+/// below 1e-19 for `|τ w| <= SERIES_MAX_DELTA`). Built once per substep from `sin x`, `cos x`.
+#[derive(Clone, Copy)]
+struct StagePoly {
+    b: [f64; 6],
+}
+
+impl StagePoly {
+    /// `tau_pow[k] = τ^k / k!` for k = 1..=5.
+    #[inline(always)]
+    fn new(gs: f64, gc: f64, b0: f64, tau_pow: &[f64; 6]) -> Self {
+        // -g1 sin(x + δ) = gs (1 - δ²/2 + δ⁴/24) + gc (δ - δ³/6 + δ⁵/120), gs = -g1 sin x,
+        // gc = -g1 cos x, δ = τ w.
+        StagePoly {
+            b: [
+                b0,
+                gc * tau_pow[1],
+                -gs * tau_pow[2],
+                -gc * tau_pow[3],
+                gs * tau_pow[4],
+                gc * tau_pow[5],
+            ],
+        }
+    }
+
+    /// Estrin's scheme: three multiplications deep after `w`, since the stages of RK4 form a
+    /// chain and its latency is the integrator's cost.
+    #[inline(always)]
+    fn eval(&self, w: f64) -> f64 {
+        let b = &self.b;
+        let w2 = w * w;
+        let p01 = b[0] + b[1] * w;
+        let p23 = b[2] + b[3] * w;
+        let p45 = b[4] + b[5] * w;
+        p01 + w2 * (p23 + w2 * p45)
+    }
+}
+
+/// `sign` without branches on the data (the stage chain must not wait on a misprediction).
+#[inline(always)]
+fn sign_branchless(v: f64) -> f64 {
+    ((v > 0.0) as i32 - (v < 0.0) as i32) as f64
+}
+
 /// Integrate the servo ODE from `state = [x, x']` over `h` in `n` equal RK4 substeps, with `u`
 /// and `d` held constant.
+///
+/// The classical scheme; what differs is how `sin` is evaluated. Every stage's position is the
+/// substep's start `x` plus a small offset `τ w` (`τ = dt/2` or `dt`, `w` the previous stage's
+/// velocity; about 1e-4 rad at the default substep), so the stage's gravity term is a short
+/// polynomial in `w` whose coefficients come from `sin x` and `cos x` (angle addition, Taylor series of the
+/// offset; see `StagePoly`), and `sin`/`cos` of the next substep's start follow by angle
+/// addition too. `sin` and `cos` are evaluated directly at the first substep, every
+/// [`REFRESH_SUBSTEPS`] substeps after it, and for any stage whose offset exceeds
+/// [`SERIES_MAX_DELTA`] (fast motion), which then takes the classical route. This replaces 4
+/// `sin` calls per substep (40 per 1 ms step at the default `max_substep`) by 2 calls per step,
+/// and shortens the chain of dependent operations from one stage to the next; the results agree
+/// with the classical evaluation to a few units in the last place.
 pub fn integrate(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
+    if c.coulomb == 0.0 {
+        integrate_with::<false>(c, state, u, d, h, n)
+    } else {
+        integrate_with::<true>(c, state, u, d, h, n)
+    }
+}
+
+#[inline(always)]
+fn integrate_with<const COULOMB: bool>(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
     let dt = h / n as f64;
     let half = 0.5 * dt;
     let sixth = dt / 6.0;
+    let drive = c.b * u + d;
+    let powers = |tau: f64| {
+        let t2 = tau * tau;
+        [1.0, tau, t2 * 0.5, t2 * tau * (1.0 / 6.0), t2 * t2 * (1.0 / 24.0), t2 * t2 * tau * (1.0 / 120.0)]
+    };
+    let (tau_half, tau_full) = (powers(half), powers(dt));
+    // Stage velocities up to this keep the stage offset inside the series' range.
+    let (w_half, w_full) = (SERIES_MAX_DELTA / half, SERIES_MAX_DELTA / dt);
+    let friction = |w: f64| if COULOMB { c.coulomb * sign_branchless(w) } else { 0.0 };
     let [mut x, mut v] = state;
-    for _ in 0..n {
-        let a1 = c.acceleration(x, v, u, d);
-        let (x2, v2) = (x + half * v, v + half * a1);
-        let a2 = c.acceleration(x2, v2, u, d);
-        let (x3, v3) = (x + half * v2, v + half * a2);
-        let a3 = c.acceleration(x3, v3, u, d);
-        let (x4, v4) = (x + dt * v3, v + dt * a3);
-        let a4 = c.acceleration(x4, v4, u, d);
-        x += sixth * (v + 2.0 * v2 + 2.0 * v3 + v4);
+    let (mut sx, mut cx) = (0.0, 1.0);
+    for i in 0..n {
+        if i % REFRESH_SUBSTEPS == 0 {
+            (sx, cx) = x.sin_cos();
+        }
+        let (gs, gc) = (-c.gamma1 * sx, -c.gamma1 * cx);
+        let b0 = gs + drive;
+        let p_half = StagePoly::new(gs, gc, b0, &tau_half);
+        let p_full = StagePoly::new(gs, gc, b0, &tau_full);
+        // Stage k sits at x + τ w_{k-1} with velocity w_k.
+        let stage = |p: &StagePoly, w_max: f64, tau: f64, w_prev: f64, w: f64| {
+            let g = if w_prev.abs() <= w_max { p.eval(w_prev) } else { -c.gamma1 * (x + tau * w_prev).sin() + drive };
+            g - c.gamma2 * w - friction(w)
+        };
+        let a1 = b0 - c.gamma2 * v - friction(v);
+        let v2 = v + half * a1;
+        let a2 = stage(&p_half, w_half, half, v, v2);
+        let v3 = v + half * a2;
+        let a3 = stage(&p_half, w_half, half, v2, v3);
+        let v4 = v + dt * a3;
+        let a4 = stage(&p_full, w_full, dt, v3, v4);
+        let next = x + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4);
         v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+        (sx, cx) = sin_cos_add(sx, cx, next - x, next);
+        x = next;
     }
     [x, v]
 }
@@ -148,6 +280,68 @@ mod tests {
         let e2 = (run(10)[0] - reference[0]).abs();
         let ratio = e1 / e2;
         assert!(ratio > 12.0 && ratio < 20.0, "ratio {ratio}");
+    }
+
+    /// The classical scheme with `sin` evaluated at every stage.
+    fn integrate_reference(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
+        let dt = h / n as f64;
+        let half = 0.5 * dt;
+        let sixth = dt / 6.0;
+        let [mut x, mut v] = state;
+        for _ in 0..n {
+            let a1 = c.acceleration(x, v, u, d);
+            let (x2, v2) = (x + half * v, v + half * a1);
+            let a2 = c.acceleration(x2, v2, u, d);
+            let (x3, v3) = (x + half * v2, v + half * a2);
+            let a3 = c.acceleration(x3, v3, u, d);
+            let (x4, v4) = (x + dt * v3, v + dt * a3);
+            let a4 = c.acceleration(x4, v4, u, d);
+            x += sixth * (v + 2.0 * v2 + 2.0 * v3 + v4);
+            v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+        }
+        [x, v]
+    }
+
+    #[test]
+    fn angle_addition_series_is_exact_to_rounding() {
+        for k in -2000..=2000 {
+            let d = k as f64 * (SERIES_MAX_DELTA / 2000.0);
+            let (s, cm1) = sin_cosm1_small(d);
+            assert!((s - d.sin()).abs() <= f64::EPSILON * d.abs(), "sin {d}");
+            let cos_ref = d.cos();
+            assert!(((1.0 + cm1) - cos_ref).abs() <= f64::EPSILON, "cos {d}");
+        }
+        for &x in &[0.0f64, 0.3, -1.2, 2.9, 3.14159, 100.0] {
+            let (s, c) = x.sin_cos();
+            for &d in &[1e-12, -3e-7, 1e-4, -1e-3, 0.019, 0.5] {
+                // As `integrate` does: the offset is the difference of the rounded positions.
+                let xd = x + d;
+                let (sd, cd) = sin_cos_add(s, c, xd - x, xd);
+                let (rs, rc) = xd.sin_cos();
+                assert!((sd - rs).abs() <= 4.0 * f64::EPSILON && (cd - rc).abs() <= 4.0 * f64::EPSILON, "x {x} d {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn integrate_agrees_with_sin_at_every_stage() {
+        let c = ServoCoefficients { gamma1: 26.0, gamma2: 10.0, b: 3.0, coulomb: 0.7 };
+        // Slow and fast motion (offsets beyond the series' range too), many substeps (refreshes).
+        for &(state, u, h, n) in &[
+            ([0.1, 0.5], 2.0, 1e-3, 10u64),
+            ([-2.0, 30.0], -5.0, 1e-3, 10),
+            ([1.0, 400.0], 5.0, 1e-3, 1),
+            ([0.4, -3.0], 1.0, 1e-2, 1000),
+        ] {
+            let mut a = state;
+            let mut b = state;
+            for _ in 0..1000 {
+                a = integrate(&c, a, u, 0.5, h, n);
+                b = integrate_reference(&c, b, u, 0.5, h, n);
+            }
+            let scale = 1.0 + b[0].abs() + b[1].abs();
+            assert!((a[0] - b[0]).abs() <= 1e-11 * scale && (a[1] - b[1]).abs() <= 1e-11 * scale, "{a:?} vs {b:?}");
+        }
     }
 
     #[test]

@@ -1,0 +1,578 @@
+//! `servo-harness bench`: the cost of the paper's identification run (ServoPlant and
+//! ServoIdentifier in closed loop, 1 ms communication step) measured three ways in one
+//! process run:
+//!
+//! 1. **direct**: `servo_models::ClosedLoop`, the model code called from Rust with no FMI in
+//!    between (the limit for this computation);
+//! 2. **harness**: the packaged FMUs loaded by this crate's importer and stepped by its
+//!    master ([`System`]) through the C ABI;
+//! 3. **fmpy**: the same FMUs driven from Python by fmpy's `FMU2Slave`
+//!    (`scripts/bench_fmpy.py`), when a Python with fmpy can be found.
+//!
+//! All three do the same work per communication point, in the master's order: read the
+//! plant's `x`, set the identifier's `x`, read its `u`, set the plant's `u`, then `doStep`
+//! the plant and the identifier. The direct path uses the master's time grid
+//! (`t_k = start + k h`, so `h_k = t_{k+1} - t_k` carries the same rounding), and the bench
+//! checks that its final state equals the harness's bit for bit: both paths computed the same
+//! thing.
+//!
+//! Two further figures: the same run with the identify experiment's 15 columns recorded at
+//! every step (`*_recorded_*`: that adds one batched `fmi2GetReal` per unit per step and the
+//! excitation monitor's eigenvalue per step), and `identify_60s_wall_ms`, the wall time of
+//! that recorded 60 s run from instantiation to `fmi2Terminate` (loading the archives, which
+//! happens once per process, is reported separately as `load_ms`).
+//!
+//! Repeats are interleaved (direct, harness, direct, harness, ...) so that load from other
+//! processes hits all paths alike; every figure is the median over the repeats.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use serde::Serialize;
+use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
+
+use crate::cli::CliError;
+use crate::import::{Fmu, Value};
+use crate::master::{Recording, RunConfig, StepPlan, System};
+
+/// The columns the identify experiment records (harness/experiments/identify.toml).
+pub const IDENTIFY_RECORD: [&str; 15] = [
+    "plant.x",
+    "plant.x_true",
+    "plant.v_true",
+    "plant.u_applied",
+    "ident.xd",
+    "ident.u",
+    "ident.xe",
+    "ident.eps",
+    "ident.gamma1_hat",
+    "ident.gamma2_hat",
+    "ident.b_hat",
+    "ident.gamma1_ls",
+    "ident.gamma2_ls",
+    "ident.b_ls",
+    "ident.excitation",
+];
+
+/// What the bench compares at the end of a run, in this order.
+const FINAL: [&str; 8] = [
+    "plant.x_true",
+    "plant.v_true",
+    "ident.gamma1_hat",
+    "ident.gamma2_hat",
+    "ident.b_hat",
+    "ident.gamma1_ls",
+    "ident.gamma2_ls",
+    "ident.b_ls",
+];
+
+/// How to find Python for the fmpy measurement.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FmpyMode {
+    /// `.venv/bin/python` at the workspace root, then `python3`; skipped if neither imports fmpy.
+    Auto,
+    /// This interpreter.
+    Python(PathBuf),
+    /// Do not measure fmpy.
+    Off,
+}
+
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// Where `ServoPlant.fmu` and `ServoIdentifier.fmu` are (and are packaged to).
+    pub dist: PathBuf,
+    /// Build and package the FMUs first (`servo-harness package`).
+    pub build: bool,
+    /// Simulated time per run [s].
+    pub duration: f64,
+    /// Communication step [s].
+    pub step: f64,
+    /// Runs per path; figures are medians.
+    pub repeats: usize,
+    pub fmpy: FmpyMode,
+    /// Runs of the (slow) fmpy path.
+    pub fmpy_repeats: usize,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        BenchOptions {
+            dist: PathBuf::from("dist"),
+            build: true,
+            duration: 60.0,
+            step: 1e-3,
+            repeats: 7,
+            fmpy: FmpyMode::Auto,
+            fmpy_repeats: 1,
+        }
+    }
+}
+
+/// Everything `bench --json` prints. Times per step are nanoseconds of wall time per
+/// communication step (one step of both units); per simulated second, milliseconds.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub duration_s: f64,
+    pub step_s: f64,
+    pub steps: u64,
+    pub repeats: usize,
+    pub direct_ns_per_step: f64,
+    pub harness_ns_per_step: f64,
+    pub fmpy_ns_per_step: Option<f64>,
+    pub harness_over_direct: f64,
+    pub fmpy_over_harness: Option<f64>,
+    pub direct_ms_per_sim_s: f64,
+    pub harness_ms_per_sim_s: f64,
+    pub fmpy_ms_per_sim_s: Option<f64>,
+    /// With the identify experiment's 15 columns read at every step.
+    pub direct_recorded_ns_per_step: f64,
+    pub harness_recorded_ns_per_step: f64,
+    pub harness_over_direct_recorded: f64,
+    /// The recorded identification run of 60 s on one core: instantiation to terminate.
+    pub identify_60s_wall_ms: f64,
+    /// True when `duration_s` is not 60 and the figure above is scaled from the shorter run.
+    pub identify_60s_extrapolated: bool,
+    /// Real-time factor of the recorded harness run (simulated / wall time).
+    pub realtime_factor: f64,
+    /// Loading (extracting, parsing, dlopen) both FMUs, once.
+    pub load_ms: f64,
+    /// The direct and harness runs ended in bit-identical states.
+    pub direct_equals_harness: bool,
+    /// Every repeat, ns per step.
+    pub samples: Samples,
+    pub fmpy_python: Option<String>,
+    /// Why fmpy was not measured, or what it reported as unusual.
+    pub fmpy_note: Option<String>,
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Samples {
+    pub direct: Vec<f64>,
+    pub harness: Vec<f64>,
+    pub direct_recorded: Vec<f64>,
+    pub harness_recorded: Vec<f64>,
+    pub fmpy: Vec<f64>,
+}
+
+pub fn median(xs: &[f64]) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+}
+
+/// The master's communication points for a fixed step: `t_k = start + k h`, the last one
+/// clamped to the stop time (see `master::Stepper`). Returns the step sizes.
+pub fn time_grid(duration: f64, h: f64) -> Vec<f64> {
+    let mut hs = Vec::with_capacity((duration / h).ceil() as usize + 1);
+    let mut t = 0.0;
+    let mut k: u64 = 0;
+    while t < duration {
+        let next = (k + 1) as f64 * h;
+        let next = if next >= duration || duration - next < 1e-9 * h { duration } else { next };
+        hs.push(next - t);
+        t = next;
+        k += 1;
+    }
+    hs
+}
+
+/// The paper's identification setup on the direct path.
+pub fn direct_loop() -> Result<ClosedLoop, String> {
+    let plant = PlantParams { gamma1: 26.0, gamma2: 10.0, b: 3.0, ..PlantParams::default() };
+    let ident = IdentifierParams { reference: 1, track: 0, ..IdentifierParams::default() };
+    ClosedLoop::new(plant, ident)
+}
+
+/// Runs the direct path over `hs`; returns (wall seconds, final values in [`FINAL`] order).
+/// Recorded: the 15 identify columns are read at every point, as the master records them
+/// (after propagating the connections, before stepping).
+fn run_direct(hs: &[f64], recorded: bool) -> Result<(f64, [f64; 8]), CliError> {
+    let mut cl = direct_loop().map_err(CliError::Other)?;
+    let mut rows: Vec<f64> = Vec::with_capacity(if recorded { (hs.len() + 1) * 16 } else { 0 });
+    fn point(cl: &mut ClosedLoop, t: f64, recorded: bool, rows: &mut Vec<f64>) {
+        cl.ident.set_x(cl.plant.x_measured());
+        let o = *cl.ident.outputs();
+        cl.plant.set_u(o.u);
+        if recorded {
+            let e = cl.ident.excitation();
+            let p = &cl.plant;
+            rows.extend_from_slice(&[
+                t,
+                p.x_measured(),
+                p.x_true(),
+                p.v_true(),
+                p.u_applied(),
+                o.xd,
+                o.u,
+                o.xe,
+                o.eps,
+                o.gamma1_hat,
+                o.gamma2_hat,
+                o.b_hat,
+                o.gamma1_ls,
+                o.gamma2_ls,
+                o.b_ls,
+                e,
+            ]);
+        }
+    }
+    let t0 = Instant::now();
+    let mut t = 0.0;
+    for &h in hs {
+        point(&mut cl, t, recorded, &mut rows);
+        cl.plant.set_d(cl.d);
+        cl.plant.step(h).map_err(CliError::Other)?;
+        cl.ident.step(h).map_err(CliError::Other)?;
+        t += h;
+    }
+    point(&mut cl, t, recorded, &mut rows);
+    let wall = t0.elapsed().as_secs_f64();
+    std::hint::black_box(&rows);
+    let o = *cl.ident.outputs();
+    let p = &cl.plant;
+    Ok((wall, [p.x_true(), p.v_true(), o.gamma1_hat, o.gamma2_hat, o.b_hat, o.gamma1_ls, o.gamma2_ls, o.b_ls]))
+}
+
+/// The two units connected as in the identify experiment, with its start values; records
+/// `record` (at every step) or, if empty, only the final values (first and last point).
+pub fn identify_system(plant: &Fmu, ident: &Fmu, record: &[&str]) -> Result<System, CliError> {
+    let mut sys = System::new();
+    sys.add_unit("plant", plant)?;
+    sys.add_unit("ident", ident)?;
+    for (name, v) in [("gamma1", 26.0), ("gamma2", 10.0), ("b", 3.0)] {
+        sys.set_start(&format!("plant.{name}"), Value::Real(v))?;
+    }
+    sys.set_start("ident.reference", Value::Integer(1))?;
+    sys.set_start("ident.track", Value::Integer(0))?;
+    sys.connect("plant.x", "ident.x")?;
+    sys.connect("ident.u", "plant.u")?;
+    let cols: &[&str] = if record.is_empty() { &FINAL } else { record };
+    for c in cols {
+        sys.record(c)?;
+    }
+    Ok(sys)
+}
+
+fn final_values(rec: &Recording) -> Result<[f64; 8], CliError> {
+    let last = rec.rows().checked_sub(1).ok_or_else(|| CliError::Other("nothing was recorded".into()))?;
+    let row = rec.row(last);
+    let mut out = [0.0; 8];
+    for (o, name) in out.iter_mut().zip(FINAL) {
+        let i = rec.index(name).ok_or_else(|| CliError::Other(format!("{name} was not recorded")))?;
+        *o = row[i];
+    }
+    Ok(out)
+}
+
+/// Runs the harness path; returns (wall seconds of the run, wall seconds including building
+/// the system, final values).
+fn run_harness(plant: &Fmu, ident: &Fmu, duration: f64, h: f64, recorded: bool) -> Result<(f64, f64, [f64; 8]), CliError> {
+    let t_build = Instant::now();
+    let sys = identify_system(plant, ident, if recorded { &IDENTIFY_RECORD } else { &[] })?;
+    let cfg = RunConfig {
+        start: 0.0,
+        stop: duration,
+        step: StepPlan::Fixed(h),
+        record_every: if recorded { 1 } else { u64::MAX },
+        ..RunConfig::default()
+    };
+    let t_run = Instant::now();
+    let rec = sys.run(cfg)?;
+    let run = t_run.elapsed().as_secs_f64();
+    let total = t_build.elapsed().as_secs_f64();
+    Ok((run, total, final_values(&rec)?))
+}
+
+/// Loads the two packaged FMUs from `dist` (packaging them first if `build`).
+pub fn load_fmus(dist: &Path, build: bool) -> Result<(Fmu, Fmu, f64), CliError> {
+    if build {
+        crate::package::package(dist, true, false)?;
+    }
+    let t0 = Instant::now();
+    let plant = Fmu::load(dist.join("ServoPlant.fmu"))?;
+    let ident = Fmu::load(dist.join("ServoIdentifier.fmu"))?;
+    Ok((plant, ident, t0.elapsed().as_secs_f64()))
+}
+
+/// The script driving the FMUs from Python.
+pub fn fmpy_script() -> PathBuf {
+    crate::package::workspace_root().join("scripts").join("bench_fmpy.py")
+}
+
+fn python_has_fmpy(python: &Path) -> bool {
+    Command::new(python)
+        .args(["-c", "import fmpy, fmpy.fmi2"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// The interpreter to use, or why there is none.
+pub fn find_python(mode: &FmpyMode) -> Result<PathBuf, String> {
+    match mode {
+        FmpyMode::Off => Err("fmpy measurement switched off (--no-fmpy)".into()),
+        FmpyMode::Python(p) => {
+            if python_has_fmpy(p) {
+                Ok(p.clone())
+            } else {
+                Err(format!("{} cannot import fmpy", p.display()))
+            }
+        }
+        FmpyMode::Auto => {
+            let venv = crate::package::workspace_root().join(".venv").join("bin").join("python");
+            for p in [venv, PathBuf::from("python3")] {
+                if python_has_fmpy(&p) {
+                    return Ok(p);
+                }
+            }
+            Err("no Python with fmpy found (tried .venv/bin/python and python3)".into())
+        }
+    }
+}
+
+#[derive(serde::Deserialize)]
+struct FmpyOutput {
+    samples_ns_per_step: Vec<f64>,
+    /// The final values as IEEE bits (JSON decimal text does not round-trip exactly here).
+    final_bits: Vec<u64>,
+}
+
+/// Runs `scripts/bench_fmpy.py`; returns ns per step of every repeat and the final values.
+fn run_fmpy(python: &Path, dist: &Path, duration: f64, h: f64, repeats: usize) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let out = Command::new(python)
+        .arg(fmpy_script())
+        .arg("--plant")
+        .arg(dist.join("ServoPlant.fmu"))
+        .arg("--ident")
+        .arg(dist.join("ServoIdentifier.fmu"))
+        .args(["--duration", &duration.to_string(), "--step", &h.to_string(), "--repeats", &repeats.to_string()])
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", python.display()))?;
+    if !out.status.success() {
+        return Err(format!("bench_fmpy.py failed ({}): {}", out.status, String::from_utf8_lossy(&out.stderr).trim()));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("");
+    let parsed: FmpyOutput = serde_json::from_str(line).map_err(|e| format!("bench_fmpy.py printed no result ({e}): {text}"))?;
+    Ok((parsed.samples_ns_per_step, parsed.final_bits.into_iter().map(f64::from_bits).collect()))
+}
+
+/// Runs the whole bench.
+pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<BenchReport, CliError> {
+    if !(opts.duration.is_finite() && opts.duration > 0.0 && opts.step.is_finite() && opts.step > 0.0) {
+        return Err(CliError::Other(format!("duration {} and step {} must be positive", opts.duration, opts.step)));
+    }
+    let repeats = opts.repeats.max(1);
+    let (plant, ident, load) = load_fmus(&opts.dist, opts.build)?;
+    let hs = time_grid(opts.duration, opts.step);
+    let steps = hs.len() as u64;
+    let per = |s: f64| s * 1e9 / steps as f64;
+
+    // Warm up caches, the page cache and the CPU's frequency once, untimed.
+    run_direct(&hs, false)?;
+    run_harness(&plant, &ident, opts.duration, opts.step, false)?;
+
+    let mut s = Samples::default();
+    let mut wall_recorded = Vec::new();
+    let mut identical = true;
+    for r in 0..repeats {
+        progress(&format!("repeat {}/{repeats}", r + 1));
+        let (wd, fd) = run_direct(&hs, false)?;
+        let (wh, _, fh) = run_harness(&plant, &ident, opts.duration, opts.step, false)?;
+        let (wdr, fdr) = run_direct(&hs, true)?;
+        let (whr, total, fhr) = run_harness(&plant, &ident, opts.duration, opts.step, true)?;
+        let bits = |a: &[f64; 8], b: &[f64; 8]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        identical &= bits(&fd, &fh) && bits(&fdr, &fhr) && bits(&fd, &fdr);
+        s.direct.push(per(wd));
+        s.harness.push(per(wh));
+        s.direct_recorded.push(per(wdr));
+        s.harness_recorded.push(per(whr));
+        wall_recorded.push(total);
+    }
+
+    let mut fmpy_python = None;
+    let mut fmpy_note = None;
+    match find_python(&opts.fmpy) {
+        Ok(py) => {
+            progress(&format!("fmpy ({})", py.display()));
+            fmpy_python = Some(py.display().to_string());
+            match run_fmpy(&py, &opts.dist, opts.duration, opts.step, opts.fmpy_repeats.max(1)) {
+                Ok((samples, finals)) => {
+                    s.fmpy = samples;
+                    let reference = run_direct(&hs, false)?.1;
+                    let same = finals.len() == 8 && finals.iter().zip(reference).all(|(a, b)| a.to_bits() == b.to_bits());
+                    if !same {
+                        fmpy_note = Some(format!("fmpy's final state differs from the harness's: {finals:?} vs {reference:?}"));
+                    }
+                }
+                Err(e) => fmpy_note = Some(e),
+            }
+        }
+        Err(e) => fmpy_note = Some(e),
+    }
+
+    let direct = median(&s.direct);
+    let harness = median(&s.harness);
+    let fmpy = (!s.fmpy.is_empty()).then(|| median(&s.fmpy));
+    let direct_rec = median(&s.direct_recorded);
+    let harness_rec = median(&s.harness_recorded);
+    let steps_per_s = 1.0 / opts.step;
+    let ms_per_sim_s = |ns: f64| ns * steps_per_s * 1e-6;
+    let wall = median(&wall_recorded);
+    let extrapolated = (opts.duration - 60.0).abs() > 1e-12;
+    let wall60 = if extrapolated { wall * 60.0 / opts.duration } else { wall };
+    Ok(BenchReport {
+        duration_s: opts.duration,
+        step_s: opts.step,
+        steps,
+        repeats,
+        direct_ns_per_step: direct,
+        harness_ns_per_step: harness,
+        fmpy_ns_per_step: fmpy,
+        harness_over_direct: harness / direct,
+        fmpy_over_harness: fmpy.map(|f| f / harness),
+        direct_ms_per_sim_s: ms_per_sim_s(direct),
+        harness_ms_per_sim_s: ms_per_sim_s(harness),
+        fmpy_ms_per_sim_s: fmpy.map(ms_per_sim_s),
+        direct_recorded_ns_per_step: direct_rec,
+        harness_recorded_ns_per_step: harness_rec,
+        harness_over_direct_recorded: harness_rec / direct_rec,
+        identify_60s_wall_ms: wall60 * 1e3,
+        identify_60s_extrapolated: extrapolated,
+        realtime_factor: opts.duration / wall,
+        load_ms: load * 1e3,
+        direct_equals_harness: identical,
+        samples: s,
+        fmpy_python,
+        fmpy_note,
+    })
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map(|x| format!("{x:.digits$}")).unwrap_or_else(|| "n/a".into())
+}
+
+/// The table `bench` prints without `--json`.
+pub fn report_text(r: &BenchReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let spread = |xs: &[f64]| {
+        if xs.is_empty() {
+            "".to_string()
+        } else {
+            let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            format!("{lo:.0}..{hi:.0}")
+        }
+    };
+    let _ = writeln!(
+        s,
+        "identification run: {} s simulated, step {} s ({} steps), median of {} repeats (fmpy: {})",
+        r.duration_s,
+        r.step_s,
+        r.steps,
+        r.repeats,
+        r.samples.fmpy.len()
+    );
+    let _ = writeln!(s, "{:<28} {:>12} {:>16} {:>14}", "path", "ns/step", "ms/simulated s", "range ns/step");
+    let rows: [(&str, Option<f64>, &[f64]); 5] = [
+        ("direct (servo_models)", Some(r.direct_ns_per_step), &r.samples.direct),
+        ("harness (FMI, C ABI)", Some(r.harness_ns_per_step), &r.samples.harness),
+        ("fmpy (FMU2Slave)", r.fmpy_ns_per_step, &r.samples.fmpy),
+        ("direct, 15 cols recorded", Some(r.direct_recorded_ns_per_step), &r.samples.direct_recorded),
+        ("harness, 15 cols recorded", Some(r.harness_recorded_ns_per_step), &r.samples.harness_recorded),
+    ];
+    for (name, ns, samples) in rows {
+        let _ = writeln!(
+            s,
+            "{:<28} {:>12} {:>16} {:>14}",
+            name,
+            fmt_opt(ns, 0),
+            fmt_opt(ns.map(|x| x / r.step_s * 1e-6), 3),
+            spread(samples)
+        );
+    }
+    let _ = writeln!(s, "harness / direct:            {:.3}", r.harness_over_direct);
+    let _ = writeln!(s, "harness / direct (recorded): {:.3}", r.harness_over_direct_recorded);
+    let _ = writeln!(s, "fmpy / harness:              {}", fmt_opt(r.fmpy_over_harness, 1));
+    let _ = writeln!(
+        s,
+        "identify 60 s (recorded, instantiate..terminate): {:.1} ms wall{}, {:.0}x real time; loading both FMUs: {:.1} ms",
+        r.identify_60s_wall_ms,
+        if r.identify_60s_extrapolated { " (scaled from the shorter run)" } else { "" },
+        r.realtime_factor,
+        r.load_ms
+    );
+    let _ = writeln!(s, "direct and harness end in bit-identical states: {}", r.direct_equals_harness);
+    if let Some(n) = &r.fmpy_note {
+        let _ = writeln!(s, "fmpy: {n}");
+    }
+    s
+}
+
+/// `servo-harness bench` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Where the FMUs are packaged.
+    #[arg(long, default_value = "dist")]
+    pub dist: PathBuf,
+    /// Use the FMUs already in --dist instead of building and packaging them.
+    #[arg(long)]
+    pub no_build: bool,
+    /// Simulated seconds per run.
+    #[arg(long, default_value_t = 60.0)]
+    pub duration: f64,
+    /// Communication step [s].
+    #[arg(long, default_value_t = 1e-3)]
+    pub step: f64,
+    /// Runs per path (medians are reported).
+    #[arg(long, default_value_t = 7)]
+    pub repeats: usize,
+    /// Runs of the fmpy path.
+    #[arg(long, default_value_t = 1)]
+    pub fmpy_repeats: usize,
+    /// Python interpreter with fmpy (default: .venv/bin/python, then python3).
+    #[arg(long, conflicts_with = "no_fmpy")]
+    pub python: Option<PathBuf>,
+    /// Skip the fmpy measurement.
+    #[arg(long)]
+    pub no_fmpy: bool,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl BenchArgs {
+    pub fn options(&self) -> BenchOptions {
+        BenchOptions {
+            dist: self.dist.clone(),
+            build: !self.no_build,
+            duration: self.duration,
+            step: self.step,
+            repeats: self.repeats,
+            fmpy: match (&self.python, self.no_fmpy) {
+                (_, true) => FmpyMode::Off,
+                (Some(p), false) => FmpyMode::Python(p.clone()),
+                (None, false) => FmpyMode::Auto,
+            },
+            fmpy_repeats: self.fmpy_repeats,
+        }
+    }
+}
+
+/// The `bench` command.
+pub fn main(args: &BenchArgs) -> Result<(), CliError> {
+    let report = bench(&args.options(), |m| eprintln!("bench: {m}"))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| CliError::Other(e.to_string()))?);
+    } else {
+        print!("{}", report_text(&report));
+    }
+    Ok(())
+}

@@ -1,0 +1,990 @@
+//! `servo-harness sweep` and `servo-harness merge`: an experiment run many times over a grid of
+//! conditions and a random sample of seeds, gains and initial estimates, in parallel.
+//!
+//! # The sweep specification (TOML, `--spec FILE`; without one the built-in default below)
+//!
+//! ```toml
+//! # The experiment run each time: a file (paths relative to the spec file), or "identify",
+//! # the paper's identification run (harness/experiments/identify.toml) with the FMUs of --dist.
+//! experiment = "identify"
+//! seed = 1          # the sweep's sampling seed
+//! stop = 60.0       # optional: overrides the experiment's stop time
+//! tail = 10.0       # estimates are means over the last `tail` seconds of each run
+//!
+//! # Conditions: every combination of these values (a grid); runs are dealt to the
+//! # conditions in turn (run i has condition i mod the number of conditions).
+//! [conditions]
+//! "plant.d" = [0.0, 0.5]
+//!
+//! # Drawn anew for every run: { uniform = [lo, hi] }, { log_uniform = [lo, hi] },
+//! # { int = [lo, hi] } (inclusive) or { choice = [a, b, ...] }.
+//! [random]
+//! "ident.ref_seed" = { int = [1, 2147483646] }
+//! "ident.gamma1_0" = { uniform = [13.0, 39.0] }
+//! ```
+//!
+//! Every run is a pure function of the specification and its index: its condition is
+//! `index mod conditions` and its random values come from a generator seeded with
+//! `(seed, index)`. So the result does not depend on the number of threads, and
+//! `--shard i/n` (the i-th of n contiguous slices of the run indices, i from 1) computes exactly
+//! the rows a single run would for those indices. `merge` checks that the shards come from
+//! the same specification, are disjoint and cover every run, and computes the summary from
+//! the joined rows with the same code, so it is identical to the single run's.
+//!
+//! # Output (`--out DIR`)
+//! - `runs.csv`: one row per run: index, condition, the values set, status, the estimates of
+//!   both methods (means over the tail), the plant's true parameters and the relative errors;
+//!   numbers in their shortest round-trip form;
+//! - `summary.json`, `summary.md`: per condition, per method, per parameter: mean, standard
+//!   deviation, minimum, maximum, bias (mean relative error), spread (max - min of the relative
+//!   error) and worst case (largest absolute relative error, and its run);
+//! - `sweep.png`: the sorted relative errors of every run, per parameter, condition and method;
+//! - `sweep.json`: the specification, the shard and the timing (the one file that depends on
+//!   the machine).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::cli::CliError;
+use crate::experiment::{Experiment, FmuCache};
+use crate::import::Fmu;
+use crate::master::Recording;
+
+/// The identify experiment, the default of a sweep.
+pub const IDENTIFY_TOML: &str = include_str!("../experiments/identify.toml");
+
+/// The built-in specification.
+pub const DEFAULT_SPEC: &str = r#"
+experiment = "identify"
+seed = 1
+tail = 10.0
+
+[conditions]
+"plant.d" = [0.0, 0.5]
+
+[random]
+"ident.ref_seed" = { int = [1, 2147483646] }
+"ident.gamma1_0" = { uniform = [13.0, 39.0] }
+"ident.gamma2_0" = { uniform = [5.0, 15.0] }
+"ident.b_0" = { uniform = [1.5, 4.5] }
+"#;
+
+/// The parameters both methods estimate, with the plant variable holding the truth.
+pub const PARAMETERS: [(&str, &str); 3] = [("gamma1", "plant.gamma1"), ("gamma2", "plant.gamma2"), ("b", "plant.b")];
+/// Methods and the identifier output prefix... suffix of their estimates.
+pub const METHODS: [(&str, &str); 2] = [("ls", "_ls"), ("proposed", "_hat")];
+
+fn err(m: impl std::fmt::Display) -> CliError {
+    CliError::Other(m.to_string())
+}
+
+/// How a random axis is drawn.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Draw {
+    Uniform([f64; 2]),
+    LogUniform([f64; 2]),
+    Int([i64; 2]),
+    Choice(Vec<toml::Value>),
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpecToml {
+    #[serde(default = "default_experiment")]
+    experiment: String,
+    #[serde(default = "one")]
+    seed: u64,
+    stop: Option<f64>,
+    #[serde(default = "ten")]
+    tail: f64,
+    #[serde(default)]
+    conditions: BTreeMap<String, Vec<toml::Value>>,
+    #[serde(default)]
+    random: BTreeMap<String, Draw>,
+}
+
+fn default_experiment() -> String {
+    "identify".into()
+}
+fn one() -> u64 {
+    1
+}
+fn ten() -> f64 {
+    10.0
+}
+
+/// A resolved sweep specification. Its JSON form identifies the sweep (shards must agree).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Spec {
+    /// `identify` or the experiment file's path as given.
+    pub experiment: String,
+    /// The experiment file's text (so that shards of different files are told apart).
+    pub experiment_text: String,
+    pub seed: u64,
+    pub stop: f64,
+    pub tail: f64,
+    /// Axes of the grid, in name order, with their values.
+    pub conditions: Vec<(String, Vec<toml::Value>)>,
+    pub random: Vec<(String, Draw)>,
+}
+
+impl Spec {
+    /// Parses a specification; `base` is the folder relative experiment paths start from.
+    pub fn parse(text: &str, base: &Path) -> Result<(Spec, Experiment), CliError> {
+        let raw: SpecToml = toml::from_str(text).map_err(|e| err(format!("sweep specification: {e}")))?;
+        let (exp_text, exp_path) = if raw.experiment == "identify" {
+            (IDENTIFY_TOML.to_string(), crate::package::workspace_root().join("harness/experiments/identify.toml"))
+        } else {
+            let p = base.join(&raw.experiment);
+            let t = std::fs::read_to_string(&p).map_err(|e| err(format!("{}: {e}", p.display())))?;
+            (t, p)
+        };
+        let exp = Experiment::parse(&exp_text, &exp_path)?;
+        let stop = raw.stop.unwrap_or(exp.stop);
+        if !(stop.is_finite() && stop > exp.start) {
+            return Err(err(format!("stop {stop} must be after the experiment's start {}", exp.start)));
+        }
+        if !(raw.tail.is_finite() && raw.tail > 0.0) {
+            return Err(err(format!("tail {} must be positive", raw.tail)));
+        }
+        for (name, values) in &raw.conditions {
+            if values.is_empty() {
+                return Err(err(format!("condition {name:?} has no values")));
+            }
+        }
+        for (name, d) in &raw.random {
+            let ok = match d {
+                Draw::Uniform([a, b]) => a.is_finite() && b.is_finite() && a <= b,
+                Draw::LogUniform([a, b]) => a.is_finite() && b.is_finite() && *a > 0.0 && a <= b,
+                Draw::Int([a, b]) => a <= b,
+                Draw::Choice(v) => !v.is_empty(),
+            };
+            if !ok {
+                return Err(err(format!("random {name:?}: empty or invalid range {d:?}")));
+            }
+            if raw.conditions.contains_key(name) {
+                return Err(err(format!("{name:?} is both a condition and random")));
+            }
+        }
+        let spec = Spec {
+            experiment: raw.experiment,
+            experiment_text: exp_text,
+            seed: raw.seed,
+            stop,
+            tail: raw.tail,
+            conditions: raw.conditions.into_iter().collect(),
+            random: raw.random.into_iter().collect(),
+        };
+        Ok((spec, exp))
+    }
+
+    /// The number of conditions (grid points).
+    pub fn condition_count(&self) -> usize {
+        self.conditions.iter().map(|(_, v)| v.len()).product()
+    }
+
+    /// The values of condition `c` (mixed radix over the axes, the last axis fastest).
+    pub fn condition(&self, mut c: usize) -> Vec<(String, toml::Value)> {
+        let mut out = vec![(String::new(), toml::Value::Boolean(false)); self.conditions.len()];
+        for (i, (name, values)) in self.conditions.iter().enumerate().rev() {
+            out[i] = (name.clone(), values[c % values.len()].clone());
+            c /= values.len();
+        }
+        out
+    }
+
+    /// A readable label of condition `c`.
+    pub fn condition_label(&self, c: usize) -> String {
+        let v = self.condition(c);
+        if v.is_empty() {
+            return "all runs".into();
+        }
+        v.iter().map(|(n, x)| format!("{n} = {x}")).collect::<Vec<_>>().join(", ")
+    }
+
+    /// Everything run `index` sets: its condition's values, then its random draws.
+    pub fn run_values(&self, index: u64) -> (usize, Vec<(String, toml::Value)>) {
+        let c = (index % self.condition_count() as u64) as usize;
+        let mut values = self.condition(c);
+        let mut rng = SplitMix64::new(self.seed, index);
+        for (name, d) in &self.random {
+            let v = match d {
+                Draw::Uniform([a, b]) => toml::Value::Float(a + (b - a) * rng.unit()),
+                Draw::LogUniform([a, b]) => toml::Value::Float((a.ln() + (b.ln() - a.ln()) * rng.unit()).exp()),
+                Draw::Int([a, b]) => {
+                    let span = (b - a) as u64 + 1;
+                    toml::Value::Integer(a + (rng.next() % span) as i64)
+                }
+                Draw::Choice(options) => options[(rng.next() % options.len() as u64) as usize].clone(),
+            };
+            values.push((name.clone(), v));
+        }
+        (c, values)
+    }
+
+    /// The names of every value a run sets, in the order of [`Spec::run_values`].
+    pub fn axis_names(&self) -> Vec<String> {
+        self.conditions.iter().map(|c| c.0.clone()).chain(self.random.iter().map(|r| r.0.clone())).collect()
+    }
+}
+
+/// splitmix64, seeded from the sweep seed and the run index (documented, reproducible).
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn new(seed: u64, index: u64) -> Self {
+        let mut s = SplitMix64(seed ^ 0x5EED_5EED_5EED_5EED);
+        let a = s.next();
+        SplitMix64(a ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03))
+    }
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn value_f64(v: &toml::Value) -> f64 {
+    match v {
+        toml::Value::Float(x) => *x,
+        toml::Value::Integer(i) => *i as f64,
+        toml::Value::Boolean(b) => f64::from(u8::from(*b)),
+        _ => f64::NAN,
+    }
+}
+
+/// One run's result: what `runs.csv` holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRow {
+    pub index: u64,
+    pub condition: usize,
+    /// As [`Spec::axis_names`].
+    pub values: Vec<f64>,
+    pub ok: bool,
+    pub message: String,
+    /// `[method][parameter]`: mean over the tail (NaN if the run failed).
+    pub estimates: [[f64; 3]; 2],
+    /// The plant's true parameters.
+    pub truth: [f64; 3],
+}
+
+impl RunRow {
+    pub fn rel_error(&self, m: usize, p: usize) -> f64 {
+        (self.estimates[m][p] - self.truth[p]) / self.truth[p]
+    }
+}
+
+/// The true parameter: the value the run sets, else the experiment's start value, else the
+/// FMU's start value.
+fn truth_of(exp: &Experiment, plant: Option<&Fmu>, values: &[(String, toml::Value)], port: &str) -> f64 {
+    if let Some((_, v)) = values.iter().find(|(n, _)| n == port) {
+        return value_f64(v);
+    }
+    let (unit, var) = port.split_once('.').unwrap_or(("", port));
+    if let Some(f) = exp.fmus.iter().find(|f| f.name == unit) {
+        if let Some((_, v, _)) = f.starts.iter().find(|s| s.0 == var) {
+            return value_f64(v);
+        }
+    }
+    plant
+        .and_then(|f| f.variables().iter().find(|v| v.name == var).and_then(|v| v.start()))
+        .map(|s| match s {
+            fmi2_schema::StartValue::Real(x) => x,
+            fmi2_schema::StartValue::Integer(i) => i as f64,
+            _ => f64::NAN,
+        })
+        .unwrap_or(f64::NAN)
+}
+
+/// The columns a run records: the estimates of both methods.
+fn estimate_ports() -> Vec<String> {
+    METHODS
+        .iter()
+        .flat_map(|(_, suffix)| PARAMETERS.iter().map(move |(p, _)| format!("ident.{p}{suffix}")))
+        .collect()
+}
+
+/// Means of the estimate columns over `t >= stop - tail`.
+fn tail_means(rec: &Recording, stop: f64, tail: f64) -> Result<[[f64; 3]; 2], String> {
+    let from = stop - tail;
+    let mut sums = [[0.0; 3]; 2];
+    let mut n = 0usize;
+    let cols: Vec<usize> = estimate_ports().iter().map(|p| rec.index(p).ok_or(format!("{p} not recorded"))).collect::<Result<_, _>>()?;
+    for i in 0..rec.rows() {
+        let row = rec.row(i);
+        if row[0] < from - 1e-9 * stop.abs().max(1.0) {
+            continue;
+        }
+        for (k, &c) in cols.iter().enumerate() {
+            sums[k / 3][k % 3] += row[c];
+        }
+        n += 1;
+    }
+    if n == 0 {
+        return Err("no recorded point in the tail".into());
+    }
+    Ok(sums.map(|m| m.map(|s| s / n as f64)))
+}
+
+/// Runs one index of the sweep.
+pub fn run_one(spec: &Spec, base: &Experiment, fmus: &[Fmu], index: u64) -> RunRow {
+    let (condition, values) = spec.run_values(index);
+    let plant = base.fmus.iter().position(|f| f.name == "plant").and_then(|i| fmus.get(i));
+    let truth = PARAMETERS.map(|(_, port)| truth_of(base, plant, &values, port));
+    let mut row = RunRow {
+        index,
+        condition,
+        values: values.iter().map(|(_, v)| value_f64(v)).collect(),
+        ok: false,
+        message: String::new(),
+        estimates: [[f64::NAN; 3]; 2],
+        truth,
+    };
+    let result = (|| -> Result<[[f64; 3]; 2], String> {
+        let mut exp = base.clone();
+        exp.stop = spec.stop;
+        for (name, v) in &values {
+            let (unit, var) = name.split_once('.').ok_or(format!("{name:?} is not unit.variable"))?;
+            exp.set_start(unit, var, v.clone()).map_err(|e| e.to_string())?;
+        }
+        exp.record = estimate_ports().into_iter().map(|p| (p, None)).collect();
+        exp.record_every = 1;
+        let sys = exp.build(fmus).map_err(|e| e.to_string())?;
+        let rec = sys.run(exp.run_config()).map_err(|e| e.to_string())?;
+        tail_means(&rec, spec.stop, spec.tail.min(spec.stop - exp.start))
+    })();
+    match result {
+        Ok(e) => {
+            row.ok = true;
+            row.estimates = e;
+        }
+        Err(m) => row.message = m,
+    }
+    row
+}
+
+/// `--shard i/n`: 1-based slice index and count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (i, n) = s.split_once('/').ok_or(format!("--shard {s:?}: expected i/n, e.g. 2/8"))?;
+        let index: u64 = i.trim().parse().map_err(|_| format!("--shard {s:?}: {i:?} is not a number"))?;
+        let count: u64 = n.trim().parse().map_err(|_| format!("--shard {s:?}: {n:?} is not a number"))?;
+        if count == 0 || index == 0 || index > count {
+            return Err(format!("--shard {s:?}: need 1 <= i <= n"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl Shard {
+    /// The run indices of this shard: contiguous, disjoint, together `0..runs`.
+    pub fn range(&self, runs: u64) -> std::ops::Range<u64> {
+        let lo = runs * (self.index - 1) / self.count;
+        let hi = runs * self.index / self.count;
+        lo..hi
+    }
+}
+
+/// What `sweep.json` records.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SweepMeta {
+    pub spec: Spec,
+    pub runs: u64,
+    /// `None` for a whole sweep or a merge.
+    pub shard: Option<Shard>,
+    /// The run indices in this folder: `[start, end)` ranges.
+    pub ranges: Vec<(u64, u64)>,
+    pub threads: usize,
+    pub wall_s: f64,
+    /// Runs per second of wall time.
+    pub throughput: f64,
+    pub merged_from: Vec<String>,
+}
+
+/// Options of [`sweep`].
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    pub spec_text: String,
+    /// Where relative paths of the spec start.
+    pub spec_base: PathBuf,
+    pub runs: u64,
+    pub threads: Option<usize>,
+    pub shard: Option<Shard>,
+    pub out: PathBuf,
+    pub dist: PathBuf,
+    pub build: bool,
+    /// Overrides the spec's stop time.
+    pub stop: Option<f64>,
+    pub progress: bool,
+}
+
+/// The outcome of a sweep or a merge.
+pub struct SweepResult {
+    pub meta: SweepMeta,
+    pub rows: Vec<RunRow>,
+    pub summary: Summary,
+}
+
+/// Loads the experiment's FMUs (the built-in experiment uses those of `dist`).
+fn load(spec: &Spec, exp: &mut Experiment, dist: &Path, build: bool) -> Result<Vec<Fmu>, CliError> {
+    if spec.experiment == "identify" {
+        if build {
+            crate::package::package(dist, true, false)?;
+        }
+        for f in exp.fmus.iter_mut() {
+            let file = f.path.file_name().map(PathBuf::from).unwrap_or_default();
+            f.path = dist.join(file);
+        }
+    }
+    let mut cache = FmuCache::new();
+    Ok(exp.load_fmus(&mut cache)?)
+}
+
+/// Runs a sweep (or one shard of it) and writes its folder.
+pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
+    let (mut spec, mut exp) = Spec::parse(&opts.spec_text, &opts.spec_base)?;
+    if let Some(stop) = opts.stop {
+        if !(stop.is_finite() && stop > exp.start) {
+            return Err(err(format!("--stop {stop} must be after the experiment's start {}", exp.start)));
+        }
+        spec.stop = stop;
+    }
+    let fmus = load(&spec, &mut exp, &opts.dist, opts.build)?;
+    let range = opts.shard.map(|s| s.range(opts.runs)).unwrap_or(0..opts.runs);
+    let threads = opts.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(err)?;
+    let bar = if opts.progress { indicatif::ProgressBar::new(range.end - range.start) } else { indicatif::ProgressBar::hidden() };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("sweep [{bar:30}] {pos}/{len} runs, {per_sec}, eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let t0 = Instant::now();
+    let indices: Vec<u64> = range.clone().collect();
+    let mut rows: Vec<RunRow> = pool.install(|| {
+        indices
+            .par_iter()
+            .map(|&i| {
+                let r = run_one(&spec, &exp, &fmus, i);
+                bar.inc(1);
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    rows.sort_by_key(|r| r.index);
+    let n = rows.len() as u64;
+    let meta = SweepMeta {
+        spec,
+        runs: opts.runs,
+        shard: opts.shard,
+        ranges: if range.is_empty() { vec![] } else { vec![(range.start, range.end)] },
+        threads,
+        wall_s: wall,
+        throughput: n as f64 / wall,
+        merged_from: vec![],
+    };
+    write_outputs(&opts.out, &meta, &rows)
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
+    move |e| err(format!("{}: {e}", path.display()))
+}
+
+/// Writes `runs.csv`, `summary.json`, `summary.md`, `sweep.png` and `sweep.json`; returns
+/// what was written.
+fn write_outputs(out: &Path, meta: &SweepMeta, rows: &[RunRow]) -> Result<SweepResult, CliError> {
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    // The summary is computed from the rows as `runs.csv` holds them (read back), so that a
+    // merge, which only has the files, gets the same numbers bit for bit.
+    let csv_path = out.join("runs.csv");
+    write_rows(&csv_path, &meta.spec, rows)?;
+    let rows = read_rows(&csv_path, &meta.spec)?;
+    let summary = summarize(&meta.spec, meta.runs, &rows);
+    let json = serde_json::to_string_pretty(&summary).map_err(err)? + "\n";
+    let p = out.join("summary.json");
+    crate::fsutil::write_with(&p, |w| w.write_all(json.as_bytes())).map_err(io_err(&p))?;
+    let md = summary_markdown(&meta.spec, &summary);
+    let p = out.join("summary.md");
+    crate::fsutil::write_with(&p, |w| w.write_all(md.as_bytes())).map_err(io_err(&p))?;
+    let p = out.join("sweep.png");
+    plot_errors(&p, &meta.spec, &rows)?;
+    let m = serde_json::to_string_pretty(meta).map_err(err)? + "\n";
+    let p = out.join("sweep.json");
+    crate::fsutil::write_with(&p, |w| w.write_all(m.as_bytes())).map_err(io_err(&p))?;
+    Ok(SweepResult { meta: meta.clone(), rows, summary })
+}
+
+use std::io::Write as _;
+
+fn csv_header(spec: &Spec) -> Vec<String> {
+    let mut h = vec!["run".to_string(), "condition".to_string()];
+    h.extend(spec.axis_names());
+    h.push("status".into());
+    for (m, _) in METHODS {
+        for (p, _) in PARAMETERS {
+            h.push(format!("{m}.{p}"));
+        }
+    }
+    for (p, _) in PARAMETERS {
+        h.push(format!("true.{p}"));
+    }
+    for (m, _) in METHODS {
+        for (p, _) in PARAMETERS {
+            h.push(format!("{m}.{p}.rel_error"));
+        }
+    }
+    h.push("message".into());
+    h
+}
+
+fn fmt_f64(v: f64) -> String {
+    if v.is_nan() {
+        "NaN".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf".into() } else { "-inf".into() }
+    } else {
+        format!("{v:?}")
+    }
+}
+
+fn parse_f64(s: &str) -> Result<f64, String> {
+    match s {
+        "NaN" => Ok(f64::NAN),
+        "inf" => Ok(f64::INFINITY),
+        "-inf" => Ok(f64::NEG_INFINITY),
+        _ => s.parse().map_err(|_| format!("{s:?} is not a number")),
+    }
+}
+
+fn write_rows(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError> {
+    crate::fsutil::write_with(path, |w| {
+        let mut csv = csv::WriterBuilder::new().from_writer(w);
+        csv.write_record(csv_header(spec))?;
+        for r in rows {
+            let mut rec: Vec<String> = vec![r.index.to_string(), r.condition.to_string()];
+            rec.extend(r.values.iter().map(|v| fmt_f64(*v)));
+            rec.push(if r.ok { "ok".into() } else { "failed".into() });
+            rec.extend(r.estimates.iter().flatten().map(|v| fmt_f64(*v)));
+            rec.extend(r.truth.iter().map(|v| fmt_f64(*v)));
+            for m in 0..2 {
+                for p in 0..3 {
+                    rec.push(fmt_f64(r.rel_error(m, p)));
+                }
+            }
+            rec.push(r.message.clone());
+            csv.write_record(&rec)?;
+        }
+        csv.flush()?;
+        Ok(())
+    })
+    .map_err(io_err(path))
+}
+
+fn read_rows(path: &Path, spec: &Spec) -> Result<Vec<RunRow>, CliError> {
+    let bad = |m: String| err(format!("{}: {m}", path.display()));
+    let mut rd = csv::ReaderBuilder::new().from_path(path).map_err(|e| bad(e.to_string()))?;
+    let header: Vec<String> = rd.headers().map_err(|e| bad(e.to_string()))?.iter().map(String::from).collect();
+    if header != csv_header(spec) {
+        return Err(bad("columns differ from the sweep specification".into()));
+    }
+    let na = spec.axis_names().len();
+    let mut rows = Vec::new();
+    for rec in rd.records() {
+        let rec = rec.map_err(|e| bad(e.to_string()))?;
+        let f = |i: usize| parse_f64(rec.get(i).unwrap_or("")).map_err(|m| bad(m));
+        let index: u64 = rec.get(0).unwrap_or("").parse().map_err(|_| bad("bad run index".into()))?;
+        let condition: usize = rec.get(1).unwrap_or("").parse().map_err(|_| bad("bad condition".into()))?;
+        let values = (0..na).map(|i| f(2 + i)).collect::<Result<Vec<_>, _>>()?;
+        let ok = rec.get(2 + na) == Some("ok");
+        let mut estimates = [[0.0; 3]; 2];
+        for m in 0..2 {
+            for p in 0..3 {
+                estimates[m][p] = f(3 + na + 3 * m + p)?;
+            }
+        }
+        let mut truth = [0.0; 3];
+        for (p, t) in truth.iter_mut().enumerate() {
+            *t = f(9 + na + p)?;
+        }
+        let message = rec.get(rec.len() - 1).unwrap_or("").to_string();
+        rows.push(RunRow { index, condition, values, ok, message, estimates, truth });
+    }
+    Ok(rows)
+}
+
+/// Statistics of one estimate of one method in one condition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Stat {
+    pub mean: f64,
+    pub std: f64,
+    pub min: f64,
+    pub max: f64,
+    /// Mean of (estimate - truth) / truth.
+    pub bias: f64,
+    /// max - min of the relative error.
+    pub spread: f64,
+    /// Largest |relative error|, and the run it occurred in.
+    pub worst: f64,
+    pub worst_run: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConditionSummary {
+    pub condition: usize,
+    pub label: String,
+    pub values: Vec<(String, toml::Value)>,
+    pub runs: usize,
+    pub failed: usize,
+    pub failed_runs: Vec<u64>,
+    /// method -> parameter -> statistics (absent when every run failed).
+    pub methods: BTreeMap<String, BTreeMap<String, Stat>>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub experiment: String,
+    pub runs: u64,
+    pub completed: usize,
+    pub stop: f64,
+    pub tail: f64,
+    pub conditions: Vec<ConditionSummary>,
+}
+
+fn stat(rows: &[&RunRow], m: usize, p: usize) -> Stat {
+    let n = rows.len() as f64;
+    let est: Vec<f64> = rows.iter().map(|r| r.estimates[m][p]).collect();
+    let rel: Vec<f64> = rows.iter().map(|r| r.rel_error(m, p)).collect();
+    let mean = est.iter().sum::<f64>() / n;
+    let var = est.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
+    let (mut worst, mut worst_run) = (-1.0, 0);
+    for (r, e) in rows.iter().zip(&rel) {
+        if e.abs() > worst {
+            worst = e.abs();
+            worst_run = r.index;
+        }
+    }
+    let rmin = rel.iter().copied().fold(f64::INFINITY, f64::min);
+    let rmax = rel.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    Stat {
+        mean,
+        std: var.sqrt(),
+        min: est.iter().copied().fold(f64::INFINITY, f64::min),
+        max: est.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        bias: rel.iter().sum::<f64>() / n,
+        spread: rmax - rmin,
+        worst,
+        worst_run,
+    }
+}
+
+/// The summary of `rows` (sorted by run index; any subset of the sweep's runs).
+pub fn summarize(spec: &Spec, runs: u64, rows: &[RunRow]) -> Summary {
+    let mut conditions = Vec::new();
+    for c in 0..spec.condition_count() {
+        let all: Vec<&RunRow> = rows.iter().filter(|r| r.condition == c).collect();
+        let ok: Vec<&RunRow> = all.iter().copied().filter(|r| r.ok).collect();
+        let mut methods = BTreeMap::new();
+        if !ok.is_empty() {
+            for (m, (mname, _)) in METHODS.iter().enumerate() {
+                let per: BTreeMap<String, Stat> =
+                    PARAMETERS.iter().enumerate().map(|(p, (pname, _))| (pname.to_string(), stat(&ok, m, p))).collect();
+                methods.insert(mname.to_string(), per);
+            }
+        }
+        conditions.push(ConditionSummary {
+            condition: c,
+            label: spec.condition_label(c),
+            values: spec.condition(c),
+            runs: all.len(),
+            failed: all.len() - ok.len(),
+            failed_runs: all.iter().filter(|r| !r.ok).map(|r| r.index).collect(),
+            methods,
+        });
+    }
+    Summary {
+        experiment: spec.experiment.clone(),
+        runs,
+        completed: rows.len(),
+        stop: spec.stop,
+        tail: spec.tail,
+        conditions,
+    }
+}
+
+fn summary_markdown(spec: &Spec, s: &Summary) -> String {
+    use std::fmt::Write;
+    let mut o = String::new();
+    let _ = writeln!(o, "# Sweep of `{}`: {} of {} runs", s.experiment, s.completed, s.runs);
+    let _ = writeln!(o);
+    let _ = writeln!(
+        o,
+        "Each run: {} s; estimates are means over the last {} s. Random per run: {}.",
+        s.stop,
+        s.tail.min(s.stop),
+        if spec.random.is_empty() {
+            "nothing".to_string()
+        } else {
+            spec.random.iter().map(|(n, d)| format!("`{n}` {d:?}")).collect::<Vec<_>>().join(", ")
+        }
+    );
+    let _ = writeln!(o, "Errors are relative to the plant's true parameters, in percent.");
+    for c in &s.conditions {
+        let _ = writeln!(o, "\n## Condition {}: {} ({} runs, {} failed)\n", c.condition, c.label, c.runs, c.failed);
+        if c.methods.is_empty() {
+            continue;
+        }
+        let _ = writeln!(o, "| method | parameter | mean | std | min | max | bias % | spread % | worst % (run) |");
+        let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+        for (m, per) in &c.methods {
+            for (p, _) in PARAMETERS {
+                if let Some(st) = per.get(p) {
+                    let _ = writeln!(
+                        o,
+                        "| {m} | {p} | {:.4} | {:.4} | {:.4} | {:.4} | {:+.3} | {:.3} | {:.3} ({}) |",
+                        st.mean,
+                        st.std,
+                        st.min,
+                        st.max,
+                        100.0 * st.bias,
+                        100.0 * st.spread,
+                        100.0 * st.worst,
+                        st.worst_run
+                    );
+                }
+            }
+        }
+        if !c.failed_runs.is_empty() {
+            let _ = writeln!(o, "\nFailed runs: {:?}", c.failed_runs);
+        }
+    }
+    o
+}
+
+/// The sorted relative errors (percent) of every completed run, against the fraction of runs:
+/// one panel per parameter, one line per condition and method.
+fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError> {
+    use crate::plot::{BLUE, GREEN, Line, ORANGE, Panel, RED};
+    let colors = [[RED, ORANGE], [BLUE, GREEN]];
+    let mut data: Vec<Vec<(String, Vec<f64>, Vec<f64>, plotters::style::RGBColor, bool)>> = Vec::new();
+    for p in 0..3 {
+        let mut lines = Vec::new();
+        for c in 0..spec.condition_count() {
+            for (m, (mname, _)) in METHODS.iter().enumerate() {
+                let mut e: Vec<f64> = rows.iter().filter(|r| r.ok && r.condition == c).map(|r| 100.0 * r.rel_error(m, p)).collect();
+                if e.is_empty() {
+                    continue;
+                }
+                e.sort_by(f64::total_cmp);
+                let n = e.len();
+                let x: Vec<f64> = (0..n).map(|i| if n == 1 { 0.5 } else { i as f64 / (n - 1) as f64 }).collect();
+                let label = if spec.condition_count() > 1 { format!("{mname}, {}", spec.condition_label(c)) } else { mname.to_string() };
+                lines.push((label, x, e, colors[m][c % 2], c >= 2));
+            }
+        }
+        data.push(lines);
+    }
+    let panels: Vec<Panel<'_>> = data
+        .iter()
+        .enumerate()
+        .map(|(p, lines)| Panel {
+            title: format!("{} estimate", PARAMETERS[p].0),
+            x_label: "fraction of runs (sorted)".into(),
+            y_label: "relative error [%]".into(),
+            x_range: (0.0, 1.0),
+            y_range: None,
+            lines: lines
+                .iter()
+                .map(|(label, x, y, color, dashed)| Line { label: label.clone(), x, y, color: *color, dashed: *dashed, width: 2 })
+                .collect(),
+        })
+        .collect();
+    let title = format!("Sweep of {}: {} runs", spec.experiment, rows.len());
+    crate::plot::draw(path, &title, &panels, 1, 3, (1500, 500)).map_err(err)
+}
+
+/// Joins shard folders into `out`; the summary equals the one a single run would write.
+pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepResult, CliError> {
+    if dirs.is_empty() {
+        return Err(err("merge: no shard folders given"));
+    }
+    let mut metas = Vec::new();
+    for d in dirs {
+        let p = d.join("sweep.json");
+        let text = std::fs::read_to_string(&p).map_err(io_err(&p))?;
+        let m: SweepMeta = serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", p.display())))?;
+        metas.push(m);
+    }
+    let first = &metas[0];
+    for (m, d) in metas.iter().zip(dirs).skip(1) {
+        if m.spec != first.spec || m.runs != first.runs {
+            return Err(err(format!(
+                "{} is from another sweep than {} (specification or --runs differ)",
+                d.display(),
+                dirs[0].display()
+            )));
+        }
+    }
+    let runs = first.runs;
+    let mut seen = vec![false; runs as usize];
+    let mut rows = Vec::new();
+    for (m, d) in metas.iter().zip(dirs) {
+        let shard_rows = read_rows(&d.join("runs.csv"), &m.spec)?;
+        for r in shard_rows {
+            let i = r.index as usize;
+            if i >= seen.len() {
+                return Err(err(format!("{}: run {} is beyond the sweep's {runs} runs", d.display(), r.index)));
+            }
+            if seen[i] {
+                return Err(err(format!("run {} appears in more than one shard (the last: {})", r.index, d.display())));
+            }
+            seen[i] = true;
+            rows.push(r);
+        }
+    }
+    let missing: Vec<u64> = (0..runs).filter(|&i| !seen[i as usize]).collect();
+    if !missing.is_empty() && !allow_partial {
+        let shown: Vec<String> = missing.iter().take(10).map(u64::to_string).collect();
+        return Err(err(format!(
+            "{} of {runs} runs are missing (e.g. {}); pass --allow-partial to merge anyway",
+            missing.len(),
+            shown.join(", ")
+        )));
+    }
+    rows.sort_by_key(|r| r.index);
+    // Ranges actually present.
+    let mut ranges = Vec::new();
+    let mut i = 0u64;
+    while i < runs {
+        if seen[i as usize] {
+            let s = i;
+            while i < runs && seen[i as usize] {
+                i += 1;
+            }
+            ranges.push((s, i));
+        } else {
+            i += 1;
+        }
+    }
+    let wall: f64 = metas.iter().map(|m| m.wall_s).sum();
+    let meta = SweepMeta {
+        spec: first.spec.clone(),
+        runs,
+        shard: None,
+        ranges,
+        threads: metas.iter().map(|m| m.threads).max().unwrap_or(1),
+        wall_s: wall,
+        throughput: rows.len() as f64 / wall,
+        merged_from: dirs.iter().map(|d| d.display().to_string()).collect(),
+    };
+    write_outputs(out, &meta, &rows)
+}
+
+/// `servo-harness sweep` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SweepArgs {
+    /// Sweep specification (TOML; see the module documentation). Default: the paper's
+    /// identification run over d in {0, 0.5}, random reference seeds and initial estimates at
+    /// 50-150 % of the truth.
+    #[arg(long)]
+    pub spec: Option<PathBuf>,
+    /// Number of runs in the whole sweep (all shards together).
+    #[arg(long, default_value_t = 100)]
+    pub runs: u64,
+    /// Worker threads (default: available cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only the i-th of n disjoint slices of the runs (1 <= i <= n), e.g. from a job array.
+    #[arg(long, value_name = "i/n")]
+    pub shard: Option<Shard>,
+    #[arg(long, default_value = "results/sweep")]
+    pub out: PathBuf,
+    /// Where the FMUs are packaged (for the built-in identify experiment).
+    #[arg(long, default_value = "dist")]
+    pub dist: PathBuf,
+    /// Use the FMUs already in --dist instead of building and packaging them.
+    #[arg(long)]
+    pub no_build: bool,
+    /// Simulated seconds per run (overrides the specification).
+    #[arg(long)]
+    pub stop: Option<f64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `servo-harness merge` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MergeArgs {
+    /// The shards' output folders.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    #[arg(long, default_value = "results/sweep")]
+    pub out: PathBuf,
+    /// Merge even if some runs are missing (the summary then covers the runs present).
+    #[arg(long)]
+    pub allow_partial: bool,
+}
+
+fn print_done(what: &str, out: &Path, r: &SweepResult) {
+    let failed: usize = r.summary.conditions.iter().map(|c| c.failed).sum();
+    println!(
+        "{what}: {} runs ({} failed) in {:.2} s wall on {} threads ({:.1} runs/s); wrote {}",
+        r.rows.len(),
+        failed,
+        r.meta.wall_s,
+        r.meta.threads,
+        r.meta.throughput,
+        out.display()
+    );
+}
+
+pub fn main(args: &SweepArgs) -> Result<(), CliError> {
+    let (spec_text, spec_base) = match &args.spec {
+        Some(p) => (
+            std::fs::read_to_string(p).map_err(io_err(p))?,
+            p.parent().map(Path::to_path_buf).unwrap_or_default(),
+        ),
+        None => (DEFAULT_SPEC.to_string(), PathBuf::from(".")),
+    };
+    let opts = SweepOptions {
+        spec_text,
+        spec_base,
+        runs: args.runs,
+        threads: args.threads,
+        shard: args.shard,
+        out: args.out.clone(),
+        dist: args.dist.clone(),
+        build: !args.no_build,
+        stop: args.stop,
+        progress: !args.quiet,
+    };
+    let r = sweep(&opts)?;
+    print_done("sweep", &args.out, &r);
+    Ok(())
+}
+
+pub fn merge_main(args: &MergeArgs) -> Result<(), CliError> {
+    let r = merge(&args.dirs, &args.out, args.allow_partial)?;
+    print_done("merge", &args.out, &r);
+    Ok(())
+}
