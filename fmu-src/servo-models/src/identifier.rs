@@ -669,8 +669,12 @@ impl Identifier {
         self.regressor_filter.check_consistent(&fresh.regressor_filter.filter)?;
         self.rls.check_consistent(&fresh.rls)?;
         self.sample.rls.check_consistent(&fresh.rls)?;
-        self.steps.check_consistent(&fresh.steps)?;
-        self.sample.steps.check_consistent(&fresh.steps)?;
+        if self.params.reference == 1 {
+            // After a step of h the index may lag t by h / ref_ts intervals, which
+            // `check_step` bounds by MAX_DRAWS_PER_STEP.
+            self.steps.check_consistent(&fresh.steps, self.t, MAX_DRAWS_PER_STEP)?;
+            self.sample.steps.check_consistent(&fresh.steps, self.t, MAX_DRAWS_PER_STEP)?;
+        }
         self.window.check_consistent(self.params.pe_window, if self.params.bias { 4 } else { 3 })?;
         if self.theta_hat[2] < self.params.b_min || self.rls.theta[2] < self.params.b_min {
             return Err("b estimate below the projection floor".into());

@@ -63,9 +63,16 @@ impl RandomSteps {
 
 impl RandomSteps {
     /// Same hold time and amplitude as a fresh generator for the same parameters.
-    pub fn check_consistent(&self, fresh: &RandomSteps) -> Result<(), String> {
+    /// Same hold time and amplitude as a fresh generator for the same parameters, and an
+    /// interval index at most `max_behind` intervals behind time `t` (and not ahead of it):
+    /// a restored index far behind `t` would make the next sample draw values for hours.
+    pub fn check_consistent(&self, fresh: &RandomSteps, t: f64, max_behind: f64) -> Result<(), String> {
         if self.hold.to_bits() != fresh.hold.to_bits() || self.std.to_bits() != fresh.std.to_bits() || self.index < -1 {
             return Err("random-step reference differs from the parameters".into());
+        }
+        let behind = self.interval_index(t) - self.index as f64;
+        if !(-2.0..=max_behind + 2.0).contains(&behind) {
+            return Err(format!("random-step index {} does not belong to time {t}", self.index));
         }
         Ok(())
     }
