@@ -187,49 +187,42 @@ impl Recording {
     }
 
     /// Writes `time,<names...>` and one line per row, each number in its shortest form that
-    /// reads back to the same f64. Atomic: a reader never sees a half-written file.
+    /// reads back to the same f64 (`NaN`, `inf`, `-inf` for the non-finite). Atomic: a reader never sees a half-written file.
     pub fn write_csv(&self, path: &std::path::Path) -> std::io::Result<()> {
+        use std::io::Write;
         crate::fsutil::write_with(path, |w| {
-            let mut csv = csv::WriterBuilder::new().from_writer(w);
-            csv.write_field("time")?;
-            for n in &self.names {
-                csv.write_field(n)?;
-            }
-            csv.write_record(None::<&[u8]>)?;
-            let mut buf = ryu_like::Buffer::new();
-            for row in self.data.chunks_exact(self.width()) {
-                for v in row {
-                    csv.write_field(buf.format(*v))?;
+            {
+                let mut header = csv::WriterBuilder::new().from_writer(&mut *w);
+                header.write_field("time")?;
+                for n in &self.names {
+                    header.write_field(n)?;
                 }
-                csv.write_record(None::<&[u8]>)?;
+                header.write_record(None::<&[u8]>)?;
+                header.flush()?;
             }
-            csv.flush()?;
+            let mut buf = ryu::Buffer::new();
+            let mut line = Vec::with_capacity(32 * self.width());
+            for row in self.data.chunks_exact(self.width()) {
+                line.clear();
+                for (i, v) in row.iter().enumerate() {
+                    if i > 0 {
+                        line.push(b',');
+                    }
+                    if v.is_finite() {
+                        line.extend_from_slice(buf.format_finite(*v).as_bytes());
+                    } else if v.is_nan() {
+                        line.extend_from_slice(b"NaN");
+                    } else if *v > 0.0 {
+                        line.extend_from_slice(b"inf");
+                    } else {
+                        line.extend_from_slice(b"-inf");
+                    }
+                }
+                line.push(b'\n');
+                w.write_all(&line)?;
+            }
             Ok(())
         })
-    }
-}
-
-/// Shortest round-trip formatting of f64 into a reused buffer (no allocation per value).
-mod ryu_like {
-    use std::fmt::Write;
-
-    pub struct Buffer(String);
-
-    impl Buffer {
-        pub fn new() -> Self {
-            Buffer(String::with_capacity(32))
-        }
-        pub fn format(&mut self, v: f64) -> &str {
-            self.0.clear();
-            if v.is_nan() {
-                self.0.push_str("NaN");
-            } else if v.is_infinite() {
-                self.0.push_str(if v > 0.0 { "inf" } else { "-inf" });
-            } else {
-                let _ = write!(self.0, "{v:?}");
-            }
-            &self.0
-        }
     }
 }
 
