@@ -210,9 +210,21 @@ fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<Result<(Recording, D
                         rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
                         Ok((rec, wall))
                     })();
-                    match &r {
-                        Ok((rec, wall)) => bar.finish_with_message(format!("{} rows, {:.0} ms", rec.rows(), wall.as_secs_f64() * 1e3)),
-                        Err(_) => bar.abandon_with_message("failed"),
+                    let line = match &r {
+                        Ok((rec, wall)) => {
+                            let msg = format!("{} rows, {:.0} ms", rec.rows(), wall.as_secs_f64() * 1e3);
+                            bar.finish_and_clear();
+                            format!("{:>22}  {} s simulated: {msg}", job.exp.name, job.exp.stop - job.exp.start)
+                        }
+                        Err(_) => {
+                            bar.finish_and_clear();
+                            format!("{:>22}  failed", job.exp.name)
+                        }
+                    };
+                    if multi.is_hidden() {
+                        eprintln!("{line}");
+                    } else {
+                        let _ = multi.println(line);
                     }
                     results.lock().unwrap_or_else(|p| p.into_inner())[i] = Some(r);
                 }
