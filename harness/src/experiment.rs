@@ -164,7 +164,7 @@ impl Experiment {
                 _ => return Err(err(step_line, "step: give `size`, `size` and `jitter`, or `schedule`".into())),
             },
         };
-        if !(raw.stop > raw.start) {
+        if raw.stop.partial_cmp(&raw.start) != Some(std::cmp::Ordering::Greater) {
             return Err(err(None, format!("stop ({}) must be after start ({})", raw.stop, raw.start)));
         }
         let mut fmus = Vec::new();

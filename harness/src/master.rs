@@ -514,10 +514,10 @@ impl System {
             return Err(MasterError::BadTimes(format!("start {} and stop {}", cfg.start, cfg.stop)));
         }
         cfg.step.validate()?;
-        if cfg.step.is_variable() {
-            if let Some(u) = self.units.iter().find(|u| !u.fmu.co_simulation().can_handle_variable_communication_step_size) {
-                return Err(MasterError::VariableStepUnsupported { unit: u.name.clone() });
-            }
+        if cfg.step.is_variable()
+            && let Some(u) = self.units.iter().find(|u| !u.fmu.co_simulation().can_handle_variable_communication_step_size)
+        {
+            return Err(MasterError::VariableStepUnsupported { unit: u.name.clone() });
         }
         let order = self.order()?;
         let links: Vec<Link> = {
@@ -637,6 +637,8 @@ impl System {
         };
 
         let units = &mut self.units;
+        // The error carries the discarding unit, step and last successful time for a discard.
+        #[allow(clippy::type_complexity, clippy::result_large_err)]
         let result = (|| -> Result<(), (FmiError, Option<(usize, f64, f64)>)> {
             let mut t = cfg.start;
             let mut k: u64 = 0;
@@ -658,7 +660,7 @@ impl System {
                     }
                 }
                 let last = t >= cfg.stop;
-                if k % every == 0 || last {
+                if k.is_multiple_of(every) || last {
                     row[0] = t;
                     for (u, plan) in plans.iter().enumerate() {
                         let inst = &mut units[u].inst;
@@ -716,10 +718,10 @@ impl System {
                 }
                 t = next;
                 k += 1;
-                if let Some(p) = progress.as_mut() {
-                    if k % progress_every == 0 {
-                        p(((t - cfg.start) / span).min(1.0));
-                    }
+                if let Some(p) = progress.as_mut()
+                    && k.is_multiple_of(progress_every)
+                {
+                    p(((t - cfg.start) / span).min(1.0));
                 }
             }
         })();

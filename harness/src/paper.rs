@@ -187,9 +187,11 @@ struct Job {
 }
 
 /// Runs `jobs` on `threads` worker threads, writing each CSV as soon as its run finishes.
-fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<Result<(Recording, Duration), CliError>> {
+type JobResult = Result<(Recording, Duration), CliError>;
+
+fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<JobResult> {
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<(Recording, Duration), CliError>>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<JobResult>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
     let multi = indicatif::MultiProgress::new();
     std::thread::scope(|s| {
         for _ in 0..threads.max(1).min(jobs.len()) {
@@ -200,7 +202,7 @@ fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<Result<(Recording, D
                     let bar = multi.add(crate::cli::progress_bar(1000, &job.exp.name));
                     let b = bar.clone();
                     let t0 = Instant::now();
-                    let r = (|| -> Result<(Recording, Duration), CliError> {
+                    let r = (|| -> JobResult {
                         let sys = job.exp.build(&job.fmus)?;
                         let mut cfg = job.exp.run_config();
                         cfg.progress = Some(Box::new(move |f| b.set_position((f * 1000.0) as u64)));

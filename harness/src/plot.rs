@@ -46,10 +46,10 @@ fn thin<'a>(x: &'a [f64], y: &'a [f64], x_range: (f64, f64), max: usize) -> Vec<
     let idx: Vec<usize> = (0..x.len().min(y.len())).filter(|&i| x[i] >= x_range.0 && x[i] <= x_range.1).collect();
     let stride = idx.len().div_ceil(max.max(1)).max(1);
     let mut pts: Vec<(f64, f64)> = idx.iter().step_by(stride).map(|&i| (x[i], y[i])).collect();
-    if let Some(&l) = idx.last() {
-        if pts.last() != Some(&(x[l], y[l])) {
-            pts.push((x[l], y[l]));
-        }
+    if let Some(&l) = idx.last()
+        && pts.last() != Some(&(x[l], y[l]))
+    {
+        pts.push((x[l], y[l]));
     }
     pts
 }

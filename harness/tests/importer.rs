@@ -4,7 +4,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use common::*;
@@ -38,7 +38,7 @@ impl Sandbox {
         assert!(!parent.join("x").exists() && !parent.join("evil").exists());
     }
     fn refuse(&self) -> String {
-        let err = self.load().err().expect("the archive must be refused");
+        let err = self.load().expect_err("the archive must be refused");
         self.assert_clean();
         err.to_string()
     }
@@ -277,10 +277,9 @@ fn fmu_states_are_saved_restored_serialized_and_freed() {
     let s = Sandbox::new();
     gain_fmu(&s.archive());
     let fmu = s.load().unwrap();
-    let live: libloading::Symbol<'_, unsafe extern "C" fn() -> i32>;
     // SAFETY: the test hook has this signature; dlopen of the same path returns the loaded copy.
     let lib = unsafe { libloading::Library::new(fmu.binary_path()) }.unwrap();
-    live = unsafe { lib.get(b"gain_live_states\0") }.unwrap();
+    let live: libloading::Symbol<'_, unsafe extern "C" fn() -> i32> = unsafe { lib.get(b"gain_live_states\0") }.unwrap();
     let count = || unsafe { live() };
     let (u, x) = (fmu.real("u").unwrap(), fmu.real("x").unwrap());
     let mut inst = fmu.instantiate("g").unwrap();
@@ -374,5 +373,4 @@ fn info_lists_variables_and_capabilities() {
     assert!(text.lines().any(|l| l.split_whitespace().collect::<Vec<_>>() == ["y", "1", "Real", "output", "continuous", "V"]), "{text}");
     assert!(text.lines().any(|l| l.split_whitespace().collect::<Vec<_>>() == ["k", "3", "Real", "parameter", "fixed", "2"]), "{text}");
     assert!(text.contains("y <- u"), "{text}");
-    let _ = Path::new(""); // keep the import used on every platform
 }

@@ -95,12 +95,11 @@ impl ModelDescription {
             if v.initial == Some(Initial::Calculated) && v.start().is_some() {
                 return Err(bad("initial=\"calculated\" must not have a start value".into()));
             }
-            if let Some(r) = &v.real {
-                if let (Some(lo), Some(hi)) = (r.min, r.max) {
-                    if lo > hi {
-                        return Err(bad(format!("min {lo} > max {hi}")));
-                    }
-                }
+            if let Some(r) = &v.real
+                && let (Some(lo), Some(hi)) = (r.min, r.max)
+                && lo > hi
+            {
+                return Err(bad(format!("min {lo} > max {hi}")));
             }
         }
         let n = vars.len();

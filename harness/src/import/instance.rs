@@ -122,13 +122,8 @@ impl Fmu {
             }
         };
         let env = LogEnv::new(name.to_string(), opts.sink.clone());
-        // SAFETY: the logger is the C shim with exactly the FMI 2.0 logger signature.
-        let logger: fmi2CallbackLogger = Some(unsafe {
-            std::mem::transmute::<
-                unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...),
-                unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, c_int, fmi2String, fmi2String, ...),
-            >(harness_fmi2_logger)
-        });
+        // The C shim has exactly the FMI 2.0 logger signature.
+        let logger: fmi2CallbackLogger = Some(harness_fmi2_logger);
         let callbacks = Box::new(fmi2CallbackFunctions {
             logger,
             allocateMemory: Some(allocate_memory),

@@ -142,21 +142,21 @@ fn check_elf(path: &Path) -> Result<(), ImportError> {
     } else {
         None
     };
-    if let Some(want) = want_machine {
-        if machine != want {
-            let name = match machine {
-                3 => "x86",
-                40 => "ARM",
-                62 => "x86-64",
-                183 => "AArch64",
-                243 => "RISC-V",
-                _ => "another architecture",
-            };
-            return Err(wrong(format!(
-                "built for {name} (ELF machine {machine}), this harness runs on {}",
-                std::env::consts::ARCH
-            )));
-        }
+    if let Some(want) = want_machine
+        && machine != want
+    {
+        let name = match machine {
+            3 => "x86",
+            40 => "ARM",
+            62 => "x86-64",
+            183 => "AArch64",
+            243 => "RISC-V",
+            _ => "another architecture",
+        };
+        return Err(wrong(format!(
+            "built for {name} (ELF machine {machine}), this harness runs on {}",
+            std::env::consts::ARCH
+        )));
     }
     if e_type != 3 {
         return Err(wrong(format!("ELF type {e_type} is not a shared object (3)")));
