@@ -87,13 +87,23 @@ fn variability(v: Variability) -> &'static str {
 
 /// The text `info` prints.
 pub fn info_text(fmu: &Fmu) -> String {
+    let binary = format!(
+        "{} (34 of 34 functions resolved)",
+        fmu.binary_path().strip_prefix(fmu.extraction_dir()).unwrap_or(fmu.binary_path()).display()
+    );
+    describe(fmu.model_description(), fmu.archive_path(), &binary)
+}
+
+/// The text of `info` from the model description alone; `binary` says what became of the binary.
+pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str) -> String {
     use std::fmt::Write;
-    let md = fmu.model_description();
-    let cs = fmu.co_simulation();
+    let Some(cs) = md.co_simulation.as_ref() else {
+        return format!("{} has no CoSimulation element\n", archive.display());
+    };
     let mut s = String::new();
     let w = &mut s;
     let _ = writeln!(w, "{} (FMI {}, co-simulation)", md.model_name, md.fmi_version);
-    let _ = writeln!(w, "  archive:          {}", fmu.archive_path().display());
+    let _ = writeln!(w, "  archive:          {}", archive.display());
     let _ = writeln!(w, "  modelIdentifier:  {}", cs.model_identifier);
     let _ = writeln!(w, "  guid:             {}", md.guid);
     if let Some(d) = &md.description {
@@ -102,7 +112,7 @@ pub fn info_text(fmu: &Fmu) -> String {
     if let Some(g) = &md.generation_tool {
         let _ = writeln!(w, "  generationTool:   {g}");
     }
-    let _ = writeln!(w, "  binary:           {} (34 of 34 functions resolved)", fmu.files().iter().find(|f| f.starts_with("binaries/")).map(String::as_str).unwrap_or("?"));
+    let _ = writeln!(w, "  binary:           {binary}");
     let caps = [
         ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
         ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
@@ -134,7 +144,7 @@ pub fn info_text(fmu: &Fmu) -> String {
         let names: Vec<&str> = c.categories.iter().map(|c| c.name.as_str()).collect();
         let _ = writeln!(w, "  log categories:   {}", names.join(", "));
     }
-    let vars = fmu.variables();
+    let vars = &md.model_variables.variables;
     let _ = writeln!(w, "\n  {} variables:", vars.len());
     let rows: Vec<[String; 7]> = vars
         .iter()
@@ -183,9 +193,14 @@ pub fn info_text(fmu: &Fmu) -> String {
     let mut feed = Vec::new();
     for (i, v) in vars.iter().enumerate() {
         if v.causality == Causality::Output {
-            let deps: Vec<&str> = match fmu.direct_dependencies(i) {
-                Some(d) => d.iter().map(|&j| vars[j].name.as_str()).collect(),
-                None => vec!["(all inputs: not declared)"],
+            let listed = md.model_structure.outputs.iter().flat_map(|o| &o.unknowns).find(|u| u.index == i + 1);
+            let deps: Vec<&str> = match listed.and_then(|u| u.dependency_indices()) {
+                Some(Ok(d)) => d
+                    .iter()
+                    .filter(|&&j| vars.get(j - 1).is_some_and(|v| v.causality == Causality::Input))
+                    .map(|&j| vars[j - 1].name.as_str())
+                    .collect(),
+                _ => vec!["(all inputs: not declared)"],
             };
             if !deps.is_empty() {
                 feed.push(format!("{} <- {}", v.name, deps.join(", ")));
@@ -202,10 +217,22 @@ pub fn info_text(fmu: &Fmu) -> String {
     s
 }
 
+/// Prints what an FMU declares. When its binary cannot be loaded, the model description is
+/// still shown, with the reason, and the command fails.
 pub fn info(path: &Path) -> Result<(), CliError> {
-    let fmu = Fmu::load(path)?;
-    print!("{}", info_text(&fmu));
-    Ok(())
+    use crate::import::ImportError as E;
+    match Fmu::load(path) {
+        Ok(fmu) => {
+            print!("{}", info_text(&fmu));
+            Ok(())
+        }
+        Err(e @ (E::NoBinary { .. } | E::WrongPlatform { .. } | E::Load { .. } | E::MissingSymbol { .. } | E::Version { .. })) => {
+            let md = crate::import::Fmu::inspect(path, &Default::default())?;
+            print!("{}", describe(&md, path, &format!("NOT LOADABLE: {e}")));
+            Err(e.into())
+        }
+        Err(e) => Err(e.into()),
+    }
 }
 
 pub fn progress_bar(len: u64, prefix: &str) -> indicatif::ProgressBar {

@@ -302,6 +302,25 @@ impl Default for RunConfig<'_> {
     }
 }
 
+/// How connection values reach the inputs at a communication point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Propagation {
+    /// In dependency order (the module notes): an output is read after the inputs it depends
+    /// on directly were set at the same point.
+    #[default]
+    Sequential,
+    /// Every connected output is read right after the step to this point, before any input is
+    /// set here ("Jacobi"), so an output with direct feedthrough passes on the value computed
+    /// with the previous point's inputs: a one-step delay through that path. At the start time
+    /// the connections are propagated sequentially (as an initialization that iterates them
+    /// would). What ecos does.
+    Jacobi,
+    /// As `Jacobi`, but nothing is propagated at the start time: the inputs keep their start
+    /// values for the first step. What fmpy's `simulate_ssp` does (its connector values start
+    /// at 0).
+    JacobiStartValues,
+}
+
 /// Units, connections, start values and recorded variables, ready to run.
 #[derive(Default)]
 pub struct System {
@@ -310,6 +329,7 @@ pub struct System {
     starts: Vec<Start>,
     probes: Vec<Probe>,
     names: Vec<String>,
+    propagation: Propagation,
 }
 
 fn causality_name(c: Causality) -> String {
@@ -341,6 +361,11 @@ impl System {
         let inst = fmu.instantiate_with(name, opts)?;
         self.units.push(Unit { name: name.to_string(), fmu: fmu.clone(), inst });
         Ok(self.units.len() - 1)
+    }
+
+    /// How connections are propagated at each communication point (default: sequentially).
+    pub fn set_propagation(&mut self, propagation: Propagation) {
+        self.propagation = propagation;
     }
 
     pub fn unit_names(&self) -> Vec<&str> {
@@ -636,6 +661,13 @@ impl System {
             _ => None,
         };
 
+        let propagation = self.propagation;
+        enum Held {
+            Real(f64),
+            Integer(i32),
+            Boolean(bool),
+        }
+        let mut held: Vec<Held> = Vec::with_capacity(links.len());
         let units = &mut self.units;
         // The error carries the discarding unit, step and last successful time for a discard.
         #[allow(clippy::type_complexity, clippy::result_large_err)]
@@ -643,7 +675,33 @@ impl System {
             let mut t = cfg.start;
             let mut k: u64 = 0;
             loop {
-                for l in &links {
+                let (skip, jacobi) = match (propagation, k) {
+                    (Propagation::Sequential, _) | (Propagation::Jacobi, 0) => (false, false),
+                    (Propagation::JacobiStartValues, 0) => (true, false),
+                    _ => (false, true),
+                };
+                if jacobi {
+                    held.clear();
+                    for l in &links {
+                        let inst = &mut units[l.from_unit].inst;
+                        held.push(match l.kind {
+                            LinkKind::Real(a, _) => Held::Real(inst.get_real(a).map_err(|e| (e, None))?),
+                            LinkKind::Integer(a, _) => Held::Integer(inst.get_integer(a).map_err(|e| (e, None))?),
+                            LinkKind::Boolean(a, _) => Held::Boolean(inst.get_boolean(a).map_err(|e| (e, None))?),
+                        });
+                    }
+                    for (l, v) in links.iter().zip(&held) {
+                        let inst = &mut units[l.to_unit].inst;
+                        match (&l.kind, v) {
+                            (LinkKind::Real(_, b), Held::Real(v)) => inst.set_real(*b, *v),
+                            (LinkKind::Integer(_, b), Held::Integer(v)) => inst.set_integer(*b, *v),
+                            (LinkKind::Boolean(_, b), Held::Boolean(v)) => inst.set_boolean(*b, *v),
+                            _ => unreachable!("held in link order"),
+                        }
+                        .map_err(|e| (e, None))?;
+                    }
+                }
+                for l in links.iter().filter(|_| !(skip || jacobi)) {
                     match l.kind {
                         LinkKind::Real(a, b) => {
                             let v = units[l.from_unit].inst.get_real(a).map_err(|e| (e, None))?;

@@ -121,7 +121,7 @@ fn missing_symbol_is_named() {
     let so = compile(dir.path(), "Gain", &["-DOMIT_DO_STEP"]);
     gain_fmu_with(&s.archive(), &gain_xml(GUID), &so);
     let e = s.refuse();
-    assert!(e.contains("does not export the FMI function fmi2DoStep"), "{e}");
+    assert!(e.ends_with("test.fmu/binaries/linux64/Gain.so: the binary does not export the FMI function fmi2DoStep"), "{e}");
 }
 
 #[test]

@@ -122,6 +122,13 @@ fn central_directory_names(archive: &Path) -> Option<Vec<Vec<u8>>> {
 
 /// Extracts `archive` into a new temporary directory (under `parent` if given).
 pub fn extract(archive: &Path, parent: Option<&Path>, limits: &Limits) -> Result<Extracted, ImportError> {
+    extract_with_main(archive, parent, limits, "modelDescription.xml")
+}
+
+/// As [`extract`], for any archive whose required root entry is `main` (its bytes are returned
+/// in `model_description`; missing, it is [`ImportError::MissingModelDescription`]). SSP
+/// archives use `SystemStructure.ssd`.
+pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits, main: &str) -> Result<Extracted, ImportError> {
     let file = fs::File::open(archive).map_err(io(archive))?;
     let zip_err = |source| ImportError::Zip { archive: archive.to_path_buf(), source };
     let mut zip = zip::ZipArchive::new(std::io::BufReader::new(file)).map_err(zip_err)?;
@@ -237,7 +244,7 @@ pub fn extract(archive: &Path, parent: Option<&Path>, limits: &Limits) -> Result
             .create_new(true)
             .open(&target)
             .map_err(io(&target))?;
-        let keep = name == "modelDescription.xml";
+        let keep = name == main;
         let mut kept = Vec::new();
         loop {
             let n = entry.read(&mut buf).map_err(io(&target))?;

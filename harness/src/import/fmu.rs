@@ -107,7 +107,18 @@ impl Fmu {
             });
         }
         let binary = extracted.dir.path().join(&rel);
-        let library = Library::load(&binary)?;
+        // Errors name the binary inside the archive, not the temporary copy.
+        let inside = archive.join(&rel);
+        let library = Library::load(&binary).map_err(|e| match e {
+            ImportError::Io { source, .. } => ImportError::Io { path: inside, source },
+            ImportError::WrongPlatform { reason, .. } => ImportError::WrongPlatform { path: inside, reason },
+            ImportError::Load { source, .. } => ImportError::Load { path: inside, source },
+            ImportError::MissingSymbol { name, source, .. } => ImportError::MissingSymbol { path: inside, name, source },
+            ImportError::Version { function, found, expected, .. } => {
+                ImportError::Version { path: inside, function, found, expected }
+            }
+            e => e,
+        })?;
 
         let vars = &md.model_variables.variables;
         let index = vars.iter().enumerate().map(|(i, v)| (v.name.clone(), i)).collect();
@@ -150,6 +161,15 @@ impl Fmu {
                 dir: extracted.dir,
             }),
         })
+    }
+
+    /// Extracts and parses an archive without loading its binary (for reporting on FMUs whose
+    /// binary does not load here). The extraction folder is removed before returning.
+    pub fn inspect(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<ModelDescription, ImportError> {
+        let archive = path.as_ref();
+        let extracted = archive::extract(archive, opts.temp_parent.as_deref(), &opts.limits)?;
+        ModelDescription::parse_bytes(&extracted.model_description)
+            .map_err(|source| ImportError::Schema { archive: archive.to_path_buf(), source })
     }
 
     pub fn model_description(&self) -> &ModelDescription {
