@@ -148,3 +148,28 @@ fn the_documented_calling_sequence_reproduces_the_master() {
         }
     }
 }
+
+#[test]
+fn packaging_is_reproducible_and_leaves_no_temporary_files() {
+    let root = package::workspace_root();
+    let rel = package::release_dir(&root);
+    if !package::FMUS.iter().all(|(n, _)| rel.join(format!("lib{n}.so")).exists()) {
+        eprintln!("SKIPPED: the FMU libraries are not built in {}", rel.display());
+        return;
+    }
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    for (n, _) in package::FMUS {
+        let pa = package::package_one(&root, n, a.path()).unwrap();
+        let pb = package::package_one(&root, n, b.path()).unwrap();
+        assert_eq!(std::fs::read(&pa).unwrap(), std::fs::read(&pb).unwrap(), "{n}.fmu differs between two packagings");
+        let mut zip = zip::ZipArchive::new(std::fs::File::open(&pa).unwrap()).unwrap();
+        let names: Vec<String> = (0..zip.len()).map(|i| zip.by_index(i).unwrap().name().unwrap().to_string()).collect();
+        assert_eq!(names, ["modelDescription.xml", "binaries/", "binaries/linux64/", &format!("binaries/linux64/{n}.so")]);
+        let fmu = Fmu::load(&pa).unwrap();
+        assert_eq!(fmu.co_simulation().model_identifier, n);
+    }
+    let mut files: Vec<String> = std::fs::read_dir(a.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    files.sort();
+    assert_eq!(files, ["ServoIdentifier.fmu", "ServoPlant.fmu"]);
+}
