@@ -118,8 +118,10 @@ impl Default for IdentifierParams {
     }
 }
 
-/// Most random-step values drawn in one step (a guard against `h / ref_ts` absurdly large).
-const MAX_DRAWS_PER_STEP: f64 = 1e8;
+/// Most random-step values drawn in one step (a guard against `h / ref_ts` absurdly large):
+/// about 20 ms of drawing, a step of 1e5 s at the default ref_ts. It also bounds how far a
+/// restored state's reference may lag its time, so no state can stall the next step.
+const MAX_DRAWS_PER_STEP: f64 = 1e6;
 
 impl IdentifierParams {
     pub fn validate(&self) -> Result<(), String> {

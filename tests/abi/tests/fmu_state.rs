@@ -188,8 +188,10 @@ fn fuzz_the_state_decoder() {
     for r in [&l.plant, &l.ident] {
         let good = serialize(r);
         let (mut accepted, mut refused) = (0, 0);
+        let mut slowest = std::time::Duration::ZERO;
         for _ in 0..iterations {
             let bytes = mutate(&mut rng, &good);
+            let case = Instant::now();
             if restore(r, &bytes) == OK {
                 accepted += 1;
                 // Whatever was accepted must be a state the model can continue from:
@@ -206,9 +208,16 @@ fn fuzz_the_state_decoder() {
             } else {
                 refused += 1;
             }
+            slowest = slowest.max(case.elapsed());
             assert_eq!(restore(r, &good), OK, "the good state still restores");
         }
-        println!("{}: {iterations} mutated states, {accepted} accepted, {refused} refused", r.fmu.name);
+        // Printed, not asserted: a stall shows here (a restored state must never make the
+        // next step slow), without a timing assertion in the test.
+        println!(
+            "{}: {iterations} mutated states, {accepted} accepted, {refused} refused; slowest case {:.1} ms",
+            r.fmu.name,
+            slowest.as_secs_f64() * 1e3
+        );
         assert!(refused > 0);
     }
     println!("fuzzing took {:.1} s", start.elapsed().as_secs_f64());
