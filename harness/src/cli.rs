@@ -20,6 +20,8 @@ pub enum CliError {
     Experiment(#[from] crate::experiment::ExperimentError),
     #[error(transparent)]
     Master(#[from] crate::master::MasterError),
+    #[error(transparent)]
+    Ssp(#[from] crate::ssp::SspError),
     #[error("{0}")]
     Other(String),
 }
@@ -246,10 +248,67 @@ pub fn progress_bar(len: u64, prefix: &str) -> indicatif::ProgressBar {
     bar
 }
 
+/// Options of `run` beyond the experiment file.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RunOptions {
+    /// Communication step size [s] (for an .ssp without the harness's step annotation, or to
+    /// override the file's fixed step).
+    #[arg(long)]
+    pub step: Option<f64>,
+    /// How connections are propagated at each communication point: `sequential` (dependency
+    /// order, the default), `jacobi` (all outputs read before any input is set, as ecos does),
+    /// `jacobi-start-values` (as jacobi, nothing propagated at the start time, as fmpy's
+    /// simulate_ssp does).
+    #[arg(long, default_value = "sequential", value_parser = parse_propagation)]
+    pub propagation: Propagation,
+}
+
+pub use crate::master::Propagation;
+
+/// Parses a `--propagation` value.
+pub fn parse_propagation(s: &str) -> Result<Propagation, String> {
+    match s {
+        "sequential" => Ok(Propagation::Sequential),
+        "jacobi" => Ok(Propagation::Jacobi),
+        "jacobi-start-values" => Ok(Propagation::JacobiStartValues),
+        _ => Err(format!("{s:?}: expected sequential, jacobi or jacobi-start-values")),
+    }
+}
+
+/// `ssp [FILES] --out DIR`: writes `<out>/<experiment>.ssp` per experiment.
+pub fn ssp(experiments: &[std::path::PathBuf], out: &Path, fmus: &[String]) -> Result<(), CliError> {
+    let mut overrides = Vec::new();
+    for spec in fmus {
+        let (name, path) = spec
+            .split_once('=')
+            .ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
+        overrides.push((name.to_string(), std::path::PathBuf::from(path)));
+    }
+    for p in crate::ssp::write_experiments(experiments, out, &overrides)? {
+        let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
+        println!("wrote {} ({} kB)", p.display(), size / 1024);
+    }
+    Ok(())
+}
+
 /// `run FILE`: runs one experiment and writes `<out>/<name>.csv`.
 pub fn run(experiment: &Path, out: Option<&Path>, fmus: &[String]) -> Result<(), CliError> {
+    run_with(experiment, out, fmus, &RunOptions::default())
+}
+
+/// `run FILE` with options; `FILE` is an experiment file or an SSP archive (`.ssp`).
+pub fn run_with(experiment: &Path, out: Option<&Path>, fmus: &[String], opts: &RunOptions) -> Result<(), CliError> {
     use crate::experiment::{Experiment, FmuCache};
-    let mut exp = Experiment::from_file(experiment)?;
+    // The SSP's extraction folder lives until the FMUs are loaded (they are extracted again).
+    let (mut exp, _ssp_dir) = if crate::ssp::is_ssp(experiment) {
+        let s = crate::ssp::read_ssp(experiment, opts.step)?;
+        (s.experiment, Some(s.dir))
+    } else {
+        (Experiment::from_file(experiment)?, None)
+    };
+    if let Some(h) = opts.step {
+        exp.step = crate::master::StepPlan::Fixed(h);
+    }
     for spec in fmus {
         let (name, path) = spec
             .split_once('=')
@@ -259,7 +318,8 @@ pub fn run(experiment: &Path, out: Option<&Path>, fmus: &[String]) -> Result<(),
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(&exp.name));
     let mut cache = FmuCache::new();
     let loaded = exp.load_fmus(&mut cache)?;
-    let sys = exp.build(&loaded)?;
+    let mut sys = exp.build(&loaded)?;
+    sys.set_propagation(opts.propagation);
     let mut cfg = exp.run_config();
     let bar = progress_bar(1000, &exp.name);
     let b = bar.clone();

@@ -10,4 +10,5 @@ pub mod master;
 pub mod package;
 pub mod paper;
 pub mod plot;
+pub mod ssp;
 pub mod sweep;

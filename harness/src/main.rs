@@ -27,13 +27,25 @@ enum Cmd {
     },
     /// Print an FMU's variables and capabilities.
     Info { fmu: PathBuf },
-    /// Run one experiment file.
+    /// Run one experiment file, or an SSP archive (.ssp).
     Run {
         experiment: PathBuf,
         /// Output folder (default: results/<experiment name>).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Use this archive for an FMU of the experiment: NAME=PATH (repeatable).
+        #[arg(long = "fmu", value_name = "NAME=PATH")]
+        fmus: Vec<String>,
+        #[command(flatten)]
+        opts: cli::RunOptions,
+    },
+    /// Write SSP 1.0 archives (.ssp) of experiments: both FMUs, connections, parameter values.
+    Ssp {
+        /// Experiment files (default: the identification and disturbance experiments).
+        experiments: Vec<PathBuf>,
+        #[arg(long, default_value = "dist")]
+        out: PathBuf,
+        /// Use this archive for an FMU of the experiments: NAME=PATH (repeatable).
         #[arg(long = "fmu", value_name = "NAME=PATH")]
         fmus: Vec<String>,
     },
@@ -65,7 +77,8 @@ fn main() -> ExitCode {
     let result = match args.command {
         Cmd::Package { out, no_build } => cli::package(&out, !no_build),
         Cmd::Info { fmu } => cli::info(&fmu),
-        Cmd::Run { experiment, out, fmus } => cli::run(&experiment, out.as_deref(), &fmus),
+        Cmd::Run { experiment, out, fmus, opts } => cli::run_with(&experiment, out.as_deref(), &fmus, &opts),
+        Cmd::Ssp { experiments, out, fmus } => cli::ssp(&experiments, &out, &fmus),
         Cmd::Paper { out, dist, no_build, threads } => cli::paper(&out, &dist, !no_build, threads),
         Cmd::Bench(a) => harness::bench::main(&a),
         Cmd::Sweep(a) => harness::sweep::main(&a),
