@@ -3,8 +3,7 @@ them unchanged.
 
 The snippets are the files in tests/examples/; they open ``dist/...`` relative to the
 working directory, so they run in a folder whose ``dist`` is the FMU folder under test.
-A document that carries the marker ``<!-- fmpy examples: tests/examples -->`` (the draft
-tests/README_fmpy.md, and README.md once the section is merged there) must contain
+README.md carries the marker ``<!-- fmpy examples: tests/examples -->`` and must contain
 each example file verbatim in a ```python block.
 """
 
@@ -27,7 +26,7 @@ from servo_testkit.cosim import PLANT_TRUTH
 
 EXAMPLES = paths.TESTS_DIR / "examples"
 MARKER = "<!-- fmpy examples: tests/examples -->"
-DOCS = [paths.TESTS_DIR / "README_fmpy.md", paths.REPO_ROOT / "README.md"]
+README = paths.REPO_ROOT / "README.md"
 SNIPPETS = ("fmpy_simulate.py", "fmpy_loop.py")
 
 
@@ -56,18 +55,13 @@ def python_blocks(markdown: str) -> list[str]:
     return code_blocks(markdown, "python")
 
 
-def test_the_draft_carries_the_marker():
-    assert MARKER in (paths.TESTS_DIR / "README_fmpy.md").read_text(encoding="utf-8")
-
-
-@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.relative_to(paths.REPO_ROOT).as_posix())
-def test_documents_show_the_examples_unchanged(doc):
-    if not doc.is_file() or MARKER not in doc.read_text(encoding="utf-8"):
-        pytest.skip(f"{doc.name} has no fmpy examples section (no marker)")
-    blocks = [b.strip() for b in python_blocks(doc.read_text(encoding="utf-8"))]
+def test_the_readme_shows_the_examples_unchanged():
+    text = README.read_text(encoding="utf-8")
+    assert MARKER in text, "README.md lost its fmpy examples section"
+    blocks = [b.strip() for b in python_blocks(text)]
     for name in SNIPPETS:
         code = (EXAMPLES / name).read_text(encoding="utf-8").strip()
-        assert code in blocks, f"{doc.name} does not show tests/examples/{name} verbatim"
+        assert code in blocks, f"README.md does not show tests/examples/{name} verbatim"
 
 
 def test_simulate_fmu_example(workdir):
@@ -100,8 +94,8 @@ def test_closed_loop_example(workdir):
 
 
 def test_fmpy_command_line_example(workdir):
-    """The `fmpy simulate` command of the draft, run as written (with this venv's fmpy)."""
-    doc = (paths.TESTS_DIR / "README_fmpy.md").read_text(encoding="utf-8")
+    """The `fmpy simulate` command of the README, run as written (with this venv's fmpy)."""
+    doc = README.read_text(encoding="utf-8")
     commands = [line for block in code_blocks(doc, "sh") for line in block.splitlines()
                 if line.startswith("fmpy simulate ")]
     assert len(commands) == 1, commands
