@@ -139,6 +139,9 @@ pub struct BenchReport {
     pub load_ms: f64,
     /// The direct and harness runs ended in bit-identical states.
     pub direct_equals_harness: bool,
+    /// The fastest repeat of each path (ns per step): less sensitive than the median to other
+    /// processes competing for the cores.
+    pub min_ns_per_step: MinSamples,
     /// Every repeat, ns per step.
     pub samples: Samples,
     pub fmpy_python: Option<String>,
@@ -153,6 +156,21 @@ pub struct Samples {
     pub direct_recorded: Vec<f64>,
     pub harness_recorded: Vec<f64>,
     pub fmpy: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct MinSamples {
+    pub direct: f64,
+    pub harness: f64,
+    pub direct_recorded: f64,
+    pub harness_recorded: f64,
+    pub fmpy: Option<f64>,
+    pub harness_over_direct: f64,
+    pub harness_over_direct_recorded: f64,
+}
+
+fn min_of(xs: &[f64]) -> f64 {
+    xs.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
 pub fn median(xs: &[f64]) -> f64 {
@@ -448,6 +466,15 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
         realtime_factor: opts.duration / wall,
         load_ms: load * 1e3,
         direct_equals_harness: identical,
+        min_ns_per_step: MinSamples {
+            direct: min_of(&s.direct),
+            harness: min_of(&s.harness),
+            direct_recorded: min_of(&s.direct_recorded),
+            harness_recorded: min_of(&s.harness_recorded),
+            fmpy: (!s.fmpy.is_empty()).then(|| min_of(&s.fmpy)),
+            harness_over_direct: min_of(&s.harness) / min_of(&s.direct),
+            harness_over_direct_recorded: min_of(&s.harness_recorded) / min_of(&s.direct_recorded),
+        },
         samples: s,
         fmpy_python,
         fmpy_note,
@@ -498,8 +525,16 @@ pub fn report_text(r: &BenchReport) -> String {
             spread(samples)
         );
     }
-    let _ = writeln!(s, "harness / direct:            {:.3}", r.harness_over_direct);
-    let _ = writeln!(s, "harness / direct (recorded): {:.3}", r.harness_over_direct_recorded);
+    let _ = writeln!(
+        s,
+        "harness / direct:            {:.3} (fastest repeats: {:.3})",
+        r.harness_over_direct, r.min_ns_per_step.harness_over_direct
+    );
+    let _ = writeln!(
+        s,
+        "harness / direct (recorded): {:.3} (fastest repeats: {:.3})",
+        r.harness_over_direct_recorded, r.min_ns_per_step.harness_over_direct_recorded
+    );
     let _ = writeln!(s, "fmpy / harness:              {}", fmt_opt(r.fmpy_over_harness, 1));
     let _ = writeln!(
         s,

@@ -14,9 +14,10 @@ pub struct Logger {
     name: CString,
     categories: &'static [&'static str],
     enabled: u64,
-    /// The bit of `logCalls` in `enabled` (0 if the model has no such category), found once so
-    /// that the check made on every call compares no strings.
+    /// The bits of `logCalls` and `logEvents` in `enabled` (0 if the model has no such
+    /// category), found once so that the checks made on every call compare no strings.
     calls_bit: u64,
+    events_bit: u64,
 }
 
 // The environment pointer belongs to the importer, which owns the threading of its
@@ -43,6 +44,7 @@ impl Logger {
             categories,
             enabled: if logging_on { ALL } else { 0 },
             calls_bit: categories.iter().position(|c| *c == CATEGORY_CALLS).map_or(0, |i| 1 << i),
+            events_bit: categories.iter().position(|c| *c == CATEGORY_EVENTS).map_or(0, |i| 1 << i),
         }
     }
 
@@ -115,6 +117,13 @@ impl Logger {
 
     pub fn warning(&self, message: &str) {
         self.log(fmi2Status::fmi2Warning, CATEGORY_WARNING, message);
+    }
+
+    /// Whether `logEvents` messages go out (as `is_enabled(CATEGORY_EVENTS)`, without
+    /// comparing strings).
+    #[inline]
+    pub fn events_enabled(&self) -> bool {
+        self.enabled & self.events_bit != 0
     }
 
     pub fn event(&self, message: &str) {

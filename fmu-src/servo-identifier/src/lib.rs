@@ -14,6 +14,29 @@ mod md {
 }
 use md::vr;
 
+/// The Real output `vr` of the identifier's current outputs (`None` for any other variable).
+#[inline]
+fn output_real(o: &servo_models::IdentifierOutputs, vr: u32) -> Option<f64> {
+    Some(match vr {
+        vr::u => o.u,
+        vr::xd => o.xd,
+        vr::v => o.v,
+        vr::xe => o.xe,
+        vr::eps => o.eps,
+        vr::ue => o.ue,
+        vr::e => o.e,
+        vr::gamma1_hat => o.gamma1_hat,
+        vr::gamma2_hat => o.gamma2_hat,
+        vr::b_hat => o.b_hat,
+        vr::d_hat => o.d_hat,
+        vr::gamma1_ls => o.gamma1_ls,
+        vr::gamma2_ls => o.gamma2_ls,
+        vr::b_ls => o.b_ls,
+        vr::d_ls => o.d_ls,
+        _ => return None,
+    })
+}
+
 #[derive(Clone, Serialize, Deserialize)]
 pub struct ServoIdentifier {
     params: IdentifierParams,
@@ -36,6 +59,25 @@ impl ServoIdentifier {
             self.ident = Some(ident);
         }
         Ok(self.ident.as_mut().expect("just built"))
+    }
+
+    /// Inputs, parameters and (if the identifier is not built yet) outputs.
+    fn get_real_other(&mut self, vr: u32) -> Option<f64> {
+        match vr {
+            vr::x => return Some(self.x),
+            vr::xd_in => return Some(self.xd_in[0]),
+            vr::xd_dot_in => return Some(self.xd_in[1]),
+            vr::xd_ddot_in => return Some(self.xd_in[2]),
+            _ => {}
+        }
+        if let Some(p) = self.param_real(vr) {
+            return Some(*p);
+        }
+        let ident = self.ident().ok()?;
+        if vr == vr::excitation {
+            return Some(ident.excitation());
+        }
+        output_real(ident.outputs(), vr)
     }
 
     fn param_real(&mut self, vr: u32) -> Option<&mut f64> {
@@ -107,39 +149,18 @@ impl Model for ServoIdentifier {
     }
 
     fn get_real(&mut self, vr: u32) -> Option<f64> {
-        match vr {
-            vr::x => return Some(self.x),
-            vr::xd_in => return Some(self.xd_in[0]),
-            vr::xd_dot_in => return Some(self.xd_in[1]),
-            vr::xd_ddot_in => return Some(self.xd_in[2]),
-            _ => {}
+        // The outputs first: they are what a master reads at every communication point.
+        if let Some(ident) = &mut self.ident {
+            let o = match vr {
+                vr::excitation => return Some(ident.excitation()),
+                vr::u | vr::xd | vr::v | vr::xe | vr::eps | vr::ue | vr::e => ident.outputs(),
+                vr::gamma1_hat | vr::gamma2_hat | vr::b_hat | vr::d_hat => ident.outputs(),
+                vr::gamma1_ls | vr::gamma2_ls | vr::b_ls | vr::d_ls => ident.outputs(),
+                _ => return self.get_real_other(vr),
+            };
+            return output_real(o, vr);
         }
-        if let Some(p) = self.param_real(vr) {
-            return Some(*p);
-        }
-        let ident = self.ident().ok()?;
-        if vr == vr::excitation {
-            return Some(ident.excitation());
-        }
-        let o = ident.outputs();
-        Some(match vr {
-            vr::u => o.u,
-            vr::xd => o.xd,
-            vr::v => o.v,
-            vr::xe => o.xe,
-            vr::eps => o.eps,
-            vr::ue => o.ue,
-            vr::e => o.e,
-            vr::gamma1_hat => o.gamma1_hat,
-            vr::gamma2_hat => o.gamma2_hat,
-            vr::b_hat => o.b_hat,
-            vr::d_hat => o.d_hat,
-            vr::gamma1_ls => o.gamma1_ls,
-            vr::gamma2_ls => o.gamma2_ls,
-            vr::b_ls => o.b_ls,
-            vr::d_ls => o.d_ls,
-            _ => return None,
-        })
+        self.get_real_other(vr)
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> bool {
@@ -233,10 +254,14 @@ impl Model for ServoIdentifier {
     }
 
     fn do_step(&mut self, time: f64, h: f64, log: &Logger) -> Result<(), String> {
+        // Reading the outputs after the step computes the next instant with the old input, work
+        // the master's next fmi2SetReal throws away: so the switch to tracking is only looked
+        // for when its event would be logged.
+        let events = log.events_enabled();
         let ident = self.ident()?;
-        let was_tracking = ident.outputs().tracking;
+        let was_tracking = events && ident.outputs().tracking;
         ident.step(h)?;
-        if !was_tracking && ident.outputs().tracking {
+        if events && !was_tracking && ident.outputs().tracking {
             log.event(&format!("t = {} s: estimates frozen, tracking controller in charge", time + h));
         }
         Ok(())

@@ -89,10 +89,11 @@ fn sin_cosm1_small(d: f64) -> (f64, f64) {
     (s, cm1)
 }
 
+/// (The scalar form of the updates in [`integrate`], kept for its tests.)
 /// `(sin(x + δ), cos(x + δ))` from `s = sin x`, `c = cos x`, by the angle-addition formula
 /// (written as corrections to `s` and `c`, which keeps the relative accuracy); `x + δ` is the
 /// position itself when `δ` is too large for the series.
-#[inline(always)]
+#[cfg(test)]
 fn sin_cos_add(s: f64, c: f64, d: f64, x_plus_d: f64) -> (f64, f64) {
     if d.abs() <= SERIES_MAX_DELTA {
         let (sd, cdm1) = sin_cosm1_small(d);
@@ -181,35 +182,55 @@ fn integrate_with<const COULOMB: bool>(c: &ServoCoefficients, state: [f64; 2], u
         let t2 = tau * tau;
         [1.0, tau, t2 * 0.5, t2 * tau * (1.0 / 6.0), t2 * t2 * (1.0 / 24.0), t2 * t2 * tau * (1.0 / 120.0)]
     };
-    let (tau_half, tau_full) = (powers(half), powers(dt));
+    let (tau_half, tau_full, tau_unit) = (powers(half), powers(dt), powers(1.0));
     // Stage velocities up to this keep the stage offset inside the series' range.
     let (w_half, w_full) = (SERIES_MAX_DELTA / half, SERIES_MAX_DELTA / dt);
     let friction = |w: f64| if COULOMB { c.coulomb * sign_branchless(w) } else { 0.0 };
     let [mut x, mut v] = state;
-    let (mut sx, mut cx) = (0.0, 1.0);
+    // -gamma1 sin x and -gamma1 cos x at the substep's start.
+    let (mut gs, mut gc) = (0.0, 0.0);
     for i in 0..n {
         if i % REFRESH_SUBSTEPS == 0 {
-            (sx, cx) = x.sin_cos();
+            let (s, co) = x.sin_cos();
+            (gs, gc) = (-c.gamma1 * s, -c.gamma1 * co);
         }
-        let (gs, gc) = (-c.gamma1 * sx, -c.gamma1 * cx);
         let b0 = gs + drive;
+        let a1 = b0 - c.gamma2 * v - friction(v);
+        let v2 = v + half * a1;
+        // Stage 2 sits at x + dt/2 v: -g1 sin(x + δ) = gs cos δ + gc sin δ, with the series
+        // of δ = dt/2 v, which does not wait for gs and gc.
+        let g2 = if v.abs() <= w_half {
+            let (sd, cdm1) = sin_cosm1_small(half * v);
+            b0 + (gs * cdm1 + gc * sd)
+        } else {
+            -c.gamma1 * (x + half * v).sin() + drive
+        };
+        let a2 = g2 - c.gamma2 * v2 - friction(v2);
+        let v3 = v + half * a2;
+        // Stages 3 and 4 sit at x + dt/2 v2 and x + dt v3: polynomials in v2 and v3.
         let p_half = StagePoly::new(gs, gc, b0, &tau_half);
         let p_full = StagePoly::new(gs, gc, b0, &tau_full);
-        // Stage k sits at x + τ w_{k-1} with velocity w_k.
         let stage = |p: &StagePoly, w_max: f64, tau: f64, w_prev: f64, w: f64| {
             let g = if w_prev.abs() <= w_max { p.eval(w_prev) } else { -c.gamma1 * (x + tau * w_prev).sin() + drive };
             g - c.gamma2 * w - friction(w)
         };
-        let a1 = b0 - c.gamma2 * v - friction(v);
-        let v2 = v + half * a1;
-        let a2 = stage(&p_half, w_half, half, v, v2);
-        let v3 = v + half * a2;
         let a3 = stage(&p_half, w_half, half, v2, v3);
         let v4 = v + dt * a3;
         let a4 = stage(&p_full, w_full, dt, v3, v4);
-        let next = x + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4);
+        // sixth (v + 2 v2 + 2 v3 + v4), written with the stage accelerations so that it does
+        // not wait for v4 (the next substep's sin x waits for it).
+        let dx = dt * v + (sixth * dt) * ((a1 + a2) + a3);
+        let next = x + dx;
         v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
-        (sx, cx) = sin_cos_add(sx, cx, next - x, next);
+        if dx.abs() <= SERIES_MAX_DELTA {
+            // -g1 sin and -g1 cos at x + dx by angle addition, as polynomials in dx.
+            let dgs = StagePoly::new(gs, gc, 0.0, &tau_unit).eval(dx);
+            let dgc = StagePoly::new(gc, -gs, 0.0, &tau_unit).eval(dx);
+            (gs, gc) = (gs + dgs, gc + dgc);
+        } else {
+            let (s, co) = next.sin_cos();
+            (gs, gc) = (-c.gamma1 * s, -c.gamma1 * co);
+        }
         x = next;
     }
     [x, v]

@@ -1,0 +1,247 @@
+//! `sweep`, `merge` and `bench` (issue 6): merged shards give exactly the single run's summary,
+//! shards are disjoint and cover the runs, results do not depend on the thread count, and the
+//! bench runs and reports what it promises. No test asserts a timing.
+//!
+//! Needs this project's FMUs: the built libraries in target/release (packaged into a temporary
+//! folder, so the FMUs match the source), else `dist/*.fmu`. Without either the tests say so
+//! and pass without checking anything.
+
+use std::path::{Path, PathBuf};
+
+use harness::bench::{self, BenchOptions, FmpyMode};
+use harness::package;
+use harness::sweep::{self, Shard, SweepOptions};
+
+fn fmus() -> Option<(Option<tempfile::TempDir>, PathBuf)> {
+    let root = package::workspace_root();
+    let rel = package::release_dir(&root);
+    if package::FMUS.iter().all(|(n, _)| rel.join(format!("lib{n}.so")).exists()) {
+        let tmp = tempfile::tempdir().unwrap();
+        for (n, _) in package::FMUS {
+            package::package_one(&root, n, tmp.path()).unwrap();
+        }
+        let p = tmp.path().to_path_buf();
+        return Some((Some(tmp), p));
+    }
+    let dist = root.join("dist");
+    if package::FMUS.iter().all(|(n, _)| dist.join(format!("{n}.fmu")).exists()) {
+        return Some((None, dist));
+    }
+    eprintln!("SKIPPED: no built libraries in {} and no packaged FMUs in {}", rel.display(), dist.display());
+    None
+}
+
+const SPEC: &str = r#"
+experiment = "identify"
+seed = 42
+tail = 0.2
+
+[conditions]
+"plant.d" = [0.0, 0.5]
+"ident.kp" = [18.0, 20.0]
+
+[random]
+"ident.ref_seed" = { int = [1, 1000000] }
+"ident.gamma1_0" = { uniform = [13.0, 39.0] }
+"ident.Gamma_gamma2" = { log_uniform = [200.0, 400.0] }
+"ident.b_0" = { choice = [1.5, 3.0] }
+"#;
+
+fn opts(dist: &Path, out: &Path, runs: u64, threads: usize, shard: Option<Shard>) -> SweepOptions {
+    SweepOptions {
+        spec_text: SPEC.into(),
+        spec_base: PathBuf::from("."),
+        runs,
+        threads: Some(threads),
+        shard,
+        out: out.to_path_buf(),
+        dist: dist.to_path_buf(),
+        build: false,
+        stop: Some(0.5),
+        progress: false,
+    }
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn merged_shards_equal_the_single_run_exactly() {
+    let Some((_keep, dist)) = fmus() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let runs = 11;
+    let single = tmp.path().join("single");
+    let whole = sweep::sweep(&opts(&dist, &single, runs, 2, None)).unwrap();
+    assert_eq!(whole.rows.len(), runs as usize);
+    assert!(whole.rows.iter().all(|r| r.ok), "{:?}", whole.rows.iter().find(|r| !r.ok).map(|r| &r.message));
+    for f in ["runs.csv", "summary.json", "summary.md", "sweep.png", "sweep.json"] {
+        assert!(single.join(f).exists(), "{f} missing");
+    }
+
+    // Three shards, each on one thread, merged in a scrambled order.
+    let mut dirs = Vec::new();
+    for i in 1..=3 {
+        let d = tmp.path().join(format!("shard{i}"));
+        sweep::sweep(&opts(&dist, &d, runs, 1, Some(Shard { index: i, count: 3 }))).unwrap();
+        dirs.push(d);
+    }
+    dirs.swap(0, 2);
+    let merged_dir = tmp.path().join("merged");
+    let merged = sweep::merge(&dirs, &merged_dir, false).unwrap();
+    assert_eq!(merged.summary, whole.summary);
+    assert_eq!(read(&merged_dir.join("summary.json")), read(&single.join("summary.json")));
+    assert_eq!(read(&merged_dir.join("summary.md")), read(&single.join("summary.md")));
+    assert_eq!(read(&merged_dir.join("runs.csv")), read(&single.join("runs.csv")));
+
+    // Four conditions, runs dealt in turn; every condition summarized.
+    assert_eq!(whole.summary.conditions.len(), 4);
+    for c in &whole.summary.conditions {
+        assert_eq!(c.runs, if c.condition < 3 { 3 } else { 2 });
+        assert_eq!(c.methods.len(), 2);
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let Some((_keep, dist)) = fmus() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let a = sweep::sweep(&opts(&dist, &tmp.path().join("t1"), 6, 1, None)).unwrap();
+    let b = sweep::sweep(&opts(&dist, &tmp.path().join("t3"), 6, 3, None)).unwrap();
+    assert_eq!(a.rows, b.rows);
+    assert_eq!(read(&tmp.path().join("t1/runs.csv")), read(&tmp.path().join("t3/runs.csv")));
+    // The values set differ from run to run (the random axes are drawn per run).
+    assert_ne!(a.rows[0].values, a.rows[4].values);
+}
+
+#[test]
+fn shards_are_disjoint_and_cover_all_runs() {
+    for runs in [0u64, 1, 2, 7, 10, 999, 1000] {
+        for n in 1..=12u64 {
+            let mut seen = vec![0u32; runs as usize];
+            let mut prev_end = 0;
+            for i in 1..=n {
+                let r = Shard { index: i, count: n }.range(runs);
+                assert_eq!(r.start, prev_end, "runs {runs}, shard {i}/{n}: not contiguous");
+                prev_end = r.end;
+                for k in r {
+                    seen[k as usize] += 1;
+                }
+            }
+            assert_eq!(prev_end, runs);
+            assert!(seen.iter().all(|&c| c == 1), "runs {runs}, n {n}");
+        }
+    }
+    assert_eq!("2/8".parse::<Shard>().unwrap(), Shard { index: 2, count: 8 });
+    for bad in ["0/4", "5/4", "1/0", "3", "a/b", "1/"] {
+        assert!(bad.parse::<Shard>().is_err(), "{bad}");
+    }
+}
+
+#[test]
+fn merge_refuses_overlaps_gaps_and_other_sweeps() {
+    let Some((_keep, dist)) = fmus() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let d = |name: &str| tmp.path().join(name);
+    let runs = 4;
+    sweep::sweep(&opts(&dist, &d("a"), runs, 1, Some(Shard { index: 1, count: 2 }))).unwrap();
+    sweep::sweep(&opts(&dist, &d("b"), runs, 1, Some(Shard { index: 2, count: 2 }))).unwrap();
+
+    let e = sweep::merge(&[d("a"), d("a")], &d("m1"), false).err().expect("overlap refused").to_string();
+    assert!(e.contains("more than one shard"), "{e}");
+    let e = sweep::merge(&[d("a")], &d("m2"), false).err().expect("gap refused").to_string();
+    assert!(e.contains("missing"), "{e}");
+    let partial = sweep::merge(&[d("a")], &d("m3"), true).unwrap();
+    assert_eq!(partial.rows.len(), 2);
+
+    // Another seed is another sweep.
+    let mut other = opts(&dist, &d("c"), runs, 1, Some(Shard { index: 2, count: 2 }));
+    other.spec_text = SPEC.replace("seed = 42", "seed = 43");
+    sweep::sweep(&other).unwrap();
+    let e = sweep::merge(&[d("a"), d("c")], &d("m4"), false).err().expect("mixed sweeps refused").to_string();
+    assert!(e.contains("another sweep"), "{e}");
+    assert!(sweep::merge(&[d("a"), d("b")], &d("m5"), false).is_ok());
+}
+
+#[test]
+fn bad_specifications_are_refused() {
+    let base = PathBuf::from(".");
+    for (spec, expect) in [
+        ("[conditions]\n\"plant.d\" = []\n", "no values"),
+        ("[random]\n\"plant.d\" = { uniform = [1.0, 0.0] }\n", "invalid range"),
+        ("[random]\n\"plant.d\" = { log_uniform = [0.0, 1.0] }\n", "invalid range"),
+        ("tail = 0.0\n", "tail"),
+        ("[conditions]\n\"plant.d\" = [0.0]\n[random]\n\"plant.d\" = { int = [1, 2] }\n", "both"),
+        ("unknown = 1\n", "unknown"),
+    ] {
+        let e = sweep::Spec::parse(spec, &base).err().unwrap_or_else(|| panic!("{spec} accepted")).to_string();
+        assert!(e.contains(expect), "{spec}: {e}");
+    }
+    // A variable the FMU does not have fails the run, not the sweep.
+    let Some((_keep, dist)) = fmus() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let mut o = opts(&dist, tmp.path(), 2, 1, None);
+    o.spec_text = "tail = 0.1\n[random]\n\"plant.no_such\" = { uniform = [0.0, 1.0] }\n".into();
+    let r = sweep::sweep(&o).unwrap();
+    assert!(r.rows.iter().all(|r| !r.ok && r.message.contains("no_such")), "{:?}", r.rows);
+    assert_eq!(r.summary.conditions[0].failed, 2);
+}
+
+#[test]
+fn bench_runs_and_reports_every_figure() {
+    let Some((_keep, dist)) = fmus() else { return };
+    let opts = BenchOptions {
+        dist: dist.clone(),
+        build: false,
+        duration: 0.05,
+        step: 1e-3,
+        repeats: 2,
+        fmpy: FmpyMode::Off,
+        fmpy_repeats: 1,
+    };
+    let r = bench::bench(&opts, |_| {}).unwrap();
+    assert_eq!(r.steps, 50);
+    for v in [
+        r.direct_ns_per_step,
+        r.harness_ns_per_step,
+        r.direct_recorded_ns_per_step,
+        r.harness_recorded_ns_per_step,
+        r.harness_over_direct,
+        r.identify_60s_wall_ms,
+        r.load_ms,
+    ] {
+        assert!(v.is_finite() && v > 0.0, "{r:?}");
+    }
+    assert!(r.identify_60s_extrapolated);
+    assert_eq!(r.samples.direct.len(), 2);
+    assert!(r.fmpy_ns_per_step.is_none() && r.fmpy_note.is_some());
+
+    let json: serde_json::Value = serde_json::to_value(&r).unwrap();
+    for key in ["direct_ns_per_step", "harness_ns_per_step", "fmpy_ns_per_step", "identify_60s_wall_ms", "harness_over_direct", "fmpy_over_harness"] {
+        assert!(json.get(key).is_some(), "{key} missing from the JSON");
+    }
+    assert!(json["fmpy_ns_per_step"].is_null());
+    assert!(bench::report_text(&r).contains("harness / direct"));
+
+    // An interpreter without fmpy: reported as null with the reason, not an error.
+    let no_fmpy = BenchOptions { fmpy: FmpyMode::Python(PathBuf::from("/nonexistent/python")), repeats: 1, ..opts };
+    let r = bench::bench(&no_fmpy, |_| {}).unwrap();
+    assert!(r.fmpy_ns_per_step.is_none());
+    assert!(r.fmpy_note.unwrap().contains("cannot import fmpy"));
+}
+
+#[test]
+fn the_direct_path_and_the_time_grid_match_the_master() {
+    // 60 s in 1 ms steps: 60000 steps ending exactly at 60, and sizes that are the differences
+    // of the master's communication points.
+    let hs = bench::time_grid(60.0, 1e-3);
+    assert_eq!(hs.len(), 60000);
+    let mut t = 0.0;
+    for (k, h) in hs.iter().enumerate() {
+        let next = if k + 1 == hs.len() { 60.0 } else { (k + 1) as f64 * 1e-3 };
+        assert_eq!((t + h).to_bits(), next.to_bits(), "step {k}");
+        t = next;
+    }
+    assert_eq!(bench::median(&[3.0, 1.0, 2.0]), 2.0);
+    assert_eq!(bench::median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+}
