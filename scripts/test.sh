@@ -18,8 +18,10 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT=$PWD
 
 # Debian packages the tests need, in one place:
-#   binutils  nm, for the exported-symbol test of the FMU binaries
-APT_PACKAGES=(binutils)
+#   binutils      nm, for the exported-symbol test of the FMU binaries
+#   libtbb12      ecospy's native library (the SSP master of tests/test_ssp.py)
+#   libclang-dev  bindgen, for the fmi crate of tests/rust-fmi
+APT_PACKAGES=(binutils libtbb12 libclang-dev)
 
 PYTHON=${PYTHON:-python3}
 VENV=$ROOT/.venv
@@ -125,7 +127,7 @@ else
 fi
 "$VENV/bin/python" -m pip check --disable-pip-version-check
 "$VENV/bin/python" -m pip list --disable-pip-version-check --format=freeze \
-    | grep -iE '^(fmpy|fmu.manipulation.toolbox|pytest)=='
+    | grep -iE '^(fmpy|fmu.manipulation.toolbox|pytest|pythonfmu|ecospy)=='
 elapsed "venv" "$t"
 
 # ---------------------------------------------------------------------------------------
