@@ -45,6 +45,9 @@ enum Cmd {
         experiments: Vec<PathBuf>,
         #[arg(long, default_value = "dist")]
         out: PathBuf,
+        /// Where ServoPlant.fmu and ServoIdentifier.fmu are, for the default experiments.
+        #[arg(long, default_value = "dist")]
+        dist: PathBuf,
         /// Use this archive for an FMU of the experiments: NAME=PATH (repeatable).
         #[arg(long = "fmu", value_name = "NAME=PATH")]
         fmus: Vec<String>,
@@ -78,7 +81,7 @@ fn main() -> ExitCode {
         Cmd::Package { out, no_build } => cli::package(&out, !no_build),
         Cmd::Info { fmu } => cli::info(&fmu),
         Cmd::Run { experiment, out, fmus, opts } => cli::run_with(&experiment, out.as_deref(), &fmus, &opts),
-        Cmd::Ssp { experiments, out, fmus } => cli::ssp(&experiments, &out, &fmus),
+        Cmd::Ssp { experiments, out, dist, fmus } => cli::ssp(&experiments, &out, &dist, &fmus),
         Cmd::Paper { out, dist, no_build, threads } => cli::paper(&out, &dist, !no_build, threads),
         Cmd::Bench(a) => harness::bench::main(&a),
         Cmd::Sweep(a) => harness::sweep::main(&a),
@@ -87,7 +90,18 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // Causes not already in the message (dlopen's reason is only in libloading's source).
+            let mut msg = e.to_string();
+            let mut cause = std::error::Error::source(&e);
+            while let Some(c) = cause {
+                let text = c.to_string();
+                if !msg.contains(&text) {
+                    msg.push_str(": ");
+                    msg.push_str(&text);
+                }
+                cause = c.source();
+            }
+            eprintln!("error: {msg}");
             ExitCode::FAILURE
         }
     }
