@@ -314,8 +314,23 @@ unsafe fn get<M: Model, T>(
     }
 }
 
+/// As [`get`], but every value reference is checked first and the model answers the batch
+/// ([`Model::get_reals`]): the call a master makes at every step.
 pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *mut f64) -> c_int {
-    unsafe { get::<M, f64>(c, "fmi2GetReal", BaseType::Real, vr, n, v, |i, r| i.model.get_real(r)) }
+    unsafe {
+        call::<M>(c, "fmi2GetReal", allowed::GET, |inst| {
+            let refs = array(vr, n, "vr")?;
+            let values = array_mut(v, n, "value")?;
+            for &r in refs {
+                inst.variable(BaseType::Real, r)?;
+            }
+            inst.model.get_reals(refs, values).map_err(|i| match inst.variable(BaseType::Real, refs[i]) {
+                Ok(var) => internal("fmi2GetReal", var.name),
+                Err(e) => e,
+            })?;
+            Ok(fmi2OK)
+        })
+    }
 }
 
 pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *mut i32) -> c_int {

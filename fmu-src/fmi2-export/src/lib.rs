@@ -41,6 +41,15 @@ pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned +
     fn new() -> Self;
 
     fn get_real(&mut self, vr: u32) -> Option<f64>;
+    /// `fmi2GetReal` of several variables at once, every value reference already checked by
+    /// the layer. The default asks [`Model::get_real`] for each; a model may answer the batch
+    /// faster (a master reads its outputs at every step). `Err(i)`: `vrs[i]` is not handled.
+    fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), usize> {
+        for (i, (&vr, v)) in vrs.iter().zip(values.iter_mut()).enumerate() {
+            *v = self.get_real(vr).ok_or(i)?;
+        }
+        Ok(())
+    }
     fn set_real(&mut self, vr: u32, value: f64) -> bool;
     fn get_integer(&mut self, _vr: u32) -> Option<i32> {
         None

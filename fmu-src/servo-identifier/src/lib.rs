@@ -163,6 +163,23 @@ impl Model for ServoIdentifier {
         self.get_real_other(vr)
     }
 
+    /// The outputs are computed (if an input changed) once for the whole batch.
+    fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), usize> {
+        if let ([vr], [v]) = (vrs, &mut *values) {
+            *v = self.get_real(*vr).ok_or(0usize)?;
+            return Ok(());
+        }
+        let outputs = self.ident.as_mut().map(|i| *i.outputs());
+        for (i, (&vr, v)) in vrs.iter().zip(values.iter_mut()).enumerate() {
+            if let Some(x) = outputs.as_ref().and_then(|o| output_real(o, vr)) {
+                *v = x;
+            } else {
+                *v = self.get_real(vr).ok_or(i)?;
+            }
+        }
+        Ok(())
+    }
+
     fn set_real(&mut self, vr: u32, value: f64) -> bool {
         match vr {
             vr::x => {

@@ -75,6 +75,16 @@ impl Model for ServoPlant {
     }
 
     fn get_real(&mut self, vr: u32) -> Option<f64> {
+        // The outputs first: they are what a master reads at every communication point.
+        if let Some(plant) = &self.plant {
+            match vr {
+                vr::x => return Some(plant.x_measured()),
+                vr::x_true => return Some(plant.x_true()),
+                vr::v_true => return Some(plant.v_true()),
+                vr::u_applied => return Some(plant.u_applied()),
+                _ => {}
+            }
+        }
         match vr {
             vr::u => return Some(self.u),
             vr::d => return Some(self.d),
