@@ -276,8 +276,12 @@ pub fn parse_propagation(s: &str) -> Result<Propagation, String> {
 }
 
 /// `ssp [FILES] --out DIR`: writes `<out>/<experiment>.ssp` per experiment.
-pub fn ssp(experiments: &[std::path::PathBuf], out: &Path, fmus: &[String]) -> Result<(), CliError> {
+pub fn ssp(experiments: &[std::path::PathBuf], out: &Path, dist: &Path, fmus: &[String]) -> Result<(), CliError> {
     let mut overrides = Vec::new();
+    if experiments.is_empty() {
+        overrides.push(("plant".to_string(), dist.join("ServoPlant.fmu")));
+        overrides.push(("ident".to_string(), dist.join("ServoIdentifier.fmu")));
+    }
     for spec in fmus {
         let (name, path) = spec
             .split_once('=')

@@ -1,0 +1,83 @@
+"""Helpers of the interoperability tests: the harness binary, its CSV files, the pythonfmu
+build, and the libpython that pythonfmu FMUs need in a process that is not Python.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from . import paths
+
+VENV_BIN = Path(sys.executable).parent
+
+
+def harness_bin() -> Path:
+    """target/release/servo-harness (scripts/test.sh builds the workspace first)."""
+    target = Path(os.environ.get("CARGO_TARGET_DIR", paths.REPO_ROOT / "target"))
+    if not target.is_absolute():
+        target = paths.REPO_ROOT / target
+    exe = target / "release" / "servo-harness"
+    if not exe.is_file():
+        pytest.fail(f"{exe} is missing: run `cargo build --release -p harness` (scripts/test.sh does)", pytrace=False)
+    return exe
+
+
+def run(argv: list, cwd: Path | None = None, env: dict | None = None, timeout: float = 900, check: bool = True):
+    proc = subprocess.run(
+        [str(a) for a in argv], cwd=cwd, capture_output=True, text=True, timeout=timeout,
+        stdin=subprocess.DEVNULL, env={**os.environ, **(env or {})},
+    )
+    if check:
+        assert proc.returncode == 0, f"{' '.join(map(str, argv))} exited with {proc.returncode}:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+def harness(*args, cwd: Path | None = None, env: dict | None = None, check: bool = True):
+    return run([harness_bin(), *args], cwd=cwd, env=env, check=check)
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """A CSV of `servo-harness run` (or of an example script) as columns of floats."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], np.array(rows[1:], dtype=float)
+    return {name: body[:, i] for i, name in enumerate(header)}
+
+
+def harness_run(source: Path, out: Path, *args, env: dict | None = None) -> dict[str, np.ndarray]:
+    """`servo-harness run SOURCE --out OUT ARGS...` and its recording."""
+    proc = harness("run", source, "--out", out, *args, env=env)
+    written = [line.rsplit("wrote ", 1)[1] for line in proc.stdout.splitlines() if "wrote " in line]
+    assert written, proc.stdout
+    return read_csv(Path(written[-1]))
+
+
+def libpython() -> Path:
+    """The shared libpython of this interpreter.
+
+    pythonfmu's binary (libpythonfmu-export) leaves the Python C API unresolved and expects
+    the process to provide it: true inside a Python process, not in the harness or any other
+    native importer, which must load libpython first (LD_PRELOAD).
+    """
+    name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY")
+    for folder in (sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LIBPL")):
+        if folder and name and (Path(folder) / name).is_file():
+            return Path(folder) / name
+    pytest.fail(f"this Python ({sys.executable}) has no shared libpython ({name}); pythonfmu FMUs need one", pytrace=False)
+
+
+def pythonfmu_build(script: Path, dest: Path) -> Path:
+    """`pythonfmu build -f SCRIPT -d DEST` with this venv's pythonfmu; returns the .fmu."""
+    dest.mkdir(parents=True, exist_ok=True)
+    run([VENV_BIN / "pythonfmu", "build", "-f", script, "-d", dest])
+    fmu = dest / f"{script.stem}.fmu"
+    assert fmu.is_file(), f"pythonfmu build wrote no {fmu.name} in {dest}"
+    return fmu
