@@ -1,0 +1,212 @@
+"""The SSP archives of `servo-harness ssp` in two SSP masters this project did not write:
+fmpy's `simulate_ssp` and ecos (ecospy), 60 s at 1 ms, against the harness's own runs.
+
+What the two masters do with the loop (read from their source, confirmed here bit for bit):
+both step every FMU, then read every output, then set every input ("Jacobi"). The
+identifier's `u` depends directly on its input `x` (ModelStructure), so the `u` they pass to
+the plant was computed before the new `x` was set: the loop runs with a one-step delay
+through `u`. ecos propagates the connections during initialization, so its first step has
+the right `u`; fmpy's connector values start at 0, so its plant gets u = 0 for the first
+step. The harness reproduces each with `--propagation jacobi` (ecos) and
+`--propagation jacobi-start-values` (fmpy), and these tests compare against those runs.
+
+The delay is not harmless: it biases the estimates (gamma2 by about 5 %), so the tools'
+estimates are not within 1 % of the plant's truth, while the harness's sequential run of the
+same archive is (test_the_one_step_delay_biases_the_estimates measures both).
+
+Not bit-identical, and why: both tools pass exactly `h` to every fmi2DoStep and accumulate
+`t += h`; the harness computes `t_k = k h` and passes `t_{k+1} - t_k`, which differs from `h`
+in the last bits. The trajectories differ by about 1e-14 rad from that alone.
+
+Each tool runs in a subprocess (tests/examples/ssp_fmpy.py, ssp_ecospy.py, the scripts that
+docs/interoperability.md shows), which also keeps their loggers out of this process.
+"""
+
+from __future__ import annotations
+
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy.ssp.ssd import read_ssd
+
+from servo_testkit import interop, paths, report
+from servo_testkit.cosim import PLANT_TRUTH
+
+EXAMPLES = paths.TESTS_DIR / "examples"
+ESTIMATES = ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls"]
+PROPOSED = ["gamma1_hat", "gamma2_hat", "b_hat"]
+
+
+@pytest.fixture(scope="module")
+def ssp_dir(fmu_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ssp")
+    proc = interop.harness("ssp", "--out", out, "--dist", fmu_dir)
+    for name in ("identify", "disturbance"):
+        assert (out / f"{name}.ssp").is_file(), proc.stdout
+    return out
+
+
+class Runs:
+    """Runs of the harness and the tools, each made once per module."""
+
+    def __init__(self, ssp_dir, tmp):
+        self.ssp_dir, self.tmp, self.cache = ssp_dir, tmp, {}
+
+    def harness(self, experiment: str, propagation: str):
+        key = ("harness", experiment, propagation)
+        if key not in self.cache:
+            out = self.tmp / f"harness-{experiment}-{propagation}"
+            self.cache[key] = interop.harness_run(self.ssp_dir / f"{experiment}.ssp", out, "--propagation", propagation)
+        return self.cache[key]
+
+    def tool(self, tool: str, experiment: str):
+        key = (tool, experiment)
+        if key not in self.cache:
+            csv = self.tmp / f"{tool}-{experiment}.csv"
+            proc = interop.run([sys.executable, EXAMPLES / f"ssp_{tool}.py", self.ssp_dir / f"{experiment}.ssp", csv],
+                               cwd=self.tmp)
+            self.cache[key] = (interop.read_csv(csv), proc.stdout)
+        return self.cache[key]
+
+
+@pytest.fixture(scope="module")
+def runs(ssp_dir, tmp_path_factory):
+    return Runs(ssp_dir, tmp_path_factory.mktemp("ssp-runs"))
+
+
+def test_the_archives_validate_against_the_ssp_schema(ssp_dir):
+    for name, d in (("identify", 0.0), ("disturbance", 0.5)):
+        path = ssp_dir / f"{name}.ssp"
+        ssd = read_ssd(str(path), validate=True)  # the .ssd; the .ssv files are validated as they are read
+        assert ssd.version == "1.0" and ssd.name == name
+        components = {c.name: c for c in ssd.system.elements}
+        assert set(components) == {"plant", "ident"}
+        with zipfile.ZipFile(path) as z:
+            for c in components.values():
+                assert c.source in z.namelist(), c.source
+        connections = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
+        assert connections == {("plant", "x", "ident", "x"), ("ident", "u", "plant", "u")}
+        values = {(c.name, p.name): p.value for c in components.values() for b in c.parameterBindings
+                  for s in b.parameterValues for p in s.parameters}
+        assert float(values[("plant", "gamma1")]) == 26 and float(values[("plant", "b")]) == 3
+        assert int(values[("ident", "reference")]) == 1
+        assert float(values.get(("plant", "d"), 0.0)) == d
+
+
+def test_the_schema_check_refuses_a_broken_archive(ssp_dir, tmp_path):
+    """Control: read_ssd(validate=True) does reject what the SSP 1.0 schema forbids."""
+    broken = tmp_path / "broken.ssp"
+    with zipfile.ZipFile(ssp_dir / "identify.ssp") as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "SystemStructure.ssd":
+                data = data.replace(b'kind="input"', b'kind="sideways"', 1)
+            dst.writestr(item, data)
+    with pytest.raises(Exception, match="validate"):
+        read_ssd(str(broken), validate=True)
+
+
+def test_the_harness_runs_its_ssp_like_the_experiment_file(ssp_dir, fmu_dir, tmp_path, runs):
+    """`run identify.ssp` is the run of harness/experiments/identify.toml, bit for bit."""
+    toml = paths.REPO_ROOT / "harness" / "experiments" / "identify.toml"
+    direct = interop.harness_run(toml, tmp_path, "--fmu", f"plant={fmu_dir / 'ServoPlant.fmu'}",
+                                 "--fmu", f"ident={fmu_dir / 'ServoIdentifier.fmu'}")
+    via_ssp = runs.harness("identify", "sequential")
+    assert set(direct) == set(via_ssp)
+    for name in direct:
+        assert np.array_equal(direct[name], via_ssp[name]), name
+    for name in ESTIMATES:
+        truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
+        assert abs(via_ssp["ident." + name][-1] - truth) <= 0.01 * truth, (name, via_ssp["ident." + name][-1])
+
+
+def fmpy_at_harness_rows(fmpy):
+    """fmpy's row j holds the values after the step from t_j, i.e. at t_{j+1}; it also takes a
+    60 001st step (its accumulated time stays below 60 after 60 000 steps). Returns its rows
+    for t_1 .. t_60000."""
+    return {k: v[:60_000] for k, v in fmpy.items()}
+
+
+def test_fmpy_simulate_ssp_matches_the_harness_with_the_same_delay(runs):
+    fmpy, out = runs.tool("fmpy", "identify")
+    assert len(fmpy["time"]) == 60_001, "fmpy's runner should take 60 001 steps (accumulated time)"
+    f = fmpy_at_harness_rows(fmpy)
+    h = {k: v[1:] for k, v in runs.harness("identify", "jacobi-start-values").items()}
+    dx = np.max(np.abs(f["plant.x_true"] - h["plant.x_true"]))
+    report.record("fmpy simulate_ssp vs harness (jacobi-start-values): max |x_true diff| [rad]", float(dx))
+    assert dx <= 1e-12, f"x_true differs by up to {dx} rad"
+    # The measured (quantized) position and the committed proposed estimates: the same values.
+    assert np.array_equal(f["plant.x"], h["plant.x"])
+    for name in PROPOSED:
+        rel = np.max(np.abs(f["ident." + name] - h["ident." + name])) / PLANT_TRUTH[name[:-4]]
+        report.record(f"fmpy vs harness: max relative {name} difference", float(rel))
+        assert rel <= 1e-9, (name, rel)
+    # Not compared: LS as fmpy reads it. fmpy reads the outputs after the step, before it sets
+    # the new x, so the LS value it sees includes an update of the next instant computed with
+    # the previous x (which the FMU recomputes once x is set); that single update moves LS by
+    # up to about 0.2 %. ecos reads after setting x, and its LS matches the harness's to 1e-9.
+
+
+def test_fmpy_differs_from_the_harness_without_the_delay(runs):
+    """Control: the sequential harness run is a different trajectory."""
+    f = fmpy_at_harness_rows(runs.tool("fmpy", "identify")[0])
+    h = {k: v[1:] for k, v in runs.harness("identify", "sequential").items()}
+    assert np.max(np.abs(f["plant.x_true"] - h["plant.x_true"])) > 1e-4
+
+
+def test_ecospy_matches_the_harness_with_the_same_delay(runs):
+    ecos, out = runs.tool("ecospy", "identify")
+    assert len(ecos["time"]) == 60_001, out
+    h = runs.harness("identify", "jacobi")
+    assert np.max(np.abs(ecos["time"] - h["time"])) < 1e-9
+    dx = np.max(np.abs(ecos["plant.x_true"] - h["plant.x_true"]))
+    report.record("ecos vs harness (jacobi): max |x_true diff| [rad]", float(dx))
+    assert dx <= 1e-12, f"x_true differs by up to {dx} rad"
+    for name in ESTIMATES:
+        truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
+        rel = np.max(np.abs(ecos["ident." + name] - h["ident." + name])) / truth
+        report.record(f"ecos vs harness: max relative {name} difference", float(rel))
+        assert rel <= 1e-9, (name, rel)
+    # Control: without the delay the harness's trajectory is another one.
+    seq = runs.harness("identify", "sequential")
+    assert np.max(np.abs(ecos["plant.x_true"] - seq["plant.x_true"])) > 1e-4
+
+
+@pytest.mark.parametrize("tool", ["fmpy", "ecospy"])
+def test_the_disturbance_archive_runs_the_same_in_the_tool(runs, tool):
+    data, _ = runs.tool(tool, "disturbance")
+    if tool == "fmpy":
+        data = fmpy_at_harness_rows(data)
+        h = {k: v[1:] for k, v in runs.harness("disturbance", "jacobi-start-values").items()}
+    else:
+        h = runs.harness("disturbance", "jacobi")
+    dx = np.max(np.abs(data["plant.x_true"] - h["plant.x_true"]))
+    assert dx <= 1e-12, dx
+    # d = 0.5 reached the plant in the tool: without it the trajectory is another one.
+    plain = runs.harness("identify", "jacobi-start-values" if tool == "fmpy" else "jacobi")
+    assert np.max(np.abs(h["plant.x_true"] - plain["plant.x_true"][-len(h["plant.x_true"]):])) > 1e-3
+    for name in PROPOSED:
+        rel = abs(data["ident." + name][-1] - h["ident." + name][-1]) / PLANT_TRUTH[name[:-4]]
+        assert rel <= 1e-9, (name, rel)
+
+
+def test_the_one_step_delay_biases_the_estimates(runs):
+    """The tools' estimates are not within 1 % of the truth, and the delay is the reason: the
+    harness's sequential run of the same archive is; its Jacobi run is biased like the tools."""
+    seq = runs.harness("identify", "sequential")
+    jac = runs.harness("identify", "jacobi")
+    ecos, _ = runs.tool("ecospy", "identify")
+    fmpy = fmpy_at_harness_rows(runs.tool("fmpy", "identify")[0])
+    worst_delayed = 0.0
+    for name in ESTIMATES:
+        truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
+        s, j = seq["ident." + name][-1], jac["ident." + name][-1]
+        e, f = ecos["ident." + name][-1], fmpy["ident." + name][-1]
+        report.record(f"identify at 60 s, {name}: harness {s:.5g}, ecos {e:.5g}, fmpy {f:.5g} (truth {truth})", "")
+        assert abs(s - truth) <= 0.01 * truth, (name, s)
+        worst_delayed = max(worst_delayed, abs(j - truth) / truth)
+    report.record("identify: largest relative error of the estimates under the one-step delay", worst_delayed)
+    assert worst_delayed > 0.01, "the delayed loop is expected to bias some estimate by more than 1 %"
+
