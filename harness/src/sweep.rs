@@ -414,6 +414,11 @@ pub struct SweepMeta {
     pub ranges: Vec<(u64, u64)>,
     pub threads: usize,
     pub wall_s: f64,
+    /// CPU time (user + system) of the process during the runs, where the system tells it
+    /// (Linux): with T threads on T free cores it is about T times the wall time; less means
+    /// the cores were shared with other work.
+    #[serde(default)]
+    pub cpu_s: Option<f64>,
     /// Runs per second of wall time.
     pub throughput: f64,
     pub merged_from: Vec<String>,
@@ -478,6 +483,7 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
             .progress_chars("=> "),
     );
     let t0 = Instant::now();
+    let cpu0 = process_cpu_seconds();
     let indices: Vec<u64> = range.clone().collect();
     let mut rows: Vec<RunRow> = pool.install(|| {
         indices
@@ -491,6 +497,7 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
     });
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
+    let cpu = process_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
     rows.sort_by_key(|r| r.index);
     let n = rows.len() as u64;
     let meta = SweepMeta {
@@ -500,10 +507,24 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
         ranges: if range.is_empty() { vec![] } else { vec![(range.start, range.end)] },
         threads,
         wall_s: wall,
+        cpu_s: cpu,
         throughput: n as f64 / wall,
         merged_from: vec![],
     };
     write_outputs(&opts.out, &meta, &rows)
+}
+
+/// User + system CPU time of this process so far, from /proc/self/stat (Linux; clock ticks
+/// of 1/100 s, the kernel's USER_HZ).
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The command name (field 2) is parenthesized and may contain spaces: split after it.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    // Fields 14 and 15 of the file (utime, stime) are the 12th and 13th after the name.
+    let utime: f64 = fields.get(11)?.parse().ok()?;
+    let stime: f64 = fields.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
@@ -893,6 +914,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepR
         ranges,
         threads: metas.iter().map(|m| m.threads).max().unwrap_or(1),
         wall_s: wall,
+        cpu_s: metas.iter().map(|m| m.cpu_s).sum(),
         throughput: rows.len() as f64 / wall,
         merged_from: dirs.iter().map(|d| d.display().to_string()).collect(),
     };
@@ -947,8 +969,9 @@ pub struct MergeArgs {
 
 fn print_done(what: &str, out: &Path, r: &SweepResult) {
     let failed: usize = r.summary.conditions.iter().map(|c| c.failed).sum();
+    let cpu = r.meta.cpu_s.map(|c| format!(", {c:.2} s CPU")).unwrap_or_default();
     println!(
-        "{what}: {} runs ({} failed) in {:.2} s wall on {} threads ({:.1} runs/s); wrote {}",
+        "{what}: {} runs ({} failed) in {:.2} s wall{cpu} on {} threads ({:.1} runs/s); wrote {}",
         r.rows.len(),
         failed,
         r.meta.wall_s,
