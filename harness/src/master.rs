@@ -25,7 +25,9 @@
 //! `Outputs` dependencies; none declared means all inputs) on an input that another connection
 //! sets is propagated after that connection. For the servo loop this is `plant.x -> ident.x`
 //! before `ident.u -> plant.u`: set x, read u, set the plant's u, then step both. A cycle of
-//! direct dependencies is an algebraic loop and is refused.
+//! direct dependencies is an algebraic loop and is refused. (That is the default,
+//! [`Propagation::Sequential`]; the Jacobi modes reproduce SSP masters that read every output
+//! before setting any input, see [`Propagation`].)
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
