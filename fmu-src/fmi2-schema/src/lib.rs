@@ -29,10 +29,17 @@ impl ModelDescription {
         Ok(md)
     }
 
-    /// Parses raw bytes, refusing anything that is not UTF-8.
+    /// Parses raw bytes, refusing anything that is not UTF-8 (FMI 2.0 requires it).
     pub fn parse_bytes(bytes: &[u8]) -> Result<Self, SchemaError> {
-        let text = std::str::from_utf8(bytes).map_err(|e| SchemaError::NotUtf8 {
-            offset: e.valid_up_to(),
+        if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
+            return Err(SchemaError::Syntax {
+                line: 1,
+                message: "the document is UTF-16 (it starts with a UTF-16 byte order mark); FMI 2.0 requires UTF-8".into(),
+            });
+        }
+        let text = std::str::from_utf8(bytes).map_err(|e| {
+            let offset = e.valid_up_to();
+            SchemaError::NotUtf8 { line: bytes[..offset].iter().filter(|&&b| b == b'\n').count() + 1, offset }
         })?;
         Self::parse(text.strip_prefix('\u{feff}').unwrap_or(text))
     }

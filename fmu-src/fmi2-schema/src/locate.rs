@@ -16,15 +16,29 @@ pub(crate) struct Positions {
     pub unknowns: Vec<(&'static str, usize, usize)>,
 }
 
-struct Lines(Vec<usize>);
+/// 1-based line numbers of byte offsets, counted incrementally: offsets are asked for in
+/// increasing order, so the document is read once (no table of all newlines, which for a
+/// document of newlines would be eight times its size).
+struct Lines<'a> {
+    text: &'a [u8],
+    offset: usize,
+    line: usize,
+}
 
-impl Lines {
-    fn new(text: &str) -> Self {
-        Lines(text.bytes().enumerate().filter(|(_, b)| *b == b'\n').map(|(i, _)| i).collect())
+impl<'a> Lines<'a> {
+    fn new(text: &'a str) -> Self {
+        Lines { text: text.as_bytes(), offset: 0, line: 1 }
     }
-    /// 1-based line of a byte offset.
-    fn line(&self, offset: usize) -> usize {
-        self.0.partition_point(|&nl| nl < offset) + 1
+    /// 1-based line of a byte offset; an offset before the previous one is counted afresh.
+    fn line(&mut self, offset: usize) -> usize {
+        let offset = offset.min(self.text.len());
+        if offset < self.offset {
+            self.offset = 0;
+            self.line = 1;
+        }
+        self.line += self.text[self.offset..offset].iter().filter(|&&b| b == b'\n').count();
+        self.offset = offset;
+        self.line
     }
 }
 
@@ -34,24 +48,32 @@ fn at(line: usize, element: &str, source: SchemaError) -> SchemaError {
 
 type Check = fn(&str) -> Result<(), &'static str>;
 
+// The serde types parse with `str::parse` and no trimming, so these do the same.
 fn unsigned(v: &str) -> Result<(), &'static str> {
-    v.trim().parse::<u32>().map(drop).map_err(|_| "not an unsigned 32-bit integer")
+    v.parse::<u32>().map(drop).map_err(|_| "not an unsigned 32-bit integer")
 }
 fn index(v: &str) -> Result<(), &'static str> {
-    match v.trim().parse::<usize>() {
+    match v.parse::<usize>() {
         Ok(0) => Err("indices start at 1"),
         Ok(_) => Ok(()),
         Err(_) => Err("not a positive integer"),
     }
 }
+fn index32(v: &str) -> Result<(), &'static str> {
+    match v.parse::<u32>() {
+        Ok(0) => Err("indices start at 1"),
+        Ok(_) => Ok(()),
+        Err(_) => Err("not a positive 32-bit integer"),
+    }
+}
 fn integer(v: &str) -> Result<(), &'static str> {
-    v.trim().parse::<i32>().map(drop).map_err(|_| "not a 32-bit integer")
+    v.parse::<i32>().map(drop).map_err(|_| "not a 32-bit integer")
 }
 fn real(v: &str) -> Result<(), &'static str> {
-    v.trim().parse::<f64>().map(drop).map_err(|_| "not a number")
+    v.parse::<f64>().map(drop).map_err(|_| "not a number")
 }
 fn boolean(v: &str) -> Result<(), &'static str> {
-    match v.trim() {
+    match v {
         "true" | "false" | "1" | "0" => Ok(()),
         _ => Err("not a boolean (true, false, 1 or 0)"),
     }
@@ -102,7 +124,7 @@ fn rules(element: &str, parent: Option<&str>) -> (&'static [&'static str], &'sta
             &[("valueReference", unsigned), ("causality", causality), ("variability", variability), ("initial", initial)],
         ),
         ("Real", Some("ScalarVariable")) => {
-            (&[], &[("start", real), ("min", real), ("max", real), ("nominal", real), ("derivative", index)])
+            (&[], &[("start", real), ("min", real), ("max", real), ("nominal", real), ("derivative", index32)])
         }
         ("Integer" | "Enumeration", Some("ScalarVariable")) => (&[], &[("start", integer), ("min", integer), ("max", integer)]),
         ("Boolean", Some("ScalarVariable")) => (&[], &[("start", boolean)]),
@@ -116,36 +138,185 @@ fn attr(e: &BytesStart<'_>, key: &str) -> Option<String> {
     e.attributes().flatten().find(|a| a.key.as_ref() == key.as_bytes()).and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
 }
 
-fn check_element(e: &BytesStart<'_>, parent: Option<&str>, line: usize) -> Result<(), SchemaError> {
-    let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-    let label = match attr(e, "name") {
-        Some(n) if name == "ScalarVariable" => format!("ScalarVariable name=\"{n}\""),
-        _ => name.clone(),
-    };
-    // quick-xml refuses malformed and duplicated attributes.
-    for a in e.attributes() {
-        a.map_err(|err| at(line, &label, SchemaError::Xml(err.to_string())))?;
+/// How deeply elements may nest. FMI 2.0 itself needs five levels; vendor annotations get
+/// the rest. The bound keeps every later pass (serde's included) shallow.
+pub const MAX_DEPTH: usize = 256;
+
+/// Children that may appear at most once in `parent`, as the serde types expect one value.
+fn single_children(parent: &str) -> &'static [&'static str] {
+    match parent {
+        "fmiModelDescription" => &[
+            "ModelExchange",
+            "CoSimulation",
+            "UnitDefinitions",
+            "TypeDefinitions",
+            "LogCategories",
+            "DefaultExperiment",
+            "VendorAnnotations",
+            "ModelVariables",
+            "ModelStructure",
+        ],
+        "ScalarVariable" => &["Real", "Integer", "Boolean", "String", "Enumeration", "Annotations"],
+        "ModelStructure" => &["Outputs", "Derivatives", "InitialUnknowns"],
+        _ => &[],
     }
-    let (required, checks) = rules(&name, parent);
+}
+
+/// Elements that hold a list of one kind of element and nothing else.
+fn list_of(parent: &str) -> Option<&'static str> {
+    match parent {
+        "ModelVariables" => Some("ScalarVariable"),
+        "Outputs" | "Derivatives" | "InitialUnknowns" => Some("Unknown"),
+        "LogCategories" => Some("Category"),
+        _ => None,
+    }
+}
+
+/// Elements whose content is the tools' own business: nothing inside them is checked.
+fn is_annotation(name: &str) -> bool {
+    matches!(name, "VendorAnnotations" | "Annotations")
+}
+
+fn label_of(e: &BytesStart<'_>, name: &str) -> String {
+    match attr(e, "name") {
+        Some(n) if name == "ScalarVariable" => format!("ScalarVariable name=\"{n}\""),
+        _ => name.to_string(),
+    }
+}
+
+fn check_element(e: &BytesStart<'_>, name: &str, label: &str, parent: Option<&str>, line: usize) -> Result<(), SchemaError> {
+    // quick-xml refuses malformed and duplicated attributes; values must unescape, and the
+    // result must not contain NUL (XML 1.0 has no such character, C strings end there).
+    for a in e.attributes() {
+        let a = a.map_err(|err| at(line, label, SchemaError::Invalid(attribute_problem(e, &err))))?;
+        let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
+        let raw = String::from_utf8_lossy(&a.value).into_owned();
+        match a.unescape_value() {
+            Err(err) => {
+                return Err(at(line, label, SchemaError::Invalid(format!("attribute {key}=\"{raw}\": {err}"))));
+            }
+            Ok(v) if v.contains('\0') => {
+                return Err(at(line, label, SchemaError::Invalid(format!("attribute {key}=\"{raw}\": NUL character"))));
+            }
+            Ok(_) => {}
+        }
+    }
+    let (required, checks) = rules(name, parent);
     for r in required {
         if attr(e, r).is_none() {
-            return Err(at(line, &label, SchemaError::MissingAttribute { attribute: r }));
+            return Err(at(line, label, SchemaError::MissingAttribute { attribute: r }));
         }
     }
     for (key, check) in checks {
         if let Some(v) = attr(e, key) {
-            check(&v).map_err(|problem| at(line, &label, SchemaError::Attribute { attribute: key.to_string(), value: v.clone(), problem }))?;
+            check(&v).map_err(|problem| at(line, label, SchemaError::Attribute { attribute: key.to_string(), value: v.clone(), problem }))?;
         }
     }
     Ok(())
 }
 
-/// Checks syntax and attributes; returns the positions validation errors are mapped to.
-pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
-    let lines = Lines::new(xml);
+/// What is wrong with a start tag's attributes, in words (quick-xml gives offsets in the tag).
+fn attribute_problem(e: &BytesStart<'_>, err: &quick_xml::events::attributes::AttrError) -> String {
+    use quick_xml::events::attributes::AttrError;
+    match err {
+        AttrError::Duplicated(..) => {
+            let mut seen = std::collections::HashSet::new();
+            let twice = e.attributes().with_checks(false).flatten().find(|a| !seen.insert(a.key.as_ref().to_vec()));
+            match twice {
+                Some(a) => format!("duplicated attribute {}", String::from_utf8_lossy(a.key.as_ref())),
+                None => "duplicated attribute".into(),
+            }
+        }
+        other => format!("malformed attributes: {other}"),
+    }
+}
+
+/// An open element.
+struct Frame {
+    name: String,
+    label: String,
+    line: usize,
+    /// Names of the children seen so far that may appear only once.
+    seen: Vec<&'static str>,
+}
+
+/// The first pass: well-formedness only (so a syntax error is reported as such even where
+/// it also breaks the structure): one root, names, matching end tags, no DOCTYPE.
+fn check_syntax(xml: &str) -> Result<(), SchemaError> {
+    let bytes = xml.as_bytes();
+    let mut lines = Lines::new(xml);
     let mut reader = quick_xml::Reader::from_str(xml);
     reader.config_mut().check_end_names = true;
-    let mut stack: Vec<String> = Vec::new();
+    let mut depth = 0usize;
+    let mut open: Vec<String> = Vec::new();
+    let mut seen_root = false;
+    loop {
+        let start = reader.buffer_position() as usize;
+        let ev = match reader.read_event() {
+            Ok(ev) => ev,
+            Err(e) => {
+                let line = lines.line(reader.error_position() as usize);
+                return Err(SchemaError::Syntax { line, message: e.to_string() });
+            }
+        };
+        let offset = bytes.get(start..).and_then(|b| b.iter().position(|&c| c == b'<')).map(|i| start + i).unwrap_or(start);
+        match &ev {
+            Event::Start(e) | Event::Empty(e) => {
+                if e.name().as_ref().is_empty() {
+                    return Err(SchemaError::Syntax { line: lines.line(offset), message: "an element without a name".into() });
+                }
+                if depth == 0 {
+                    if seen_root {
+                        return Err(SchemaError::Syntax { line: lines.line(offset), message: "more than one root element".into() });
+                    }
+                    seen_root = true;
+                }
+                if matches!(ev, Event::Start(_)) {
+                    depth += 1;
+                    // Kept for the message only, and only as deep as anything is accepted.
+                    if open.len() <= MAX_DEPTH {
+                        open.push(String::from_utf8_lossy(e.name().as_ref()).into_owned());
+                    }
+                }
+            }
+            Event::End(_) => {
+                depth = depth.saturating_sub(1);
+                if open.len() > depth {
+                    open.truncate(depth);
+                }
+            }
+            Event::DocType(_) => {
+                return Err(SchemaError::Syntax {
+                    line: lines.line(offset),
+                    message: "a DOCTYPE declaration is not allowed in a model description".into(),
+                });
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    if depth > 0 {
+        return Err(SchemaError::Syntax { line: lines.line(xml.len()), message: format!("unclosed element <{}>", open.join("> in <")) });
+    }
+    if !seen_root {
+        return Err(SchemaError::Syntax { line: 1, message: "no root element".into() });
+    }
+    Ok(())
+}
+
+/// Checks syntax, attributes and the element structure the serde types rely on (required
+/// and single children, lists, no stray text), so that whatever serde refuses has been
+/// refused here first, with the line and the element. Returns the positions validation
+/// errors are mapped to.
+pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
+    check_syntax(xml)?;
+    let bytes = xml.as_bytes();
+    let mut lines = Lines::new(xml);
+    let mut reader = quick_xml::Reader::from_str(xml);
+    reader.config_mut().check_end_names = true;
+    let mut stack: Vec<Frame> = Vec::new();
+    // Depth of the outermost open annotation element, if inside one.
+    let mut annotation: Option<usize> = None;
     let mut pos = Positions::default();
     let mut seen_root = false;
     loop {
@@ -158,55 +329,120 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
             }
         };
         // The event starts at the first '<' at or after the previous position.
-        let offset = xml[start..].find('<').map(|i| start + i).unwrap_or(start);
+        let offset = bytes.get(start..).and_then(|b| b.iter().position(|&c| c == b'<')).map(|i| start + i).unwrap_or(start);
         let line = lines.line(offset);
         match &ev {
             Event::Start(e) | Event::Empty(e) => {
                 let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+                if name.is_empty() {
+                    return Err(SchemaError::Syntax { line, message: "an element without a name".into() });
+                }
+                if stack.len() >= MAX_DEPTH {
+                    return Err(at(line, &name, SchemaError::Invalid(format!("elements nested more than {MAX_DEPTH} deep"))));
+                }
+                let label = label_of(e, &name);
                 if stack.is_empty() {
                     if seen_root {
                         return Err(SchemaError::Syntax { line, message: "more than one root element".into() });
                     }
                     seen_root = true;
                     if name != "fmiModelDescription" {
-                        return Err(at(line, &name, SchemaError::Xml("the root element must be fmiModelDescription".into())));
+                        return Err(at(line, &name, SchemaError::Invalid("the root element must be fmiModelDescription".into())));
                     }
                     pos.root = line;
                 }
-                let parent = stack.last().map(String::as_str);
-                check_element(e, parent, line)?;
-                if name == "ScalarVariable" {
-                    pos.variables.push((attr(e, "name").unwrap_or_default(), line));
-                }
-                if name == "Unknown" {
-                    let list = match parent {
-                        Some("Outputs") => Some("Outputs"),
-                        Some("Derivatives") => Some("Derivatives"),
-                        Some("InitialUnknowns") => Some("InitialUnknowns"),
-                        _ => None,
-                    };
-                    if let (Some(list), Some(Ok(i))) = (list, attr(e, "index").map(|v| v.trim().parse::<usize>())) {
-                        pos.unknowns.push((list, i, line));
+                if annotation.is_none() {
+                    let parent = stack.last_mut();
+                    let parent_name = parent.as_ref().map(|p| p.name.clone());
+                    if let Some(p) = parent {
+                        if let Some(item) = list_of(&p.name)
+                            && name != item
+                        {
+                            return Err(at(line, &label, SchemaError::Invalid(format!("<{}> may contain only <{item}> elements", p.label))));
+                        }
+                        if let Some(single) = single_children(&p.name).iter().find(|s| **s == name) {
+                            if p.seen.contains(single) {
+                                return Err(at(line, &label, SchemaError::Invalid(format!("a second <{name}> in <{}>", p.label))));
+                            }
+                            p.seen.push(single);
+                        }
+                    }
+                    check_element(e, &name, &label, parent_name.as_deref(), line)?;
+                    if name == "ScalarVariable" {
+                        pos.variables.push((attr(e, "name").unwrap_or_default(), line));
+                    }
+                    if name == "Unknown" {
+                        let list = match parent_name.as_deref() {
+                            Some("Outputs") => Some("Outputs"),
+                            Some("Derivatives") => Some("Derivatives"),
+                            Some("InitialUnknowns") => Some("InitialUnknowns"),
+                            _ => None,
+                        };
+                        if let (Some(list), Some(Ok(i))) = (list, attr(e, "index").map(|v| v.parse::<usize>())) {
+                            pos.unknowns.push((list, i, line));
+                        }
+                    }
+                    if is_annotation(&name) && matches!(ev, Event::Start(_)) {
+                        annotation = Some(stack.len());
                     }
                 }
                 if matches!(ev, Event::Start(_)) {
-                    stack.push(name);
+                    stack.push(Frame { name, label, line, seen: Vec::new() });
+                } else if stack.is_empty() {
+                    check_required_children(&Frame { name, label, line, seen: Vec::new() })?;
                 }
             }
             Event::End(_) => {
-                stack.pop();
+                if let Some(f) = stack.pop() {
+                    if annotation == Some(stack.len()) {
+                        annotation = None;
+                    }
+                    if stack.is_empty() {
+                        check_required_children(&f)?;
+                    }
+                }
+            }
+            Event::Text(t) if annotation.is_none() => {
+                // No FMI 2.0 element has text content; serde would take it for a value.
+                let raw = String::from_utf8_lossy(t.as_ref());
+                let text = raw.trim_matches(|c| matches!(c, ' ' | '\t' | '\r' | '\n'));
+                if !text.is_empty() {
+                    let line = lines.line(start + raw.find(text).unwrap_or(0));
+                    let shown: String = text.chars().take(40).collect();
+                    let where_ = stack.last().map(|f| f.label.clone()).unwrap_or_else(|| "document".into());
+                    return Err(at(line, &where_, SchemaError::Invalid(format!("unexpected text \"{shown}\""))));
+                }
+            }
+            Event::CData(_) if annotation.is_none() => {
+                let line = lines.line(start);
+                let where_ = stack.last().map(|f| f.label.clone()).unwrap_or_else(|| "document".into());
+                return Err(at(line, &where_, SchemaError::Invalid("unexpected CDATA section".into())));
+            }
+            Event::DocType(_) => {
+                return Err(SchemaError::Syntax { line, message: "a DOCTYPE declaration is not allowed in a model description".into() });
             }
             Event::Eof => break,
             _ => {}
         }
     }
     if !stack.is_empty() {
-        return Err(SchemaError::Syntax { line: lines.line(xml.len()), message: format!("unclosed element <{}>", stack.join("> in <")) });
+        let open: Vec<&str> = stack.iter().map(|f| f.name.as_str()).collect();
+        return Err(SchemaError::Syntax { line: lines.line(xml.len()), message: format!("unclosed element <{}>", open.join("> in <")) });
     }
     if !seen_root {
         return Err(SchemaError::Syntax { line: 1, message: "no root element".into() });
     }
     Ok(pos)
+}
+
+/// The root must have ModelVariables and ModelStructure.
+fn check_required_children(root: &Frame) -> Result<(), SchemaError> {
+    for required in ["ModelVariables", "ModelStructure"] {
+        if !root.seen.contains(&required) {
+            return Err(at(root.line, &root.label, SchemaError::Invalid(format!("missing required element <{required}>"))));
+        }
+    }
+    Ok(())
 }
 
 /// Gives a validation error the line of the element it is about.

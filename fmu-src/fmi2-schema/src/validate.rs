@@ -4,8 +4,8 @@ use crate::model::*;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SchemaError {
-    #[error("modelDescription.xml is not valid UTF-8 (first bad byte at offset {offset})")]
-    NotUtf8 { offset: usize },
+    #[error("modelDescription.xml is not valid UTF-8 (line {line}: first bad byte at offset {offset})")]
+    NotUtf8 { line: usize, offset: usize },
     #[error("modelDescription.xml: {0}")]
     Xml(String),
     #[error("fmiModelDescription: attribute fmiVersion is \"{0}\", expected \"2.0\"")]
@@ -22,6 +22,9 @@ pub enum SchemaError {
     Syntax { line: usize, message: String },
     #[error("attribute {attribute}=\"{value}\": {problem}")]
     Attribute { attribute: String, value: String, problem: &'static str },
+    /// A structural problem of one element (a stray child, text, a missing required child).
+    #[error("{0}")]
+    Invalid(String),
     #[error("missing required attribute {attribute}")]
     MissingAttribute { attribute: &'static str },
     /// Another error, with the line and the element it was found at.
@@ -33,7 +36,7 @@ impl SchemaError {
     /// The 1-based line of the document the error is at, when known.
     pub fn line(&self) -> Option<usize> {
         match self {
-            SchemaError::Syntax { line, .. } | SchemaError::At { line, .. } => Some(*line),
+            SchemaError::Syntax { line, .. } | SchemaError::At { line, .. } | SchemaError::NotUtf8 { line, .. } => Some(*line),
             _ => None,
         }
     }

@@ -219,9 +219,17 @@ impl Fmu {
         match self.index_of(name) {
             Some(i) => Ok((i, &self.variables()[i])),
             None => {
+                // Edit distance is quadratic in the name length: names longer than 64
+                // characters get no suggestion, and a candidate whose length alone is too
+                // far off is not compared.
+                let len = name.chars().count();
                 let suggestion = self
                     .variables()
                     .iter()
+                    .filter(|v| {
+                        let n = v.name.chars().count();
+                        len <= 64 && n <= 64 && len.abs_diff(n) <= 2.max(n / 3)
+                    })
                     .map(|v| (levenshtein(name, &v.name), &v.name))
                     .filter(|(d, n)| *d <= 2.max(n.len() / 3))
                     .min()
