@@ -3,6 +3,10 @@
 //!
 //! # The sweep specification (TOML, `--spec FILE`; without one the built-in default below)
 //!
+//! An experiment file used here must name its units `plant` (a ServoPlant: the true `gamma1`,
+//! `gamma2`, `b` are its parameters) and `ident` (a ServoIdentifier: the estimates are its
+//! outputs `gamma1_ls` ... `b_hat`).
+//!
 //! ```toml
 //! # The experiment run each time: a file (paths relative to the spec file), or "identify",
 //! # the paper's identification run (harness/experiments/identify.toml) with the FMUs of --dist.
@@ -75,7 +79,7 @@ tail = 10.0
 
 /// The parameters both methods estimate, with the plant variable holding the truth.
 pub const PARAMETERS: [(&str, &str); 3] = [("gamma1", "plant.gamma1"), ("gamma2", "plant.gamma2"), ("b", "plant.b")];
-/// Methods and the identifier output prefix... suffix of their estimates.
+/// The methods, and the suffix of their estimates among the identifier's outputs.
 pub const METHODS: [(&str, &str); 2] = [("ls", "_ls"), ("proposed", "_hat")];
 
 fn err(m: impl std::fmt::Display) -> CliError {

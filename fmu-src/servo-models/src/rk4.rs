@@ -144,6 +144,17 @@ impl StagePoly {
     }
 }
 
+/// `s (cos δ - 1) + c sin δ` to fifth order in `δ` (`|δ| <= SERIES_MAX_DELTA`): the change of
+/// `A sin x` when `x` grows by `δ`, for `s = A sin x`, `c = A cos x` (and of `A cos x` for
+/// `s = A cos x`, `c = -A sin x`). Grouped so that few operations wait for `δ`.
+#[inline(always)]
+fn rotation_delta(s: f64, c: f64, d: f64) -> f64 {
+    let (k2, k3, k4, k5) = (-0.5 * s, c * (-1.0 / 6.0), s * (1.0 / 24.0), c * (1.0 / 120.0));
+    let d2 = d * d;
+    let d3 = d2 * d;
+    d * (c + k2 * d) + d3 * ((k3 + k4 * d) + k5 * d2)
+}
+
 /// `sign` without branches on the data (the stage chain must not wait on a misprediction).
 #[inline(always)]
 fn sign_branchless(v: f64) -> f64 {
@@ -182,19 +193,20 @@ fn integrate_with<const COULOMB: bool>(c: &ServoCoefficients, state: [f64; 2], u
         let t2 = tau * tau;
         [1.0, tau, t2 * 0.5, t2 * tau * (1.0 / 6.0), t2 * t2 * (1.0 / 24.0), t2 * t2 * tau * (1.0 / 120.0)]
     };
-    let (tau_half, tau_full, tau_unit) = (powers(half), powers(dt), powers(1.0));
+    let (tau_half, tau_full) = (powers(half), powers(dt));
     // Stage velocities up to this keep the stage offset inside the series' range.
     let (w_half, w_full) = (SERIES_MAX_DELTA / half, SERIES_MAX_DELTA / dt);
     let friction = |w: f64| if COULOMB { c.coulomb * sign_branchless(w) } else { 0.0 };
     let [mut x, mut v] = state;
-    // -gamma1 sin x and -gamma1 cos x at the substep's start.
-    let (mut gs, mut gc) = (0.0, 0.0);
+    // -gamma1 sin x, -gamma1 cos x and the acceleration at zero velocity, -gamma1 sin x + b u + d, at
+    // the substep's start (all three carried: the next substep waits for `b0`).
+    let (mut gs, mut gc, mut b0) = (0.0, 0.0, 0.0);
     for i in 0..n {
         if i % REFRESH_SUBSTEPS == 0 {
             let (s, co) = x.sin_cos();
             (gs, gc) = (-c.gamma1 * s, -c.gamma1 * co);
+            b0 = gs + drive;
         }
-        let b0 = gs + drive;
         let a1 = b0 - c.gamma2 * v - friction(v);
         let v2 = v + half * a1;
         // Stage 2 sits at x + dt/2 v: -g1 sin(x + δ) = gs cos δ + gc sin δ, with the series
@@ -224,12 +236,13 @@ fn integrate_with<const COULOMB: bool>(c: &ServoCoefficients, state: [f64; 2], u
         v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
         if dx.abs() <= SERIES_MAX_DELTA {
             // -g1 sin and -g1 cos at x + dx by angle addition, as polynomials in dx.
-            let dgs = StagePoly::new(gs, gc, 0.0, &tau_unit).eval(dx);
-            let dgc = StagePoly::new(gc, -gs, 0.0, &tau_unit).eval(dx);
-            (gs, gc) = (gs + dgs, gc + dgc);
+            let dgs = rotation_delta(gs, gc, dx);
+            let dgc = rotation_delta(gc, -gs, dx);
+            (gs, gc, b0) = (gs + dgs, gc + dgc, b0 + dgs);
         } else {
             let (s, co) = next.sin_cos();
             (gs, gc) = (-c.gamma1 * s, -c.gamma1 * co);
+            b0 = gs + drive;
         }
         x = next;
     }
