@@ -120,6 +120,20 @@ fn central_directory_names(archive: &Path) -> Option<Vec<Vec<u8>>> {
     Some(names)
 }
 
+/// The name in the local file header at `offset`, if there is one.
+fn local_name(f: &mut fs::File, offset: u64) -> Option<Vec<u8>> {
+    use std::io::{Seek, SeekFrom};
+    let mut head = [0u8; 30];
+    f.seek(SeekFrom::Start(offset)).ok()?;
+    f.read_exact(&mut head).ok()?;
+    if head[..4] != [0x50, 0x4b, 0x03, 0x04] {
+        return None;
+    }
+    let mut name = vec![0u8; u16::from_le_bytes([head[26], head[27]]) as usize];
+    f.read_exact(&mut name).ok()?;
+    Some(name)
+}
+
 /// Extracts `archive` into a new temporary directory (under `parent` if given).
 pub fn extract(archive: &Path, parent: Option<&Path>, limits: &Limits) -> Result<Extracted, ImportError> {
     extract_with_main(archive, parent, limits, "modelDescription.xml")
@@ -165,6 +179,7 @@ pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits,
     }
 
     // First pass: validate every name and the declared sizes before writing anything.
+    let mut local = fs::File::open(archive).map_err(io(archive))?;
     let mut seen = HashSet::new();
     let mut plan = Vec::with_capacity(zip.len());
     let mut declared: u64 = 0;
@@ -176,6 +191,10 @@ pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits,
             entry: raw_name.clone(),
             reason,
         };
+        // A reader that goes by the local headers (a streaming unzip) must see the same name.
+        if local_name(&mut local, entry.header_start()).as_deref() != Some(entry.name_raw()) {
+            return Err(refuse("the local header gives another name than the central directory"));
+        }
         let decoded = entry.name().map_err(|_| refuse("name cannot be decoded"))?;
         if decoded != raw_name {
             return Err(refuse("name is not ASCII or UTF-8"));
@@ -193,6 +212,13 @@ pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits,
         let is_dir = entry.is_dir();
         if !seen.insert(name.clone()) {
             return Err(ImportError::DuplicateEntry { archive: archive.to_path_buf(), entry: raw_name });
+        }
+        if name == main && entry.size() > limits.max_model_description_bytes {
+            return Err(ImportError::MainEntryTooLarge {
+                archive: archive.to_path_buf(),
+                entry: name,
+                limit: limits.max_model_description_bytes,
+            });
         }
         declared = declared.saturating_add(entry.size());
         if declared > limits.max_total_bytes {
@@ -247,7 +273,11 @@ pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits,
         let keep = name == main;
         let mut kept = Vec::new();
         loop {
-            let n = entry.read(&mut buf).map_err(io(&target))?;
+            let n = entry.read(&mut buf).map_err(|source| ImportError::BadEntry {
+                archive: archive.to_path_buf(),
+                entry: name.clone(),
+                source,
+            })?;
             if n == 0 {
                 break;
             }
@@ -260,8 +290,9 @@ pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits,
                 });
             }
             if keep {
+                // Checked on the inflated bytes too: the header's size may lie.
                 if kept.len() as u64 + n as u64 > limits.max_model_description_bytes {
-                    return Err(ImportError::TooLarge {
+                    return Err(ImportError::MainEntryTooLarge {
                         archive: archive.to_path_buf(),
                         entry: name,
                         limit: limits.max_model_description_bytes,

@@ -20,6 +20,13 @@ pub enum ImportError {
         #[source]
         source: zip::result::ZipError,
     },
+    #[error("{}: entry {entry:?} cannot be extracted: {source}", archive.display())]
+    BadEntry {
+        archive: PathBuf,
+        entry: String,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("{}: the archive is empty", archive.display())]
     EmptyArchive { archive: PathBuf },
     #[error("{}: entry {entry:?} refused: {reason}", archive.display())]
@@ -34,6 +41,8 @@ pub enum ImportError {
         archive.display()
     )]
     TooLarge { archive: PathBuf, entry: String, limit: u64 },
+    #[error("{}: {entry} is larger than the limit of {limit} bytes for it", archive.display())]
+    MainEntryTooLarge { archive: PathBuf, entry: String, limit: u64 },
     #[error("{}: no modelDescription.xml at the root of the archive", archive.display())]
     MissingModelDescription { archive: PathBuf },
     #[error("{}: modelDescription.xml: {source}", archive.display())]

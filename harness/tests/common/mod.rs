@@ -185,3 +185,99 @@ pub fn tree(dir: &Path) -> Vec<String> {
     out.sort();
     out
 }
+
+/// An entry of [`write_zip_entries`]: raw name bytes, and the header fields a hostile archive
+/// lies about.
+#[derive(Clone, Default)]
+pub struct Entry {
+    /// The name in the central directory (what readers list).
+    pub name: Vec<u8>,
+    /// A different name in the local header, if any.
+    pub local_name: Option<Vec<u8>>,
+    /// Stored as is (compression method `method`, 0 = stored, when the bytes are not
+    /// really compressed that way the reader must refuse them).
+    pub data: Vec<u8>,
+    pub unix_mode: Option<u32>,
+    pub method: u16,
+    pub flags: u16,
+    /// Overrides the CRC-32 of `data`.
+    pub crc: Option<u32>,
+    /// Overrides the uncompressed size in both headers.
+    pub size: Option<u32>,
+}
+
+impl Entry {
+    pub fn new(name: impl AsRef<[u8]>, data: impl AsRef<[u8]>) -> Self {
+        Entry { name: name.as_ref().to_vec(), data: data.as_ref().to_vec(), ..Default::default() }
+    }
+}
+
+/// Writes a zip archive byte by byte from `entries` (no validation whatsoever).
+pub fn write_zip_entries(path: &Path, entries: &[Entry]) {
+    let mut out = Vec::new();
+    let mut central = Vec::new();
+    for e in entries {
+        let offset = out.len() as u32;
+        let crc = e.crc.unwrap_or_else(|| crc32(&e.data));
+        let csize = e.data.len() as u32;
+        let usize_ = e.size.unwrap_or(csize);
+        let local_name = e.local_name.as_deref().unwrap_or(&e.name);
+        let header = |out: &mut Vec<u8>, sig: u32, central: bool, name: &[u8]| {
+            out.extend_from_slice(&sig.to_le_bytes());
+            if central {
+                let made_by: u16 = if e.unix_mode.is_some() { (3 << 8) | 20 } else { 20 };
+                out.extend_from_slice(&made_by.to_le_bytes());
+            }
+            out.extend_from_slice(&20u16.to_le_bytes());
+            out.extend_from_slice(&e.flags.to_le_bytes());
+            out.extend_from_slice(&e.method.to_le_bytes());
+            out.extend_from_slice(&0u16.to_le_bytes());
+            out.extend_from_slice(&0x21u16.to_le_bytes());
+            out.extend_from_slice(&crc.to_le_bytes());
+            out.extend_from_slice(&csize.to_le_bytes());
+            out.extend_from_slice(&usize_.to_le_bytes());
+            out.extend_from_slice(&(name.len() as u16).to_le_bytes());
+            out.extend_from_slice(&0u16.to_le_bytes());
+            if central {
+                out.extend_from_slice(&0u16.to_le_bytes()); // comment
+                out.extend_from_slice(&0u16.to_le_bytes()); // disk
+                out.extend_from_slice(&0u16.to_le_bytes()); // internal attributes
+                out.extend_from_slice(&(e.unix_mode.unwrap_or(0) << 16).to_le_bytes());
+                out.extend_from_slice(&offset.to_le_bytes());
+            }
+            out.extend_from_slice(name);
+        };
+        header(&mut out, 0x0403_4b50, false, local_name);
+        out.extend_from_slice(&e.data);
+        header(&mut central, 0x0201_4b50, true, &e.name);
+    }
+    let cd_offset = out.len() as u32;
+    out.extend_from_slice(&central);
+    out.extend_from_slice(&0x0605_4b50u32.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    out.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    out.extend_from_slice(&(entries.len() as u16).to_le_bytes());
+    out.extend_from_slice(&(central.len() as u32).to_le_bytes());
+    out.extend_from_slice(&cd_offset.to_le_bytes());
+    out.extend_from_slice(&0u16.to_le_bytes());
+    std::fs::write(path, out).unwrap();
+}
+
+/// Deflates `data` with the zip crate and returns the raw deflate stream.
+pub fn deflate(data: &[u8]) -> Vec<u8> {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    {
+        let mut z = zip::ZipWriter::new(&mut buf);
+        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        z.start_file("x", opts).unwrap();
+        z.write_all(data).unwrap();
+        z.finish().unwrap();
+    }
+    let bytes = buf.into_inner();
+    // Local header: 30 bytes + name ("x"), no extra field for a small entry... read the lengths.
+    let n = u16::from_le_bytes([bytes[26], bytes[27]]) as usize;
+    let x = u16::from_le_bytes([bytes[28], bytes[29]]) as usize;
+    let csize = u32::from_le_bytes([bytes[18], bytes[19], bytes[20], bytes[21]]) as usize;
+    bytes[30 + n + x..30 + n + x + csize].to_vec()
+}
