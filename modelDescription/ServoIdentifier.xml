@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="ServoIdentifier"
-  guid="{16c7d031-cbfb-49c9-9b43-e8c38c4378ac}"
+  guid="{fd08ea39-1ad3-4a1a-b9ef-a02ce738c875}"
   description="Closed-loop identification of a nonlinear servo: PD loop, passivity-based identifier, recursive least squares, tracking controller"
   author="servo-id-fmu developers"
   version="0.1.0"
@@ -336,6 +336,11 @@
     <ScalarVariable name="bias" valueReference="150" causality="parameter" variability="fixed" initial="exact"
       description="Estimate a constant disturbance too">
       <Boolean start="false"/>
+    </ScalarVariable>
+    <!-- 59 -->
+    <ScalarVariable name="u_delay" valueReference="144" causality="parameter" variability="fixed" initial="exact"
+      description="Communication steps by which u reaches the plant late: 0 when the master sets x, reads u, sets the plant's u, then steps (as the ModelStructure asks); 1 for masters that step first and exchange all connections afterwards (Jacobi, e.g. fmpy's SSP runner and ecos). With 1, u at t_k is the command computed at t_k-1, and the estimated model is delayed the same way.">
+      <Integer min="0" max="1" start="0"/>
     </ScalarVariable>
   </ModelVariables>
 

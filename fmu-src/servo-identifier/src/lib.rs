@@ -125,6 +125,7 @@ impl ServoIdentifier {
             vr::reference => &mut p.reference,
             vr::ref_seed => &mut p.ref_seed,
             vr::track => &mut p.track,
+            vr::u_delay => &mut p.u_delay,
             _ => return None,
         })
     }
@@ -135,7 +136,8 @@ impl Model for ServoIdentifier {
     const GUID: &'static str = md::GUID;
     const VARIABLES: &'static [fmi2_export::meta::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
-    const STATE_VERSION: u16 = 1;
+    /// 2: the delayed commands of `u_delay`.
+    const STATE_VERSION: u16 = 2;
 
     fn new() -> Self {
         ServoIdentifier {

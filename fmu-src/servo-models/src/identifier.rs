@@ -71,6 +71,12 @@ pub struct IdentifierParams {
     pub k2: f64,
     pub pe_window: f64,
     pub max_substep: f64,
+    /// Communication steps by which the command reaches the plant late: 0 for a master that
+    /// sets `x`, reads `u`, sets the plant's `u` and then steps; 1 for a master that steps
+    /// first and exchanges all connections afterwards (Jacobi), where `u` at `t_k` is the
+    /// command computed at `t_{k-1}`. The model side is delayed the same way, so the
+    /// identification stays unbiased under either master.
+    pub u_delay: i32,
 }
 
 impl Default for IdentifierParams {
@@ -114,6 +120,7 @@ impl Default for IdentifierParams {
             k2: 400.0,
             pe_window: 1.0,
             max_substep: 1e-4,
+            u_delay: 0,
         }
     }
 }
@@ -203,6 +210,9 @@ impl IdentifierParams {
         if !(0..=2).contains(&self.reference) {
             return Err(format!("reference must be 0, 1 or 2, got {}", self.reference));
         }
+        if !(0..=1).contains(&self.u_delay) {
+            return Err(format!("u_delay must be 0 or 1, got {}", self.u_delay));
+        }
         if !(0..=3).contains(&self.track) {
             return Err(format!("track must be 0, 1, 2 or 3, got {}", self.track));
         }
@@ -269,6 +279,13 @@ struct PreviousSample {
     filters: FilterStates,
 }
 
+/// The plant's and the model's voltage commands of one instant (the model's after its DAC).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Commands {
+    u: f64,
+    ue: f64,
+}
+
 /// The computation of instant `t_k`, not yet committed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct Sample {
@@ -277,8 +294,11 @@ struct Sample {
     steps: RandomSteps,
     theta_bar: Option<[f64; 4]>,
     tracking: bool,
+    /// What reaches the plant and the model over `[t_k, t_{k+1}]` (after `u_delay`).
     u: f64,
     ue: f64,
+    /// The commands computed at `t_k` (they are `u` and `ue` when `u_delay` is 0).
+    commands: Commands,
     /// `mu eps + (v - ve)`.
     s: f64,
     /// `[sin xe, xe', -ue, -1]`.
@@ -304,6 +324,9 @@ pub struct Identifier {
     adapt: bool,
     // Committed state.
     previous: PreviousSample,
+    /// The commands of `t_{k-1}`, applied over `[t_k, t_{k+1}]` when `u_delay` is 1 (zero
+    /// voltage before the first instant).
+    delayed: Commands,
     /// Model `[xe, xe']` at `t_k`.
     model: [f64; 2],
     /// Proposed estimates `[gamma1, gamma2, b, d]` at `t_k`.
@@ -351,6 +374,7 @@ impl Identifier {
             external: ReferenceSample::default(),
             adapt: true,
             previous: PreviousSample::default(),
+            delayed: Commands::default(),
             model: [0.0, 0.0],
             theta_hat: theta0,
             rls,
@@ -367,6 +391,7 @@ impl Identifier {
                 tracking: false,
                 u: 0.0,
                 ue: 0.0,
+                commands: Commands::default(),
                 s: 0.0,
                 phi: [0.0; 4],
             },
@@ -521,7 +546,7 @@ impl Identifier {
         };
 
         // Control of the plant.
-        let u = match theta_bar {
+        let u_command = match theta_bar {
             // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
             // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.
             Some(tb) => {
@@ -533,7 +558,11 @@ impl Identifier {
 
         // The model's loop, saturated and quantized exactly like the plant's (DESIGN.md sec. 2).
         let [xe, xe_dot] = self.model;
-        let ue = quantize::dac(p.kp * (r.xd - xe) - p.kd * ve, p.u_max, p.dac_bits);
+        let ue_command = quantize::dac(p.kp * (r.xd - xe) - p.kd * ve, p.u_max, p.dac_bits);
+        let commands = Commands { u: u_command, ue: ue_command };
+        // With u_delay = 1 the plant gets the previous instant's command: the model gets
+        // its own previous command too, and phi carries what the model really got.
+        let Commands { u, ue } = if p.u_delay == 1 { self.delayed } else { commands };
         let eps = x - xe;
         // Both velocities went through the same filter, so its lag cancels in v - ve.
         let s = p.mu * eps + (v - ve);
@@ -549,7 +578,7 @@ impl Identifier {
             rls.theta[2] = rls.theta[2].max(p.b_min);
         }
 
-        self.sample = Sample { filters, rls, steps, theta_bar, tracking, u, ue, s, phi };
+        self.sample = Sample { filters, rls, steps, theta_bar, tracking, u, ue, commands, s, phi };
         let th = self.theta_hat;
         self.outputs = IdentifierOutputs {
             u,
@@ -608,14 +637,14 @@ impl Identifier {
             theta[2] = theta[2].max(p.b_min);
         }
         let rls_theta: [f64; 4] = smp.rls.theta.into();
-        if !(model.iter().chain(theta.iter()).chain(rls_theta.iter()).all(|v| v.is_finite()) && smp.u.is_finite()) {
+        if !(model.iter().chain(theta.iter()).chain(rls_theta.iter()).all(|v| v.is_finite()) && smp.commands.u.is_finite()) {
             return Err(format!(
                 "identifier diverged at t = {}: xe = {:?}, proposed = {:?}, LS = {:?}, u = {}",
                 self.time(),
                 model,
                 theta,
                 rls_theta,
-                smp.u
+                smp.commands.u
             ));
         }
         let mut phi_window = smp.phi;
@@ -632,6 +661,7 @@ impl Identifier {
             h,
             filters: smp.filters,
         };
+        self.delayed = smp.commands;
         self.rls = smp.rls;
         self.steps = smp.steps;
         self.theta_bar = smp.theta_bar;
