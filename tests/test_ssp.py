@@ -3,16 +3,18 @@ fmpy's `simulate_ssp` and ecos (ecospy), 60 s at 1 ms, against the harness's own
 
 What the two masters do with the loop (read from their source, confirmed here bit for bit):
 both step every FMU, then read every output, then set every input ("Jacobi"). The
-identifier's `u` depends directly on its input `x` (ModelStructure), so the `u` they pass to
-the plant was computed before the new `x` was set: the loop runs with a one-step delay
-through `u`. ecos propagates the connections during initialization, so its first step has
-the right `u`; fmpy's connector values start at 0, so its plant gets u = 0 for the first
-step. The harness reproduces each with `--propagation jacobi` (ecos) and
-`--propagation jacobi-start-values` (fmpy), and these tests compare against those runs.
+identifier's `u` depends directly on its input `x` (ModelStructure), so with its default
+`u_delay = 0` the `u` they pass to the plant was computed before the new `x` was set: the loop
+runs with a one-step delay through `u` that the identifier does not know of, and its
+estimates are biased (gamma2 by about 4.5 %; test_an_unannounced_delay_biases_the_estimates).
+ecos propagates the connections during initialization; fmpy's connector values start at 0.
+The harness reproduces each with `--propagation jacobi` (ecos) and `--propagation
+jacobi-start-values` (fmpy).
 
-The delay is not harmless: it biases the estimates (gamma2 by about 5 %), so the tools'
-estimates are not within 1 % of the plant's truth, while the harness's sequential run of the
-same archive is (test_the_one_step_delay_biases_the_estimates measures both).
+The archives therefore set the identifier's `u_delay = 1`: its `u` at t_k is the command of
+t_{k-1}, which no longer depends on the `x` of the same instant, and its model side is
+delayed alike. Sequential and Jacobi masters then run the same loop, and the tools'
+estimates are within 1 % of the plant's truth.
 
 Not bit-identical, and why: both tools pass exactly `h` to every fmi2DoStep and accumulate
 `t += h`; the harness computes `t_k = k h` and passes `t_{k+1} - t_k`, which differs from `h`
@@ -92,6 +94,7 @@ def test_the_archives_validate_against_the_ssp_schema(ssp_dir):
                   for s in b.parameterValues for p in s.parameters}
         assert float(values[("plant", "gamma1")]) == 26 and float(values[("plant", "b")]) == 3
         assert int(values[("ident", "reference")]) == 1
+        assert int(values[("ident", "u_delay")]) == 1, "archives announce the SSP masters' delay"
         assert float(values.get(("plant", "d"), 0.0)) == d
 
 
@@ -108,10 +111,21 @@ def test_the_schema_check_refuses_a_broken_archive(ssp_dir, tmp_path):
         read_ssd(str(broken), validate=True)
 
 
+def delayed_experiment(tmp_path, name: str):
+    """harness/experiments/<name>.toml with the identifier's u_delay = 1, as the archive has."""
+    text = (paths.REPO_ROOT / "harness" / "experiments" / f"{name}.toml").read_text(encoding="utf-8")
+    marker = 'start = { reference = 1, track = 0 }'
+    assert marker in text, f"{name}.toml changed: update this test"
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text.replace(marker, 'start = { reference = 1, track = 0, u_delay = 1 }'), encoding="utf-8")
+    return path
+
+
 def test_the_harness_runs_its_ssp_like_the_experiment_file(ssp_dir, fmu_dir, tmp_path, runs):
-    """`run identify.ssp` is the run of harness/experiments/identify.toml, bit for bit."""
-    toml = paths.REPO_ROOT / "harness" / "experiments" / "identify.toml"
-    direct = interop.harness_run(toml, tmp_path, "--fmu", f"plant={fmu_dir / 'ServoPlant.fmu'}",
+    """`run identify.ssp` is the run of harness/experiments/identify.toml with u_delay = 1,
+    bit for bit."""
+    direct = interop.harness_run(delayed_experiment(tmp_path, "identify"), tmp_path / "out",
+                                 "--fmu", f"plant={fmu_dir / 'ServoPlant.fmu'}",
                                  "--fmu", f"ident={fmu_dir / 'ServoIdentifier.fmu'}")
     via_ssp = runs.harness("identify", "sequential")
     assert set(direct) == set(via_ssp)
@@ -122,6 +136,14 @@ def test_the_harness_runs_its_ssp_like_the_experiment_file(ssp_dir, fmu_dir, tmp
         assert abs(via_ssp["ident." + name][-1] - truth) <= 0.01 * truth, (name, via_ssp["ident." + name][-1])
 
 
+def test_with_the_delay_announced_every_propagation_runs_the_same_loop(runs):
+    seq = runs.harness("identify", "sequential")
+    for propagation in ("jacobi", "jacobi-start-values"):
+        other = runs.harness("identify", propagation)
+        for name in ("plant.x_true", "plant.x", "ident.gamma1_hat", "ident.gamma2_hat", "ident.b_hat"):
+            assert np.array_equal(seq[name], other[name]), (propagation, name)
+
+
 def fmpy_at_harness_rows(fmpy):
     """fmpy's row j holds the values after the step from t_j, i.e. at t_{j+1}; it also takes a
     60 001st step (its accumulated time stays below 60 after 60 000 steps). Returns its rows
@@ -129,13 +151,13 @@ def fmpy_at_harness_rows(fmpy):
     return {k: v[:60_000] for k, v in fmpy.items()}
 
 
-def test_fmpy_simulate_ssp_matches_the_harness_with_the_same_delay(runs):
+def test_fmpy_simulate_ssp_matches_the_harness(runs):
     fmpy, out = runs.tool("fmpy", "identify")
     assert len(fmpy["time"]) == 60_001, "fmpy's runner should take 60 001 steps (accumulated time)"
     f = fmpy_at_harness_rows(fmpy)
-    h = {k: v[1:] for k, v in runs.harness("identify", "jacobi-start-values").items()}
+    h = {k: v[1:] for k, v in runs.harness("identify", "sequential").items()}
     dx = np.max(np.abs(f["plant.x_true"] - h["plant.x_true"]))
-    report.record("fmpy simulate_ssp vs harness (jacobi-start-values): max |x_true diff| [rad]", float(dx))
+    report.record("fmpy simulate_ssp vs harness: max |x_true diff| [rad]", float(dx))
     assert dx <= 1e-12, f"x_true differs by up to {dx} rad"
     # The measured (quantized) position and the committed proposed estimates: the same values.
     assert np.array_equal(f["plant.x"], h["plant.x"])
@@ -143,70 +165,68 @@ def test_fmpy_simulate_ssp_matches_the_harness_with_the_same_delay(runs):
         rel = np.max(np.abs(f["ident." + name] - h["ident." + name])) / PLANT_TRUTH[name[:-4]]
         report.record(f"fmpy vs harness: max relative {name} difference", float(rel))
         assert rel <= 1e-9, (name, rel)
-    # Not compared: LS as fmpy reads it. fmpy reads the outputs after the step, before it sets
-    # the new x, so the LS value it sees includes an update of the next instant computed with
-    # the previous x (which the FMU recomputes once x is set); that single update moves LS by
-    # up to about 0.2 %. ecos reads after setting x, and its LS matches the harness's to 1e-9.
+    # LS is compared only against the truth (below): fmpy reads the outputs after the step,
+    # before it sets the new x, so the LS value it records includes an update of the next
+    # instant computed with the previous x (which the FMU recomputes once x is set).
 
 
-def test_fmpy_differs_from_the_harness_without_the_delay(runs):
-    """Control: the sequential harness run is a different trajectory."""
-    f = fmpy_at_harness_rows(runs.tool("fmpy", "identify")[0])
-    h = {k: v[1:] for k, v in runs.harness("identify", "sequential").items()}
-    assert np.max(np.abs(f["plant.x_true"] - h["plant.x_true"])) > 1e-4
-
-
-def test_ecospy_matches_the_harness_with_the_same_delay(runs):
+def test_ecospy_matches_the_harness(runs):
     ecos, out = runs.tool("ecospy", "identify")
     assert len(ecos["time"]) == 60_001, out
-    h = runs.harness("identify", "jacobi")
+    h = runs.harness("identify", "sequential")
     assert np.max(np.abs(ecos["time"] - h["time"])) < 1e-9
     dx = np.max(np.abs(ecos["plant.x_true"] - h["plant.x_true"]))
-    report.record("ecos vs harness (jacobi): max |x_true diff| [rad]", float(dx))
+    report.record("ecos vs harness: max |x_true diff| [rad]", float(dx))
     assert dx <= 1e-12, f"x_true differs by up to {dx} rad"
     for name in ESTIMATES:
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
         rel = np.max(np.abs(ecos["ident." + name] - h["ident." + name])) / truth
         report.record(f"ecos vs harness: max relative {name} difference", float(rel))
         assert rel <= 1e-9, (name, rel)
-    # Control: without the delay the harness's trajectory is another one.
-    seq = runs.harness("identify", "sequential")
-    assert np.max(np.abs(ecos["plant.x_true"] - seq["plant.x_true"])) > 1e-4
+
+
+@pytest.mark.parametrize("tool", ["fmpy", "ecospy"])
+def test_the_tools_estimates_are_within_1_percent_of_the_truth(runs, tool):
+    data, _ = runs.tool(tool, "identify")
+    if tool == "fmpy":
+        data = fmpy_at_harness_rows(data)
+    harness = runs.harness("identify", "sequential")
+    for name in ESTIMATES:
+        truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
+        value, ours = data["ident." + name][-1], harness["ident." + name][-1]
+        report.record(f"identify at 60 s, {name}: {tool} {value:.5g}, harness {ours:.5g} (truth {truth})", "")
+        assert abs(value - truth) <= 0.01 * truth, (tool, name, value)
 
 
 @pytest.mark.parametrize("tool", ["fmpy", "ecospy"])
 def test_the_disturbance_archive_runs_the_same_in_the_tool(runs, tool):
     data, _ = runs.tool(tool, "disturbance")
+    h = runs.harness("disturbance", "sequential")
     if tool == "fmpy":
         data = fmpy_at_harness_rows(data)
-        h = {k: v[1:] for k, v in runs.harness("disturbance", "jacobi-start-values").items()}
-    else:
-        h = runs.harness("disturbance", "jacobi")
+        h = {k: v[1:] for k, v in h.items()}
     dx = np.max(np.abs(data["plant.x_true"] - h["plant.x_true"]))
     assert dx <= 1e-12, dx
     # d = 0.5 reached the plant in the tool: without it the trajectory is another one.
-    plain = runs.harness("identify", "jacobi-start-values" if tool == "fmpy" else "jacobi")
+    plain = runs.harness("identify", "sequential")
     assert np.max(np.abs(h["plant.x_true"] - plain["plant.x_true"][-len(h["plant.x_true"]):])) > 1e-3
     for name in PROPOSED:
         rel = abs(data["ident." + name][-1] - h["ident." + name][-1]) / PLANT_TRUTH[name[:-4]]
         assert rel <= 1e-9, (name, rel)
 
 
-def test_the_one_step_delay_biases_the_estimates(runs):
-    """The tools' estimates are not within 1 % of the truth, and the delay is the reason: the
-    harness's sequential run of the same archive is; its Jacobi run is biased like the tools."""
-    seq = runs.harness("identify", "sequential")
-    jac = runs.harness("identify", "jacobi")
-    ecos, _ = runs.tool("ecospy", "identify")
-    fmpy = fmpy_at_harness_rows(runs.tool("fmpy", "identify")[0])
+def test_an_unannounced_delay_biases_the_estimates(fmu_dir, tmp_path):
+    """Why the archives set u_delay: the experiment file as it is (u_delay = 0) run the way the
+    SSP masters run it (Jacobi) is biased by more than 1 %, while its sequential run is not."""
+    toml = paths.REPO_ROOT / "harness" / "experiments" / "identify.toml"
+    fmus = ("--fmu", f"plant={fmu_dir / 'ServoPlant.fmu'}", "--fmu", f"ident={fmu_dir / 'ServoIdentifier.fmu'}")
+    seq = interop.harness_run(toml, tmp_path / "seq", *fmus)
+    jac = interop.harness_run(toml, tmp_path / "jac", *fmus, "--propagation", "jacobi")
     worst_delayed = 0.0
     for name in ESTIMATES:
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
         s, j = seq["ident." + name][-1], jac["ident." + name][-1]
-        e, f = ecos["ident." + name][-1], fmpy["ident." + name][-1]
-        report.record(f"identify at 60 s, {name}: harness {s:.5g}, ecos {e:.5g}, fmpy {f:.5g} (truth {truth})", "")
         assert abs(s - truth) <= 0.01 * truth, (name, s)
         worst_delayed = max(worst_delayed, abs(j - truth) / truth)
-    report.record("identify: largest relative error of the estimates under the one-step delay", worst_delayed)
-    assert worst_delayed > 0.01, "the delayed loop is expected to bias some estimate by more than 1 %"
-
+    report.record("identify, u_delay = 0 under Jacobi: largest relative error at 60 s", worst_delayed)
+    assert worst_delayed > 0.01, "the unannounced delay is expected to bias some estimate by more than 1 %"

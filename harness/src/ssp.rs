@@ -27,6 +27,12 @@
 //! before the new `x` is set. The harness reproduces both with
 //! [`Propagation`](crate::master::Propagation) (`run --propagation`).
 //!
+//! So that an archive gives the same, unbiased identification under any master, a component
+//! whose FMU has the Integer parameter [`DELAY_PARAMETER`] (the ServoIdentifier's `u_delay`)
+//! and whose experiment leaves it unset is written with `u_delay = 1`: its `u` at `t_k` is
+//! then the command of `t_{k-1}`, which no longer depends on the `x` of the same instant, and
+//! its model side is delayed alike. Sequential and Jacobi masters then run the same loop.
+//!
 //! # Reading
 //! The `.ssd` is parsed with quick-xml and serde (namespace prefixes are not checked, element
 //! names are). Supported: one flat system of FMU components whose `source` is a file inside the
@@ -69,6 +75,10 @@ pub enum SspError {
         source: std::io::Error,
     },
 }
+
+/// The parameter by which an FMU learns that its master delays direct feedthrough by one
+/// step (see the module notes).
+pub const DELAY_PARAMETER: &str = "u_delay";
 
 fn invalid(file: &Path, message: impl Into<String>) -> SspError {
     SspError::Invalid { file: file.to_path_buf(), message: message.into() }
@@ -265,6 +275,14 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
             if matches!(sv.causality, Causality::Parameter | Causality::CalculatedParameter) {
                 declare(&mut connectors, i, var)?;
             }
+        }
+        let delay_declared = fmus[i]
+            .variables()
+            .iter()
+            .any(|v| v.name == DELAY_PARAMETER && v.causality == Causality::Parameter && v.var_type() == Some(VarType::Integer));
+        if delay_declared && !f.starts.iter().any(|(var, _, _)| var == DELAY_PARAMETER) {
+            sets[i].push((DELAY_PARAMETER.to_string(), SsvValue::Integer(1)));
+            declare(&mut connectors, i, DELAY_PARAMETER)?;
         }
     }
 
