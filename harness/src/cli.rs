@@ -261,6 +261,10 @@ pub struct RunOptions {
     /// simulate_ssp does).
     #[arg(long, default_value = "sequential", value_parser = parse_propagation)]
     pub propagation: Propagation,
+    /// Run the FMUs in this process, not in a supervised child process: an FMU that
+    /// crashes then takes the harness with it, unreported (see harness/README.md).
+    #[arg(long)]
+    pub in_process: bool,
 }
 
 pub use crate::master::Propagation;
@@ -302,6 +306,23 @@ pub fn run(experiment: &Path, out: Option<&Path>, fmus: &[String]) -> Result<(),
 
 /// `run FILE` with options; `FILE` is an experiment file or an SSP archive (`.ssp`).
 pub fn run_with(experiment: &Path, out: Option<&Path>, fmus: &[String], opts: &RunOptions) -> Result<(), CliError> {
+    // In `run`'s supervised worker process, the run is published to the supervisor
+    // (crate::supervise), and the end says whether the worker reported by itself.
+    let worker = crate::supervise::Worker::from_env();
+    let result = run_body(experiment, out, fmus, opts, worker.as_ref());
+    if let Some(w) = &worker {
+        w.finish(result.is_ok());
+    }
+    result
+}
+
+fn run_body(
+    experiment: &Path,
+    out: Option<&Path>,
+    fmus: &[String],
+    opts: &RunOptions,
+    worker: Option<&crate::supervise::Worker>,
+) -> Result<(), CliError> {
     use crate::experiment::{Experiment, FmuCache};
     // The SSP's extraction folder lives until the FMUs are loaded (they are extracted again).
     let (mut exp, _ssp_dir) = if crate::ssp::is_ssp(experiment) {
@@ -325,6 +346,14 @@ pub fn run_with(experiment: &Path, out: Option<&Path>, fmus: &[String], opts: &R
     let mut sys = exp.build(&loaded)?;
     sys.set_propagation(opts.propagation);
     let mut cfg = exp.run_config();
+    std::fs::create_dir_all(&out).map_err(|e| CliError::Other(format!("{}: {e}", out.display())))?;
+    if let Some(w) = worker {
+        let units = exp.fmus.iter().map(|f| (f.name.clone(), f.path.clone())).collect();
+        let mut rows = w.begin(&out.join(format!("{}.partial.csv", exp.name)), units, sys.recorded_names());
+        cfg.activity = Some(w.activity());
+        cfg.on_row = Some(Box::new(move |row: &[f64]| rows.push(row)));
+        cfg.on_hang = Some(w.hang_handler());
+    }
     let bar = progress_bar(1000, &exp.name);
     let b = bar.clone();
     cfg.progress = Some(Box::new(move |f| b.set_position((f * 1000.0) as u64)));
@@ -332,7 +361,6 @@ pub fn run_with(experiment: &Path, out: Option<&Path>, fmus: &[String], opts: &R
     let result = sys.run(cfg);
     let wall = t0.elapsed();
     bar.finish_and_clear();
-    std::fs::create_dir_all(&out).map_err(|e| CliError::Other(format!("{}: {e}", out.display())))?;
     let csv = out.join(format!("{}.csv", exp.name));
     let rec = match result {
         Ok(rec) => rec,

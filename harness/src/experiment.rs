@@ -303,6 +303,8 @@ impl Experiment {
             step_time_limit: self.step_time_limit,
             on_hang: None,
             progress: None,
+            activity: None,
+            on_row: None,
         }
     }
 

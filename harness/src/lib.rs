@@ -11,4 +11,5 @@ pub mod package;
 pub mod paper;
 pub mod plot;
 pub mod ssp;
+pub mod supervise;
 pub mod sweep;

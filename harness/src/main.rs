@@ -77,6 +77,15 @@ enum Cmd {
 fn main() -> ExitCode {
     let args = Args::parse();
     cli::init_logging(args.verbose);
+    // `run` executes in a worker process that this one supervises, so that an FMU that
+    // crashes, exits or hangs is reported and the rows recorded so far are kept
+    // (harness/src/supervise.rs).
+    if let Cmd::Run { opts, .. } = &args.command
+        && !opts.in_process
+        && let Some(code) = harness::supervise::supervise_run()
+    {
+        return code;
+    }
     let result = match args.command {
         Cmd::Package { out, no_build } => cli::package(&out, !no_build),
         Cmd::Info { fmu } => cli::info(&fmu),

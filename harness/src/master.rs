@@ -29,7 +29,7 @@
 //! [`Propagation::Sequential`]; the Jacobi modes reproduce SSP masters that read every output
 //! before setting any input, see [`Propagation`].)
 
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
@@ -234,6 +234,23 @@ enum LinkKind {
     Boolean(BooleanRef, BooleanRef),
 }
 
+impl LinkKind {
+    fn get_call(&self) -> Call {
+        match self {
+            LinkKind::Real(..) => Call::GetReal,
+            LinkKind::Integer(..) => Call::GetInteger,
+            LinkKind::Boolean(..) => Call::GetBoolean,
+        }
+    }
+    fn set_call(&self) -> Call {
+        match self {
+            LinkKind::Real(..) => Call::SetReal,
+            LinkKind::Integer(..) => Call::SetInteger,
+            LinkKind::Boolean(..) => Call::SetBoolean,
+        }
+    }
+}
+
 struct Link {
     from_unit: usize,
     to_unit: usize,
@@ -266,6 +283,107 @@ pub struct HangReport {
     pub unit: String,
     pub time: f64,
     pub limit: Duration,
+    /// The FMI function that was called last (`fmi2DoStep` unless the exchange hangs).
+    pub function: &'static str,
+}
+
+/// Which FMI function the master is calling (see [`Activity`]).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Call {
+    None = 0,
+    SetupExperiment,
+    SetReal,
+    SetInteger,
+    SetBoolean,
+    SetString,
+    EnterInitializationMode,
+    ExitInitializationMode,
+    GetReal,
+    GetInteger,
+    GetBoolean,
+    DoStep,
+    Terminate,
+    FreeInstance,
+}
+
+impl Call {
+    const ALL: [Call; 14] = [
+        Call::None,
+        Call::SetupExperiment,
+        Call::SetReal,
+        Call::SetInteger,
+        Call::SetBoolean,
+        Call::SetString,
+        Call::EnterInitializationMode,
+        Call::ExitInitializationMode,
+        Call::GetReal,
+        Call::GetInteger,
+        Call::GetBoolean,
+        Call::DoStep,
+        Call::Terminate,
+        Call::FreeInstance,
+    ];
+
+    pub fn from_code(code: u32) -> Option<Call> {
+        Self::ALL.get(code as usize).copied()
+    }
+
+    /// The FMI function's name (`""` for `None`).
+    pub fn function(self) -> &'static str {
+        match self {
+            Call::None => "",
+            Call::SetupExperiment => "fmi2SetupExperiment",
+            Call::SetReal => "fmi2SetReal",
+            Call::SetInteger => "fmi2SetInteger",
+            Call::SetBoolean => "fmi2SetBoolean",
+            Call::SetString => "fmi2SetString",
+            Call::EnterInitializationMode => "fmi2EnterInitializationMode",
+            Call::ExitInitializationMode => "fmi2ExitInitializationMode",
+            Call::GetReal => "fmi2GetReal",
+            Call::GetInteger => "fmi2GetInteger",
+            Call::GetBoolean => "fmi2GetBoolean",
+            Call::DoStep => "fmi2DoStep",
+            Call::Terminate => "fmi2Terminate",
+            Call::FreeInstance => "fmi2FreeInstance",
+        }
+    }
+}
+
+/// What the running master is calling: which unit, which function, at which communication
+/// point, and how many `fmi2DoStep` calls have returned. Written by the master with relaxed
+/// stores before each FMU call (the step counter with a release store after each step; no
+/// read-modify-write, no clock), read by the step time limit's watchdog thread, or by a
+/// supervising process when it lives in shared memory (`crate::supervise`), to say where an
+/// FMU hung or crashed. `#[repr(C)]` and atomics only, so it can live in such memory.
+#[repr(C)]
+#[derive(Debug, Default)]
+pub struct Activity {
+    /// Index of the unit being called, in the order the units were added.
+    pub unit: AtomicU32,
+    /// A [`Call`] code.
+    pub call: AtomicU32,
+    /// The communication point, as `f64` bits.
+    pub time_bits: AtomicU64,
+    /// `fmi2DoStep` calls that have returned.
+    pub steps: AtomicU64,
+}
+
+impl Activity {
+    #[inline(always)]
+    fn calling(&self, unit: usize, call: Call) {
+        self.unit.store(unit as u32, Ordering::Relaxed);
+        self.call.store(call as u32, Ordering::Relaxed);
+    }
+
+    /// `(unit index, call, time)` as last published.
+    pub fn snapshot(&self) -> (usize, Call, f64) {
+        (
+            self.unit.load(Ordering::Relaxed) as usize,
+            Call::from_code(self.call.load(Ordering::Relaxed)).unwrap_or(Call::None),
+            f64::from_bits(self.time_bits.load(Ordering::Relaxed)),
+        )
+    }
 }
 
 pub type HangHandler = Arc<dyn Fn(&HangReport) + Send + Sync>;
@@ -287,7 +405,16 @@ pub struct RunConfig<'a> {
     pub on_hang: Option<HangHandler>,
     /// Called with the fraction done, about every 1 % of the run.
     pub progress: Option<Box<dyn FnMut(f64) + Send + 'a>>,
+    /// Where to publish what is being called (default: a private one, read only by the
+    /// watchdog of `step_time_limit`).
+    pub activity: Option<&'a Activity>,
+    /// Called with each recorded row (`[t, v_1, ..., v_n]`) as soon as it is recorded, so a
+    /// supervisor has every row even if the process dies before the run returns.
+    pub on_row: Option<RowHook<'a>>,
 }
+
+/// See [`RunConfig::on_row`].
+pub type RowHook<'a> = Box<dyn FnMut(&[f64]) + Send + 'a>;
 
 impl Default for RunConfig<'_> {
     fn default() -> Self {
@@ -300,6 +427,8 @@ impl Default for RunConfig<'_> {
             step_time_limit: None,
             on_hang: None,
             progress: None,
+            activity: None,
+            on_row: None,
         }
     }
 }
@@ -338,14 +467,6 @@ fn causality_name(c: Causality) -> String {
     format!("{c:?}").to_lowercase()
 }
 
-struct Heartbeat {
-    beats: AtomicU64,
-    unit: AtomicUsize,
-    time_bits: AtomicU64,
-    done: Mutex<bool>,
-    cv: Condvar,
-}
-
 impl System {
     pub fn new() -> Self {
         Self::default()
@@ -372,6 +493,11 @@ impl System {
 
     pub fn unit_names(&self) -> Vec<&str> {
         self.units.iter().map(|u| u.name.as_str()).collect()
+    }
+
+    /// The recorded columns (without `time`), in order.
+    pub fn recorded_names(&self) -> &[String] {
+        &self.names
     }
 
     /// Direct access to a unit's instance (for example to set something unusual).
@@ -552,23 +678,41 @@ impl System {
             order.iter().map(|&i| slots[i].take().expect("each once")).collect()
         };
 
-        for u in &mut self.units {
+        let own_activity = Activity::default();
+        let act: &Activity = cfg.activity.unwrap_or(&own_activity);
+        act.time_bits.store(cfg.start.to_bits(), Ordering::Relaxed);
+        for (i, u) in self.units.iter_mut().enumerate() {
+            act.calling(i, Call::SetupExperiment);
             u.inst.setup_experiment(cfg.tolerance, cfg.start, Some(cfg.stop))?;
         }
         for s in std::mem::take(&mut self.starts) {
             let inst = &mut self.units[s.unit].inst;
             match (s.var, s.value) {
-                (VarRef::Real(r), Value::Real(x)) => inst.set_real(r, x)?,
-                (VarRef::Integer(r), Value::Integer(i)) => inst.set_integer(r, i)?,
-                (VarRef::Boolean(r), Value::Boolean(b)) => inst.set_boolean(r, b)?,
-                (VarRef::String(r), Value::String(v)) => inst.set_string(r, &v)?,
+                (VarRef::Real(r), Value::Real(x)) => {
+                    act.calling(s.unit, Call::SetReal);
+                    inst.set_real(r, x)?
+                }
+                (VarRef::Integer(r), Value::Integer(i)) => {
+                    act.calling(s.unit, Call::SetInteger);
+                    inst.set_integer(r, i)?
+                }
+                (VarRef::Boolean(r), Value::Boolean(b)) => {
+                    act.calling(s.unit, Call::SetBoolean);
+                    inst.set_boolean(r, b)?
+                }
+                (VarRef::String(r), Value::String(v)) => {
+                    act.calling(s.unit, Call::SetString);
+                    inst.set_string(r, &v)?
+                }
                 _ => unreachable!("checked in set_start"),
             }
         }
-        for u in &mut self.units {
+        for (i, u) in self.units.iter_mut().enumerate() {
+            act.calling(i, Call::EnterInitializationMode);
             u.inst.enter_initialization_mode()?;
         }
-        for u in &mut self.units {
+        for (i, u) in self.units.iter_mut().enumerate() {
+            act.calling(i, Call::ExitInitializationMode);
             u.inst.exit_initialization_mode()?;
         }
 
@@ -636,32 +780,19 @@ impl System {
         let progress_every = (est_steps / 100).max(1);
         let mut progress = cfg.progress.take();
 
-        let heartbeat = cfg.step_time_limit.map(|_| {
-            Arc::new(Heartbeat {
-                beats: AtomicU64::new(0),
-                unit: AtomicUsize::new(0),
-                time_bits: AtomicU64::new(0),
-                done: Mutex::new(false),
-                cv: Condvar::new(),
+        let mut on_row = cfg.on_row.take();
+        // Set when the run is over, so the watchdog stops.
+        let finished = (Mutex::new(false), Condvar::new());
+        let hang_handler = cfg.on_hang.clone().unwrap_or_else(|| {
+            Arc::new(|r: &HangReport| {
+                eprintln!(
+                    "error: {}: {} from t = {} has not returned after {:?}, the step time limit; stopping",
+                    r.unit, r.function, r.time, r.limit
+                );
+                std::process::exit(124);
             })
         });
-        let watchdog = match (&heartbeat, cfg.step_time_limit) {
-            (Some(hb), Some(limit)) => {
-                let hb = hb.clone();
-                let names: Vec<String> = self.units.iter().map(|u| u.name.clone()).collect();
-                let handler = cfg.on_hang.clone().unwrap_or_else(|| {
-                    Arc::new(|r: &HangReport| {
-                        eprintln!(
-                            "error: {}: fmi2DoStep from t = {} has not returned after {:?}, the step time limit; stopping",
-                            r.unit, r.time, r.limit
-                        );
-                        std::process::exit(124);
-                    })
-                });
-                Some(std::thread::spawn(move || watch(hb, limit, names, handler)))
-            }
-            _ => None,
-        };
+        let names: Vec<String> = self.units.iter().map(|u| u.name.clone()).collect();
 
         let propagation = self.propagation;
         enum Held {
@@ -671,132 +802,155 @@ impl System {
         }
         let mut held: Vec<Held> = Vec::with_capacity(links.len());
         let units = &mut self.units;
-        // The error carries the discarding unit, step and last successful time for a discard.
-        #[allow(clippy::type_complexity, clippy::result_large_err)]
-        let result = (|| -> Result<(), (FmiError, Option<(usize, f64, f64)>)> {
-            let mut t = cfg.start;
-            let mut k: u64 = 0;
-            loop {
-                let (skip, jacobi) = match (propagation, k) {
-                    (Propagation::Sequential, _) | (Propagation::Jacobi, 0) => (false, false),
-                    (Propagation::JacobiStartValues, 0) => (true, false),
-                    _ => (false, true),
-                };
-                if jacobi {
-                    held.clear();
-                    for l in &links {
-                        let inst = &mut units[l.from_unit].inst;
-                        held.push(match l.kind {
-                            LinkKind::Real(a, _) => Held::Real(inst.get_real(a).map_err(|e| (e, None))?),
-                            LinkKind::Integer(a, _) => Held::Integer(inst.get_integer(a).map_err(|e| (e, None))?),
-                            LinkKind::Boolean(a, _) => Held::Boolean(inst.get_boolean(a).map_err(|e| (e, None))?),
-                        });
-                    }
-                    for (l, v) in links.iter().zip(&held) {
-                        let inst = &mut units[l.to_unit].inst;
-                        match (&l.kind, v) {
-                            (LinkKind::Real(_, b), Held::Real(v)) => inst.set_real(*b, *v),
-                            (LinkKind::Integer(_, b), Held::Integer(v)) => inst.set_integer(*b, *v),
-                            (LinkKind::Boolean(_, b), Held::Boolean(v)) => inst.set_boolean(*b, *v),
-                            _ => unreachable!("held in link order"),
+        #[allow(clippy::result_large_err)]
+        let result = std::thread::scope(|scope| {
+            let watchdog = cfg.step_time_limit.map(|limit| {
+                let (names, handler, finished) = (&names, hang_handler.clone(), &finished);
+                scope.spawn(move || watch(act, finished, limit, names, handler))
+            });
+            // The error carries the discarding unit, step and last successful time for a discard.
+            #[allow(clippy::type_complexity, clippy::result_large_err)]
+            let result = (|| -> Result<(), (FmiError, Option<(usize, f64, f64)>)> {
+                let mut t = cfg.start;
+                let mut k: u64 = 0;
+                loop {
+                    act.time_bits.store(t.to_bits(), Ordering::Relaxed);
+                    let (skip, jacobi) = match (propagation, k) {
+                        (Propagation::Sequential, _) | (Propagation::Jacobi, 0) => (false, false),
+                        (Propagation::JacobiStartValues, 0) => (true, false),
+                        _ => (false, true),
+                    };
+                    if jacobi {
+                        held.clear();
+                        for l in &links {
+                            let inst = &mut units[l.from_unit].inst;
+                            act.calling(l.from_unit, l.kind.get_call());
+                            held.push(match l.kind {
+                                LinkKind::Real(a, _) => Held::Real(inst.get_real(a).map_err(|e| (e, None))?),
+                                LinkKind::Integer(a, _) => Held::Integer(inst.get_integer(a).map_err(|e| (e, None))?),
+                                LinkKind::Boolean(a, _) => Held::Boolean(inst.get_boolean(a).map_err(|e| (e, None))?),
+                            });
                         }
-                        .map_err(|e| (e, None))?;
-                    }
-                }
-                for l in links.iter().filter(|_| !(skip || jacobi)) {
-                    match l.kind {
-                        LinkKind::Real(a, b) => {
-                            let v = units[l.from_unit].inst.get_real(a).map_err(|e| (e, None))?;
-                            units[l.to_unit].inst.set_real(b, v).map_err(|e| (e, None))?;
-                        }
-                        LinkKind::Integer(a, b) => {
-                            let v = units[l.from_unit].inst.get_integer(a).map_err(|e| (e, None))?;
-                            units[l.to_unit].inst.set_integer(b, v).map_err(|e| (e, None))?;
-                        }
-                        LinkKind::Boolean(a, b) => {
-                            let v = units[l.from_unit].inst.get_boolean(a).map_err(|e| (e, None))?;
-                            units[l.to_unit].inst.set_boolean(b, v).map_err(|e| (e, None))?;
-                        }
-                    }
-                }
-                let last = t >= cfg.stop;
-                if k.is_multiple_of(every) || last {
-                    row[0] = t;
-                    for (u, plan) in plans.iter().enumerate() {
-                        let inst = &mut units[u].inst;
-                        let n = plan.reals.refs.len();
-                        if n > 0 {
-                            inst.get_reals(&plan.reals.refs, &mut rbuf[..n]).map_err(|e| (e, None))?;
-                            for (c, v) in plan.reals.cols.iter().zip(&rbuf[..n]) {
-                                row[*c] = *v;
+                        for (l, v) in links.iter().zip(&held) {
+                            let inst = &mut units[l.to_unit].inst;
+                            act.calling(l.to_unit, l.kind.set_call());
+                            match (&l.kind, v) {
+                                (LinkKind::Real(_, b), Held::Real(v)) => inst.set_real(*b, *v),
+                                (LinkKind::Integer(_, b), Held::Integer(v)) => inst.set_integer(*b, *v),
+                                (LinkKind::Boolean(_, b), Held::Boolean(v)) => inst.set_boolean(*b, *v),
+                                _ => unreachable!("held in link order"),
                             }
+                            .map_err(|e| (e, None))?;
                         }
-                        let n = plan.ints.refs.len();
-                        if n > 0 {
-                            inst.get_integers(&plan.ints.refs, &mut ibuf[..n]).map_err(|e| (e, None))?;
-                            for (c, v) in plan.ints.cols.iter().zip(&ibuf[..n]) {
-                                row[*c] = *v as f64;
+                    }
+                    for l in links.iter().filter(|_| !(skip || jacobi)) {
+                        match l.kind {
+                            LinkKind::Real(a, b) => {
+                                act.calling(l.from_unit, Call::GetReal);
+                                let v = units[l.from_unit].inst.get_real(a).map_err(|e| (e, None))?;
+                                act.calling(l.to_unit, Call::SetReal);
+                                units[l.to_unit].inst.set_real(b, v).map_err(|e| (e, None))?;
                             }
-                        }
-                        let n = plan.bools.refs.len();
-                        if n > 0 {
-                            inst.get_booleans(&plan.bools.refs, &mut bbuf[..n]).map_err(|e| (e, None))?;
-                            for (c, v) in plan.bools.cols.iter().zip(&bbuf[..n]) {
-                                row[*c] = if *v { 1.0 } else { 0.0 };
+                            LinkKind::Integer(a, b) => {
+                                act.calling(l.from_unit, Call::GetInteger);
+                                let v = units[l.from_unit].inst.get_integer(a).map_err(|e| (e, None))?;
+                                act.calling(l.to_unit, Call::SetInteger);
+                                units[l.to_unit].inst.set_integer(b, v).map_err(|e| (e, None))?;
+                            }
+                            LinkKind::Boolean(a, b) => {
+                                act.calling(l.from_unit, Call::GetBoolean);
+                                let v = units[l.from_unit].inst.get_boolean(a).map_err(|e| (e, None))?;
+                                act.calling(l.to_unit, Call::SetBoolean);
+                                units[l.to_unit].inst.set_boolean(b, v).map_err(|e| (e, None))?;
                             }
                         }
                     }
-                    rec.data.extend_from_slice(&row);
-                }
-                if last {
-                    return Ok(());
-                }
-                let next = stepper.next(k, t);
-                let h = next - t;
-                for (i, u) in units.iter_mut().enumerate() {
-                    if let Some(hb) = &heartbeat {
-                        hb.unit.store(i, Ordering::Relaxed);
-                        hb.time_bits.store(t.to_bits(), Ordering::Relaxed);
+                    let last = t >= cfg.stop;
+                    if k.is_multiple_of(every) || last {
+                        row[0] = t;
+                        for (u, plan) in plans.iter().enumerate() {
+                            let inst = &mut units[u].inst;
+                            let n = plan.reals.refs.len();
+                            if n > 0 {
+                                act.calling(u, Call::GetReal);
+                                inst.get_reals(&plan.reals.refs, &mut rbuf[..n]).map_err(|e| (e, None))?;
+                                for (c, v) in plan.reals.cols.iter().zip(&rbuf[..n]) {
+                                    row[*c] = *v;
+                                }
+                            }
+                            let n = plan.ints.refs.len();
+                            if n > 0 {
+                                act.calling(u, Call::GetInteger);
+                                inst.get_integers(&plan.ints.refs, &mut ibuf[..n]).map_err(|e| (e, None))?;
+                                for (c, v) in plan.ints.cols.iter().zip(&ibuf[..n]) {
+                                    row[*c] = *v as f64;
+                                }
+                            }
+                            let n = plan.bools.refs.len();
+                            if n > 0 {
+                                act.calling(u, Call::GetBoolean);
+                                inst.get_booleans(&plan.bools.refs, &mut bbuf[..n]).map_err(|e| (e, None))?;
+                                for (c, v) in plan.bools.cols.iter().zip(&bbuf[..n]) {
+                                    row[*c] = if *v { 1.0 } else { 0.0 };
+                                }
+                            }
+                        }
+                        rec.data.extend_from_slice(&row);
+                        if let Some(f) = on_row.as_mut() {
+                            f(&row);
+                        }
                     }
-                    let s = u.inst.do_step(t, h, true).map_err(|e| (e, None))?;
-                    if let Some(hb) = &heartbeat {
-                        hb.beats.fetch_add(1, Ordering::Release);
+                    if last {
+                        return Ok(());
                     }
-                    if s == StepStatus::Discard {
-                        let last_ok = u.inst.last_successful_time().ok();
-                        return Err((
-                            FmiError::Status {
-                                instance: u.name.clone(),
-                                function: "fmi2DoStep",
-                                status: ReturnedStatus::Known(fmi2_types::fmi2Status::fmi2Discard),
-                                time: Some(t),
-                                messages: u.inst.recent_messages(),
-                            },
-                            Some((i, h, last_ok.unwrap_or(f64::NAN))),
-                        ));
+                    let next = stepper.next(k, t);
+                    let h = next - t;
+                    for (i, u) in units.iter_mut().enumerate() {
+                        act.calling(i, Call::DoStep);
+                        let s = u.inst.do_step(t, h, true).map_err(|e| (e, None))?;
+                        // One writer: a load and a store, not a locked increment.
+                        act.steps.store(act.steps.load(Ordering::Relaxed) + 1, Ordering::Release);
+                        if s == StepStatus::Discard {
+                            let last_ok = u.inst.last_successful_time().ok();
+                            return Err((
+                                FmiError::Status {
+                                    instance: u.name.clone(),
+                                    function: "fmi2DoStep",
+                                    status: ReturnedStatus::Known(fmi2_types::fmi2Status::fmi2Discard),
+                                    time: Some(t),
+                                    messages: u.inst.recent_messages(),
+                                },
+                                Some((i, h, last_ok.unwrap_or(f64::NAN))),
+                            ));
+                        }
+                    }
+                    t = next;
+                    k += 1;
+                    if let Some(p) = progress.as_mut()
+                        && k.is_multiple_of(progress_every)
+                    {
+                        p(((t - cfg.start) / span).min(1.0));
                     }
                 }
-                t = next;
-                k += 1;
-                if let Some(p) = progress.as_mut()
-                    && k.is_multiple_of(progress_every)
-                {
-                    p(((t - cfg.start) / span).min(1.0));
-                }
-            }
-        })();
+            })();
 
-        if let Some(hb) = &heartbeat {
-            *hb.done.lock().unwrap_or_else(|p| p.into_inner()) = true;
-            hb.cv.notify_all();
-        }
-        if let Some(w) = watchdog {
-            let _ = w.join();
-        }
+            *finished.0.lock().unwrap_or_else(|p| p.into_inner()) = true;
+            finished.1.notify_all();
+            if let Some(w) = watchdog {
+                let _ = w.join();
+            }
+            result
+        });
         match result {
             Ok(()) => {
-                for u in units.iter_mut() {
+                for (i, u) in units.iter_mut().enumerate() {
+                    act.calling(i, Call::Terminate);
                     u.inst.terminate()?;
+                }
+                // Freed here, one by one, so a crash in fmi2FreeInstance is attributed.
+                for (i, u) in std::mem::take(units).into_iter().enumerate() {
+                    act.calling(i, Call::FreeInstance);
+                    drop(u);
                 }
                 if let Some(p) = progress.as_mut() {
                     p(1.0);
@@ -805,44 +959,50 @@ impl System {
             }
             Err((source, discard)) => {
                 let rows = rec.rows();
-                match discard {
-                    Some((i, h, last)) => Err(MasterError::Discarded {
+                let err = match discard {
+                    Some((i, h, last)) => MasterError::Discarded {
                         unit: units[i].name.clone(),
                         time: units[i].inst.time(),
                         h,
                         last_successful: if last.is_nan() { None } else { Some(last) },
                         rows,
                         partial: Box::new(rec),
-                    }),
-                    None => Err(MasterError::Failed { source, rows, partial: Box::new(rec) }),
+                    },
+                    None => MasterError::Failed { source, rows, partial: Box::new(rec) },
+                };
+                for (i, u) in std::mem::take(units).into_iter().enumerate() {
+                    act.calling(i, Call::FreeInstance);
+                    drop(u);
                 }
+                Err(err)
             }
         }
     }
 }
 
-fn watch(hb: Arc<Heartbeat>, limit: Duration, names: Vec<String>, handler: HangHandler) {
+fn watch(act: &Activity, finished: &(Mutex<bool>, Condvar), limit: Duration, names: &[String], handler: HangHandler) {
     let tick = (limit / 4).max(Duration::from_millis(1));
-    let mut seen = hb.beats.load(Ordering::Acquire);
+    let mut seen = act.steps.load(Ordering::Acquire);
     let mut since = Instant::now();
-    let mut done = hb.done.lock().unwrap_or_else(|p| p.into_inner());
+    let (lock, cv) = finished;
+    let mut done = lock.lock().unwrap_or_else(|p| p.into_inner());
     loop {
         if *done {
             return;
         }
-        let (d, _) = hb.cv.wait_timeout(done, tick).unwrap_or_else(|p| p.into_inner());
+        let (d, _) = cv.wait_timeout(done, tick).unwrap_or_else(|p| p.into_inner());
         done = d;
         if *done {
             return;
         }
-        let now = hb.beats.load(Ordering::Acquire);
+        let now = act.steps.load(Ordering::Acquire);
         if now != seen {
             seen = now;
             since = Instant::now();
         } else if since.elapsed() > limit {
-            let unit = names.get(hb.unit.load(Ordering::Relaxed)).cloned().unwrap_or_default();
-            let time = f64::from_bits(hb.time_bits.load(Ordering::Relaxed));
-            handler(&HangReport { unit, time, limit });
+            let (unit, call, time) = act.snapshot();
+            let unit = names.get(unit).cloned().unwrap_or_default();
+            handler(&HangReport { unit, time, limit, function: call.function() });
             return;
         }
     }

@@ -199,7 +199,7 @@ fn mutate(rng: &mut Rng, doc: &mut Vec<u8>, elements: &[String], attrs: &[String
             let mut s = String::new();
             for _ in 0..1 + rng.below(4) {
                 if rng.below(2) == 0 {
-                    s.push_str(*rng.pick(SNIPPETS));
+                    s.push_str(SNIPPETS[rng.below(SNIPPETS.len())]);
                 } else if let Some(c) = char::from_u32(rng.next() as u32 % 0x11_0000) {
                     s.push(c);
                 }
@@ -514,7 +514,7 @@ fn hand_made() -> Vec<(&'static str, Vec<u8>, &'static str)> {
         ("no modelIdentifier", gain_with(r#"modelIdentifier="Gain" "#, "").into_bytes(),
             "line 3, <CoSimulation>: missing required attribute modelIdentifier"),
         ("no Unknown index", gain_with(r#"<Unknown index="3" dependencies=""/>"#, r#"<Unknown dependencies=""/>"#).into_bytes(),
-            "line 19, <Unknown>: missing required attribute index"),
+            "line 20, <Unknown>: missing required attribute index"),
         // Duplicates.
         ("duplicate value reference", gain_with(r#"name="k" valueReference="3""#, r#"name="k" valueReference="0""#).into_bytes(),
             r#"line 10, <ScalarVariable name="k">: ModelVariables: value reference 0 of type Real is used by both "u" and "k""#),
@@ -544,9 +544,9 @@ fn hand_made() -> Vec<(&'static str, Vec<u8>, &'static str)> {
         ("derivative=\"0\"", gain_with(r#"<Real/></ScalarVariable>"#, r#"<Real derivative="0"/></ScalarVariable>"#).into_bytes(),
             r#"line 9, <Real>: attribute derivative="0": indices start at 1"#),
         ("dependencies=\"1 x\"", gain_with(r#"<Unknown index="2" dependencies="1"/>"#, r#"<Unknown index="2" dependencies="1 x"/>"#).into_bytes(),
-            r#"line 18, <Unknown>: attribute dependencies="1 x": not a positive integer"#),
+            r#"line 19, <Unknown>: attribute dependencies="1 x": not a positive integer"#),
         ("Unknown index out of range", gain_with(r#"<Unknown index="2" dependencies="1"/>"#, r#"<Unknown index="20" dependencies="1"/>"#).into_bytes(),
-            r#"line 18, <Outputs/Unknown>: ModelStructure/Outputs: Unknown index="20": index out of range 1..=8"#),
+            r#"line 19, <Outputs/Unknown>: ModelStructure/Outputs: Unknown index="20": index out of range 1..=9"#),
         ("a parameter without start", gain_with(r#"<Real start="2"/>"#, "<Real/>").into_bytes(),
             r#"line 10, <ScalarVariable name="k">: ScalarVariable "k": causality Parameter with initial Some(Exact) requires a start value"#),
         ("fmiVersion=\"1.0\"", gain_with(r#"fmiVersion="2.0""#, r#"fmiVersion="1.0""#).into_bytes(),
@@ -585,7 +585,7 @@ fn hand_made() -> Vec<(&'static str, Vec<u8>, &'static str)> {
             "line 2: a DOCTYPE declaration is not allowed in a model description"),
         // Syntax and encoding.
         ("an unclosed element", gain_with("</ModelVariables>", "").into_bytes(),
-            "line 23: ill-formed document: expected `</ModelVariables>`, but `</fmiModelDescription>` was found"),
+            "line 24: ill-formed document: expected `</ModelVariables>`, but `</fmiModelDescription>` was found"),
         ("a mismatched end tag", gain_with(r#"<Real/></ScalarVariable>"#, r#"<Real/></ScalarVariabl>"#).into_bytes(),
             "line 9: ill-formed document: expected `</ScalarVariable>`, but `</ScalarVariabl>` was found"),
         ("truncated", gain_xml(GUID).as_bytes()[..300].to_vec(),

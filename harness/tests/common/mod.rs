@@ -27,6 +27,7 @@ pub fn gain_xml(guid: &str) -> String {
     <ScalarVariable name="flag" valueReference="5" causality="input" variability="discrete"><Boolean start="false"/></ScalarVariable>
     <ScalarVariable name="count" valueReference="6" causality="output" variability="discrete"><Integer/></ScalarVariable>
     <ScalarVariable name="label" valueReference="7" causality="parameter" variability="fixed"><String start="none"/></ScalarVariable>
+    <ScalarVariable name="t_fail" valueReference="8" causality="parameter" variability="fixed"><Real start="0.5"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
