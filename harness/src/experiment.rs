@@ -36,13 +36,6 @@ pub struct ExperimentError {
 }
 
 #[derive(Deserialize)]
-#[serde(untagged)]
-enum StepToml {
-    Size(f64),
-    Table(StepTable),
-}
-
-#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct StepTable {
     size: Option<f64>,
@@ -58,12 +51,13 @@ struct FileToml {
     description: Option<String>,
     #[serde(default)]
     start: f64,
-    stop: f64,
-    step: Spanned<StepToml>,
+    stop: Spanned<f64>,
+    /// A number, or a [`StepTable`] (read by hand for a clear error).
+    step: Spanned<toml::Value>,
     tolerance: Option<f64>,
     #[serde(default = "one")]
     record_every: u64,
-    step_time_limit: Option<f64>,
+    step_time_limit: Option<Spanned<f64>>,
     #[serde(default)]
     connections: Vec<Spanned<String>>,
     #[serde(default)]
@@ -117,8 +111,16 @@ fn line_of(text: &str, offset: usize) -> usize {
     text.as_bytes()[..offset.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
 }
 
-/// Finds the line where `key` is assigned inside the span (start tables have no spans per key).
+/// Finds the line where `key` (bare or quoted) is assigned inside the span (start tables have no
+/// spans per key).
 fn key_line(text: &str, span: std::ops::Range<usize>, key: &str) -> Option<usize> {
+    [key.to_string(), format!("\"{key}\""), format!("'{key}'")]
+        .iter()
+        .filter_map(|k| key_line_of(text, span.clone(), k))
+        .min()
+}
+
+fn key_line_of(text: &str, span: std::ops::Range<usize>, key: &str) -> Option<usize> {
     let end = span.end.min(text.len());
     let start = span.start.min(end);
     let body = &text[start..end];
@@ -156,16 +158,29 @@ impl Experiment {
         let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
         let step_line = Some(line_of(text, raw.step.span().start));
         let step = match raw.step.into_inner() {
-            StepToml::Size(h) => StepPlan::Fixed(h),
-            StepToml::Table(t) => match (t.size, t.jitter, t.schedule) {
-                (Some(h), None, None) => StepPlan::Fixed(h),
-                (Some(h), Some(rel), None) => StepPlan::Jitter { h, rel, seed: t.seed.unwrap_or(1) },
-                (None, None, Some(s)) => StepPlan::Schedule(s),
-                _ => return Err(err(step_line, "step: give `size`, `size` and `jitter`, or `schedule`".into())),
-            },
+            toml::Value::Float(h) => StepPlan::Fixed(h),
+            toml::Value::Integer(h) => StepPlan::Fixed(h as f64),
+            toml::Value::Table(t) => {
+                let t: StepTable = t.try_into().map_err(|e: toml::de::Error| err(step_line, format!("step: {}", e.message())))?;
+                match (t.size, t.jitter, t.schedule) {
+                    (Some(h), None, None) => StepPlan::Fixed(h),
+                    (Some(h), Some(rel), None) => StepPlan::Jitter { h, rel, seed: t.seed.unwrap_or(1) },
+                    (None, None, Some(s)) => StepPlan::Schedule(s),
+                    _ => return Err(err(step_line, "step: give `size`, `size` and `jitter`, or `schedule`".into())),
+                }
+            }
+            other => {
+                return Err(err(
+                    step_line,
+                    format!("step: {other} is neither a step size in seconds nor a table ({{ size, jitter, seed }} or {{ schedule }})"),
+                ));
+            }
         };
-        if raw.stop.partial_cmp(&raw.start) != Some(std::cmp::Ordering::Greater) {
-            return Err(err(None, format!("stop ({}) must be after start ({})", raw.stop, raw.start)));
+        step.validate().map_err(|e| err(step_line, format!("step: {e}")))?;
+        let stop_line = Some(line_of(text, raw.stop.span().start));
+        let stop = raw.stop.into_inner();
+        if stop.partial_cmp(&raw.start) != Some(std::cmp::Ordering::Greater) {
+            return Err(err(stop_line, format!("stop ({stop}) must be after start ({})", raw.start)));
         }
         let mut fmus = Vec::new();
         // Start tables have no span per key: a key is looked for between this [[fmu]] and the next.
@@ -200,9 +215,9 @@ impl Experiment {
             connections.push((a.trim().to_string(), b.trim().to_string(), line));
         }
         let record = raw.record.into_iter().map(|r| (r.get_ref().clone(), Some(line_of(text, r.span().start)))).collect();
-        let step_time_limit = match raw.step_time_limit {
-            Some(s) if s.is_finite() && s > 0.0 => Some(Duration::from_secs_f64(s)),
-            Some(s) => return Err(err(None, format!("step_time_limit {s} must be a positive number of seconds"))),
+        let step_time_limit = match raw.step_time_limit.map(|s| (line_of(text, s.span().start), s.into_inner())) {
+            Some((_, s)) if s.is_finite() && s > 0.0 && s < 1e9 => Some(Duration::from_secs_f64(s)),
+            Some((line, s)) => return Err(err(Some(line), format!("step_time_limit {s} must be a positive number of seconds"))),
             None => None,
         };
         let name = raw.name.unwrap_or_else(|| file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into()));
@@ -211,7 +226,7 @@ impl Experiment {
             name,
             description: raw.description,
             start: raw.start,
-            stop: raw.stop,
+            stop,
             step,
             tolerance: raw.tolerance,
             record_every: raw.record_every.max(1),

@@ -59,6 +59,8 @@ pub enum MasterError {
     NotSettable { port: String, causality: String },
     #[error("{port}: {value} is not a valid {expected} value")]
     BadValue { port: String, value: String, expected: &'static str },
+    #[error("{port}: a String variable cannot be recorded (only Real, Integer and Boolean)")]
+    NotRecordable { port: String },
     #[error("algebraic loop of direct feedthrough: {}", cycle.join(" -> "))]
     AlgebraicLoop { cycle: Vec<String> },
     #[error("{unit}: variable communication step sizes are needed, but the FMU does not declare canHandleVariableCommunicationStepSize")]
@@ -92,7 +94,9 @@ impl StepPlan {
         !matches!(self, StepPlan::Fixed(_))
     }
 
-    fn validate(&self) -> Result<(), MasterError> {
+    /// Refuses non-positive or non-finite steps, an empty or unordered schedule, a jitter
+    /// outside `[0, 1)`.
+    pub fn validate(&self) -> Result<(), MasterError> {
         let bad = |m: String| Err(MasterError::BadTimes(m));
         match self {
             StepPlan::Fixed(h) if !(h.is_finite() && *h > 0.0) => bad(format!("step {h} must be positive")),
@@ -589,7 +593,7 @@ impl System {
     pub fn record(&mut self, port: &str) -> Result<(), MasterError> {
         let (u, _, var) = self.resolve(port)?;
         if let VarRef::String(_) = var {
-            return Err(MasterError::BadValue { port: port.into(), value: "String".into(), expected: "numeric (recording)" });
+            return Err(MasterError::NotRecordable { port: port.into() });
         }
         self.probes.push(Probe { unit: u, var });
         self.names.push(port.to_string());
