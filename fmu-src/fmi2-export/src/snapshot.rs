@@ -94,13 +94,14 @@ impl<M: Model> Snapshot<M> {
         if format != FORMAT_VERSION {
             return Err(SnapshotError::FormatVersion(format));
         }
-        let version = u16_at(10);
-        if version != M::STATE_VERSION {
-            return Err(SnapshotError::StateVersion { found: version, expected: M::STATE_VERSION });
-        }
+        // Which FMU first: another FMU's state is that, whatever its version says.
         let model_hash = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
         if model_hash != magic_for(M::GUID) {
             return Err(SnapshotError::OtherModel);
+        }
+        let version = u16_at(10);
+        if version != M::STATE_VERSION {
+            return Err(SnapshotError::StateVersion { found: version, expected: M::STATE_VERSION });
         }
         let declared = u32::from_le_bytes(bytes[20..24].try_into().expect("4 bytes")) as usize;
         let available = bytes.len() - HEADER - TRAILER;
