@@ -505,7 +505,7 @@ mod imp {
             (State::Running, None, c) => {
                 let c = c.unwrap_or(1);
                 eprintln!(
-                    "error: {}: the FMU process exited with status {c} {} ({} fmi2DoStep calls had returned); the FMU ended the process",
+                    "error: {}: the FMU process exited with status {c} {} ({} fmi2DoStep calls had returned), before the run ended",
                     unit_of(found),
                     where_(call, time),
                     found.steps

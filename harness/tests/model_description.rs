@@ -433,7 +433,8 @@ fn fuzz_the_model_description_parser() {
         counts[which].0 += 1;
         counts[which].2 += took;
         counts[which].1 += usize::from(accepted);
-        if accepted && doc != *base {
+        // Accepted mutants seed later ones, unless duplications have made them large.
+        if accepted && doc != *base && doc.len() <= 2 * base.len() {
             if corpus[which].len() < 256 {
                 corpus[which].push(doc.clone());
             } else {

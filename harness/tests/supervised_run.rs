@@ -113,7 +113,7 @@ const T: &str = "0.35000000000000003";
 #[test]
 fn a_good_run_is_the_same_supervised_and_in_process() {
     let s = Setup::new();
-    let exp = s.experiment(0, true);
+    let exp = s.experiment(0, false);
     let a = run(&exp, &s.path("a"), &[]);
     assert!(a.status.success(), "{}", text(&a.stderr));
     let b = run(&exp, &s.path("b"), &["--in-process"]);
@@ -127,7 +127,7 @@ fn a_good_run_is_the_same_supervised_and_in_process() {
 #[test]
 fn a_failing_fmu_is_reported_and_the_rows_so_far_are_kept() {
     let s = Setup::new();
-    let good = run(&s.experiment(0, true), &s.path("good"), &[]);
+    let good = run(&s.experiment(0, false), &s.path("good"), &[]);
     assert!(good.status.success(), "{}", text(&good.stderr));
     let good_csv = std::fs::read_to_string(s.path("good/crash.csv")).unwrap();
 
@@ -137,7 +137,7 @@ fn a_failing_fmu_is_reported_and_the_rows_so_far_are_kept() {
         (5, true, 124, vec![format!("error: b: fmi2DoStep from t = {T} has not returned after 1s, the step time limit; stopping")], 8),
         (6, false, 134, vec![format!("error: b ({}): the FMU process was killed by signal 6 (SIGABRT, aborted) in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned)", s.path("Gain.fmu").display())], 8),
         (7, false, 139, vec![format!("error: b ({}): the FMU process was killed by signal 11 (SIGSEGV, segmentation fault) in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned)", s.path("Gain.fmu").display())], 8),
-        (8, false, 1, vec![format!("error: b ({}): the FMU process exited with status 0 in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned); the FMU ended the process", s.path("Gain.fmu").display())], 8),
+        (8, false, 1, vec![format!("error: b ({}): the FMU process exited with status 0 in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned), before the run ended", s.path("Gain.fmu").display())], 8),
         (10, false, 134, vec![format!("error: b ({}): the FMU process was killed by signal 6 (SIGABRT, aborted) in fmi2GetReal at t = {T} (14 fmi2DoStep calls had returned)", s.path("Gain.fmu").display())], 7),
     ];
     for (mode, limit, status, says, rows) in cases {
