@@ -245,3 +245,40 @@ fn the_direct_path_and_the_time_grid_match_the_master() {
     assert_eq!(bench::median(&[3.0, 1.0, 2.0]), 2.0);
     assert_eq!(bench::median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
 }
+
+/// The commands as a user types them (argument parsing included).
+#[test]
+fn the_commands_run_from_the_command_line() {
+    let Some((_keep, dist)) = fmus() else { return };
+    let exe = env!("CARGO_BIN_EXE_servo-harness");
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(exe).args(args).output().unwrap();
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let d = dist.to_str().unwrap();
+    let json = run(&["bench", "--no-build", "--dist", d, "--duration", "0.02", "--repeats", "1", "--no-fmpy", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(v["direct_ns_per_step"].as_f64().unwrap() > 0.0);
+    assert!(v["harness_ns_per_step"].as_f64().unwrap() > 0.0);
+    assert!(v["identify_60s_wall_ms"].as_f64().unwrap() > 0.0);
+    assert!(v["fmpy_ns_per_step"].is_null());
+    let table = run(&["bench", "--no-build", "--dist", d, "--duration", "0.02", "--repeats", "1", "--no-fmpy"]);
+    assert!(table.contains("harness / direct"), "{table}");
+
+    let p = |name: &str| tmp.path().join(name).to_string_lossy().into_owned();
+    let sweep = |extra: &[&str]| {
+        let mut args = vec!["sweep", "--no-build", "--dist", d, "--runs", "5", "--stop", "0.2", "--quiet"];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    sweep(&["--out", &p("all"), "--threads", "2"]);
+    sweep(&["--out", &p("s1"), "--shard", "1/2"]);
+    sweep(&["--out", &p("s2"), "--shard", "2/2"]);
+    let merged = run(&["merge", &p("s2"), &p("s1"), "--out", &p("merged")]);
+    assert!(merged.contains("5 runs"), "{merged}");
+    assert_eq!(read(&tmp.path().join("merged/summary.json")), read(&tmp.path().join("all/summary.json")));
+    let bad = std::process::Command::new(exe).args(["sweep", "--shard", "3/2"]).output().unwrap();
+    assert!(!bad.status.success());
+}
