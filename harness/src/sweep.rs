@@ -636,7 +636,7 @@ fn read_rows(path: &Path, spec: &Spec) -> Result<Vec<RunRow>, CliError> {
     let mut rows = Vec::new();
     for rec in rd.records() {
         let rec = rec.map_err(|e| bad(e.to_string()))?;
-        let f = |i: usize| parse_f64(rec.get(i).unwrap_or("")).map_err(|m| bad(m));
+        let f = |i: usize| parse_f64(rec.get(i).unwrap_or("")).map_err(&bad);
         let index: u64 = rec.get(0).unwrap_or("").parse().map_err(|_| bad("bad run index".into()))?;
         let condition: usize = rec.get(1).unwrap_or("").parse().map_err(|_| bad("bad condition".into()))?;
         let values = (0..na).map(|i| f(2 + i)).collect::<Result<Vec<_>, _>>()?;
@@ -810,7 +810,8 @@ fn summary_markdown(spec: &Spec, s: &Summary) -> String {
 fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError> {
     use crate::plot::{BLUE, GREEN, Line, ORANGE, Panel, RED};
     let colors = [[RED, ORANGE], [BLUE, GREEN]];
-    let mut data: Vec<Vec<(String, Vec<f64>, Vec<f64>, plotters::style::RGBColor, bool)>> = Vec::new();
+    type LineData = (String, Vec<f64>, Vec<f64>, plotters::style::RGBColor, bool);
+    let mut data: Vec<Vec<LineData>> = Vec::new();
     for p in 0..3 {
         let mut lines = Vec::new();
         for c in 0..spec.condition_count() {
