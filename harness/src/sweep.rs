@@ -37,8 +37,9 @@
 //!
 //! # Output (`--out DIR`)
 //! - `runs.csv`: one row per run: index, condition, the values set, status, the estimates of
-//!   both methods (means over the tail), the plant's true parameters and the relative errors;
-//!   numbers in their shortest round-trip form;
+//!   both methods of `gamma1`, `gamma2`, `b` and `d` (means over the tail), the plant's true
+//!   parameters (`d`: its disturbance input) and the errors (relative; absolute for `d`, whose
+//!   truth is often 0); numbers in their shortest round-trip form;
 //! - `summary.json`, `summary.md`: per condition, per method, per parameter: mean, standard
 //!   deviation, minimum, maximum, bias (mean relative error), spread (max - min of the relative
 //!   error) and worst case (largest absolute relative error, and its run);
@@ -78,7 +79,26 @@ tail = 10.0
 "#;
 
 /// The parameters both methods estimate, with the plant variable holding the truth.
-pub const PARAMETERS: [(&str, &str); 3] = [("gamma1", "plant.gamma1"), ("gamma2", "plant.gamma2"), ("b", "plant.b")];
+/// `d` is the constant disturbance (estimated when the identifier's `bias` is on; otherwise
+/// its estimate stays at `d_0`). Its truth is often 0, so its error is absolute, not relative.
+pub const PARAMETERS: [(&str, &str); 4] = [("gamma1", "plant.gamma1"), ("gamma2", "plant.gamma2"), ("b", "plant.b"), ("d", "plant.d")];
+/// The number of estimated parameters; the last one (`d`) has absolute errors.
+pub const NP: usize = PARAMETERS.len();
+
+/// Whether parameter `p`'s error is relative to its truth (all but `d`).
+pub fn is_relative(p: usize) -> bool {
+    p + 1 < NP
+}
+
+/// Unit of parameter `p`'s errors in the summary and the figure.
+fn error_unit(p: usize) -> &'static str {
+    if is_relative(p) { "%" } else { "rad/s²" }
+}
+
+/// Scale from an error to the unit of [`error_unit`].
+fn error_scale(p: usize) -> f64 {
+    if is_relative(p) { 100.0 } else { 1.0 }
+}
 /// The methods, and the suffix of their estimates among the identifier's outputs.
 pub const METHODS: [(&str, &str); 2] = [("ls", "_ls"), ("proposed", "_hat")];
 
@@ -278,14 +298,16 @@ pub struct RunRow {
     pub ok: bool,
     pub message: String,
     /// `[method][parameter]`: mean over the tail (NaN if the run failed).
-    pub estimates: [[f64; 3]; 2],
+    pub estimates: [[f64; NP]; 2],
     /// The plant's true parameters.
-    pub truth: [f64; 3],
+    pub truth: [f64; NP],
 }
 
 impl RunRow {
+    /// (estimate - truth) / truth, or estimate - truth for `d` (see [`is_relative`]).
     pub fn rel_error(&self, m: usize, p: usize) -> f64 {
-        (self.estimates[m][p] - self.truth[p]) / self.truth[p]
+        let e = self.estimates[m][p] - self.truth[p];
+        if is_relative(p) { e / self.truth[p] } else { e }
     }
 }
 
@@ -320,9 +342,9 @@ fn estimate_ports() -> Vec<String> {
 }
 
 /// Means of the estimate columns over `t >= stop - tail`.
-fn tail_means(rec: &Recording, stop: f64, tail: f64) -> Result<[[f64; 3]; 2], String> {
+fn tail_means(rec: &Recording, stop: f64, tail: f64) -> Result<[[f64; NP]; 2], String> {
     let from = stop - tail;
-    let mut sums = [[0.0; 3]; 2];
+    let mut sums = [[0.0; NP]; 2];
     let mut n = 0usize;
     let cols: Vec<usize> = estimate_ports().iter().map(|p| rec.index(p).ok_or(format!("{p} not recorded"))).collect::<Result<_, _>>()?;
     for i in 0..rec.rows() {
@@ -331,7 +353,7 @@ fn tail_means(rec: &Recording, stop: f64, tail: f64) -> Result<[[f64; 3]; 2], St
             continue;
         }
         for (k, &c) in cols.iter().enumerate() {
-            sums[k / 3][k % 3] += row[c];
+            sums[k / NP][k % NP] += row[c];
         }
         n += 1;
     }
@@ -352,10 +374,10 @@ pub fn run_one(spec: &Spec, base: &Experiment, fmus: &[Fmu], index: u64) -> RunR
         values: values.iter().map(|(_, v)| value_f64(v)).collect(),
         ok: false,
         message: String::new(),
-        estimates: [[f64::NAN; 3]; 2],
+        estimates: [[f64::NAN; NP]; 2],
         truth,
     };
-    let result = (|| -> Result<[[f64; 3]; 2], String> {
+    let result = (|| -> Result<[[f64; NP]; 2], String> {
         let mut exp = base.clone();
         exp.stop = spec.stop;
         for (name, v) in &values {
@@ -574,8 +596,8 @@ fn csv_header(spec: &Spec) -> Vec<String> {
         h.push(format!("true.{p}"));
     }
     for (m, _) in METHODS {
-        for (p, _) in PARAMETERS {
-            h.push(format!("{m}.{p}.rel_error"));
+        for (i, (p, _)) in PARAMETERS.iter().enumerate() {
+            h.push(format!("{m}.{p}.{}", if is_relative(i) { "rel_error" } else { "abs_error" }));
         }
     }
     h.push("message".into());
@@ -612,7 +634,7 @@ fn write_rows(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError>
             rec.extend(r.estimates.iter().flatten().map(|v| fmt_f64(*v)));
             rec.extend(r.truth.iter().map(|v| fmt_f64(*v)));
             for m in 0..2 {
-                for p in 0..3 {
+                for p in 0..NP {
                     rec.push(fmt_f64(r.rel_error(m, p)));
                 }
             }
@@ -641,15 +663,15 @@ fn read_rows(path: &Path, spec: &Spec) -> Result<Vec<RunRow>, CliError> {
         let condition: usize = rec.get(1).unwrap_or("").parse().map_err(|_| bad("bad condition".into()))?;
         let values = (0..na).map(|i| f(2 + i)).collect::<Result<Vec<_>, _>>()?;
         let ok = rec.get(2 + na) == Some("ok");
-        let mut estimates = [[0.0; 3]; 2];
+        let mut estimates = [[0.0; NP]; 2];
         for m in 0..2 {
-            for p in 0..3 {
-                estimates[m][p] = f(3 + na + 3 * m + p)?;
+            for p in 0..NP {
+                estimates[m][p] = f(3 + na + NP * m + p)?;
             }
         }
-        let mut truth = [0.0; 3];
+        let mut truth = [0.0; NP];
         for (p, t) in truth.iter_mut().enumerate() {
-            *t = f(9 + na + p)?;
+            *t = f(3 + na + 2 * NP + p)?;
         }
         let message = rec.get(rec.len() - 1).unwrap_or("").to_string();
         rows.push(RunRow { index, condition, values, ok, message, estimates, truth });
@@ -664,11 +686,11 @@ pub struct Stat {
     pub std: f64,
     pub min: f64,
     pub max: f64,
-    /// Mean of (estimate - truth) / truth.
+    /// Mean of (estimate - truth) / truth (for `d`: of estimate - truth).
     pub bias: f64,
-    /// max - min of the relative error.
+    /// max - min of that error.
     pub spread: f64,
-    /// Largest |relative error|, and the run it occurred in.
+    /// Largest absolute value of that error, and the run it occurred in.
     pub worst: f64,
     pub worst_run: u64,
 }
@@ -772,27 +794,31 @@ fn summary_markdown(spec: &Spec, s: &Summary) -> String {
             spec.random.iter().map(|(n, d)| format!("`{n}` {d:?}")).collect::<Vec<_>>().join(", ")
         }
     );
-    let _ = writeln!(o, "Errors are relative to the plant's true parameters, in percent.");
+    let _ = writeln!(
+        o,
+        "Errors: relative to the plant's true parameters, in percent, for gamma1, gamma2 and b; absolute, in rad/s², for d (estimated only with `bias` on)."
+    );
     for c in &s.conditions {
         let _ = writeln!(o, "\n## Condition {}: {} ({} runs, {} failed)\n", c.condition, c.label, c.runs, c.failed);
         if c.methods.is_empty() {
             continue;
         }
-        let _ = writeln!(o, "| method | parameter | mean | std | min | max | bias % | spread % | worst % (run) |");
+        let _ = writeln!(o, "| method | parameter | mean | std | min | max | bias | spread | worst (run) |");
         let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
         for (m, per) in &c.methods {
-            for (p, _) in PARAMETERS {
-                if let Some(st) = per.get(p) {
+            for (i, (p, _)) in PARAMETERS.iter().enumerate() {
+                if let Some(st) = per.get(*p) {
+                    let (k, u) = (error_scale(i), error_unit(i));
                     let _ = writeln!(
                         o,
-                        "| {m} | {p} | {:.4} | {:.4} | {:.4} | {:.4} | {:+.3} | {:.3} | {:.3} ({}) |",
+                        "| {m} | {p} | {:.4} | {:.4} | {:.4} | {:.4} | {:+.3} {u} | {:.3} {u} | {:.3} {u} ({}) |",
                         st.mean,
                         st.std,
                         st.min,
                         st.max,
-                        100.0 * st.bias,
-                        100.0 * st.spread,
-                        100.0 * st.worst,
+                        k * st.bias,
+                        k * st.spread,
+                        k * st.worst,
                         st.worst_run
                     );
                 }
@@ -805,18 +831,18 @@ fn summary_markdown(spec: &Spec, s: &Summary) -> String {
     o
 }
 
-/// The sorted relative errors (percent) of every completed run, against the fraction of runs:
-/// one panel per parameter, one line per condition and method.
+/// The sorted errors (relative, in percent; absolute for `d`) of every completed run, against
+/// the fraction of runs: one panel per parameter, one line per condition and method.
 fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError> {
     use crate::plot::{BLUE, GREEN, Line, ORANGE, Panel, RED};
     let colors = [[RED, ORANGE], [BLUE, GREEN]];
     type LineData = (String, Vec<f64>, Vec<f64>, plotters::style::RGBColor, bool);
     let mut data: Vec<Vec<LineData>> = Vec::new();
-    for p in 0..3 {
+    for p in 0..NP {
         let mut lines = Vec::new();
         for c in 0..spec.condition_count() {
             for (m, (mname, _)) in METHODS.iter().enumerate() {
-                let mut e: Vec<f64> = rows.iter().filter(|r| r.ok && r.condition == c).map(|r| 100.0 * r.rel_error(m, p)).collect();
+                let mut e: Vec<f64> = rows.iter().filter(|r| r.ok && r.condition == c).map(|r| error_scale(p) * r.rel_error(m, p)).collect();
                 if e.is_empty() {
                     continue;
                 }
@@ -835,7 +861,7 @@ fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError
         .map(|(p, lines)| Panel {
             title: format!("{} estimate", PARAMETERS[p].0),
             x_label: "fraction of runs (sorted)".into(),
-            y_label: "relative error [%]".into(),
+            y_label: if is_relative(p) { "relative error [%]".into() } else { "error [rad/s²]".into() },
             x_range: (0.0, 1.0),
             y_range: None,
             lines: lines
@@ -845,7 +871,7 @@ fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError
         })
         .collect();
     let title = format!("Sweep of {}: {} runs", spec.experiment, rows.len());
-    crate::plot::draw(path, &title, &panels, 1, 3, (1500, 500)).map_err(err)
+    crate::plot::draw(path, &title, &panels, 1, NP, (2000, 500)).map_err(err)
 }
 
 /// Joins shard folders into `out`; the summary equals the one a single run would write.
