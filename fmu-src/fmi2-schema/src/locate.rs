@@ -185,8 +185,25 @@ fn label_of(e: &BytesStart<'_>, name: &str) -> String {
 }
 
 fn check_element(e: &BytesStart<'_>, name: &str, label: &str, parent: Option<&str>, line: usize) -> Result<(), SchemaError> {
-    // quick-xml refuses malformed and duplicated attributes; values must unescape, and the
-    // result must not contain NUL (XML 1.0 has no such character, C strings end there).
+    check_attributes(e, label, line)?;
+    let (required, checks) = rules(name, parent);
+    for r in required {
+        if attr(e, r).is_none() {
+            return Err(at(line, label, SchemaError::MissingAttribute { attribute: r }));
+        }
+    }
+    for (key, check) in checks {
+        if let Some(v) = attr(e, key) {
+            check(&v).map_err(|problem| at(line, label, SchemaError::Attribute { attribute: key.to_string(), value: v.clone(), problem }))?;
+        }
+    }
+    Ok(())
+}
+
+/// Well-formed attributes (for any element, annotations included): quick-xml refuses
+/// malformed and duplicated ones; values must unescape, and the result must not contain NUL
+/// (XML 1.0 has no such character, C strings end there).
+fn check_attributes(e: &BytesStart<'_>, label: &str, line: usize) -> Result<(), SchemaError> {
     for a in e.attributes() {
         let a = a.map_err(|err| at(line, label, SchemaError::Invalid(attribute_problem(e, &err))))?;
         let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
@@ -199,17 +216,6 @@ fn check_element(e: &BytesStart<'_>, name: &str, label: &str, parent: Option<&st
                 return Err(at(line, label, SchemaError::Invalid(format!("attribute {key}=\"{raw}\": NUL character"))));
             }
             Ok(_) => {}
-        }
-    }
-    let (required, checks) = rules(name, parent);
-    for r in required {
-        if attr(e, r).is_none() {
-            return Err(at(line, label, SchemaError::MissingAttribute { attribute: r }));
-        }
-    }
-    for (key, check) in checks {
-        if let Some(v) = attr(e, key) {
-            check(&v).map_err(|problem| at(line, label, SchemaError::Attribute { attribute: key.to_string(), value: v.clone(), problem }))?;
         }
     }
     Ok(())
@@ -385,6 +391,9 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
                     if is_annotation(&name) && matches!(ev, Event::Start(_)) {
                         annotation = Some(stack.len());
                     }
+                } else {
+                    // Inside annotations anything goes that is well-formed XML.
+                    check_attributes(e, &label, line)?;
                 }
                 if matches!(ev, Event::Start(_)) {
                     stack.push(Frame { name, label, line, seen: Vec::new() });
@@ -411,6 +420,14 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
                     let shown: String = text.chars().take(40).collect();
                     let where_ = stack.last().map(|f| f.label.clone()).unwrap_or_else(|| "document".into());
                     return Err(at(line, &where_, SchemaError::Invalid(format!("unexpected text \"{shown}\""))));
+                }
+            }
+            Event::Text(t) => {
+                // Annotation text is skipped by serde, but unescaped on the way.
+                if let Err(e) = t.unescape() {
+                    let line = lines.line(start);
+                    let where_ = stack.last().map(|f| f.label.clone()).unwrap_or_else(|| "document".into());
+                    return Err(at(line, &where_, SchemaError::Invalid(format!("text: {e}"))));
                 }
             }
             Event::CData(_) if annotation.is_none() => {
