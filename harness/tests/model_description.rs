@@ -11,7 +11,7 @@
 //!
 //! Seeded and reproducible; the default run takes a few seconds. A long run:
 //!
-//!     MD_FUZZ_ITERATIONS=2000000 MD_FUZZ_SEED=1 cargo test --release -p harness \
+//!     MD_FUZZ_ITERATIONS=1000000 MD_FUZZ_SEED=2 cargo test --release -p harness \
 //!         --test model_description -- --nocapture fuzz
 //!
 //! A finding is written to `target/md-fuzz-findings/` and named in the failure.
