@@ -25,16 +25,15 @@ use std::time::{Duration, Instant};
 use common::*;
 use fmi2_schema::{ModelDescription, SchemaError};
 use harness::import::{Fmu, ImportError, LoadOptions};
+use servo_models::rng::SplitMix64;
 
-struct Rng(u64);
+/// The fuzzer's deterministic generator: the models' SplitMix64, so a seed names one
+/// sequence of cases on every machine.
+struct Rng(SplitMix64);
 
 impl Rng {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     /// Uniform in `0..n` (`n > 0`).
     fn below(&mut self, n: usize) -> usize {
@@ -396,7 +395,7 @@ fn fuzz_the_model_description_parser() {
     std::fs::create_dir(&temp).unwrap();
     let so = std::fs::read(gain_so()).unwrap();
 
-    let mut rng = Rng(seed);
+    let mut rng = Rng(SplitMix64::new(seed));
     let start = Instant::now();
     let mut findings = Vec::new();
     let mut slowest = (Duration::ZERO, 0usize, String::new());

@@ -241,6 +241,21 @@ impl<'a> Raw<'a> {
         unsafe { (self.fmu.api.fmi2DoStep)(self.c, t, h, fmi2True) }
     }
 
+    /// Takes an FMU state, serializes it and frees it: the bytes of the instance as it is.
+    pub fn serialize_state(&self) -> Vec<u8> {
+        let a = &self.fmu.api;
+        let mut state: fmi2FMUstate = std::ptr::null_mut();
+        let mut size = 0;
+        unsafe {
+            assert_eq!((a.fmi2GetFMUstate)(self.c, &mut state), OK);
+            assert_eq!((a.fmi2SerializedFMUstateSize)(self.c, state, &mut size), OK);
+            let mut buf = vec![0u8; size];
+            assert_eq!((a.fmi2SerializeFMUstate)(self.c, state, buf.as_mut_ptr() as *mut c_char, size), OK);
+            assert_eq!((a.fmi2FreeFMUstate)(self.c, &mut state), OK);
+            buf
+        }
+    }
+
     pub fn last_error(&self) -> String {
         self.callbacks.log.last_error().unwrap_or_default()
     }

@@ -7,19 +7,10 @@ use std::ffi::c_char;
 use std::time::Instant;
 
 use fmu_abi_tests::*;
+use servo_models::rng::SplitMix64;
 
 fn serialize(r: &Raw<'_>) -> Vec<u8> {
-    let a = &r.fmu.api;
-    let mut state: fmi2FMUstate = std::ptr::null_mut();
-    let mut size = 0;
-    unsafe {
-        assert_eq!((a.fmi2GetFMUstate)(r.c, &mut state), OK);
-        assert_eq!((a.fmi2SerializedFMUstateSize)(r.c, state, &mut size), OK);
-        let mut buf = vec![0u8; size];
-        assert_eq!((a.fmi2SerializeFMUstate)(r.c, state, buf.as_mut_ptr() as *mut c_char, size), OK);
-        assert_eq!((a.fmi2FreeFMUstate)(r.c, &mut state), OK);
-        buf
-    }
+    r.serialize_state()
 }
 
 /// Deserializes and, when accepted, installs the state; returns the status of each call.
@@ -129,15 +120,14 @@ fn truncated_corrupted_foreign_and_other_version_states_are_refused() {
     println!("{cases} refused serialized states");
 }
 
-/// A tiny deterministic generator for the fuzzer (SplitMix64).
-struct Rng(u64);
+
+/// The fuzzer's deterministic generator: the models' SplitMix64, so a seed names one
+/// sequence of cases on every machine.
+struct Rng(SplitMix64);
+
 impl Rng {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     fn below(&mut self, n: usize) -> usize {
         (self.next() % n as u64) as usize
@@ -184,7 +174,7 @@ fn fuzz_the_state_decoder() {
     l.init();
     run_loop(&mut l, 1500);
     let start = Instant::now();
-    let mut rng = Rng(0x5eed);
+    let mut rng = Rng(SplitMix64::new(0x5eed));
     for r in [&l.plant, &l.ident] {
         let good = serialize(r);
         let (mut accepted, mut refused) = (0, 0);

@@ -238,19 +238,7 @@ fn call(r: &Raw<'_>, function: &str, serialized: &[c_char]) -> c_int {
 fn matrix(name: &'static str) -> usize {
     let fmu = Fmu::load(name);
     // Bytes of a valid state of this FMU, for fmi2DeSerializeFMUstate.
-    let serialized = {
-        let r = Raw::initialized(&fmu);
-        let a = &fmu.api;
-        let mut state: fmi2FMUstate = std::ptr::null_mut();
-        let mut size = 0;
-        unsafe {
-            assert_eq!((a.fmi2GetFMUstate)(r.c, &mut state), OK);
-            assert_eq!((a.fmi2SerializedFMUstateSize)(r.c, state, &mut size), OK);
-            let mut buf = vec![0 as c_char; size];
-            assert_eq!((a.fmi2SerializeFMUstate)(r.c, state, buf.as_mut_ptr(), size), OK);
-            buf
-        }
-    };
+    let serialized: Vec<c_char> = Raw::initialized(&fmu).serialize_state().into_iter().map(|b| b as c_char).collect();
     let mut cells = 0;
     for &state in &STATES {
         // The three functions that take no instance: answers do not depend on any state.

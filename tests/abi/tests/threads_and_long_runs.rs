@@ -141,19 +141,11 @@ fn ten_thousand_instantiate_free_cycles_do_not_grow_memory() {
             for k in 0..10 {
                 assert_eq!(r.step(k as f64 * 1e-3, 1e-3), OK);
             }
-            let a = &fmu.api;
-            let mut state: fmi2FMUstate = std::ptr::null_mut();
-            let mut size = 0;
-            unsafe {
-                assert_eq!((a.fmi2GetFMUstate)(r.c, &mut state), OK);
-                assert_eq!((a.fmi2SerializedFMUstateSize)(r.c, state, &mut size), OK);
-                let mut buf = vec![0 as c_char; size];
-                assert_eq!((a.fmi2SerializeFMUstate)(r.c, state, buf.as_mut_ptr(), size), OK);
-                // One state left for FreeInstance to free.
-                let mut copy: fmi2FMUstate = std::ptr::null_mut();
-                assert_eq!((a.fmi2DeSerializeFMUstate)(r.c, buf.as_ptr(), size, &mut copy), OK);
-                assert_eq!((a.fmi2FreeFMUstate)(r.c, &mut state), OK);
-            }
+            let buf = r.serialize_state();
+            // One state left for FreeInstance to free.
+            let mut copy: fmi2FMUstate = std::ptr::null_mut();
+            let status = unsafe { (fmu.api.fmi2DeSerializeFMUstate)(r.c, buf.as_ptr() as *const c_char, buf.len(), &mut copy) };
+            assert_eq!(status, OK);
         };
         for _ in 0..1000 {
             cycle();
