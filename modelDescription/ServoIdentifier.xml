@@ -24,9 +24,9 @@
     providesDirectionalDerivative="false"/>
 
   <UnitDefinitions>
-    <Unit name="rad"><BaseUnit rad="1"/></Unit>
-    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/></Unit>
-    <Unit name="rad/s2"><BaseUnit s="-2" rad="1"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/></Unit>
+    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/><DisplayUnit name="deg/s" factor="57.29577951308232"/></Unit>
+    <Unit name="rad/s2"><BaseUnit s="-2" rad="1"/><DisplayUnit name="deg/s2" factor="57.29577951308232"/></Unit>
     <Unit name="rad2"><BaseUnit rad="2"/></Unit>
     <Unit name="s"><BaseUnit s="1"/></Unit>
     <Unit name="1/s"><BaseUnit s="-1"/></Unit>
@@ -50,17 +50,17 @@
     <!-- 1 -->
     <ScalarVariable name="x" valueReference="0" causality="input" variability="continuous"
       description="Measured plant position">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" displayUnit="deg" start="0"/>
     </ScalarVariable>
     <!-- 2 -->
     <ScalarVariable name="xd_in" valueReference="1" causality="input" variability="continuous"
       description="External reference (used when reference = 0)">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" displayUnit="deg" start="0"/>
     </ScalarVariable>
     <!-- 3 -->
     <ScalarVariable name="xd_dot_in" valueReference="2" causality="input" variability="continuous"
       description="Derivative of the external reference">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" displayUnit="deg/s" start="0"/>
     </ScalarVariable>
     <!-- 4 -->
     <ScalarVariable name="xd_ddot_in" valueReference="3" causality="input" variability="continuous"
@@ -80,22 +80,22 @@
     <!-- 7 -->
     <ScalarVariable name="xd" valueReference="11" causality="output" variability="discrete"
       description="Reference in use">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- 8 -->
     <ScalarVariable name="v" valueReference="12" causality="output" variability="discrete"
       description="Filtered plant velocity">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="deg/s"/>
     </ScalarVariable>
     <!-- 9 -->
     <ScalarVariable name="xe" valueReference="13" causality="output" variability="discrete"
       description="Position of the estimated model">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- 10 -->
     <ScalarVariable name="eps" valueReference="14" causality="output" variability="discrete"
       description="Output error x - xe">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- 11 -->
     <ScalarVariable name="gamma1_hat" valueReference="15" causality="output" variability="discrete"
@@ -150,7 +150,7 @@
     <!-- 21 -->
     <ScalarVariable name="e" valueReference="25" causality="output" variability="discrete"
       description="Tracking error xd - x">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- 22 -->
     <ScalarVariable name="ue" valueReference="26" causality="output" variability="discrete"
@@ -265,7 +265,7 @@
     <!-- 44 -->
     <ScalarVariable name="ref_amplitude" valueReference="121" causality="parameter" variability="fixed" initial="exact"
       description="Sine reference amplitude">
-      <Real unit="rad" start="0.25"/>
+      <Real unit="rad" displayUnit="deg" start="0.25"/>
     </ScalarVariable>
     <!-- 45 -->
     <ScalarVariable name="ref_omega" valueReference="122" causality="parameter" variability="fixed" initial="exact"

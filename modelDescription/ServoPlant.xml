@@ -24,9 +24,9 @@
     providesDirectionalDerivative="false"/>
 
   <UnitDefinitions>
-    <Unit name="rad"><BaseUnit rad="1"/></Unit>
-    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/></Unit>
-    <Unit name="rad/s2"><BaseUnit s="-2" rad="1"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/></Unit>
+    <Unit name="rad/s"><BaseUnit s="-1" rad="1"/><DisplayUnit name="deg/s" factor="57.29577951308232"/></Unit>
+    <Unit name="rad/s2"><BaseUnit s="-2" rad="1"/><DisplayUnit name="deg/s2" factor="57.29577951308232"/></Unit>
     <Unit name="rad2"><BaseUnit rad="2"/></Unit>
     <Unit name="s"><BaseUnit s="1"/></Unit>
     <Unit name="1/s"><BaseUnit s="-1"/></Unit>
@@ -50,17 +50,17 @@
     <!-- 1 -->
     <ScalarVariable name="x" valueReference="0" causality="output" variability="discrete"
       description="Measured position: true position plus noise, quantized by the encoder">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- 2 -->
     <ScalarVariable name="x_true" valueReference="1" causality="output" variability="continuous"
       description="True position">
-      <Real unit="rad"/>
+      <Real unit="rad" displayUnit="deg"/>
     </ScalarVariable>
     <!-- 3 -->
     <ScalarVariable name="v_true" valueReference="2" causality="output" variability="continuous"
       description="True velocity">
-      <Real unit="rad/s"/>
+      <Real unit="rad/s" displayUnit="deg/s"/>
     </ScalarVariable>
     <!-- 4 -->
     <ScalarVariable name="u_applied" valueReference="3" causality="output" variability="discrete"
@@ -95,12 +95,12 @@
     <!-- 10 -->
     <ScalarVariable name="x0" valueReference="23" causality="parameter" variability="fixed" initial="exact"
       description="Initial position">
-      <Real unit="rad" start="0"/>
+      <Real unit="rad" displayUnit="deg" start="0"/>
     </ScalarVariable>
     <!-- 11 -->
     <ScalarVariable name="v0" valueReference="24" causality="parameter" variability="fixed" initial="exact"
       description="Initial velocity">
-      <Real unit="rad/s" start="0"/>
+      <Real unit="rad/s" displayUnit="deg/s" start="0"/>
     </ScalarVariable>
     <!-- 12 -->
     <ScalarVariable name="u_max" valueReference="25" causality="parameter" variability="fixed" initial="exact"

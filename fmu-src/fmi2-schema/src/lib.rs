@@ -47,4 +47,16 @@ impl ModelDescription {
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
         self.model_variables.variables.iter().find(|v| v.name == name)
     }
+
+    /// The `UnitDefinitions` entry of a unit name.
+    pub fn unit_definition(&self, name: &str) -> Option<&Unit> {
+        self.unit_definitions.iter().flat_map(|d| &d.units).find(|u| u.name == name)
+    }
+
+    /// The display unit a variable asks to be shown in (`displayUnit`), from its unit's
+    /// definition; `None` when it names none (validation refused one that does not exist).
+    pub fn display_unit_of(&self, v: &ScalarVariable) -> Option<&DisplayUnit> {
+        let shown = v.display_unit()?;
+        self.unit_definition(v.unit()?)?.display_units.iter().find(|d| d.name == shown)
+    }
 }

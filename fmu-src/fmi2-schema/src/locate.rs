@@ -14,6 +14,8 @@ pub(crate) struct Positions {
     pub variables: Vec<(String, usize)>,
     /// `(list, index, line)` of each ModelStructure Unknown.
     pub unknowns: Vec<(&'static str, usize, usize)>,
+    /// `(name, line)` of each UnitDefinitions Unit, in document order.
+    pub units: Vec<(String, usize)>,
 }
 
 /// 1-based line numbers of byte offsets, counted incrementally: offsets are asked for in
@@ -114,6 +116,18 @@ fn rules(element: &str, parent: Option<&str>) -> (&'static [&'static str], &'sta
         ("canSerializeFMUstate", boolean),
         ("providesDirectionalDerivative", boolean),
     ];
+    const BASE_UNIT: &[(&str, Check)] = &[
+        ("kg", integer),
+        ("m", integer),
+        ("s", integer),
+        ("A", integer),
+        ("K", integer),
+        ("mol", integer),
+        ("cd", integer),
+        ("rad", integer),
+        ("factor", real),
+        ("offset", real),
+    ];
     match (element, parent) {
         ("fmiModelDescription", _) => (&["fmiVersion", "modelName", "guid"], &[]),
         ("CoSimulation", Some("fmiModelDescription")) => (&["modelIdentifier"], CS_BOOLS),
@@ -130,6 +144,9 @@ fn rules(element: &str, parent: Option<&str>) -> (&'static [&'static str], &'sta
         ("Boolean", Some("ScalarVariable")) => (&[], &[("start", boolean)]),
         ("Unknown", Some("Outputs" | "Derivatives" | "InitialUnknowns")) => (&["index"], &[("index", index), ("dependencies", indices)]),
         ("Category", Some("LogCategories")) => (&["name"], &[]),
+        ("Unit", Some("UnitDefinitions")) => (&["name"], &[]),
+        ("BaseUnit", Some("Unit")) => (&[], BASE_UNIT),
+        ("DisplayUnit", Some("Unit")) => (&["name"], &[("factor", real), ("offset", real)]),
         _ => (&[], &[]),
     }
 }
@@ -158,6 +175,7 @@ fn single_children(parent: &str) -> &'static [&'static str] {
         ],
         "ScalarVariable" => &["Real", "Integer", "Boolean", "String", "Enumeration", "Annotations"],
         "ModelStructure" => &["Outputs", "Derivatives", "InitialUnknowns"],
+        "Unit" => &["BaseUnit"],
         _ => &[],
     }
 }
@@ -168,7 +186,26 @@ fn list_of(parent: &str) -> Option<&'static str> {
         "ModelVariables" => Some("ScalarVariable"),
         "Outputs" | "Derivatives" | "InitialUnknowns" => Some("Unknown"),
         "LogCategories" => Some("Category"),
+        "UnitDefinitions" => Some("Unit"),
         _ => None,
+    }
+}
+
+/// A Unit holds at most one BaseUnit, then its DisplayUnits, and nothing else (the serde
+/// types read the DisplayUnits as one list, which must not be interrupted).
+fn check_unit_child(unit: &mut Frame, child: &str) -> Result<(), String> {
+    match child {
+        "BaseUnit" if unit.seen.contains(&"DisplayUnit") => {
+            Err(format!("<BaseUnit> must come before the <DisplayUnit> elements of <{}>", unit.label))
+        }
+        "BaseUnit" => Ok(()),
+        "DisplayUnit" => {
+            if !unit.seen.contains(&"DisplayUnit") {
+                unit.seen.push("DisplayUnit");
+            }
+            Ok(())
+        }
+        _ => Err(format!("<{}> may contain only <BaseUnit> and <DisplayUnit> elements", unit.label)),
     }
 }
 
@@ -180,6 +217,7 @@ fn is_annotation(name: &str) -> bool {
 fn label_of(e: &BytesStart<'_>, name: &str) -> String {
     match attr(e, "name") {
         Some(n) if name == "ScalarVariable" => format!("ScalarVariable name=\"{n}\""),
+        Some(n) if name == "Unit" => format!("Unit name=\"{n}\""),
         _ => name.to_string(),
     }
 }
@@ -366,6 +404,9 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
                         {
                             return Err(at(line, &label, SchemaError::Invalid(format!("<{}> may contain only <{item}> elements", p.label))));
                         }
+                        if p.name == "Unit" {
+                            check_unit_child(p, &name).map_err(|m| at(line, &label, SchemaError::Invalid(m)))?;
+                        }
                         if let Some(single) = single_children(&p.name).iter().find(|s| **s == name) {
                             if p.seen.contains(single) {
                                 return Err(at(line, &label, SchemaError::Invalid(format!("a second <{name}> in <{}>", p.label))));
@@ -376,6 +417,9 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
                     check_element(e, &name, &label, parent_name.as_deref(), line)?;
                     if name == "ScalarVariable" {
                         pos.variables.push((attr(e, "name").unwrap_or_default(), line));
+                    }
+                    if name == "Unit" {
+                        pos.units.push((attr(e, "name").unwrap_or_default(), line));
                     }
                     if name == "Unknown" {
                         let list = match parent_name.as_deref() {
@@ -465,6 +509,7 @@ fn check_required_children(root: &Frame) -> Result<(), SchemaError> {
 /// Gives a validation error the line of the element it is about.
 pub(crate) fn place(err: SchemaError, pos: &Positions) -> SchemaError {
     let var_line = |name: &str, nth: usize| pos.variables.iter().filter(|(n, _)| n == name).nth(nth).map(|(_, l)| *l);
+    let unit_line = |name: &str, nth: usize| pos.units.iter().filter(|(n, _)| n == name).nth(nth).map(|(_, l)| *l);
     let located = match &err {
         SchemaError::Version(_) => Some((pos.root, "fmiModelDescription".to_string())),
         SchemaError::Variable { name, .. } => var_line(name, 0).map(|l| (l, format!("ScalarVariable name=\"{name}\""))),
@@ -472,6 +517,8 @@ pub(crate) fn place(err: SchemaError, pos: &Positions) -> SchemaError {
         SchemaError::DuplicateValueReference { second, .. } => {
             var_line(second, 0).map(|l| (l, format!("ScalarVariable name=\"{second}\"")))
         }
+        SchemaError::DuplicateUnit(name) => unit_line(name, 1).map(|l| (l, format!("Unit name=\"{name}\""))),
+        SchemaError::Unit { name, .. } => unit_line(name, 0).map(|l| (l, format!("Unit name=\"{name}\""))),
         SchemaError::Structure { list, index, .. } => pos
             .unknowns
             .iter()

@@ -17,6 +17,8 @@ pub struct ModelDescription {
     pub co_simulation: Option<CoSimulation>,
     #[serde(rename = "ModelExchange", default)]
     pub model_exchange: Option<ModelExchange>,
+    #[serde(rename = "UnitDefinitions", default)]
+    pub unit_definitions: Option<UnitDefinitions>,
     #[serde(rename = "LogCategories", default)]
     pub log_categories: Option<LogCategories>,
     #[serde(rename = "DefaultExperiment", default)]
@@ -57,6 +59,88 @@ pub struct CoSimulation {
 pub struct ModelExchange {
     #[serde(rename = "@modelIdentifier")]
     pub model_identifier: String,
+}
+
+/// `UnitDefinitions`: the units variables refer to by name, each with its SI base-unit
+/// exponents and the display units a tool may show values in.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct UnitDefinitions {
+    #[serde(rename = "Unit", default)]
+    pub units: Vec<Unit>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Unit {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "BaseUnit", default)]
+    pub base_unit: Option<BaseUnit>,
+    #[serde(rename = "DisplayUnit", default)]
+    pub display_units: Vec<DisplayUnit>,
+}
+
+/// `value in SI base units = factor * value + offset`, the base unit being
+/// `kg^kg m^m s^s A^A K^K mol^mol cd^cd rad^rad`.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct BaseUnit {
+    #[serde(rename = "@kg", default)]
+    pub kg: i32,
+    #[serde(rename = "@m", default)]
+    pub m: i32,
+    #[serde(rename = "@s", default)]
+    pub s: i32,
+    #[serde(rename = "@A", default)]
+    pub a: i32,
+    #[serde(rename = "@K", default)]
+    pub k: i32,
+    #[serde(rename = "@mol", default)]
+    pub mol: i32,
+    #[serde(rename = "@cd", default)]
+    pub cd: i32,
+    #[serde(rename = "@rad", default)]
+    pub rad: i32,
+    #[serde(rename = "@factor", default = "one")]
+    pub factor: f64,
+    #[serde(rename = "@offset", default)]
+    pub offset: f64,
+}
+
+impl BaseUnit {
+    /// The exponents with their symbols, in the standard's order.
+    pub fn exponents(&self) -> [(&'static str, i32); 8] {
+        [
+            ("kg", self.kg),
+            ("m", self.m),
+            ("s", self.s),
+            ("A", self.a),
+            ("K", self.k),
+            ("mol", self.mol),
+            ("cd", self.cd),
+            ("rad", self.rad),
+        ]
+    }
+}
+
+/// `value in the display unit = factor * value in the unit + offset`.
+#[derive(Debug, Clone, Deserialize)]
+pub struct DisplayUnit {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "@factor", default = "one")]
+    pub factor: f64,
+    #[serde(rename = "@offset", default)]
+    pub offset: f64,
+}
+
+impl DisplayUnit {
+    /// A value in the unit, converted to this display unit.
+    pub fn convert(&self, value: f64) -> f64 {
+        self.factor * value + self.offset
+    }
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -181,6 +265,9 @@ pub struct RealAttributes {
     pub declared_type: Option<String>,
     #[serde(rename = "@unit", default)]
     pub unit: Option<String>,
+    /// The unit a tool should show the value in by default; a `DisplayUnit` of `unit`.
+    #[serde(rename = "@displayUnit", default)]
+    pub display_unit: Option<String>,
     #[serde(rename = "@min", default)]
     pub min: Option<f64>,
     #[serde(rename = "@max", default)]
@@ -283,6 +370,10 @@ impl ScalarVariable {
     }
     pub fn unit(&self) -> Option<&str> {
         self.real.as_ref().and_then(|r| r.unit.as_deref())
+    }
+    /// The `displayUnit` attribute (Real variables only).
+    pub fn display_unit(&self) -> Option<&str> {
+        self.real.as_ref().and_then(|r| r.display_unit.as_deref())
     }
 }
 

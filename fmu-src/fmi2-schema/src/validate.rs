@@ -16,6 +16,10 @@ pub enum SchemaError {
     DuplicateName(String),
     #[error("ModelVariables: value reference {vr} of type {ty} is used by both \"{first}\" and \"{second}\"")]
     DuplicateValueReference { vr: u32, ty: &'static str, first: String, second: String },
+    #[error("UnitDefinitions: duplicate unit name \"{0}\"")]
+    DuplicateUnit(String),
+    #[error("UnitDefinitions: Unit \"{name}\": {problem}")]
+    Unit { name: String, problem: String },
     #[error("ModelStructure/{list}: Unknown index=\"{index}\": {problem}")]
     Structure { list: &'static str, index: usize, problem: String },
     #[error("line {line}: {message}")]
@@ -105,6 +109,8 @@ impl ModelDescription {
                 return Err(bad(format!("min {lo} > max {hi}")));
             }
         }
+        self.validate_units()?;
+        self.validate_display_units()?;
         let n = vars.len();
         let lists = [
             ("Outputs", &self.model_structure.outputs),
@@ -137,6 +143,72 @@ impl ModelDescription {
                         problem: "output missing from ModelStructure/Outputs".into(),
                     });
                 }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A conversion factor must be usable both ways: finite and not zero.
+fn check_factor(what: &str, factor: f64, offset: f64) -> Result<(), String> {
+    if !factor.is_finite() || factor == 0.0 {
+        return Err(format!("{what}: factor {factor} must be a finite number other than 0"));
+    }
+    if !offset.is_finite() {
+        return Err(format!("{what}: offset {offset} must be finite"));
+    }
+    Ok(())
+}
+
+impl ModelDescription {
+    /// Unit names are unique; so are the display unit names of each unit; every factor
+    /// converts both ways.
+    fn validate_units(&self) -> Result<(), SchemaError> {
+        let units = self.unit_definitions.iter().flat_map(|d| &d.units);
+        let mut names = HashSet::new();
+        for unit in units.clone() {
+            if !names.insert(unit.name.as_str()) {
+                return Err(SchemaError::DuplicateUnit(unit.name.clone()));
+            }
+        }
+        for unit in units {
+            let bad = |problem: String| SchemaError::Unit { name: unit.name.clone(), problem };
+            if let Some(base) = &unit.base_unit {
+                check_factor("BaseUnit", base.factor, base.offset).map_err(bad)?;
+            }
+            let mut shown = HashSet::new();
+            for du in &unit.display_units {
+                if !shown.insert(du.name.as_str()) {
+                    return Err(bad(format!("duplicate DisplayUnit name \"{}\"", du.name)));
+                }
+                check_factor(&format!("DisplayUnit \"{}\"", du.name), du.factor, du.offset).map_err(bad)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// A variable's `displayUnit` must be one of the display units of its `unit`.
+    fn validate_display_units(&self) -> Result<(), SchemaError> {
+        for v in &self.model_variables.variables {
+            let Some(shown) = v.display_unit() else { continue };
+            let bad = |problem: String| SchemaError::Variable { name: v.name.clone(), problem };
+            let Some(unit) = v.unit() else {
+                // With a declaredType the unit may come from TypeDefinitions, which this
+                // crate does not read: nothing to check against then.
+                if v.real.as_ref().is_some_and(|r| r.declared_type.is_some()) {
+                    continue;
+                }
+                return Err(bad(format!("displayUnit \"{shown}\" without a unit")));
+            };
+            let Some(definition) = self.unit_definition(unit) else {
+                return Err(bad(format!("displayUnit \"{shown}\": unit \"{unit}\" is not defined in UnitDefinitions")));
+            };
+            if !definition.display_units.iter().any(|d| d.name == shown) {
+                let known: Vec<&str> = definition.display_units.iter().map(|d| d.name.as_str()).collect();
+                let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
+                return Err(bad(format!(
+                    "displayUnit \"{shown}\" is not a DisplayUnit of unit \"{unit}\" (its display units: {known})"
+                )));
             }
         }
         Ok(())

@@ -73,3 +73,79 @@ fn a_document_that_is_not_a_model_description_is_refused() {
     assert!(err("<a/>").to_string().contains("the root element must be fmiModelDescription"));
     assert!(err("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\"/><x/>").to_string().contains("more than one root element"));
 }
+
+/// GOOD with unit definitions, and `u` shown in degrees.
+fn with_units(real_u: &str) -> String {
+    let units = r#"<UnitDefinitions>
+    <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/></Unit>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
+  </UnitDefinitions>
+  <ModelVariables>"#;
+    GOOD.replacen("<ModelVariables>", units, 1).replace(r#"<Real start="0"/></ScalarVariable>"#, &format!("{real_u}</ScalarVariable>"))
+}
+
+#[test]
+fn unit_definitions_and_display_units_are_read() {
+    let md = ModelDescription::parse(&with_units(r#"<Real unit="rad" displayUnit="deg" start="0"/>"#)).unwrap();
+    let u = md.variable("u").unwrap();
+    assert_eq!((u.unit(), u.display_unit()), (Some("rad"), Some("deg")));
+    let deg = md.display_unit_of(u).expect("deg is defined");
+    assert_eq!(deg.convert(std::f64::consts::PI), 180.0);
+    let rad = md.unit_definition("rad").unwrap();
+    assert_eq!(rad.base_unit.as_ref().unwrap().exponents()[7], ("rad", 1));
+    assert_eq!(md.unit_definition("s").unwrap().display_units.len(), 0);
+    assert!(md.display_unit_of(md.variable("y").unwrap()).is_none());
+}
+
+#[test]
+fn a_display_unit_must_exist_in_its_units_definition() {
+    let e = err(&with_units(r#"<Real unit="rad" displayUnit="grad" start="0"/>"#));
+    assert_eq!(
+        e.to_string(),
+        r#"line 10, <ScalarVariable name="u">: ScalarVariable "u": displayUnit "grad" is not a DisplayUnit of unit "rad" (its display units: deg)"#
+    );
+    let e = err(&with_units(r#"<Real unit="s" displayUnit="deg" start="0"/>"#));
+    assert!(e.to_string().ends_with(r#"displayUnit "deg" is not a DisplayUnit of unit "s" (its display units: none)"#), "{e}");
+    let e = err(&with_units(r#"<Real unit="m" displayUnit="mm" start="0"/>"#));
+    assert!(e.to_string().ends_with(r#"displayUnit "mm": unit "m" is not defined in UnitDefinitions"#), "{e}");
+    let e = err(&with_units(r#"<Real displayUnit="deg" start="0"/>"#));
+    assert_eq!(e.line(), Some(10), "{e}");
+    assert!(e.to_string().ends_with(r#"displayUnit "deg" without a unit"#), "{e}");
+    // Without UnitDefinitions at all.
+    let e = err(&GOOD.replace(r#"<Real start="0"/>"#, r#"<Real unit="rad" displayUnit="deg" start="0"/>"#));
+    assert_eq!(e.line(), Some(6), "{e}");
+}
+
+#[test]
+fn broken_unit_definitions_are_refused_with_the_element_and_line() {
+    let good = with_units(r#"<Real unit="rad" displayUnit="deg" start="0"/>"#);
+    let cases = [
+        (r#"<Unit name="s">"#, r#"<Unit name="rad">"#, r#"line 7, <Unit name="rad">: UnitDefinitions: duplicate unit name "rad""#),
+        (
+            r#"factor="57.29577951308232"/>"#,
+            r#"factor="57.29577951308232"/><DisplayUnit name="deg"/>"#,
+            r#"line 6, <Unit name="rad">: UnitDefinitions: Unit "rad": duplicate DisplayUnit name "deg""#,
+        ),
+        (
+            r#"factor="57.29577951308232""#,
+            r#"factor="0""#,
+            r#"line 6, <Unit name="rad">: UnitDefinitions: Unit "rad": DisplayUnit "deg": factor 0 must be a finite number other than 0"#,
+        ),
+        (r#"factor="57.29577951308232""#, r#"factor="deg""#, r#"line 6, <DisplayUnit>: attribute factor="deg": not a number"#),
+        (r#"<BaseUnit rad="1"/>"#, r#"<BaseUnit rad="1.5"/>"#, r#"line 6, <BaseUnit>: attribute rad="1.5": not a 32-bit integer"#),
+        (r#"<DisplayUnit name="deg""#, r#"<DisplayUnit"#, "line 6, <DisplayUnit>: missing required attribute name"),
+        (r#"<Unit name="s">"#, r#"<Unit>"#, "line 7, <Unit>: missing required attribute name"),
+        (
+            r#"<BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/>"#,
+            r#"<DisplayUnit name="deg" factor="57.29577951308232"/><BaseUnit rad="1"/>"#,
+            r#"line 6, <BaseUnit>: <BaseUnit> must come before the <DisplayUnit> elements of <Unit name="rad">"#,
+        ),
+        (r#"<BaseUnit s="1"/>"#, r#"<BaseUnit s="1"/><BaseUnit s="1"/>"#, r#"line 7, <BaseUnit>: a second <BaseUnit> in <Unit name="s">"#),
+        (r#"<BaseUnit s="1"/>"#, r#"<Annotations/>"#, r#"line 7, <Annotations>: <Unit name="s"> may contain only <BaseUnit> and <DisplayUnit> elements"#),
+        (r#"<Unit name="s">"#, r#"<Thing/><Unit name="s">"#, "line 7, <Thing>: <UnitDefinitions> may contain only <Unit> elements"),
+    ];
+    for (from, to, expected) in cases {
+        assert!(good.contains(from), "{from}");
+        assert_eq!(err(&good.replacen(from, to, 1)).to_string(), expected, "{from} -> {to}");
+    }
+}
