@@ -115,6 +115,7 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
         let _ = writeln!(w, "  generationTool:   {g}");
     }
     let _ = writeln!(w, "  binary:           {binary}");
+    let _ = writeln!(w, "  documentation:    {}", crate::info_units::documentation_line(archive));
     let caps = [
         ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
         ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
@@ -148,7 +149,7 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
     }
     let vars = &md.model_variables.variables;
     let _ = writeln!(w, "\n  {} variables:", vars.len());
-    let rows: Vec<[String; 7]> = vars
+    let rows: Vec<[String; 9]> = vars
         .iter()
         .map(|v| {
             let start = match v.start() {
@@ -166,10 +167,12 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
                 variability(v.variability).to_string(),
                 start,
                 v.unit().unwrap_or("").to_string(),
+                crate::info_units::display_unit_cell(md, v),
+                v.description.clone().unwrap_or_default(),
             ]
         })
         .collect();
-    let head = ["name", "vr", "type", "causality", "variability", "start", "unit"];
+    let head = ["name", "vr", "type", "causality", "variability", "start", "unit", "shown in", "description"];
     let mut widths = head.map(str::len);
     for r in &rows {
         for (i, c) in r.iter().enumerate() {
@@ -209,6 +212,8 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
             }
         }
     }
+    s.push_str(&crate::info_units::units_section(md));
+    let w = &mut s;
     let _ = writeln!(w, "\n  direct feedthrough (ModelStructure):");
     if feed.is_empty() {
         let _ = writeln!(w, "    none");

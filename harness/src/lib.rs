@@ -6,6 +6,7 @@ pub mod cli;
 pub mod experiment;
 pub mod fsutil;
 pub mod import;
+pub mod info_units;
 pub mod master;
 pub mod package;
 pub mod paper;

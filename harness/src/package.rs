@@ -34,6 +34,12 @@ pub enum PackageError {
         #[source]
         source: fmi2_schema::SchemaError,
     },
+    #[error("{}: {source}", path.display())]
+    Docs {
+        path: PathBuf,
+        #[source]
+        source: fmi2_schema::docs_page::DocsError,
+    },
     #[error("{}: modelIdentifier is {found:?}, expected {expected:?}", path.display())]
     Identifier { path: PathBuf, found: String, expected: String },
     #[error("{}: {source}", path.display())]
@@ -83,7 +89,19 @@ pub fn build_fmus(root: &Path, quiet: bool) -> Result<(), PackageError> {
     Ok(())
 }
 
-/// Writes `<out>/<name>.fmu` from `<root>/modelDescription/<name>.xml` and the built library.
+/// Where an FMU's documentation page goes in the archive (FMI 2.0, section 2.3).
+pub const DOCUMENTATION_ENTRY: &str = "documentation/index.html";
+
+/// The FMU's `documentation/index.html`: the text of `<root>/modelDescription/<name>.md` with
+/// the tables generated from the model description, so the page lists what the FMU declares.
+pub fn documentation_page(root: &Path, name: &str, md: &ModelDescription) -> Result<String, PackageError> {
+    let path = root.join("modelDescription").join(format!("{name}.md"));
+    let prose = fs::read_to_string(&path).map_err(|source| PackageError::Io { path: path.clone(), source })?;
+    fmi2_schema::docs_page::render(md, &prose).map_err(|source| PackageError::Docs { path, source })
+}
+
+/// Writes `<out>/<name>.fmu` from `<root>/modelDescription/<name>.xml`, its documentation
+/// text `<name>.md` and the built library.
 pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
@@ -97,6 +115,7 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
     if id != name {
         return Err(PackageError::Identifier { path: xml_path, found: id, expected: name.into() });
     }
+    let page = documentation_page(root, name, &md)?;
     let lib_path = release_dir(root).join(format!("lib{name}.so"));
     let lib = fs::read(&lib_path).map_err(io(&lib_path))?;
 
@@ -120,6 +139,9 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
         zip.start_file(format!("binaries/{}/{name}.so", crate::import::PLATFORM), opts.unix_permissions(0o755))
             .map_err(zip_err(&target))?;
         zip.write_all(&lib).map_err(io(&target))?;
+        zip.add_directory("documentation/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
+        zip.start_file(DOCUMENTATION_ENTRY, opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
+        zip.write_all(page.as_bytes()).map_err(io(&target))?;
         let file = zip.finish().map_err(zip_err(&target))?;
         file.sync_all().map_err(io(&target))?;
         Ok(())

@@ -373,4 +373,6 @@ fn info_lists_variables_and_capabilities() {
     assert!(text.lines().any(|l| l.split_whitespace().collect::<Vec<_>>() == ["y", "1", "Real", "output", "continuous", "V"]), "{text}");
     assert!(text.lines().any(|l| l.split_whitespace().collect::<Vec<_>>() == ["k", "3", "Real", "parameter", "fixed", "2"]), "{text}");
     assert!(text.contains("y <- u"), "{text}");
+    assert!(text.contains("  documentation:    none\n"), "{text}");
+    assert!(!text.contains("units (UnitDefinitions)"), "the Gain FMU defines no units: {text}");
 }

@@ -7,6 +7,8 @@
 
 pub mod build;
 mod codegen;
+#[cfg(feature = "docs")]
+pub mod docs_page;
 mod locate;
 mod model;
 mod validate;

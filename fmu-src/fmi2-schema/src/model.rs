@@ -121,6 +121,27 @@ impl BaseUnit {
     }
 }
 
+/// `kg m2 s-3 A-1`, the notation of unit names such as `rad/s2`; a factor and an offset
+/// other than 1 and 0 are written around it (`1000 m`, `K + 273.15`).
+impl std::fmt::Display for BaseUnit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let terms: Vec<String> = self
+            .exponents()
+            .iter()
+            .filter(|(_, e)| *e != 0)
+            .map(|(sym, e)| if *e == 1 { sym.to_string() } else { format!("{sym}{e}") })
+            .collect();
+        if self.factor != 1.0 {
+            write!(f, "{} ", self.factor)?;
+        }
+        f.write_str(&if terms.is_empty() { "1".to_string() } else { terms.join(" ") })?;
+        if self.offset != 0.0 {
+            write!(f, " + {}", self.offset)?;
+        }
+        Ok(())
+    }
+}
+
 /// `value in the display unit = factor * value in the unit + offset`.
 #[derive(Debug, Clone, Deserialize)]
 pub struct DisplayUnit {
@@ -136,6 +157,16 @@ impl DisplayUnit {
     /// A value in the unit, converted to this display unit.
     pub fn convert(&self, value: f64) -> f64 {
         self.factor * value + self.offset
+    }
+
+    /// How this display unit relates to its unit, in words: `1 rad = 57.29577951308232 deg`
+    /// (or, with an offset, `deg = 57.3 * rad + 10`).
+    pub fn relation(&self, unit: &str) -> String {
+        if self.offset == 0.0 {
+            format!("1 {unit} = {} {}", self.factor, self.name)
+        } else {
+            format!("{} = {} * {unit} + {}", self.name, self.factor, self.offset)
+        }
     }
 }
 
@@ -194,6 +225,33 @@ pub enum Variability {
     Tunable,
     Discrete,
     Continuous,
+}
+
+impl Causality {
+    /// The attribute value, as the model description spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        }
+    }
+}
+
+impl Variability {
+    /// The attribute value, as the model description spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]

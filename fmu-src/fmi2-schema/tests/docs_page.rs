@@ -1,0 +1,234 @@
+//! The documentation page: generated tables, escaping, and the text's mistakes refused with
+//! their line.
+
+use fmi2_schema::ModelDescription;
+use fmi2_schema::docs_page::{DocsError, render};
+
+const MD: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="M&lt;1&gt;" guid="{g}" description="A &quot;gain&quot; &amp; more &lt;script&gt;">
+  <CoSimulation modelIdentifier="M" canHandleVariableCommunicationStepSize="true"/>
+  <UnitDefinitions>
+    <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/></Unit>
+    <Unit name="V"><BaseUnit kg="1" m="2" s="-3" A="-1"/></Unit>
+  </UnitDefinitions>
+  <DefaultExperiment startTime="0" stopTime="2" stepSize="0.5"/>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="0" causality="input" description="Angle &lt;in&gt;"><Real unit="rad" displayUnit="deg" start="0.5"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="1" causality="output"><Real unit="V"/></ScalarVariable>
+    <ScalarVariable name="k" valueReference="2" causality="parameter" variability="fixed"><Integer min="0" max="3" start="3"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="2" dependencies="1"/></Outputs>
+  </ModelStructure>
+</fmiModelDescription>
+"#;
+
+const PROSE: &str = "## What it does
+
+It multiplies, <b>loudly</b> & quickly; see [the inputs](#inputs).
+
+```summary
+```
+
+### Inputs {#inputs}
+
+```variables
+u
+```
+
+### The rest
+
+```variables
+y
+k  the paper, section 3
+```
+
+```dependencies
+```
+
+```units
+```
+";
+
+fn md() -> ModelDescription {
+    ModelDescription::parse(MD).unwrap()
+}
+
+fn refusal(prose: &str) -> DocsError {
+    render(&md(), prose).expect_err("must be refused")
+}
+
+/// The cells of the table row with this id, as text (tags removed).
+fn row_cells(page: &str, id: &str) -> Vec<String> {
+    let start = page
+        .find(&format!("<tr id=\"{id}\">"))
+        .unwrap_or_else(|| panic!("no row {id}"));
+    let end = start + page[start..].find("</tr>").unwrap();
+    page[start..end]
+        .split("<td")
+        .skip(1)
+        .map(|cell| {
+            let inner = &cell[cell.find('>').unwrap() + 1..cell.find("</td>").unwrap()];
+            let mut text = String::new();
+            let mut in_tag = false;
+            for c in inner.chars() {
+                match c {
+                    '<' => in_tag = true,
+                    '>' => in_tag = false,
+                    c if !in_tag => text.push(c),
+                    _ => {}
+                }
+            }
+            quick_xml::escape::unescape(&text).unwrap().into_owned()
+        })
+        .collect()
+}
+
+/// The page parses as XML too (the generator writes XHTML-compatible markup), which checks
+/// that every element is closed and every text escaped.
+fn assert_well_formed(page: &str) {
+    let mut reader = quick_xml::Reader::from_str(page);
+    reader.config_mut().check_end_names = true;
+    let mut depth = 0i32;
+    loop {
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Start(_)) => depth += 1,
+            Ok(quick_xml::events::Event::End(_)) => depth -= 1,
+            Ok(quick_xml::events::Event::Text(t)) => {
+                t.unescape()
+                    .unwrap_or_else(|e| panic!("bad escape at {}: {e}", reader.buffer_position()));
+            }
+            Ok(quick_xml::events::Event::Eof) => break,
+            Ok(_) => {}
+            Err(e) => panic!(
+                "not well-formed at {}: {e}\n{page}",
+                reader.error_position()
+            ),
+        }
+    }
+    assert_eq!(depth, 0, "unclosed elements");
+}
+
+#[test]
+fn every_variable_has_a_row_with_its_start_and_unit() {
+    let page = render(&md(), PROSE).unwrap();
+    assert_well_formed(&page);
+    assert_eq!(
+        row_cells(&page, "var-u"),
+        [
+            "u",
+            "Real",
+            "input continuous",
+            "0.5 (28.6479 deg)",
+            "rad, shown in deg",
+            "",
+            "Angle <in>"
+        ]
+    );
+    assert_eq!(
+        row_cells(&page, "var-y"),
+        [
+            "y",
+            "Real",
+            "output continuous",
+            "calculated",
+            "V",
+            "",
+            "",
+            ""
+        ]
+    );
+    assert_eq!(
+        row_cells(&page, "var-k"),
+        [
+            "k",
+            "Integer",
+            "parameter fixed",
+            "3",
+            "",
+            "0 to 3",
+            "",
+            "the paper, section 3"
+        ]
+    );
+}
+
+#[test]
+fn the_generated_sections_say_what_the_model_description_declares() {
+    let page = render(&md(), PROSE).unwrap();
+    assert!(
+        page.starts_with("<!DOCTYPE html>\n<html lang=\"en\">"),
+        "{page}"
+    );
+    assert!(page.contains("<title>M&lt;1&gt;</title>"), "{page}");
+    assert!(
+        page.contains("<p class=\"lead\">A &quot;gain&quot; &amp; more &lt;script&gt;</p>"),
+        "{page}"
+    );
+    assert!(page.contains("start 0 s, stop 2 s, step 0.5 s"), "{page}");
+    assert!(
+        page.contains("canHandleVariableCommunicationStepSize"),
+        "{page}"
+    );
+    assert!(
+        page.contains(
+            "<td class=\"name\"><code>y</code></td><td class=\"inputs\"><code>u</code></td>"
+        ),
+        "{page}"
+    );
+    assert!(
+        page.contains("<td class=\"display\">1 rad = 57.29577951308232 deg</td>"),
+        "{page}"
+    );
+    assert!(
+        page.contains("<td class=\"base\">kg m2 s-3 A-1</td>"),
+        "{page}"
+    );
+    assert!(page.contains("<h3 id=\"inputs\">Inputs</h3>"), "{page}");
+    // The text's own markup is shown as text, not interpreted.
+    assert!(
+        page.contains("&lt;b&gt;loudly&lt;/b&gt; &amp; quickly"),
+        "{page}"
+    );
+    assert!(!page.contains("<b>") && !page.contains("<script"), "{page}");
+    // The first variables block has no sources, so no such column.
+    let inputs = &page[page.find("id=\"inputs\"").unwrap()..page.find("The rest").unwrap()];
+    assert!(!inputs.contains("Default from"), "{inputs}");
+}
+
+#[test]
+fn every_variable_must_be_listed_once() {
+    let e = refusal(&PROSE.replace("y\nk ", "k "));
+    assert_eq!(
+        e.to_string(),
+        "variables of the model description listed in no ```variables block: y"
+    );
+    let e = refusal(&PROSE.replace("```variables\nu\n", "```variables\nu\nk\n"));
+    assert_eq!(
+        e.to_string(),
+        "line 19: variable \"k\" is listed a second time (first on line 12)"
+    );
+    let e = refusal(&PROSE.replace("```variables\nu\n", "```variables\nu\n\n  kk  a note\n"));
+    assert_eq!(e.line, Some(13));
+    assert_eq!(
+        e.message,
+        "no variable named \"kk\" in the model description"
+    );
+}
+
+#[test]
+fn the_page_stays_self_contained() {
+    let e = refusal(&PROSE.replace("[the inputs](#inputs)", "![plot](plot.svg)"));
+    assert_eq!(
+        e.to_string(),
+        "line 3: images are not allowed: the page must be self-contained"
+    );
+    let e = refusal(&PROSE.replace("(#inputs)", "(https://example.org/)"));
+    assert!(
+        e.to_string()
+            .starts_with("line 3: link to \"https://example.org/\""),
+        "{e}"
+    );
+    let e = refusal(&PROSE.replace("```units\n", "```units\nrad\n"));
+    assert_eq!(e.to_string(), "line 25: a ```units block takes no content");
+}
