@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use fmi2_schema::{Causality, StartValue, Variability};
+use fmi2_schema::{Causality, StartValue};
 
 use crate::import::Fmu;
 
@@ -64,27 +64,6 @@ pub fn package(out: &Path, build: bool) -> Result<(), CliError> {
         println!("wrote {} ({} kB, loads and resolves all 34 functions)", p.display(), size / 1024);
     }
     Ok(())
-}
-
-fn causality(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-        Causality::Independent => "independent",
-    }
-}
-
-fn variability(v: Variability) -> &'static str {
-    match v {
-        Variability::Constant => "constant",
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
 }
 
 /// The text `info` prints.
@@ -163,8 +142,8 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
                 v.name.clone(),
                 v.value_reference.to_string(),
                 v.var_type().map(|t| t.name()).unwrap_or("?").to_string(),
-                causality(v.causality).to_string(),
-                variability(v.variability).to_string(),
+                v.causality.name().to_string(),
+                v.variability.name().to_string(),
                 start,
                 v.unit().unwrap_or("").to_string(),
                 crate::info_units::display_unit_cell(md, v),

@@ -1,8 +1,8 @@
 //! The documentation page: generated tables, escaping, and the text's mistakes refused with
 //! their line.
 
-use fmi2_schema::ModelDescription;
 use fmi2_schema::docs_page::{DocsError, render};
+use fmi2_schema::{ModelDescription, StartValue};
 
 const MD: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="M&lt;1&gt;" guid="{g}" description="A &quot;gain&quot; &amp; more &lt;script&gt;">
@@ -60,9 +60,9 @@ fn refusal(prose: &str) -> DocsError {
 
 /// The cells of the table row with this id, as text (tags removed).
 fn row_cells(page: &str, id: &str) -> Vec<String> {
-    let start = page
-        .find(&format!("<tr id=\"{id}\">"))
-        .unwrap_or_else(|| panic!("no row {id}"));
+    let open = format!("<tr id=\"{id}\">");
+    let start = page.find(&open).unwrap_or_else(|| panic!("no row {id}"));
+    assert_eq!(page.matches(&open).count(), 1, "more than one row {id}");
     let end = start + page[start..].find("</tr>").unwrap();
     page[start..end]
         .split("<td")
@@ -231,4 +231,69 @@ fn the_page_stays_self_contained() {
     );
     let e = refusal(&PROSE.replace("```units\n", "```units\nrad\n"));
     assert_eq!(e.to_string(), "line 25: a ```units block takes no content");
+}
+
+/// The start cell against the model description's value, read back as a number: `0.25 (14.32
+/// deg)` is 0.25; outputs say `calculated`.
+fn assert_start(name: &str, cell: &str, start: Option<StartValue>) {
+    let first = cell.split(' ').next().unwrap_or("");
+    match start {
+        Some(StartValue::Real(x)) => assert_eq!(
+            first.parse::<f64>().ok(),
+            Some(x),
+            "{name}: start cell {cell:?}"
+        ),
+        Some(StartValue::Integer(i)) => assert_eq!(cell, i.to_string(), "{name}"),
+        Some(StartValue::Boolean(b)) => assert_eq!(cell, b.to_string(), "{name}"),
+        Some(StartValue::String(s)) => assert_eq!(cell, format!("{s:?}"), "{name}"),
+        None => assert_eq!(cell, "calculated", "{name}"),
+    }
+}
+
+#[test]
+fn the_projects_pages_show_every_variable_with_its_unit_start_and_description() {
+    for name in ["ServoPlant", "ServoIdentifier"] {
+        let dir = format!("{}/../../modelDescription", env!("CARGO_MANIFEST_DIR"));
+        let read = |ext: &str| std::fs::read_to_string(format!("{dir}/{name}.{ext}")).unwrap();
+        let md = ModelDescription::parse(&read("xml")).unwrap();
+        let page = render(&md, &read("md")).unwrap();
+        assert_well_formed(&page);
+        let mut with_display_unit = 0;
+        for v in &md.model_variables.variables {
+            let cells = row_cells(&page, &format!("var-{}", v.name));
+            // Variable, type, causality and variability, start, unit, range, description, source.
+            assert_eq!(cells[0], v.name);
+            assert_eq!(
+                cells[2],
+                format!("{} {}", v.causality.name(), v.variability.name()),
+                "{name}.{}",
+                v.name
+            );
+            assert_start(&v.name, &cells[3], v.start());
+            let unit = match (v.unit(), v.display_unit()) {
+                (Some(u), Some(d)) => format!("{u}, shown in {d}"),
+                (Some(u), None) => u.to_string(),
+                (None, _) => String::new(),
+            };
+            assert_eq!(cells[4], unit, "{name}.{}", v.name);
+            assert_eq!(
+                cells[6],
+                v.description.clone().unwrap_or_default(),
+                "{name}.{}",
+                v.name
+            );
+            with_display_unit += usize::from(v.display_unit().is_some());
+        }
+        // The check above covers display units only if some variable has one.
+        assert!(
+            with_display_unit >= 5,
+            "{name}: {with_display_unit} variables with a display unit"
+        );
+        for hint in ["<script", "<link", "<img", " src=", "href=\"http", "url("] {
+            assert!(
+                !page.contains(hint),
+                "{name}: the page refers outside itself ({hint})"
+            );
+        }
+    }
 }
