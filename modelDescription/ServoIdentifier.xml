@@ -119,22 +119,22 @@
     </ScalarVariable>
     <!-- 15 -->
     <ScalarVariable name="gamma1_ls" valueReference="19" causality="output" variability="discrete"
-      description="Recursive least-squares estimate of gamma1">
+      description="Recursive least-squares estimate of gamma1 (after the update of the previous instant)">
       <Real unit="1/s2"/>
     </ScalarVariable>
     <!-- 16 -->
     <ScalarVariable name="gamma2_ls" valueReference="20" causality="output" variability="discrete"
-      description="Recursive least-squares estimate of gamma2">
+      description="Recursive least-squares estimate of gamma2 (after the update of the previous instant)">
       <Real unit="1/s"/>
     </ScalarVariable>
     <!-- 17 -->
     <ScalarVariable name="b_ls" valueReference="21" causality="output" variability="discrete"
-      description="Recursive least-squares estimate of b">
+      description="Recursive least-squares estimate of b (after the update of the previous instant)">
       <Real unit="rad/(V.s2)"/>
     </ScalarVariable>
     <!-- 18 -->
     <ScalarVariable name="d_ls" valueReference="22" causality="output" variability="discrete"
-      description="Recursive least-squares estimate of a constant disturbance (0 unless bias)">
+      description="Recursive least-squares estimate of a constant disturbance (0 unless bias; after the update of the previous instant)">
       <Real unit="rad/s2"/>
     </ScalarVariable>
     <!-- 19 -->
@@ -339,8 +339,8 @@
     </ScalarVariable>
     <!-- 59 -->
     <ScalarVariable name="u_delay" valueReference="144" causality="parameter" variability="fixed" initial="exact"
-      description="Communication steps by which u reaches the plant late: 0 when the master sets x, reads u, sets the plant's u, then steps (as the ModelStructure asks); 1 for masters that step first and exchange all connections afterwards (Jacobi, e.g. fmpy's SSP runner and ecos). With 1, u at t_k is the command computed at t_k-1, and the estimated model is delayed the same way.">
-      <Integer min="0" max="1" start="0"/>
+      description="Communication steps by which u reaches the plant late. 1 (default): u at t_k is the command computed at t_k-1 and the estimated model is delayed the same way, so every master runs the same loop and the estimates are unbiased whether it sets x before reading u (sequential) or steps first and exchanges afterwards (Jacobi, e.g. fmpy's SSP runner and ecos). 0: the undelayed loop, unbiased only under a sequential master.">
+      <Integer min="0" max="1" start="1"/>
     </ScalarVariable>
   </ModelVariables>
 
@@ -355,10 +355,10 @@
       <Unknown index="12" dependencies=""/>
       <Unknown index="13" dependencies=""/>
       <Unknown index="14" dependencies=""/>
-      <Unknown index="15" dependencies="1"/>
-      <Unknown index="16" dependencies="1"/>
-      <Unknown index="17" dependencies="1"/>
-      <Unknown index="18" dependencies="1"/>
+      <Unknown index="15" dependencies=""/>
+      <Unknown index="16" dependencies=""/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
       <Unknown index="19" dependencies="1 2 3 4"/>
       <Unknown index="20" dependencies=""/>
       <Unknown index="21" dependencies="1 2"/>

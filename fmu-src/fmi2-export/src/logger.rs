@@ -37,13 +37,18 @@ impl Logger {
         categories: &'static [&'static str],
         logging_on: bool,
     ) -> Self {
+        let calls_bit = categories.iter().position(|c| *c == CATEGORY_CALLS).map_or(0, |i| 1 << i);
         Logger {
             callback,
             env,
             name: name.to_owned(),
             categories,
-            enabled: if logging_on { ALL } else { 0 },
-            calls_bit: categories.iter().position(|c| *c == CATEGORY_CALLS).map_or(0, |i| 1 << i),
+            // `loggingOn` alone asks for the messages a user wants to see (warnings, errors,
+            // events), not a line per call: masters that instantiate every FMU with logging on
+            // and forward every message would otherwise print several lines per step and slow
+            // down. `logCalls` comes on only through `fmi2SetDebugLogging`, by name or for all.
+            enabled: if logging_on { ALL & !calls_bit } else { 0 },
+            calls_bit,
             events_bit: categories.iter().position(|c| *c == CATEGORY_EVENTS).map_or(0, |i| 1 << i),
         }
     }
@@ -52,7 +57,8 @@ impl Logger {
         self.name.to_str().unwrap_or("?")
     }
 
-    /// `fmi2SetDebugLogging`: all categories when none are named, else the named ones.
+    /// `fmi2SetDebugLogging`: all categories when none are named (`logCalls` included, as
+    /// FMI 2.0 says), else the named ones.
     pub fn set_debug_logging(&mut self, on: bool, names: &[&str]) -> Result<(), String> {
         if names.is_empty() {
             self.enabled = if on { ALL } else { 0 };

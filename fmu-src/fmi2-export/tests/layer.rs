@@ -329,3 +329,35 @@ fn debug_logging_categories_are_checked() {
     let mut not_an_instance = [0u64; 64];
     assert_eq!(unsafe { api::terminate::<Toy>(not_an_instance.as_mut_ptr() as fmi2Component) }, ERR);
 }
+
+/// `loggingOn = fmi2True` at instantiation, as system-level masters do for every FMU, gives
+/// warnings, errors and events but no line per call; `logCalls` needs `fmi2SetDebugLogging`,
+/// by name or with no names (all categories).
+#[test]
+fn logging_on_alone_leaves_the_call_log_off() {
+    let calls = |f: &Fixture| f.log.0.lock().unwrap().iter().filter(|m| m.1 == "logCalls").count();
+    let f = Fixture::new();
+    let c = unsafe {
+        api::instantiate::<Toy>(c"toy".as_ptr(), fmi2CoSimulation, c"{toy-guid}".as_ptr(), std::ptr::null(), &*f.functions, 0, 1)
+    };
+    assert!(!c.is_null());
+    unsafe {
+        assert_eq!(api::setup_experiment::<Toy>(c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(api::enter_initialization_mode::<Toy>(c), OK);
+        assert_eq!(api::exit_initialization_mode::<Toy>(c), OK);
+        for k in 0..100 {
+            assert_eq!(api::do_step::<Toy>(c, f64::from(k), 1.0, 1), OK);
+        }
+    }
+    assert_eq!(calls(&f), 0, "logCalls with loggingOn alone: {:?}", f.log.0.lock().unwrap());
+    // Warnings and errors still go out: a refused call is never silent.
+    assert_eq!(unsafe { api::do_step::<Toy>(c, 100.0, -1.0, 1) }, ERR);
+    assert!(!f.last_error().is_empty());
+    // All categories (no names) includes logCalls.
+    unsafe {
+        assert_eq!(api::set_debug_logging::<Toy>(c, 1, 0, std::ptr::null()), OK);
+        assert_eq!(api::do_step::<Toy>(c, 100.0, 1.0, 1), OK);
+    }
+    assert!(calls(&f) >= 1, "no logCalls after fmi2SetDebugLogging(on, all)");
+    unsafe { api::free_instance::<Toy>(c) };
+}

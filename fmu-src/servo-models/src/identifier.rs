@@ -71,11 +71,13 @@ pub struct IdentifierParams {
     pub k2: f64,
     pub pe_window: f64,
     pub max_substep: f64,
-    /// Communication steps by which the command reaches the plant late: 0 for a master that
-    /// sets `x`, reads `u`, sets the plant's `u` and then steps; 1 for a master that steps
-    /// first and exchanges all connections afterwards (Jacobi), where `u` at `t_k` is the
-    /// command computed at `t_{k-1}`. The model side is delayed the same way, so the
-    /// identification stays unbiased under either master.
+    /// Communication steps by which the command reaches the plant late. With 1 (the default)
+    /// `u` at `t_k` is the command computed at `t_{k-1}` and the model side is delayed the same
+    /// way: `u` then no longer depends on the `x` of the same instant, so a master that steps
+    /// first and exchanges afterwards (Jacobi) and one that sets `x`, reads `u` and then steps
+    /// (sequential) hand the plant the same command, run the same loop, and the estimates are
+    /// unbiased under both. 0 is the undelayed loop, unbiased only under a sequential master
+    /// (a Jacobi master then feeds the plant a command the model never saw).
     pub u_delay: i32,
 }
 
@@ -120,7 +122,7 @@ impl Default for IdentifierParams {
             k2: 400.0,
             pe_window: 1.0,
             max_substep: 1e-4,
-            u_delay: 0,
+            u_delay: 1,
         }
     }
 }
@@ -229,6 +231,11 @@ impl IdentifierParams {
 
 /// Everything the identifier outputs at the current communication point (the excitation is
 /// separate: see [`Identifier::excitation`]).
+///
+/// Both estimators' outputs at `t_k` are their estimates from the data up to `t_{k-1}` (the
+/// proposed ones integrated over `[t_{k-1}, t_k]`, LS after the update of `t_{k-1}`): they do
+/// not depend on the `x` of the same instant, so a master that reads every output before it
+/// sets any input sees the same estimates as one that sets `x` first.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct IdentifierOutputs {
     /// Control voltage for the plant (before the plant's saturation and DAC).
@@ -462,11 +469,10 @@ impl Identifier {
         self.theta_hat
     }
 
-    /// Least-squares estimates `[gamma1, gamma2, b, d]` after the update of the current
-    /// instant.
-    pub fn theta_ls(&mut self) -> [f64; 4] {
-        self.compute();
-        self.sample.rls.theta.into()
+    /// Least-squares estimates `[gamma1, gamma2, b, d]` after the update of the previous
+    /// instant (see [`IdentifierOutputs`]).
+    pub fn theta_ls(&self) -> [f64; 4] {
+        self.rls.theta.into()
     }
 
     /// Whether the identifier has taken a step (before that, it re-initializes its filters and
@@ -593,10 +599,12 @@ impl Identifier {
             gamma2_hat: th[1],
             b_hat: th[2],
             d_hat: th[3],
-            gamma1_ls: rls.theta[0],
-            gamma2_ls: rls.theta[1],
-            b_ls: rls.theta[2],
-            d_ls: rls.theta[3],
+            // The committed estimates, like the proposed ones: an output that depends on the
+            // x of the same instant reads differently before and after a master sets x.
+            gamma1_ls: self.rls.theta[0],
+            gamma2_ls: self.rls.theta[1],
+            b_ls: self.rls.theta[2],
+            d_ls: self.rls.theta[3],
         };
         self.dirty = false;
     }

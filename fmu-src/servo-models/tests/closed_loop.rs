@@ -170,8 +170,10 @@ fn tracking_controller_with_each_estimate() {
         let before = r.trace.iter().rev().find(|(t, _)| *t < 10.0 - 1e-6).unwrap().1;
         let after = r.trace.iter().find(|(t, _)| *t >= 10.0 - 1e-9).unwrap();
         assert!(!before.tracking && after.1.tracking && (after.0 - 10.0).abs() < 1e-9);
+        // Both estimators show, from the switch instant on, the estimates frozen there.
         assert_eq!(proposed(&r.last), proposed(&after.1));
-        assert_eq!(ls(&r.last), ls(&before));
+        assert_eq!(ls(&r.last), ls(&after.1));
+        assert_ne!(ls(&r.last), ls(&before), "LS still adapted up to the switch");
         // Reference: 0.25 sin(4 (t - 10)).
         let (t, o) = r.trace.last().unwrap();
         assert!((o.xd - 0.25 * (4.0 * (t - 10.0)).sin()).abs() < 1e-12);

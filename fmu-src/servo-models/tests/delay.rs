@@ -2,6 +2,8 @@
 //! and ecos do) hand the plant a `u` computed before the new `x` arrived. With `u_delay = 1`
 //! the identifier accounts for that one-step delay on both sides of its comparison.
 
+mod common;
+
 use servo_models::{Identifier, IdentifierParams, Plant, PlantParams};
 
 const TRUTH: [f64; 3] = [26.0, 10.0, 3.0];
@@ -75,4 +77,49 @@ fn with_u_delay_1_jacobi_and_sequential_masters_give_the_same_run_and_unbiased_e
     println!("Jacobi, u_delay = 1: worst relative error of the 10 s means: proposed {proposed:.4}, LS {ls:.4}; {means_j:.4?}");
     assert!(proposed < 0.005, "{means_j:?}");
     assert!(ls < 0.001, "{means_j:?}");
+}
+
+/// What the default one-step command delay costs a sequential master, which could run the
+/// undelayed loop (`u_delay = 0`): the identification (10 s means of a 60 s run) and the
+/// tracking error of the paper's second experiment (frozen estimates from t = 10 s, RMS of
+/// `e` over 10-30 s and, past the switch transient, over 10.5-30 s).
+#[test]
+fn what_the_default_delay_costs_a_sequential_master() {
+    let mut rows = Vec::new();
+    for u_delay in [0, 1] {
+        let (_, means) = run(Order::Sequential, u_delay);
+        let (proposed, ls) = worst_error(&means);
+        let mut rms = Vec::new();
+        for track in 1..=3 {
+            let ident = IdentifierParams { track, u_delay, ..Default::default() };
+            let r = common::run(PlantParams::default(), ident, 0.0, 30.0, |_| 1e-3, 20.0, 1);
+            assert!(r.error.is_none(), "{:?}", r.error);
+            let rms_from = |t0: f64| {
+                let e: Vec<f64> = r.trace.iter().filter(|(t, _)| *t >= t0 - 1e-9).map(|(_, o)| o.e).collect();
+                (e.iter().map(|e| e * e).sum::<f64>() / e.len() as f64).sqrt()
+            };
+            rms.push((rms_from(10.0), rms_from(10.5)));
+        }
+        println!(
+            "u_delay = {u_delay}: worst error of the 10 s means: proposed {:.3} %, LS {:.3} %; tracking RMS e [mrad] \
+             over 10-30 s / 10.5-30 s: proposed {:.3} / {:.3}, LS {:.3} / {:.3}, true {:.3} / {:.3}",
+            proposed * 100.0,
+            ls * 100.0,
+            rms[0].0 * 1e3,
+            rms[0].1 * 1e3,
+            rms[1].0 * 1e3,
+            rms[1].1 * 1e3,
+            rms[2].0 * 1e3,
+            rms[2].1 * 1e3,
+        );
+        rows.push((proposed, ls, rms));
+    }
+    let (undelayed, delayed) = (&rows[0], &rows[1]);
+    for (name, row) in [("u_delay = 0", undelayed), ("u_delay = 1", delayed)] {
+        assert!(row.0 < 0.005 && row.1 < 0.001, "{name}: identification {:.4} / {:.4}", row.0, row.1);
+    }
+    for (track, (d, u)) in delayed.2.iter().zip(&undelayed.2).enumerate() {
+        // One millisecond more in a loop of about 20 rad/s bandwidth: a few percent at most.
+        assert!(d.1 < 1.1 * u.1, "track = {}: settled RMS {} with the delay, {} without", track + 1, d.1, u.1);
+    }
 }

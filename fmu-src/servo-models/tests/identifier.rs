@@ -111,7 +111,11 @@ fn step_without_reading_outputs_computes_them() {
 
 #[test]
 fn first_instant_initializes_from_the_current_x() {
-    let mut ident = Identifier::new(IdentifierParams::default(), 0.0).unwrap();
+    // With the default u_delay = 1 nothing was commanded before the first instant.
+    let mut delayed = Identifier::new(IdentifierParams::default(), 0.0).unwrap();
+    delayed.set_x(0.3);
+    assert_eq!(delayed.outputs().u, 0.0);
+    let mut ident = Identifier::new(IdentifierParams { u_delay: 0, ..Default::default() }, 0.0).unwrap();
     ident.set_x(0.3);
     let o = *ident.outputs();
     assert_eq!((o.xe, o.eps, o.v), (0.3, 0.0, 0.0));
@@ -127,7 +131,7 @@ fn first_instant_initializes_from_the_current_x() {
 
 #[test]
 fn external_and_sine_references() {
-    let mut ext = Identifier::new(IdentifierParams { reference: 0, ..Default::default() }, 0.0).unwrap();
+    let mut ext = Identifier::new(IdentifierParams { reference: 0, u_delay: 0, ..Default::default() }, 0.0).unwrap();
     ext.set_reference_input(0.2, 0.0, 0.0);
     ext.set_x(0.05);
     let o = *ext.outputs();
@@ -148,19 +152,20 @@ fn adapt_false_freezes_both_estimators() {
     let mut cl = loop_for(2.0);
     let before = *cl.sample();
     cl.ident.set_adapt(false);
-    // From this instant on nothing adapts: LS loses this instant's update.
+    // The outputs are the estimates from the data up to the previous instant: the same.
     let frozen = *cl.sample();
     assert_eq!(proposed(&frozen), proposed(&before));
-    assert_ne!(ls(&frozen), ls(&before));
+    assert_eq!(ls(&frozen), ls(&before));
+    // From this instant on nothing adapts: LS loses this instant's update too.
     for _ in 0..2000 {
         cl.step(1e-3).unwrap();
     }
     let after = *cl.sample();
     assert_eq!(proposed(&after), proposed(&before));
-    assert_eq!(ls(&after), ls(&frozen));
+    assert_eq!(ls(&after), ls(&before));
     cl.ident.set_adapt(true);
-    assert_ne!(ls(cl.sample()), ls(&after));
     cl.step(1e-3).unwrap();
+    assert_ne!(ls(cl.sample()), ls(&after));
     assert_ne!(proposed(cl.sample()), proposed(&after));
 }
 

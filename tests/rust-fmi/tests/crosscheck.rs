@@ -253,10 +253,13 @@ fn jacobi_from_start_values_is_bit_identical() {
 }
 
 /// Control: the comparison sees a change of the calling sequence (here, the one-step delay
-/// of Jacobi propagation, over 10 s).
+/// of Jacobi propagation, over 10 s, with the identifier's `u_delay = 0`: its default of 1
+/// makes the two orders run the same loop).
 #[test]
 fn the_comparison_sees_a_different_calling_sequence() {
-    let exp = experiment(10.0);
+    let mut exp = experiment(10.0);
+    let ident = exp.fmus.iter_mut().find(|f| f.name == "ident").unwrap();
+    ident.starts.push(("u_delay".into(), toml::Value::Integer(0), None));
     let a = harness_run(&exp, Propagation::Sequential);
     let b = fmi_crate_run(&exp, Propagation::Jacobi);
     let (identical, worst) = compare(&a, &b);
