@@ -8,6 +8,13 @@
 //!   `DefaultExperiment` with the start and stop time. SSP 1.0 has no step size; it is in an
 //!   annotation of the `DefaultExperiment` (type [`ANNOTATION_TYPE`]:
 //!   `<h:Experiment stepSize="0.001" recordEvery="1"/>`), which other tools ignore.
+//! - An OpenModelica annotation on the system (type [`OMS_ANNOTATION_TYPE`]): OMSimulator takes
+//!   a system's type from it and refuses a system without one ("Unable to add System"), so the
+//!   archive declares a weakly coupled system with a fixed-step master at the experiment's step,
+//!   in the form OMSimulator itself writes:
+//!   `<oms:Annotations><oms:SimulationInformation><oms:FixedStepMaster description="oms-ma"
+//!   stepSize="0.001" .../></oms:SimulationInformation></oms:Annotations>`. SSP allows such
+//!   vendor annotations, and other tools ignore them.
 //! - `resources/<archive>.fmu`: the FMUs, byte for byte.
 //! - `resources/<component>.ssv`: the component's start values as an SSP parameter set named
 //!   after the experiment (ecos merges the sets of one name over all components and applies
@@ -27,15 +34,16 @@
 //! before the new `x` is set. The harness reproduces both with
 //! [`Propagation`](crate::master::Propagation) (`run --propagation`).
 //!
-//! So that an archive gives the same, unbiased identification under any master, a component
-//! whose FMU has the Integer parameter [`DELAY_PARAMETER`] (the ServoIdentifier's `u_delay`)
-//! and whose experiment leaves it unset is written with `u_delay = 1`: its `u` at `t_k` is
-//! then the command of `t_{k-1}`, which no longer depends on the `x` of the same instant, and
-//! its model side is delayed alike. Sequential and Jacobi masters then run the same loop.
+//! The ServoIdentifier's default `u_delay = 1` makes its `u` at `t_k` the command of `t_{k-1}`,
+//! which no longer depends on the `x` of the same instant, with its model side delayed alike;
+//! sequential and Jacobi masters then run the same loop, so the archives need not set it (and
+//! fmpy's `simulate_ssp`, which applies no parameter set unless asked, gets the same run).
 //!
 //! # Reading
 //! The `.ssd` is parsed with quick-xml and serde (namespace prefixes are not checked, element
-//! names are). Supported: one flat system of FMU components whose `source` is a file inside the
+//! names are). The step size comes from `--step`, else the harness's own annotation, else the
+//! fixed-step master of an OpenModelica annotation on the system (as OMSimulator writes it,
+//! with or without the enclosing `oms:Annotations`). Supported: one flat system of FMU components whose `source` is a file inside the
 //! archive, connections between component connectors without transformations, parameter
 //! bindings inline or from `.ssv` files inside the archive (no prefix, no parameter mapping).
 //! Anything else is refused with a message that names it. The archive is extracted with the
@@ -59,6 +67,10 @@ pub const SSV_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterV
 /// The annotation of the `DefaultExperiment` that carries the step size.
 pub const ANNOTATION_TYPE: &str = "org.servo-harness.experiment";
 const ANNOTATION_NS: &str = "urn:servo-harness:experiment";
+/// OMSimulator's annotation type, and the namespace its `oms.xsd` declares (the one its own
+/// archives bind the `oms` prefix to; it matches elements by that prefix).
+pub const OMS_ANNOTATION_TYPE: &str = "org.openmodelica";
+pub const OMS_NS: &str = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd";
 
 #[derive(Debug, thiserror::Error)]
 pub enum SspError {
@@ -75,10 +87,6 @@ pub enum SspError {
         source: std::io::Error,
     },
 }
-
-/// The parameter by which an FMU learns that its master delays direct feedthrough by one
-/// step (see the module notes).
-pub const DELAY_PARAMETER: &str = "u_delay";
 
 fn invalid(file: &Path, message: impl Into<String>) -> SspError {
     SspError::Invalid { file: file.to_path_buf(), message: message.into() }
@@ -276,14 +284,6 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
                 declare(&mut connectors, i, var)?;
             }
         }
-        let delay_declared = fmus[i]
-            .variables()
-            .iter()
-            .any(|v| v.name == DELAY_PARAMETER && v.causality == Causality::Parameter && v.var_type() == Some(VarType::Integer));
-        if delay_declared && !f.starts.iter().any(|(var, _, _)| var == DELAY_PARAMETER) {
-            sets[i].push((DELAY_PARAMETER.to_string(), SsvValue::Integer(1)));
-            declare(&mut connectors, i, DELAY_PARAMETER)?;
-        }
     }
 
     let mut ssd = String::new();
@@ -292,7 +292,7 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
     let desc = exp.description.as_deref().map(|d| format!(r#" description="{}""#, esc(d))).unwrap_or_default();
     let _ = writeln!(
         w,
-        r#"<ssd:SystemStructureDescription xmlns:ssd="{SSD_NS}" xmlns:ssc="{SSC_NS}" version="1.0" name="{}"{desc} generationTool="servo-harness {}">"#,
+        r#"<ssd:SystemStructureDescription xmlns:ssd="{SSD_NS}" xmlns:ssc="{SSC_NS}" xmlns:oms="{OMS_NS}" version="1.0" name="{}"{desc} generationTool="servo-harness {}">"#,
         esc(&exp.name),
         env!("CARGO_PKG_VERSION")
     );
@@ -339,6 +339,7 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
         }
         let _ = writeln!(w, "    </ssd:Connections>");
     }
+    w.push_str(&oms_system_annotation(h));
     let _ = writeln!(w, "  </ssd:System>");
     let _ = writeln!(w, r#"  <ssd:DefaultExperiment startTime="{}" stopTime="{}">"#, double(exp.start), double(exp.stop));
     let _ = writeln!(w, "    <ssd:Annotations>");
@@ -356,6 +357,25 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
     }
     entries.extend(ssv_files);
     Ok(entries)
+}
+
+/// The system's OpenModelica annotation: a weakly coupled system stepped by OMSimulator's
+/// fixed-step master at `h` (the tolerances are OMSimulator's defaults; the master ignores
+/// them for co-simulation FMUs).
+fn oms_system_annotation(h: f64) -> String {
+    format!(
+        r#"    <ssd:Annotations>
+      <ssc:Annotation type="{OMS_ANNOTATION_TYPE}">
+        <oms:Annotations>
+          <oms:SimulationInformation>
+            <oms:FixedStepMaster description="oms-ma" stepSize="{}" absoluteTolerance="0.0001" relativeTolerance="0.0001"/>
+          </oms:SimulationInformation>
+        </oms:Annotations>
+      </ssc:Annotation>
+    </ssd:Annotations>
+"#,
+        double(h)
+    )
 }
 
 /// Writes `exp` as an SSP archive at `out` (atomically).
@@ -448,6 +468,8 @@ struct SsdSystem {
     elements: Option<SsdElements>,
     #[serde(rename = "Connections", default)]
     connections: Option<SsdConnections>,
+    #[serde(rename = "Annotations", default)]
+    annotations: Option<SsdAnnotations>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -607,6 +629,39 @@ struct SsdAnnotation {
     kind: String,
     #[serde(rename = "Experiment", default)]
     experiment: Option<HarnessAnnotation>,
+    /// OMSimulator 2.1 and later wrap its content in `oms:Annotations`; earlier versions did not.
+    #[serde(rename = "Annotations", default)]
+    oms: Option<OmsAnnotations>,
+    #[serde(rename = "SimulationInformation", default)]
+    simulation_information: Option<OmsSimulationInformation>,
+}
+
+#[derive(Debug, Deserialize)]
+struct OmsAnnotations {
+    #[serde(rename = "SimulationInformation", default)]
+    simulation_information: Option<OmsSimulationInformation>,
+}
+
+#[derive(Debug, Deserialize)]
+struct OmsSimulationInformation {
+    #[serde(rename = "FixedStepMaster", default)]
+    fixed_step_master: Option<OmsFixedStepMaster>,
+}
+
+#[derive(Debug, Deserialize)]
+struct OmsFixedStepMaster {
+    #[serde(rename = "@stepSize", default)]
+    step_size: Option<f64>,
+}
+
+impl SsdAnnotations {
+    /// The step of an OpenModelica fixed-step master among these annotations.
+    fn oms_fixed_step(&self) -> Option<f64> {
+        self.annotation.iter().filter(|a| a.kind == OMS_ANNOTATION_TYPE).find_map(|a| {
+            let info = a.oms.as_ref().and_then(|o| o.simulation_information.as_ref()).or(a.simulation_information.as_ref());
+            info.and_then(|i| i.fixed_step_master.as_ref()).and_then(|m| m.step_size)
+        })
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -659,7 +714,8 @@ fn parameter_set(file: &Path, where_: &str, set: &SsvParameterSet) -> Result<Vec
 pub struct SspExperiment {
     pub experiment: Experiment,
     pub dir: tempfile::TempDir,
-    /// Whether the step size came from the harness's annotation (else it must be given).
+    /// Whether the archive carries a step size (the harness's annotation or an OpenModelica
+    /// fixed-step master); else it must be given.
     pub has_step: bool,
 }
 
@@ -830,12 +886,19 @@ pub fn read_ssp(path: &Path, step: Option<f64>) -> Result<SspExperiment, SspErro
     let stop = de
         .and_then(|d| d.stop_time)
         .ok_or_else(|| invalid(&ssd_file, "no DefaultExperiment stopTime"))?;
-    let has_step = annotation.and_then(|a| a.step_size).is_some();
-    let h = step.or(annotation.and_then(|a| a.step_size)).ok_or_else(|| {
-        invalid(&ssd_file, format!("no step size: neither a {ANNOTATION_TYPE} annotation nor --step"))
+    let archive_step = annotation.and_then(|a| a.step_size).or_else(|| sys.annotations.as_ref().and_then(SsdAnnotations::oms_fixed_step));
+    let has_step = archive_step.is_some();
+    let h = step.or(archive_step).ok_or_else(|| {
+        invalid(
+            &ssd_file,
+            format!("no step size: neither a {ANNOTATION_TYPE} annotation, nor a fixed-step master in a {OMS_ANNOTATION_TYPE} annotation of the system, nor --step"),
+        )
     })?;
     if !(start.is_finite() && stop.is_finite() && stop > start) {
         return Err(invalid(&ssd_file, format!("DefaultExperiment: stop ({stop}) must be after start ({start})")));
+    }
+    if !(h.is_finite() && h > 0.0) {
+        return Err(invalid(&ssd_file, format!("step size {h}: must be positive and finite")));
     }
     let experiment = Experiment {
         file: path.to_path_buf(),

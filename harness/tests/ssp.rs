@@ -213,16 +213,84 @@ fn unsupported_or_unsafe_archives_are_refused_with_a_reason() {
     assert!(refused(&path).contains("parent-directory"), "{}", refused(&path));
 }
 
+/// `ssd` without its `n`-th `<ssd:Annotations>` block (0: the system's, 1: the experiment's).
+fn without_annotations(ssd: &str, n: usize) -> String {
+    let start = ssd.match_indices("<ssd:Annotations>").nth(n).unwrap().0;
+    let end = ssd[start..].find("</ssd:Annotations>").unwrap() + start + "</ssd:Annotations>".len();
+    format!("{}{}", &ssd[..start], &ssd[end..])
+}
+
 #[test]
 fn a_missing_step_annotation_needs_a_step() {
     let s = setup();
     let (ssd, rest) = ssd_of(&s);
-    let start = ssd.find("<ssd:Annotations>").unwrap();
-    let end = ssd.find("</ssd:Annotations>").unwrap() + "</ssd:Annotations>".len();
-    let plain = format!("{}{}", &ssd[..start], &ssd[end..]);
+    let plain = without_annotations(&without_annotations(&ssd, 1), 0);
+    assert!(!plain.contains("Annotation"), "{plain}");
     let path = archive(s.dir.path(), "plain.ssp", &plain, &rest);
     assert!(refused(&path).contains("no step size"));
     let read = read_ssp(&path, Some(0.25)).unwrap();
     assert!(!read.has_step);
     assert_eq!(run(&read.experiment, Propagation::Sequential).rows(), 5);
+    let zero = archive(s.dir.path(), "zero.ssp", &ssd.replace(r#"stepSize="0.1""#, r#"stepSize="0""#), &rest);
+    assert!(refused(&zero).contains("step size 0: must be positive"), "{}", refused(&zero));
+}
+
+/// OMSimulator takes a system's type from an `org.openmodelica` annotation on the system and
+/// refuses to import one without: every archive carries a weakly coupled system with a
+/// fixed-step master at the experiment's step, in the form OMSimulator writes.
+#[test]
+fn the_system_carries_an_omsimulator_fixed_step_master() {
+    let s = setup();
+    let (ssd, _) = ssd_of(&s);
+    let oms = r#"xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd""#;
+    assert!(ssd.contains(oms), "{ssd}");
+    let system_end = ssd.find("</ssd:System>").unwrap();
+    let annotation = &ssd[ssd.find("<ssd:Annotations>").unwrap()..system_end];
+    let want = r#"<ssc:Annotation type="org.openmodelica">
+        <oms:Annotations>
+          <oms:SimulationInformation>
+            <oms:FixedStepMaster description="oms-ma" stepSize="0.1" absoluteTolerance="0.0001" relativeTolerance="0.0001"/>
+          </oms:SimulationInformation>
+        </oms:Annotations>
+      </ssc:Annotation>"#;
+    assert!(annotation.contains(want), "{annotation}");
+    // SSP 1.0 puts a system's Annotations after its Connections.
+    assert!(ssd.find("</ssd:Connections>").unwrap() < ssd.find("<ssd:Annotations>").unwrap());
+}
+
+/// An archive in the style OMSimulator writes (units, geometry, its annotations on the system
+/// and the default experiment, the step only in its fixed-step master) runs like ours.
+#[test]
+fn archives_with_omsimulator_annotations_are_read_and_take_its_step() {
+    let s = setup();
+    let (ssd, rest) = ssd_of(&s);
+    let ours = read_ssp(&archive(s.dir.path(), "ours.ssp", &ssd, &rest), None).unwrap();
+    // Only the OpenModelica annotation carries the step, here 0.05 (ours says 0.1).
+    let oms_only = without_annotations(&ssd, 1)
+        .replace(r#"stepSize="0.1" absolute"#, r#"stepSize="0.050000" absolute"#)
+        .replace(
+            r#"<ssd:DefaultExperiment startTime="0.0" stopTime="1.0">"#,
+            r#"<ssd:Units><ssc:Unit name="rad"><ssc:BaseUnit/></ssc:Unit></ssd:Units>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="1.0">
+    <ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations>
+      <oms:SimulationInformation resultFile="chain_res.mat" loggingInterval="0.000000" bufferSize="10"/>
+    </oms:Annotations></ssc:Annotation></ssd:Annotations>"#,
+        )
+        .replace("<ssd:Elements>", r#"<ssd:ElementGeometry x1="0" y1="0" x2="10" y2="10"/><ssd:Elements>"#);
+    assert!(!oms_only.contains("org.servo-harness"), "{oms_only}");
+    let read = read_ssp(&archive(s.dir.path(), "oms.ssp", &oms_only, &rest), None).unwrap();
+    assert!(read.has_step);
+    assert_eq!(run(&read.experiment, Propagation::Sequential).rows(), 21);
+    // OMSimulator before 2.1 wrote SimulationInformation directly inside the annotation.
+    let old_style = oms_only.replace("<oms:Annotations>\n          <oms:SimulationInformation>", "<oms:SimulationInformation>").replace(
+        "</oms:SimulationInformation>\n        </oms:Annotations>",
+        "</oms:SimulationInformation>",
+    );
+    assert_ne!(old_style, oms_only);
+    let read = read_ssp(&archive(s.dir.path(), "old.ssp", &old_style, &rest), None).unwrap();
+    assert_eq!(run(&read.experiment, Propagation::Sequential).rows(), 21);
+    // Our own annotation wins where both are present; --step wins over both.
+    assert_eq!(run(&ours.experiment, Propagation::Sequential).rows(), 11);
+    let forced = read_ssp(&archive(s.dir.path(), "oms2.ssp", &oms_only, &rest), Some(0.25)).unwrap();
+    assert_eq!(run(&forced.experiment, Propagation::Sequential).rows(), 5);
 }
