@@ -273,14 +273,12 @@ impl Model for ServoIdentifier {
     }
 
     fn do_step(&mut self, time: f64, h: f64, log: &Logger) -> Result<(), String> {
-        // Reading the outputs after the step computes the next instant with the old input, work
-        // the master's next fmi2SetReal throws away: so the switch to tracking is only looked
-        // for when its event would be logged.
-        let events = log.events_enabled();
+        // The switch to tracking depends on time alone: looking for it costs two comparisons,
+        // not the computation of an instant, so logging events leaves the step as fast.
         let ident = self.ident()?;
-        let was_tracking = events && ident.outputs().tracking;
+        let was_tracking = ident.tracking();
         ident.step(h)?;
-        if events && !was_tracking && ident.outputs().tracking {
+        if !was_tracking && ident.tracking() && log.events_enabled() {
             log.event(&format!("t = {} s: estimates frozen, tracking controller in charge", time + h));
         }
         Ok(())

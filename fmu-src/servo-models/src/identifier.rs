@@ -486,6 +486,13 @@ impl Identifier {
         1e-9 * (1.0 + self.params.t_switch.abs())
     }
 
+    /// Whether the tracking controller is in charge at the current instant (a function of
+    /// time and the parameters only, so a host can learn of the switch without computing the
+    /// instant).
+    pub fn tracking(&self) -> bool {
+        self.params.track > 0 && self.time() >= self.params.t_switch - self.switch_tolerance()
+    }
+
     /// The computation of instant `t_k` (see the module notes). Idempotent.
     fn compute(&mut self) {
         if !self.dirty {
@@ -530,7 +537,7 @@ impl Identifier {
         let ve = filters.velocity_xe[1];
 
         // Mode and reference.
-        let tracking = p.track > 0 && t >= p.t_switch - self.switch_tolerance();
+        let tracking = self.tracking();
         let theta_bar = if tracking {
             Some(self.theta_bar.unwrap_or(match p.track {
                 1 => self.theta_hat,
