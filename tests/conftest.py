@@ -14,7 +14,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from servo_testkit import fmu as fmutk
-from servo_testkit import logs, paths, report
+from servo_testkit import interop, logs, paths, report
+from servo_testkit.masters import Runs
 from servo_testkit.cosim import COLUMNS, ClosedLoop, States
 
 
@@ -29,6 +30,22 @@ def fmu_dir():
             pytrace=False,
         )
     return folder
+
+
+@pytest.fixture(scope="session")
+def ssp_dir(fmu_dir, tmp_path_factory):
+    """`servo-harness ssp` of the FMUs under test: identify.ssp and disturbance.ssp."""
+    out = tmp_path_factory.mktemp("ssp")
+    proc = interop.harness("ssp", "--out", out, "--dist", fmu_dir)
+    for name in ("identify", "disturbance"):
+        assert (out / f"{name}.ssp").is_file(), proc.stdout
+    return out
+
+
+@pytest.fixture(scope="session")
+def runs(ssp_dir, fmu_dir, tmp_path_factory) -> Runs:
+    """Runs of the experiments in the harness and in other masters, each made once."""
+    return Runs(ssp_dir, fmu_dir, tmp_path_factory.mktemp("master-runs"))
 
 
 @pytest.fixture(scope="session")

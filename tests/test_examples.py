@@ -83,14 +83,13 @@ def test_simulate_fmu_example(workdir):
     assert abs(x0 / q - round(x0 / q)) < 1e-6 and abs(x0 - 0.5) <= q / 2 + 1e-12, x0
 
 
-def test_closed_loop_example(workdir):
-    out = run_example("fmpy_loop.py", workdir)
-    found = dict(re.findall(r"^(gamma1_hat|gamma2_hat|b_hat|gamma1_ls|gamma2_ls|b_ls)\s+(\S+)$", out, re.M))
-    assert len(found) == 6, out
-    for name, text in found.items():
+@pytest.mark.parametrize("order", [(), ("outputs-first",)], ids=["sequential", "outputs-first"])
+def test_closed_loop_example(runs, order):
+    """The README's loop, as the README runs it (in a folder whose dist/ holds the FMUs), in
+    both orders of the exchange: within 0.3 % of the plant, as the README says."""
+    for name, value in runs.fmpy_loop(*order).items():
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
-        value = float(text)
-        assert abs(value - truth) <= 0.01 * truth, f"{name} = {value}, plant {truth}:\n{out}"
+        assert abs(value - truth) <= 0.003 * truth, f"{name} = {value}, plant {truth}"
 
 
 def test_fmpy_command_line_example(workdir):

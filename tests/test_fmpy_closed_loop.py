@@ -8,7 +8,7 @@ import math
 
 import pytest
 from servo_testkit import logs, report
-from servo_testkit.cosim import COLUMNS, PLANT_TRUTH
+from servo_testkit.cosim import COLUMNS, PLANT_TRUTH, ClosedLoop
 
 ESTIMATORS = {
     "proposed": {"gamma1": "gamma1_hat", "gamma2": "gamma2_hat", "b": "b_hat"},
@@ -82,3 +82,43 @@ def test_the_run_logs_no_error(reference_run):
     bad = [str(m) for name in (loop.plant_name, loop.identifier_name)
            for m in logs.messages(name) if m.status >= 3]
     assert not bad, "the default run logged errors:\n" + "\n".join(bad[:20])
+
+
+def test_logging_on_alone_is_quiet_over_the_whole_run(plant, identifier):
+    """A master that instantiates every FMU with loggingOn = fmi2True (system-level masters do)
+    and forwards every message: over the 60 s identification run the two FMUs send at most a
+    handful of messages (warnings, errors, events; no line per call), and the estimates are
+    those of the run with logging off. fmi2SetDebugLogging with no categories (all of them,
+    as FMI 2.0 says) brings the call log back: the control that the count can grow."""
+    loop = ClosedLoop(plant, identifier, name="logging-on", step=1e-3, logging_on=True)
+    try:
+        loop.run(60_000)
+        final = {c.removeprefix("identifier."): v for c, v in zip(COLUMNS, loop.final())}
+        sent = [m for name in (loop.plant_name, loop.identifier_name) for m in logs.messages(name)]
+        report.record("loggingOn = fmi2True: messages over the 60 s identification run", len(sent))
+        assert len(sent) <= 5, "\n".join(map(str, sent[:20]))
+        for estimator in ESTIMATORS:
+            for p, err in relative_errors(final, estimator).items():
+                assert abs(err) <= TOLERANCE, (estimator, p, err)
+        loop.plant.setDebugLogging(True, [])
+        before = len(logs.messages(loop.plant_name))
+        loop.run(60_010)
+        assert len(logs.messages(loop.plant_name)) - before >= 10, "no call log after fmi2SetDebugLogging(on, all)"
+    finally:
+        loop.free()
+
+
+def test_logging_on_reports_the_switch_to_tracking_as_events(plant, identifier):
+    """With track = 1 the identifier logs two events under logEvents, the announcement at
+    initialization and the switch at t_switch = 10 s, and nothing else."""
+    track = identifier.vr("track")
+    loop = ClosedLoop(plant, identifier, name="tracking-events", step=1e-3, logging_on=True,
+                      identifier_setup=lambda fmu: fmu.setInteger([track], [1]))
+    try:
+        loop.run(10_500)
+        sent = [m for name in (loop.plant_name, loop.identifier_name) for m in logs.messages(name)]
+        assert [m.category for m in sent] == ["logEvents", "logEvents"], "\n".join(map(str, sent))
+        assert "takes over at t = 10 s" in sent[0].message, sent[0]
+        assert sent[1].message.startswith("t = 10") and "tracking controller in charge" in sent[1].message, sent[1]
+    finally:
+        loop.free()

@@ -2,31 +2,27 @@
 fmpy's `simulate_ssp` and ecos (ecospy), 60 s at 1 ms, against the harness's own runs.
 
 What the two masters do with the loop (read from their source, confirmed here bit for bit):
-both step every FMU, then read every output, then set every input ("Jacobi"). The
-identifier's `u` depends directly on its input `x` (ModelStructure), so with its default
-`u_delay = 0` the `u` they pass to the plant was computed before the new `x` was set: the loop
-runs with a one-step delay through `u` that the identifier does not know of, and its
-estimates are biased (gamma2 by about 4.5 %; test_an_unannounced_delay_biases_the_estimates).
+both step every FMU, then read every output, then set every input ("Jacobi"). So the `u`
+they pass to the plant is read before the new `x` is set. With the identifier's default
+`u_delay = 1` that `u` is the command of t_{k-1} whichever order a master uses, and the model
+side is delayed alike: sequential and Jacobi masters run the same loop. With `u_delay = 0`
+the loop would run with a one-step delay through `u` that the identifier does not know of,
+and its estimates are biased (test_an_unannounced_delay_biases_the_estimates).
 ecos propagates the connections during initialization; fmpy's connector values start at 0.
 The harness reproduces each with `--propagation jacobi` (ecos) and `--propagation
 jacobi-start-values` (fmpy).
-
-The archives therefore set the identifier's `u_delay = 1`: its `u` at t_k is the command of
-t_{k-1}, which no longer depends on the `x` of the same instant, and its model side is
-delayed alike. Sequential and Jacobi masters then run the same loop, and the tools'
-estimates are within 1 % of the plant's truth.
 
 Not bit-identical, and why: both tools pass exactly `h` to every fmi2DoStep and accumulate
 `t += h`; the harness computes `t_k = k h` and passes `t_{k+1} - t_k`, which differs from `h`
 in the last bits. The trajectories differ by about 1e-14 rad from that alone.
 
 Each tool runs in a subprocess (tests/examples/ssp_fmpy.py, ssp_ecospy.py, the scripts that
-docs/interoperability.md shows), which also keeps their loggers out of this process.
+docs/interoperability.md shows), which also keeps their loggers out of this process. The
+`ssp_dir` and `runs` fixtures (conftest.py, servo_testkit/masters.py) make each run once.
 """
 
 from __future__ import annotations
 
-import sys
 import zipfile
 
 import numpy as np
@@ -35,47 +31,9 @@ from fmpy.ssp.ssd import read_ssd
 
 from servo_testkit import interop, paths, report
 from servo_testkit.cosim import PLANT_TRUTH
+from servo_testkit.masters import ESTIMATES, fmpy_at_harness_rows
 
-EXAMPLES = paths.TESTS_DIR / "examples"
-ESTIMATES = ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls"]
 PROPOSED = ["gamma1_hat", "gamma2_hat", "b_hat"]
-
-
-@pytest.fixture(scope="module")
-def ssp_dir(fmu_dir, tmp_path_factory):
-    out = tmp_path_factory.mktemp("ssp")
-    proc = interop.harness("ssp", "--out", out, "--dist", fmu_dir)
-    for name in ("identify", "disturbance"):
-        assert (out / f"{name}.ssp").is_file(), proc.stdout
-    return out
-
-
-class Runs:
-    """Runs of the harness and the tools, each made once per module."""
-
-    def __init__(self, ssp_dir, tmp):
-        self.ssp_dir, self.tmp, self.cache = ssp_dir, tmp, {}
-
-    def harness(self, experiment: str, propagation: str):
-        key = ("harness", experiment, propagation)
-        if key not in self.cache:
-            out = self.tmp / f"harness-{experiment}-{propagation}"
-            self.cache[key] = interop.harness_run(self.ssp_dir / f"{experiment}.ssp", out, "--propagation", propagation)
-        return self.cache[key]
-
-    def tool(self, tool: str, experiment: str):
-        key = (tool, experiment)
-        if key not in self.cache:
-            csv = self.tmp / f"{tool}-{experiment}.csv"
-            proc = interop.run([sys.executable, EXAMPLES / f"ssp_{tool}.py", self.ssp_dir / f"{experiment}.ssp", csv],
-                               cwd=self.tmp)
-            self.cache[key] = (interop.read_csv(csv), proc.stdout)
-        return self.cache[key]
-
-
-@pytest.fixture(scope="module")
-def runs(ssp_dir, tmp_path_factory):
-    return Runs(ssp_dir, tmp_path_factory.mktemp("ssp-runs"))
 
 
 def test_the_archives_validate_against_the_ssp_schema(ssp_dir):
@@ -94,7 +52,8 @@ def test_the_archives_validate_against_the_ssp_schema(ssp_dir):
                   for s in b.parameterValues for p in s.parameters}
         assert float(values[("plant", "gamma1")]) == 26 and float(values[("plant", "b")]) == 3
         assert int(values[("ident", "reference")]) == 1
-        assert int(values[("ident", "u_delay")]) == 1, "archives announce the SSP masters' delay"
+        # The identifier's default u_delay serves every master: the archive need not set it.
+        assert ("ident", "u_delay") not in values
         assert float(values.get(("plant", "d"), 0.0)) == d
 
 
@@ -111,22 +70,19 @@ def test_the_schema_check_refuses_a_broken_archive(ssp_dir, tmp_path):
         read_ssd(str(broken), validate=True)
 
 
-def delayed_experiment(tmp_path, name: str):
-    """harness/experiments/<name>.toml with the identifier's u_delay = 1, as the archive has."""
+def experiment_with(tmp_path, name: str, extra: str):
+    """harness/experiments/<name>.toml with `extra` added to the identifier's start values."""
     text = (paths.REPO_ROOT / "harness" / "experiments" / f"{name}.toml").read_text(encoding="utf-8")
     marker = 'start = { reference = 1, track = 0 }'
     assert marker in text, f"{name}.toml changed: update this test"
     path = tmp_path / f"{name}.toml"
-    path.write_text(text.replace(marker, 'start = { reference = 1, track = 0, u_delay = 1 }'), encoding="utf-8")
+    path.write_text(text.replace(marker, f'start = {{ reference = 1, track = 0, {extra} }}'), encoding="utf-8")
     return path
 
 
-def test_the_harness_runs_its_ssp_like_the_experiment_file(ssp_dir, fmu_dir, tmp_path, runs):
-    """`run identify.ssp` is the run of harness/experiments/identify.toml with u_delay = 1,
-    bit for bit."""
-    direct = interop.harness_run(delayed_experiment(tmp_path, "identify"), tmp_path / "out",
-                                 "--fmu", f"plant={fmu_dir / 'ServoPlant.fmu'}",
-                                 "--fmu", f"ident={fmu_dir / 'ServoIdentifier.fmu'}")
+def test_the_harness_runs_its_ssp_like_the_experiment_file(runs):
+    """`run identify.ssp` is the run of harness/experiments/identify.toml, bit for bit."""
+    direct = runs.harness_toml("identify", "sequential")
     via_ssp = runs.harness("identify", "sequential")
     assert set(direct) == set(via_ssp)
     for name in direct:
@@ -136,19 +92,12 @@ def test_the_harness_runs_its_ssp_like_the_experiment_file(ssp_dir, fmu_dir, tmp
         assert abs(via_ssp["ident." + name][-1] - truth) <= 0.01 * truth, (name, via_ssp["ident." + name][-1])
 
 
-def test_with_the_delay_announced_every_propagation_runs_the_same_loop(runs):
+def test_with_the_default_delay_every_propagation_runs_the_same_loop(runs):
     seq = runs.harness("identify", "sequential")
     for propagation in ("jacobi", "jacobi-start-values"):
         other = runs.harness("identify", propagation)
         for name in ("plant.x_true", "plant.x", "ident.gamma1_hat", "ident.gamma2_hat", "ident.b_hat"):
             assert np.array_equal(seq[name], other[name]), (propagation, name)
-
-
-def fmpy_at_harness_rows(fmpy):
-    """fmpy's row j holds the values after the step from t_j, i.e. at t_{j+1}; it also takes a
-    60 001st step (its accumulated time stays below 60 after 60 000 steps). Returns its rows
-    for t_1 .. t_60000."""
-    return {k: v[:60_000] for k, v in fmpy.items()}
 
 
 def test_fmpy_simulate_ssp_matches_the_harness(runs):
@@ -216,9 +165,9 @@ def test_the_disturbance_archive_runs_the_same_in_the_tool(runs, tool):
 
 
 def test_an_unannounced_delay_biases_the_estimates(fmu_dir, tmp_path):
-    """Why the archives set u_delay: the experiment file as it is (u_delay = 0) run the way the
-    SSP masters run it (Jacobi) is biased by more than 1 %, while its sequential run is not."""
-    toml = paths.REPO_ROOT / "harness" / "experiments" / "identify.toml"
+    """Why the identifier's default is u_delay = 1: with u_delay = 0, the experiment run the way
+    the SSP masters run it (Jacobi) is biased by more than 1 %, while its sequential run is not."""
+    toml = experiment_with(tmp_path, "identify", "u_delay = 0")
     fmus = ("--fmu", f"plant={fmu_dir / 'ServoPlant.fmu'}", "--fmu", f"ident={fmu_dir / 'ServoIdentifier.fmu'}")
     seq = interop.harness_run(toml, tmp_path / "seq", *fmus)
     jac = interop.harness_run(toml, tmp_path / "jac", *fmus, "--propagation", "jacobi")

@@ -22,18 +22,25 @@
 //! that recorded 60 s run from instantiation to `fmi2Terminate` (loading the archives, which
 //! happens once per process, is reported separately as `load_ms`).
 //!
+//! And `logging_on`: the unrecorded harness run again with both units instantiated with
+//! `loggingOn = fmi2True` (as system-level masters instantiate every FMU) and every message
+//! counted, beside the same run with logging off: the cost of logging on, and how many
+//! messages a host gets over the run.
+//!
 //! Repeats are interleaved (direct, harness, direct, harness, ...) so that load from other
 //! processes hits all paths alike; every figure is the median over the repeats.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use serde::Serialize;
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
 use crate::cli::CliError;
-use crate::import::{Fmu, Value};
+use crate::import::{Fmu, InstanceOptions, LogRecord, LogSink, Value};
 use crate::master::{Recording, RunConfig, StepPlan, System};
 
 /// The columns the identify experiment records (harness/experiments/identify.toml).
@@ -139,6 +146,8 @@ pub struct BenchReport {
     pub load_ms: f64,
     /// The direct and harness runs ended in bit-identical states.
     pub direct_equals_harness: bool,
+    /// The unrecorded harness run with `loggingOn = fmi2True` against logging off.
+    pub logging_on: LoggingFigures,
     /// The fastest repeat of each path (ns per step): less sensitive than the median to other
     /// processes competing for the cores.
     pub min_ns_per_step: MinSamples,
@@ -147,6 +156,26 @@ pub struct BenchReport {
     pub fmpy_python: Option<String>,
     /// Why fmpy was not measured, or what it reported as unusual.
     pub fmpy_note: Option<String>,
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct LoggingFigures {
+    /// Medians of interleaved repeats, ns per step.
+    pub off_ns_per_step: f64,
+    pub on_ns_per_step: f64,
+    pub on_over_off: f64,
+    /// Messages both units sent over one run with logging on.
+    pub messages_per_run: u64,
+}
+
+/// Counts the messages of the instances it is given to.
+#[derive(Default)]
+struct CountingSink(AtomicU64);
+
+impl LogSink for CountingSink {
+    fn log(&self, _record: &LogRecord<'_>) {
+        self.0.fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -259,9 +288,14 @@ fn run_direct(hs: &[f64], recorded: bool) -> Result<(f64, [f64; 8]), CliError> {
 /// The two units connected as in the identify experiment, with its start values; records
 /// `record` (at every step) or, if empty, only the final values (first and last point).
 pub fn identify_system(plant: &Fmu, ident: &Fmu, record: &[&str]) -> Result<System, CliError> {
+    identify_system_with(plant, ident, record, &InstanceOptions::default())
+}
+
+/// [`identify_system`] with both units instantiated with `opts`.
+pub fn identify_system_with(plant: &Fmu, ident: &Fmu, record: &[&str], opts: &InstanceOptions) -> Result<System, CliError> {
     let mut sys = System::new();
-    sys.add_unit("plant", plant)?;
-    sys.add_unit("ident", ident)?;
+    sys.add_unit_with("plant", plant, opts)?;
+    sys.add_unit_with("ident", ident, opts)?;
     for (name, v) in [("gamma1", 26.0), ("gamma2", 10.0), ("b", 3.0)] {
         sys.set_start(&format!("plant.{name}"), Value::Real(v))?;
     }
@@ -290,8 +324,19 @@ fn final_values(rec: &Recording) -> Result<[f64; 8], CliError> {
 /// Runs the harness path; returns (wall seconds of the run, wall seconds including building
 /// the system, final values).
 fn run_harness(plant: &Fmu, ident: &Fmu, duration: f64, h: f64, recorded: bool) -> Result<(f64, f64, [f64; 8]), CliError> {
+    run_harness_with(plant, ident, duration, h, recorded, &InstanceOptions::default())
+}
+
+fn run_harness_with(
+    plant: &Fmu,
+    ident: &Fmu,
+    duration: f64,
+    h: f64,
+    recorded: bool,
+    opts: &InstanceOptions,
+) -> Result<(f64, f64, [f64; 8]), CliError> {
     let t_build = Instant::now();
-    let sys = identify_system(plant, ident, if recorded { &IDENTIFY_RECORD } else { &[] })?;
+    let sys = identify_system_with(plant, ident, if recorded { &IDENTIFY_RECORD } else { &[] }, opts)?;
     let cfg = RunConfig {
         start: 0.0,
         stop: duration,
@@ -304,6 +349,22 @@ fn run_harness(plant: &Fmu, ident: &Fmu, duration: f64, h: f64, recorded: bool) 
     let run = t_run.elapsed().as_secs_f64();
     let total = t_build.elapsed().as_secs_f64();
     Ok((run, total, final_values(&rec)?))
+}
+
+/// The unrecorded harness run with logging off and on, interleaved; figures per step as
+/// medians over `repeats`, and the messages of one run with logging on.
+fn measure_logging_on(plant: &Fmu, ident: &Fmu, duration: f64, h: f64, repeats: usize) -> Result<LoggingFigures, CliError> {
+    let per_step = |wall: f64| wall * 1e9 / time_grid(duration, h).len() as f64;
+    let (mut off, mut on, mut messages) = (Vec::new(), Vec::new(), 0);
+    for _ in 0..repeats {
+        off.push(per_step(run_harness(plant, ident, duration, h, false)?.0));
+        let sink = Arc::new(CountingSink::default());
+        let opts = InstanceOptions { logging_on: true, sink: sink.clone(), ..InstanceOptions::default() };
+        on.push(per_step(run_harness_with(plant, ident, duration, h, false, &opts)?.0));
+        messages = sink.0.load(Ordering::Relaxed);
+    }
+    let (off, on) = (median(&off), median(&on));
+    Ok(LoggingFigures { off_ns_per_step: off, on_ns_per_step: on, on_over_off: on / off, messages_per_run: messages })
 }
 
 /// Loads the two packaged FMUs from `dist` (packaging them first if `build`).
@@ -414,6 +475,9 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
         wall_recorded.push(total);
     }
 
+    progress("logging on");
+    let logging_on = measure_logging_on(&plant, &ident, opts.duration, opts.step, repeats)?;
+
     let mut fmpy_python = None;
     let mut fmpy_note = None;
     match find_python(&opts.fmpy) {
@@ -466,6 +530,7 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
         realtime_factor: opts.duration / wall,
         load_ms: load * 1e3,
         direct_equals_harness: identical,
+        logging_on,
         min_ns_per_step: MinSamples {
             direct: min_of(&s.direct),
             harness: min_of(&s.harness),
@@ -545,6 +610,12 @@ pub fn report_text(r: &BenchReport) -> String {
         r.load_ms
     );
     let _ = writeln!(s, "direct and harness end in bit-identical states: {}", r.direct_equals_harness);
+    let l = &r.logging_on;
+    let _ = writeln!(
+        s,
+        "loggingOn = fmi2True: {:.0} ns per step against {:.0} off ({:.3}), {} messages per run",
+        l.on_ns_per_step, l.off_ns_per_step, l.on_over_off, l.messages_per_run
+    );
     if let Some(n) = &r.fmpy_note {
         let _ = writeln!(s, "fmpy: {n}");
     }

@@ -1,4 +1,5 @@
 import shutil
+import sys
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -23,11 +24,18 @@ for fmu in (plant, ident):
     fmu.enterInitializationMode()   # set parameters here, e.g. fmu.setReal([vr], [value])
     fmu.exitInitializationMode()
 
+# Either order of the exchange gives the same run: with the identifier's default u_delay = 1
+# its u at t_k is the command computed at t_k-1 (the model side is delayed alike).
+outputs_first = "outputs-first" in sys.argv[1:]
 h, n = 1e-3, 60_000                 # 1 ms steps, 60 s: the paper's identification run
 for k in range(n + 1):
     x, = plant.getReal([pvr["x"]])  # measured position
-    ident.setReal([ivr["x"]], [x])
-    u, = ident.getReal([ivr["u"]])  # u depends directly on x at the same instant
+    if outputs_first:               # as masters that read every output, then set every input
+        u, = ident.getReal([ivr["u"]])
+        ident.setReal([ivr["x"]], [x])
+    else:                           # sequential: x first, then u
+        ident.setReal([ivr["x"]], [x])
+        u, = ident.getReal([ivr["u"]])
     plant.setReal([pvr["u"]], [u])
     if k == n:
         break
@@ -36,7 +44,7 @@ for k in range(n + 1):
 
 names = ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls"]
 for name, value in zip(names, ident.getReal([ivr[name] for name in names])):
-    print(f"{name:10s} {value:8.4f}")   # the plant has gamma1 = 26, gamma2 = 10, b = 3
+    print(f"{name:10s} {value:10.6f}")   # the plant has gamma1 = 26, gamma2 = 10, b = 3
 
 for fmu in (plant, ident):
     fmu.terminate()

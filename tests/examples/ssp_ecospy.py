@@ -1,23 +1,32 @@
-import sys
+import argparse
 from pathlib import Path
 
 from ecospy import EcosSimulation, SimulationListener
 
-ssp = sys.argv[1] if len(sys.argv) > 1 else "dist/identify.ssp"
-experiment = Path(ssp).stem  # servo-harness names the parameter set after the experiment
+cli = argparse.ArgumentParser()
+cli.add_argument("ssp", nargs="?", default="dist/identify.ssp")
+cli.add_argument("csv", nargs="?", help="write the recorded variables at every step here")
+cli.add_argument("--no-parameter-set", action="store_true",
+                 help="initialize without a parameter set: the FMUs' own start values")
+args = cli.parse_args()
+
+experiment = Path(args.ssp).stem  # servo-harness names the parameter set after the experiment
 recorded = ["plant::x", "plant::x_true", "plant::v_true", "ident::u",
             "ident::gamma1_hat", "ident::gamma2_hat", "ident::b_hat",
             "ident::gamma1_ls", "ident::gamma2_ls", "ident::b_ls"]
 rows = []
 
-with EcosSimulation(ssp_path=ssp, step_size=1e-3) as sim:
+with EcosSimulation(ssp_path=args.ssp, step_size=1e-3) as sim:
 
     class Recorder(SimulationListener):
         def post(self, info):
             rows.append([sim.get_time()] + [sim.get_real(name) for name in recorded])
 
     sim.add_listener("recorder", Recorder())
-    sim.init(parameter_set=experiment)  # applies resources/*.ssv; without it: FMU defaults
+    if args.no_parameter_set:
+        sim.init()
+    else:
+        sim.init(parameter_set=experiment)  # applies resources/*.ssv
     Recorder().post(None)               # the start point
     sim.step(60_000)                    # 60 s at 1 ms
     print("steps", len(rows) - 1, "t_end", sim.get_time())
@@ -25,8 +34,8 @@ with EcosSimulation(ssp_path=ssp, step_size=1e-3) as sim:
         print(f"{name:10s} {sim.get_real('ident::' + name):.17g}")
     sim.terminate()
 
-if len(sys.argv) > 2:  # the recorded variables at every step, as CSV
-    with open(sys.argv[2], "w") as f:
+if args.csv:
+    with open(args.csv, "w") as f:
         f.write(",".join(["time"] + [n.replace("::", ".") for n in recorded]) + "\n")
         for row in rows:
             f.write(",".join(repr(v) for v in row) + "\n")

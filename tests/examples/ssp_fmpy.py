@@ -1,11 +1,17 @@
-import sys
+import argparse
 
 import numpy as np
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 
-ssp = sys.argv[1] if len(sys.argv) > 1 else "dist/identify.ssp"
-ssd = read_ssd(ssp, validate=True)  # checks SystemStructure.ssd against the SSP 1.0 schema
+cli = argparse.ArgumentParser()
+cli.add_argument("ssp", nargs="?", default="dist/identify.ssp")
+cli.add_argument("csv", nargs="?", help="write every connector at every step here")
+cli.add_argument("--no-parameter-set", action="store_true",
+                 help="run as simulate_ssp does when given none: the FMUs' own start values")
+args = cli.parse_args()
+
+ssd = read_ssd(args.ssp, validate=True)  # checks SystemStructure.ssd against the SSP 1.0 schema
 
 # simulate_ssp applies only the parameter set it is given, with names "component.variable":
 # collect the components' bindings (resources/*.ssv) into one.
@@ -16,12 +22,13 @@ for component in ssd.system.elements:
             for p in values.parameters:
                 parameters.parameters.append(Parameter(name=f"{component.name}.{p.name}", type=p.type, value=p.value))
 
-result = simulate_ssp(ssp, stop_time=60.0, step_size=1e-3, parameter_set=parameters)
+result = simulate_ssp(args.ssp, stop_time=60.0, step_size=1e-3,
+                      parameter_set=None if args.no_parameter_set else parameters)
 
 # Each row holds the connector values after the step that starts at its "time".
 print("rows", len(result), "last step from", result["time"][-1])
 for name in ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls"]:
     print(f"{name:10s} {result['ident.' + name][-1]:.17g}")
-if len(sys.argv) > 2:  # every connector at every step, as CSV
-    np.savetxt(sys.argv[2], np.array(result.tolist()), delimiter=",", fmt="%.17g",
+if args.csv:
+    np.savetxt(args.csv, np.array(result.tolist()), delimiter=",", fmt="%.17g",
                header=",".join(result.dtype.names), comments="")

@@ -1,0 +1,71 @@
+"""Any master, same answer: the identification experiment with every start value left alone
+(60 s at 1 ms; plant truth gamma1 = 26, gamma2 = 10, b = 3), in the masters a user is likely
+to drop the two FMUs into, each used as its documentation shows:
+
+- the harness on harness/experiments/identify.toml, sequential (set x, read u, set the plant's
+  u, step) and Jacobi (step every FMU, then exchange every connection);
+- the README's fmpy loop (tests/examples/fmpy_loop.py) in both orders of the exchange;
+- fmpy's `simulate_ssp` and ecos on `servo-harness ssp`'s identify.ssp, with the archive's
+  parameter set and without one (fmpy applies none unless it is given one).
+
+With the identifier's default `u_delay = 1` they all run the same loop, so each lands within
+0.3 % of the truth and within 0.01 % of every other. The control that the comparison can fail
+is test_ssp.py's test_an_unannounced_delay_biases_the_estimates (u_delay = 0 under Jacobi:
+more than 1 % off).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from servo_testkit import report
+from servo_testkit.cosim import PLANT_TRUTH
+from servo_testkit.masters import ESTIMATES, Runs, fmpy_at_harness_rows
+
+TRUTH_TOLERANCE = 3e-3
+AGREEMENT_TOLERANCE = 1e-4
+
+
+def _last(columns, prefix: str) -> dict[str, float]:
+    return {name: float(columns[prefix + name][-1]) for name in ESTIMATES}
+
+
+MASTERS = {
+    "harness sequential": lambda r: _last(r.harness_toml("identify", "sequential"), "ident."),
+    "harness Jacobi": lambda r: _last(r.harness_toml("identify", "jacobi"), "ident."),
+    "fmpy loop, sequential": lambda r: r.fmpy_loop(),
+    "fmpy loop, outputs first": lambda r: r.fmpy_loop("outputs-first"),
+    # fmpy's last row is after a 60 001st step: its row for t = 60 s is the 60 000th.
+    "fmpy simulate_ssp, parameter set": lambda r: _last(fmpy_at_harness_rows(r.tool("fmpy", "identify")[0]), "ident."),
+    "fmpy simulate_ssp, no parameter set": lambda r: _last(
+        fmpy_at_harness_rows(r.tool("fmpy", "identify", "--no-parameter-set")[0]), "ident."),
+    "ecos, parameter set": lambda r: _last(r.tool("ecospy", "identify")[0], "ident."),
+    "ecos, no parameter set": lambda r: _last(r.tool("ecospy", "identify", "--no-parameter-set")[0], "ident."),
+}
+
+
+def relative_error(name: str, value: float) -> float:
+    truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
+    return abs(value - truth) / truth
+
+
+@pytest.mark.parametrize("master", list(MASTERS))
+def test_every_master_identifies_the_truth_with_the_defaults(runs: Runs, master: str):
+    estimates = MASTERS[master](runs)
+    worst = max(ESTIMATES, key=lambda n: relative_error(n, estimates[n]))
+    report.record(f"any master: {master}, worst relative error at 60 s ({worst})", relative_error(worst, estimates[worst]))
+    for name, value in estimates.items():
+        assert relative_error(name, value) <= TRUTH_TOLERANCE, f"{master}: {name} = {value}"
+
+
+def test_the_masters_agree_with_each_other(runs: Runs):
+    finals = {master: get(runs) for master, get in MASTERS.items()}
+    worst = (0.0, "", "", "")
+    for (a, ea), (b, eb) in itertools.combinations(finals.items(), 2):
+        for name in ESTIMATES:
+            gap = abs(ea[name] - eb[name]) / PLANT_TRUTH[name.rsplit("_", 1)[0]]
+            worst = max(worst, (gap, a, b, name))
+            assert gap <= AGREEMENT_TOLERANCE, f"{a} and {b} differ in {name}: {ea[name]} vs {eb[name]}"
+    report.record(f"any master: largest disagreement ({worst[1]} vs {worst[2]}, {worst[3]})", worst[0])
