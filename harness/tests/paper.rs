@@ -165,7 +165,9 @@ fn packaging_is_reproducible_and_leaves_no_temporary_files() {
         assert_eq!(std::fs::read(&pa).unwrap(), std::fs::read(&pb).unwrap(), "{n}.fmu differs between two packagings");
         let mut zip = zip::ZipArchive::new(std::fs::File::open(&pa).unwrap()).unwrap();
         let names: Vec<String> = (0..zip.len()).map(|i| zip.by_index(i).unwrap().name().unwrap().to_string()).collect();
-        assert_eq!(names, ["modelDescription.xml", "binaries/", "binaries/linux64/", &format!("binaries/linux64/{n}.so")]);
+        let binary = format!("binaries/linux64/{n}.so");
+        let expected = ["modelDescription.xml", "binaries/", "binaries/linux64/", &binary, "documentation/", package::DOCUMENTATION_ENTRY];
+        assert_eq!(names, expected);
         let fmu = Fmu::load(&pa).unwrap();
         assert_eq!(fmu.co_simulation().model_identifier, n);
     }
