@@ -18,6 +18,10 @@ fn status(s: fmi2Status) -> c_int {
     s as c_int
 }
 
+/// How every logged panic begins after the function's name: `"{function}: internal error (panic: {message})..."`.
+/// Tests search the log for it to see a panic that the boundary turned into `fmi2Error`.
+pub const PANIC_MARK: &str = "internal error (panic: ";
+
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     if let Some(s) = payload.downcast_ref::<&str>() {
         (*s).to_string()
@@ -72,7 +76,7 @@ unsafe fn call<M: Model>(
         }
         Err(payload) => {
             instance.logger.error(&format!(
-                "{function}: internal error (panic: {}); the instance is now in the error state",
+                "{function}: {PANIC_MARK}{}); the instance is now in the error state",
                 panic_message(payload.as_ref())
             ));
             instance.clock.state = State::Error;
@@ -208,7 +212,7 @@ pub unsafe fn instantiate<M: Model>(
             std::ptr::null_mut()
         }
         Err(payload) => {
-            logger.error(&format!("fmi2Instantiate: internal error (panic: {})", panic_message(payload.as_ref())));
+            logger.error(&format!("fmi2Instantiate: {PANIC_MARK}{})", panic_message(payload.as_ref())));
             std::ptr::null_mut()
         }
     }

@@ -251,7 +251,7 @@ fn a_panic_in_the_model_becomes_an_error_state() {
     unsafe {
         assert_eq!(api::set_real::<Toy>(c, &0, 1, &13.0), OK);
         assert_eq!(api::do_step::<Toy>(c, 0.0, 0.1, 0), ERR);
-        assert!(f.last_error().contains("panic: unlucky input"), "{}", f.last_error());
+        assert!(f.last_error().contains(&format!("{}unlucky input", api::PANIC_MARK)), "{}", f.last_error());
         assert_eq!(api::do_step::<Toy>(c, 0.0, 0.1, 0), ERR, "error state");
         let mut y = 0.0;
         assert_eq!(api::get_real::<Toy>(c, &1, 1, &mut y), OK, "values can be read in the error state");

@@ -88,14 +88,24 @@ fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// Where cargo put the FMU libraries it built for the running test binary: the FMU crates
+/// are dev-dependencies of this package, so `cargo test` rebuilds them whenever their
+/// source changed, and their `cdylib`s land beside the test executable (`target/<profile>/deps`).
+/// `target/release/lib*.so` is not used: it is whatever the last `cargo build` left there.
+pub fn library_path(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("the test executable's path");
+    let deps = exe.parent().expect("the test executable has a folder");
+    deps.join(format!("lib{name}.so"))
+}
+
 impl Fmu {
-    /// Loads `target/release/lib<name>.so` (built by `scripts/test.sh` before the tests).
+    /// Loads the library `cargo test` built for this test binary (see [`library_path`]).
     pub fn load(name: &'static str) -> Fmu {
         let root = repo_root();
-        let so = root.join(format!("target/release/lib{name}.so"));
+        let so = library_path(name);
         assert!(
             so.exists(),
-            "{} is missing: run `cargo build --release -p servo-plant -p servo-identifier` first (scripts/test.sh does)",
+            "{} is missing: run these tests with `cargo test -p fmu-abi-tests`, which builds the FMU crates first",
             so.display()
         );
         let xml = std::fs::read_to_string(root.join(format!("modelDescription/{name}.xml"))).unwrap();
@@ -307,5 +317,38 @@ impl<'a> Loop<'a> {
             assert_eq!((i.fmi2DoStep)(self.ident.c, self.t, h, fmi2True), OK, "{}", self.ident.last_error());
         }
         self.t += h;
+    }
+}
+
+/// `n` with its digits in groups of three, as the documents print counts (`84 706`).
+pub fn grouped(n: usize) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(' ');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// Fails unless the document (a path from the repository root) contains `text`: a figure
+/// the calling test measured, so that the document cannot keep a number the code no longer
+/// gives.
+pub fn assert_documented(doc: &str, text: &str) {
+    let path = repo_root().join(doc);
+    let content = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(content.contains(text), "{doc} does not say {text:?}, which this test measured: update the document");
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn counts_are_grouped_by_three_digits() {
+        let cases = [(0, "0"), (16, "16"), (340, "340"), (1000, "1 000"), (84_706, "84 706"), (1_234_567, "1 234 567")];
+        for (n, text) in cases {
+            assert_eq!(super::grouped(n), text);
+        }
     }
 }

@@ -63,6 +63,8 @@ fn instantiate_refuses_bad_arguments_with_a_message() {
         cases += 1;
     }
     println!("{cases} instantiation cases");
+    assert_eq!(cases, 16);
+    assert_documented("docs/reliability.md", &format!("{} per FMU, **{cases}**", cases / 2));
 }
 
 #[test]
@@ -111,6 +113,8 @@ fn a_null_component_is_an_error_for_every_function() {
             ];
             assert!(statuses.iter().all(|s| *s == ERROR), "{}: {statuses:?}", fmu.name);
             (a.fmi2FreeInstance)(n);
+            let n = statuses.len();
+            assert_documented("docs/reliability.md", &format!("{n} functions per FMU, **{}**", 2 * n));
         }
     }
 }
@@ -183,22 +187,34 @@ fn refused_calls_leave_the_instance_unchanged() {
     assert_eq!(fingerprint(&clean.plant), fingerprint(&noisy.plant));
     assert_eq!(fingerprint(&clean.ident), fingerprint(&noisy.ident));
     println!("{refused} refused calls, each logged; continuation bit-identical");
+    assert_eq!(refused, 17 * 2 * 500);
+    assert_documented("docs/reliability.md", &format!("17 kinds x 2 FMUs x 500 steps = **{}**", grouped(refused)));
 }
 
 #[test]
 fn parameters_out_of_range_are_refused_before_initialization() {
+    let mut cases = 0;
     let fmu = Fmu::load("ServoIdentifier");
     let r = Raw::new(&fmu);
     for (name, value) in [("dac_bits", 40), ("reference", 7), ("track", -1)] {
         assert_eq!(r.set_int(name, value), ERROR, "{name} = {value}");
         assert!(r.last_error().contains("outside"), "{}", r.last_error());
+        cases += 1;
     }
     for (name, value) in [("pe_window", 0.0), ("ls_lambda", 1.5), ("kp", f64::NAN), ("u_max", -1.0)] {
         assert_eq!(r.set(name, value), ERROR, "{name} = {value}");
+        assert!(r.last_error().contains(&format!("\"{name}\"")), "{name}: {}", r.last_error());
+        cases += 1;
     }
     let plant = Fmu::load("ServoPlant");
     let p = Raw::new(&plant);
-    assert_eq!(p.set("max_substep", 0.0), ERROR);
-    assert_eq!(p.set_int("counts_per_rev", -5), ERROR);
-    assert_eq!(p.set("coulomb", f64::NAN), ERROR);
+    let refused_with_name = |status: c_int, name: &str| {
+        assert_eq!(status, ERROR, "{name}");
+        assert!(p.last_error().contains(&format!("\"{name}\"")), "{name}: {}", p.last_error());
+    };
+    refused_with_name(p.set("max_substep", 0.0), "max_substep");
+    refused_with_name(p.set_int("counts_per_rev", -5), "counts_per_rev");
+    refused_with_name(p.set("coulomb", f64::NAN), "coulomb");
+    cases += 3;
+    assert_documented("docs/reliability.md", &format!("`coulomb` NaN) | **{cases}**"));
 }

@@ -4,7 +4,7 @@
 //! never crashes the FMU and never installs a state the model cannot continue from.
 
 use std::ffi::c_char;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use fmu_abi_tests::*;
 use servo_models::rng::SplitMix64;
@@ -85,21 +85,27 @@ fn truncated_corrupted_foreign_and_other_version_states_are_refused() {
     let mut l = Loop::new(&p, &i);
     l.init();
     run_loop(&mut l, 100);
-    let mut cases = 0;
+    let (mut cases, mut state_bytes) = (0, 0);
     for (r, other) in [(&l.plant, &l.ident), (&l.ident, &l.plant)] {
         let good = serialize(r);
         let foreign = serialize(other);
         let before = serialize(r);
+        state_bytes += good.len();
         for cut in 0..good.len() {
             assert_eq!(restore(r, &good[..cut]), ERROR, "{}: truncated to {cut}", r.fmu.name);
             cases += 1;
         }
+        // Every bit of every byte, one at a time.
+        let mut bad = good.clone();
         for at in 0..good.len() {
-            let mut bad = good.clone();
-            bad[at] ^= 1 << (at % 8);
-            assert_eq!(restore(r, &bad), ERROR, "{}: bit flipped at {at}", r.fmu.name);
-            cases += 1;
+            for bit in 0..8 {
+                bad[at] ^= 1 << bit;
+                assert_eq!(restore(r, &bad), ERROR, "{}: bit {bit} of byte {at} flipped", r.fmu.name);
+                bad[at] ^= 1 << bit;
+                cases += 1;
+            }
         }
+        assert_eq!(bad, good);
         assert_eq!(restore(r, &foreign), ERROR);
         assert!(r.last_error().contains("another FMU"), "{}", r.last_error());
         let mut newer = good.clone();
@@ -117,9 +123,11 @@ fn truncated_corrupted_foreign_and_other_version_states_are_refused() {
         assert_eq!(serialize(r), before, "{}: refused states changed the instance", r.fmu.name);
         assert_eq!(restore(r, &good), OK);
     }
-    println!("{cases} refused serialized states");
+    // One truncation per byte, eight flips per byte, four other cases per FMU.
+    assert_eq!(cases, 9 * state_bytes + 8);
+    println!("{cases} refused serialized states ({state_bytes} state bytes)");
+    assert_documented("docs/reliability.md", &format!("**{}**", grouped(cases)));
 }
-
 
 /// The fuzzer's deterministic generator: the models' SplitMix64, so a seed names one
 /// sequence of cases on every machine.
@@ -166,9 +174,54 @@ fn mutate(rng: &mut Rng, good: &[u8]) -> Vec<u8> {
     out
 }
 
+/// CPU time of the calling thread: unlike wall time, it does not count the time other
+/// processes on a shared machine take the core away.
+fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid clock id and a valid pointer to a timespec.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID)");
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// The longest a fuzz case (restore, a step, a read) may take: a restored state must never
+/// make the next step slow (an earlier decoder let a crafted state draw random values for
+/// minutes). The slowest release-build case takes a few ms of CPU.
+const STALL_LIMIT: Duration = Duration::from_millis(if cfg!(debug_assertions) { 1000 } else { 50 });
+
+/// What a fuzz case did to the instance.
+#[derive(Debug, PartialEq)]
+enum Outcome {
+    Accepted,
+    Refused,
+}
+
+/// Restores `bytes`; when they are accepted, steps and reads an output, as a master would
+/// next. Any status is fine (the mutated clock may be in any state); a panic is not, in
+/// the decoder and `check_restored` as much as in the step: the boundary turns it into
+/// `fmi2Error`, so a panic is seen only in the log.
+fn fuzz_case(r: &Raw<'_>, bytes: &[u8]) -> Outcome {
+    r.callbacks.log.clear();
+    let outcome = if restore(r, bytes) == OK {
+        let mut now = 0.0;
+        unsafe { (r.fmu.api.fmi2GetRealStatus)(r.c, fmi2LastSuccessfulTime, &mut now) };
+        let _ = r.step(now, 1e-3);
+        let (vr, mut v) = (r.fmu.vr("x"), 0.0);
+        let _ = unsafe { (r.fmu.api.fmi2GetReal)(r.c, &vr, 1, &mut v) };
+        Outcome::Accepted
+    } else {
+        Outcome::Refused
+    };
+    let panicked = r.callbacks.log.all().into_iter().find(|m| m.2.contains(fmi2_export::api::PANIC_MARK));
+    assert!(panicked.is_none(), "{}: a mutated state ({outcome:?}) made the model panic: {panicked:?}", r.fmu.name);
+    outcome
+}
+
 #[test]
 fn fuzz_the_state_decoder() {
-    let iterations: usize = std::env::var("FUZZ_ITERATIONS").ok().and_then(|s| s.parse().ok()).unwrap_or(20_000);
+    const DEFAULT_ITERATIONS: usize = 20_000;
+    let iterations: usize = std::env::var("FUZZ_ITERATIONS").ok().and_then(|s| s.parse().ok()).unwrap_or(DEFAULT_ITERATIONS);
+    assert_documented("docs/reliability.md", &format!("{} per FMU by default", grouped(DEFAULT_ITERATIONS)));
     let (p, i) = (Fmu::load("ServoPlant"), Fmu::load("ServoIdentifier"));
     let mut l = Loop::new(&p, &i);
     l.init();
@@ -178,37 +231,26 @@ fn fuzz_the_state_decoder() {
     for r in [&l.plant, &l.ident] {
         let good = serialize(r);
         let (mut accepted, mut refused) = (0, 0);
-        let mut slowest = std::time::Duration::ZERO;
-        for _ in 0..iterations {
+        let mut slowest = Duration::ZERO;
+        for case in 0..iterations {
             let bytes = mutate(&mut rng, &good);
-            let case = Instant::now();
-            if restore(r, &bytes) == OK {
-                accepted += 1;
-                // Whatever was accepted must be a state the model can continue from:
-                // a step either works or fails cleanly, and outputs can be read.
-                let mut now = 0.0;
-                unsafe { (r.fmu.api.fmi2GetRealStatus)(r.c, fmi2LastSuccessfulTime, &mut now) };
-                r.callbacks.log.clear();
-                let _ = r.step(now, 1e-3);
-                let (vr, mut v) = (r.fmu.vr("x"), 0.0);
-                // Any status is fine (the mutated clock may be in any state); a crash is not.
-                let _ = unsafe { (r.fmu.api.fmi2GetReal)(r.c, &vr, 1, &mut v) };
-                let panicked = r.callbacks.log.all().into_iter().find(|m| m.2.contains("panic"));
-                assert!(panicked.is_none(), "{}: an accepted state made the model panic: {panicked:?}", r.fmu.name);
-            } else {
-                refused += 1;
+            let cpu = thread_cpu_time();
+            match fuzz_case(r, &bytes) {
+                Outcome::Accepted => accepted += 1,
+                Outcome::Refused => refused += 1,
             }
-            slowest = slowest.max(case.elapsed());
+            let spent = thread_cpu_time() - cpu;
+            assert!(spent < STALL_LIMIT, "{}: case {case} took {spent:?} of CPU (limit {STALL_LIMIT:?})", r.fmu.name);
+            slowest = slowest.max(spent);
             assert_eq!(restore(r, &good), OK, "the good state still restores");
         }
-        // Printed, not asserted: a stall shows here (a restored state must never make the
-        // next step slow), without a timing assertion in the test.
         println!(
-            "{}: {iterations} mutated states, {accepted} accepted, {refused} refused; slowest case {:.1} ms",
+            "{}: {iterations} mutated states, {accepted} accepted, {refused} refused; slowest case {:.2} ms of CPU",
             r.fmu.name,
             slowest.as_secs_f64() * 1e3
         );
-        assert!(refused > 0);
+        // Both outcomes occur, so the cases reach past the decoder's refusals into the model.
+        assert!(accepted > 0 && refused > 0, "{}: {accepted} accepted, {refused} refused", r.fmu.name);
     }
     println!("fuzzing took {:.1} s", start.elapsed().as_secs_f64());
 }

@@ -284,11 +284,17 @@ fn matrix(name: &'static str) -> usize {
     cells
 }
 
+/// How docs/reliability.md counts the cells of both FMUs.
+fn documented_cells(cells_per_fmu: usize) -> String {
+    format!("34 functions x {} states x 2 FMUs = **{} cells**", STATES.len(), 2 * cells_per_fmu)
+}
+
 #[test]
 fn every_function_in_every_state_servo_plant() {
     let cells = matrix("ServoPlant");
     assert_eq!(cells, 34 * STATES.len());
     println!("ServoPlant: {cells} (function, state) cells checked");
+    assert_documented("docs/reliability.md", &documented_cells(cells));
 }
 
 #[test]
@@ -296,4 +302,5 @@ fn every_function_in_every_state_servo_identifier() {
     let cells = matrix("ServoIdentifier");
     assert_eq!(cells, 34 * STATES.len());
     println!("ServoIdentifier: {cells} (function, state) cells checked");
+    assert_documented("docs/reliability.md", &documented_cells(cells));
 }

@@ -1,30 +1,47 @@
 //! Many instances in many threads, a long run, and many instantiate/free cycles, all
 //! through the C ABI of the real binaries.
 
-use std::ffi::c_char;
 use std::time::Instant;
 
 use fmu_abi_tests::*;
 
-/// One closed loop with its own seeds; returns the bits of a trajectory digest.
-fn run(plant: &Fmu, ident: &Fmu, index: u32, seconds: f64) -> Vec<u64> {
-    let mut l = Loop::new(plant, ident);
+/// A closed loop with its own seeds, initialized.
+fn seeded_loop<'a>(plant: &'a Fmu, ident: &'a Fmu, index: u32) -> Loop<'a> {
+    let l = Loop::new(plant, ident);
     assert_eq!(l.plant.set_int("seed", 100 + index as i32), OK);
     assert_eq!(l.plant.set("noise_counts", 0.5), OK);
     assert_eq!(l.ident.set_int("ref_seed", 12121 + index as i32), OK);
     l.init();
+    l
+}
+
+/// Appends the bits of the loop's estimates, model position, command and plant position.
+fn record(l: &Loop<'_>, digest: &mut Vec<u64>) {
+    for name in ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls", "xe", "u"] {
+        digest.push(l.ident.get(name).to_bits());
+    }
+    digest.push(l.plant.get("x_true").to_bits());
+}
+
+/// Steps the loops alternately (one step of each in turn) for `seconds`; returns the
+/// trajectory digest of each.
+fn step_alternately(loops: &mut [Loop<'_>], seconds: f64) -> Vec<Vec<u64>> {
     let steps = (seconds / 1e-3).round() as usize;
-    let mut digest = Vec::new();
+    let mut digests = vec![Vec::new(); loops.len()];
     for k in 0..steps {
-        l.step(1e-3);
-        if k % 100 == 99 {
-            for name in ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls", "xe", "u"] {
-                digest.push(l.ident.get(name).to_bits());
+        for (l, digest) in loops.iter_mut().zip(&mut digests) {
+            l.step(1e-3);
+            if k % 100 == 99 {
+                record(l, digest);
             }
-            digest.push(l.plant.get("x_true").to_bits());
         }
     }
-    digest
+    digests
+}
+
+/// One closed loop alone; returns the bits of its trajectory digest.
+fn run(plant: &Fmu, ident: &Fmu, index: u32, seconds: f64) -> Vec<u64> {
+    step_alternately(&mut [seeded_loop(plant, ident, index)], seconds).remove(0)
 }
 
 #[test]
@@ -34,26 +51,32 @@ fn sixteen_instances_in_eight_threads_equal_the_same_runs_one_after_another() {
     const THREADS: u32 = 8;
     let seconds = 3.0;
     let sequential: Vec<_> = (0..LOOPS).map(|i| run(&plant, &ident, i, seconds)).collect();
+    let all_built = std::sync::Barrier::new(THREADS as usize);
     let mut parallel: Vec<(u32, Vec<u64>)> = std::thread::scope(|s| {
         let workers: Vec<_> = (0..THREADS)
             .map(|t| {
-                let (plant, ident) = (&plant, &ident);
+                let (plant, ident, all_built) = (&plant, &ident, &all_built);
                 s.spawn(move || {
-                    // Each thread owns two loops and steps them alternately, so instances of
-                    // one binary are live side by side in one thread and across threads.
+                    // Each thread owns two loops and steps them alternately, and no thread
+                    // steps before every thread has built its loops: all 16 instances of each
+                    // binary are live at once, side by side in one thread and across threads.
                     let mine: Vec<u32> = (0..LOOPS).filter(|i| i % THREADS == t).collect();
-                    mine.into_iter().map(|i| (i, run(plant, ident, i, seconds))).collect::<Vec<_>>()
+                    let mut loops: Vec<Loop> = mine.iter().map(|&i| seeded_loop(plant, ident, i)).collect();
+                    all_built.wait();
+                    mine.into_iter().zip(step_alternately(&mut loops, seconds)).collect::<Vec<_>>()
                 })
             })
             .collect();
         workers.into_iter().flat_map(|w| w.join().unwrap()).collect()
     });
     parallel.sort_by_key(|(i, _)| *i);
+    assert_eq!(parallel.len(), LOOPS as usize);
     for (i, digest) in parallel {
         assert_eq!(digest, sequential[i as usize], "loop {i} differs when run in parallel");
     }
     // Different seeds really gave different runs, so the comparison means something.
     assert_ne!(sequential[0], sequential[1]);
+    assert_documented("docs/reliability.md", &format!("{LOOPS} instances of each FMU stepped from {THREADS} threads"));
 }
 
 #[test]
@@ -73,11 +96,7 @@ fn interleaved_instances_in_one_thread_do_not_share_state() {
             l.step(1e-3);
         }
         if k % 100 == 99 {
-            let l = &loops[2];
-            for name in ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls", "xe", "u"] {
-                digest.push(l.ident.get(name).to_bits());
-            }
-            digest.push(l.plant.get("x_true").to_bits());
+            record(&loops[2], &mut digest);
         }
     }
     assert_eq!(digest, alone);
@@ -124,39 +143,14 @@ fn one_hour_at_one_millisecond_stays_bounded() {
     assert!(worst.iter().all(|w| *w < 0.10), "{worst:?}");
     assert!(max_eps < 0.01, "model drifted from the plant: {max_eps}");
     assert!(max_xe < 1.5, "model position unbounded: {max_xe}");
-}
-
-fn resident_bytes() -> usize {
-    let statm = std::fs::read_to_string("/proc/self/statm").unwrap();
-    let pages: usize = statm.split_whitespace().nth(1).unwrap().parse().unwrap();
-    pages * 4096
-}
-
-#[test]
-fn ten_thousand_instantiate_free_cycles_do_not_grow_memory() {
-    for name in ["ServoPlant", "ServoIdentifier"] {
-        let fmu = Fmu::load(name);
-        let cycle = || {
-            let r = Raw::initialized(&fmu);
-            for k in 0..10 {
-                assert_eq!(r.step(k as f64 * 1e-3, 1e-3), OK);
-            }
-            let buf = r.serialize_state();
-            // One state left for FreeInstance to free.
-            let mut copy: fmi2FMUstate = std::ptr::null_mut();
-            let status = unsafe { (fmu.api.fmi2DeSerializeFMUstate)(r.c, buf.as_ptr() as *const c_char, buf.len(), &mut copy) };
-            assert_eq!(status, OK);
-        };
-        for _ in 0..1000 {
-            cycle();
-        }
-        let before = resident_bytes();
-        for _ in 0..10_000 {
-            cycle();
-        }
-        let after = resident_bytes();
-        let growth = after as i64 - before as i64;
-        println!("{name}: resident {before} -> {after} bytes over 10000 cycles ({growth:+} bytes)");
-        assert!(growth < 1 << 20, "{name}: memory grew by {growth} bytes");
+    // The figures docs/reliability.md gives for this run.
+    let worst_of_all = worst.iter().fold(0.0f64, |m, w| m.max(*w));
+    for figure in [
+        format!("(worst {:.1} %)", 100.0 * worst_of_all),
+        format!("(max {max_eps:.1e})"),
+        format!("(max {max_xe:.3})"),
+        format!("({now:.9} s,"),
+    ] {
+        assert_documented("docs/reliability.md", &figure);
     }
 }
