@@ -12,13 +12,17 @@ fn ideal_plant() -> PlantParams {
 
 #[test]
 fn exact_model_tracks_plant_with_ideal_sensing() {
-    let ident = IdentifierParams { gamma1_0: 26.0, gamma2_0: 10.0, b_0: 3.0, dac_bits: 0, ..Default::default() };
-    let r = run(ideal_plant(), ident, 0.0, 60.0, |_| 1e-3, 10.0, 0);
-    println!("exact model, ideal sensing: max |x_true - xe| over 60 s = {:e}", r.max_abs_eps);
-    assert!(r.error.is_none());
-    assert!(r.max_abs_eps < 1e-10, "max |x - xe| = {:e}", r.max_abs_eps);
-    let est = proposed(&r.last);
-    assert!(max_abs(rel_err(est, TRUTH)) < 1e-12, "{est:?}");
+    // Bit for bit, with the command undelayed and delayed by a step alike.
+    for u_delay in [0, 1] {
+        let ident = IdentifierParams { gamma1_0: 26.0, gamma2_0: 10.0, b_0: 3.0, dac_bits: 0, u_delay, ..Default::default() };
+        let r = run(ideal_plant(), ident, 0.0, 60.0, |_| 1e-3, 10.0, 0);
+        println!("exact model, ideal sensing, u_delay {u_delay}: max |x_true - xe| over 60 s = {:e}", r.max_abs_eps);
+        assert!(r.error.is_none());
+        assert_eq!(r.points_off, 0, "u_delay {u_delay}: xe differs from x_true in some bit (max |x - xe| = {:e})", r.max_abs_eps);
+        assert_eq!(r.max_abs_eps, 0.0);
+        let est = proposed(&r.last);
+        assert!(max_abs(rel_err(est, TRUTH)) < 1e-12, "{est:?}");
+    }
 }
 
 #[test]
@@ -29,6 +33,7 @@ fn model_side_dac_mismatch_is_visible() {
     let plant = PlantParams { counts_per_rev: 0, ..Default::default() };
     let r = run(plant, ident, 0.0, 10.0, |_| 1e-3, 1.0, 0);
     assert!(r.max_abs_eps > 1e-6, "max |x - xe| = {:e}", r.max_abs_eps);
+    assert!(r.points_off > 0);
 }
 
 #[test]

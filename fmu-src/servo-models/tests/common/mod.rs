@@ -16,6 +16,9 @@ pub struct Run {
     /// (time, outputs) every `record_every` steps.
     pub trace: Vec<(f64, IdentifierOutputs)>,
     pub max_abs_eps: f64,
+    /// Communication points where the model's position `xe` and the plant's `x_true`
+    /// differ in any bit.
+    pub points_off: usize,
     pub seconds: f64,
     pub error: Option<String>,
 }
@@ -55,12 +58,14 @@ pub fn run(
     let mut n_mean = 0usize;
     let mut trace = Vec::new();
     let mut max_abs_eps = 0.0f64;
+    let mut points_off = 0usize;
     let mut k = 0usize;
     let mut error = None;
     loop {
         let t = cl.time();
         let o = *cl.sample();
         max_abs_eps = max_abs_eps.max((cl.plant.x_true() - o.xe).abs());
+        points_off += usize::from(cl.plant.x_true().to_bits() != o.xe.to_bits());
         if t >= duration - mean_window - 1e-9 {
             for i in 0..4 {
                 ls_sum[i] += ls(&o)[i];
@@ -89,6 +94,7 @@ pub fn run(
         proposed_mean: pr_sum.map(|s| s / n),
         trace,
         max_abs_eps,
+        points_off,
         seconds: start.elapsed().as_secs_f64(),
         error,
     }
