@@ -2,40 +2,20 @@
 //! the numbers issue 3 asks for, and the master's documented calling sequence reproduced by a
 //! hand-written loop bit for bit.
 //!
-//! Needs `dist/ServoPlant.fmu` and `dist/ServoIdentifier.fmu` (scripts/test.sh packages them
-//! before the tests), or the built libraries in target/release, which are then packaged into a
-//! temporary folder. Without either the tests say so and pass without checking anything.
+//! The FMUs are built from the current source and packaged once per run
+//! (`common::servo_fmus`), so the tests never check a stale or missing build.
 
-use std::path::PathBuf;
+mod common;
 
 use harness::experiment::{Experiment, FmuCache};
 use harness::import::Fmu;
 use harness::package;
 
-fn dist() -> Option<(Option<tempfile::TempDir>, PathBuf)> {
-    let root = package::workspace_root();
-    let dist = root.join("dist");
-    if package::FMUS.iter().all(|(n, _)| dist.join(format!("{n}.fmu")).exists()) {
-        return Some((None, dist));
-    }
-    let rel = package::release_dir(&root);
-    if package::FMUS.iter().all(|(n, _)| rel.join(format!("lib{n}.so")).exists()) {
-        let tmp = tempfile::tempdir().unwrap();
-        for (n, _) in package::FMUS {
-            package::package_one(&root, n, tmp.path()).unwrap();
-        }
-        let p = tmp.path().to_path_buf();
-        return Some((Some(tmp), p));
-    }
-    eprintln!("SKIPPED: no packaged FMUs in {} and no built libraries in {}; run `servo-harness package`", dist.display(), rel.display());
-    None
-}
-
 #[test]
 fn the_paper_experiments_reproduce_the_expected_numbers() {
-    let Some((_keep, dist)) = dist() else { return };
+    let dist = common::servo_fmus();
     let out = tempfile::tempdir().unwrap();
-    let s = harness::paper::run_experiments(out.path(), &dist, Some(2)).unwrap();
+    let s = harness::paper::run_experiments(out.path(), dist, Some(2)).unwrap();
 
     let mut files: Vec<String> = std::fs::read_dir(out.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     files.sort();
@@ -87,6 +67,20 @@ fn the_paper_experiments_reproduce_the_expected_numbers() {
         let verdict = if c.reproduced { "**Reproduced:**" } else { "**Not reproduced:**" };
         assert!(md.contains(&format!("{verdict} {}", c.claim)), "{}", c.claim);
     }
+    // Issue 3 asks for a verdict on each of the paper's claims; which reproduce is pinned
+    // here, so that a change of the model or the checks that flips one fails a test.
+    let verdicts: Vec<(&str, bool)> = s.claims.iter().map(|c| (c.claim.split(" (sec.").next().unwrap_or(""), c.reproduced)).collect();
+    assert_eq!(
+        verdicts,
+        [
+            ("Without disturbance both algorithms identify the servo and give similar results", true),
+            ("Tracking with either set of estimates gives low, similar tracking errors", true),
+            ("Under the constant disturbance the least-squares estimates move far from the undisturbed values", true),
+            ("Under the disturbance the proposed algorithm still gives reasonable estimates, near the undisturbed values", false),
+            ("The paper's adaptation gains Gamma = diag(500, 15000, 10000) make the proposed method converge", false),
+        ]
+    );
+    readme_states_the_results(&s);
     for png in ["fig4_estimates.png", "fig5_tracking.png", "fig6_disturbance.png"] {
         let bytes = std::fs::read(out.path().join(png)).unwrap();
         assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
@@ -94,11 +88,56 @@ fn the_paper_experiments_reproduce_the_expected_numbers() {
     }
 }
 
+/// The README's "Results" section gives these figures of `paper`'s summary; each must be there
+/// as the summary rounds it (compared with line breaks and indentation as single spaces).
+fn readme_states_the_results(s: &harness::paper::Summary) {
+    let flat = |text: &str| text.split_whitespace().collect::<Vec<_>>().join(" ");
+    let readme = flat(&std::fs::read_to_string(package::workspace_root().join("README.md")).unwrap());
+    let (id, di, tr) = (&s.identify, &s.disturbance, &s.tracking);
+    let pct = |x: f64| format!("{:.1} %", 100.0 * x);
+    let worst = [id.ls.gamma1 / 26.0, id.ls.gamma2 / 10.0, id.ls.b / 3.0, id.proposed.gamma1 / 26.0, id.proposed.gamma2 / 10.0, id.proposed.b / 3.0]
+        .iter()
+        .fold(0.0f64, |m, r| m.max((r - 1.0).abs()));
+    let floor = s.paper_gamma.b_hat_at_floor_from.expect("the paper's gains drive b_hat to its floor");
+    let figures = [
+        format!("| LS, no disturbance | {:.4} | {:.4} | {:.4} |", id.ls.gamma1, id.ls.gamma2, id.ls.b),
+        format!("| proposed, no disturbance | {:.4} | {:.4} | {:.4} |", id.proposed.gamma1, id.proposed.gamma2, id.proposed.b),
+        format!(
+            "| LS under d = 0.5: mean / spread | {:.2} / {} | {:.2} / {} | {:.2} / {} |",
+            di.ls.gamma1,
+            pct(di.ls_spread.gamma1),
+            di.ls.gamma2,
+            pct(di.ls_spread.gamma2),
+            di.ls.b,
+            pct(di.ls_spread.b)
+        ),
+        format!(
+            "| proposed under d = 0.5: mean / spread | {:.2} / {} | {:.2} / {} | {:.2} / {} |",
+            di.proposed.gamma1,
+            pct(di.proposed_spread.gamma1),
+            di.proposed.gamma2,
+            pct(di.proposed_spread.gamma2),
+            di.proposed.b,
+            pct(di.proposed_spread.b)
+        ),
+        format!("{:.3} mrad with the true parameters, {:.3} with LS, {:.3} with the proposed", 1e3 * tr.rms_true, 1e3 * tr.rms_ls, 1e3 * tr.rms_proposed),
+        format!("{:.3}, {:.3} and {:.3} mrad in steady state", 1e3 * tr.rms_steady_true, 1e3 * tr.rms_steady_ls, 1e3 * tr.rms_steady_proposed),
+        format!("within {:.2} % of the truth", 100.0 * worst),
+        format!("(gamma1 spans {:.0} % of its value)", 100.0 * di.ls_spread.gamma1),
+        format!("vary {:.1} times less than LS", di.ls_spread.gamma1 / di.proposed_spread.gamma1),
+        format!("gamma1 still spans {:.0} % (about +-{:.0} %)", 100.0 * di.proposed_spread.gamma1, 50.0 * di.proposed_spread.gamma1),
+        format!("b_hat hits its projection floor at {floor:.3} s"),
+    ];
+    for figure in figures {
+        assert!(readme.contains(&flat(&figure)), "README.md does not say {figure:?}, which `paper` computes: update its Results section");
+    }
+}
+
 /// The calling sequence documented in `harness::master`, written out by hand with the
 /// importer's API, gives the master's trajectory bit for bit.
 #[test]
 fn the_documented_calling_sequence_reproduces_the_master() {
-    let Some((_keep, dist)) = dist() else { return };
+    let dist = common::servo_fmus();
     let file = package::workspace_root().join("harness/experiments/identify.toml");
     let mut exp = Experiment::from_file(&file).unwrap();
     exp.stop = 2.0;
@@ -151,12 +190,8 @@ fn the_documented_calling_sequence_reproduces_the_master() {
 
 #[test]
 fn packaging_is_reproducible_and_leaves_no_temporary_files() {
+    common::servo_fmus(); // builds the libraries packaged below
     let root = package::workspace_root();
-    let rel = package::release_dir(&root);
-    if !package::FMUS.iter().all(|(n, _)| rel.join(format!("lib{n}.so")).exists()) {
-        eprintln!("SKIPPED: the FMU libraries are not built in {}", rel.display());
-        return;
-    }
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
     for (n, _) in package::FMUS {

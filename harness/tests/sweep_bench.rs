@@ -2,34 +2,17 @@
 //! shards are disjoint and cover the runs, results do not depend on the thread count, and the
 //! bench runs and reports what it promises. No test asserts a timing.
 //!
-//! Needs this project's FMUs: the built libraries in target/release (packaged into a temporary
-//! folder, so the FMUs match the source), else `dist/*.fmu`. Without either the tests say so
-//! and pass without checking anything.
+//! The FMUs are built from the current source and packaged once per run
+//! (`common::servo_fmus`), so the tests never check a stale or missing build.
+
+mod common;
 
 use std::path::{Path, PathBuf};
 
 use harness::bench::{self, BenchOptions, FmpyMode};
-use harness::package;
+use harness::master::{Recording, RunConfig, StepPlan};
 use harness::sweep::{self, Shard, SweepOptions};
-
-fn fmus() -> Option<(Option<tempfile::TempDir>, PathBuf)> {
-    let root = package::workspace_root();
-    let rel = package::release_dir(&root);
-    if package::FMUS.iter().all(|(n, _)| rel.join(format!("lib{n}.so")).exists()) {
-        let tmp = tempfile::tempdir().unwrap();
-        for (n, _) in package::FMUS {
-            package::package_one(&root, n, tmp.path()).unwrap();
-        }
-        let p = tmp.path().to_path_buf();
-        return Some((Some(tmp), p));
-    }
-    let dist = root.join("dist");
-    if package::FMUS.iter().all(|(n, _)| dist.join(format!("{n}.fmu")).exists()) {
-        return Some((None, dist));
-    }
-    eprintln!("SKIPPED: no built libraries in {} and no packaged FMUs in {}", rel.display(), dist.display());
-    None
-}
+use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
 const SPEC: &str = r#"
 experiment = "identify"
@@ -68,7 +51,7 @@ fn read(p: &Path) -> String {
 
 #[test]
 fn merged_shards_equal_the_single_run_exactly() {
-    let Some((_keep, dist)) = fmus() else { return };
+    let dist = common::servo_fmus();
     let tmp = tempfile::tempdir().unwrap();
     let runs = 11;
     let single = tmp.path().join("single");
@@ -104,7 +87,7 @@ fn merged_shards_equal_the_single_run_exactly() {
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    let Some((_keep, dist)) = fmus() else { return };
+    let dist = common::servo_fmus();
     let tmp = tempfile::tempdir().unwrap();
     let a = sweep::sweep(&opts(&dist, &tmp.path().join("t1"), 6, 1, None)).unwrap();
     let b = sweep::sweep(&opts(&dist, &tmp.path().join("t3"), 6, 3, None)).unwrap();
@@ -140,7 +123,7 @@ fn shards_are_disjoint_and_cover_all_runs() {
 
 #[test]
 fn merge_refuses_overlaps_gaps_and_other_sweeps() {
-    let Some((_keep, dist)) = fmus() else { return };
+    let dist = common::servo_fmus();
     let tmp = tempfile::tempdir().unwrap();
     let d = |name: &str| tmp.path().join(name);
     let runs = 4;
@@ -178,7 +161,7 @@ fn bad_specifications_are_refused() {
         assert!(e.contains(expect), "{spec}: {e}");
     }
     // A variable the FMU does not have fails the run, not the sweep.
-    let Some((_keep, dist)) = fmus() else { return };
+    let dist = common::servo_fmus();
     let tmp = tempfile::tempdir().unwrap();
     let mut o = opts(&dist, tmp.path(), 2, 1, None);
     o.spec_text = "tail = 0.1\n[random]\n\"plant.no_such\" = { uniform = [0.0, 1.0] }\n".into();
@@ -189,9 +172,9 @@ fn bad_specifications_are_refused() {
 
 #[test]
 fn bench_runs_and_reports_every_figure() {
-    let Some((_keep, dist)) = fmus() else { return };
+    let dist = common::servo_fmus();
     let opts = BenchOptions {
-        dist: dist.clone(),
+        dist: dist.to_path_buf(),
         build: false,
         duration: 0.05,
         step: 1e-3,
@@ -213,6 +196,7 @@ fn bench_runs_and_reports_every_figure() {
         assert!(v.is_finite() && v > 0.0, "{r:?}");
     }
     assert!(r.identify_60s_extrapolated);
+    assert!(r.direct_equals_harness, "the direct and harness paths ended in different states");
     assert_eq!(r.samples.direct.len(), 2);
     assert!(r.fmpy_ns_per_step.is_none() && r.fmpy_note.is_some());
 
@@ -228,6 +212,68 @@ fn bench_runs_and_reports_every_figure() {
     let r = bench::bench(&no_fmpy, |_| {}).unwrap();
     assert!(r.fmpy_ns_per_step.is_none());
     assert!(r.fmpy_note.unwrap().contains("cannot import fmpy"));
+}
+
+/// `ClosedLoop` driven as the servo-models tests drive it (`sample`, then `step`), over the
+/// master's time grid, recording what the identify experiment records, in its order.
+fn closed_loop_rows(mut cl: ClosedLoop, hs: &[f64]) -> Vec<[f64; 16]> {
+    let mut rows = Vec::with_capacity(hs.len() + 1);
+    let mut t = 0.0;
+    for k in 0..=hs.len() {
+        let o = *cl.sample();
+        // The master records after propagating the connections, so the plant has u_k.
+        cl.plant.set_u(o.u);
+        let p = &cl.plant;
+        let (x, x_true, v_true, u_applied) = (p.x_measured(), p.x_true(), p.v_true(), p.u_applied());
+        let e = cl.ident.excitation();
+        rows.push([t, x, x_true, v_true, u_applied, o.xd, o.u, o.xe, o.eps, o.gamma1_hat, o.gamma2_hat, o.b_hat, o.gamma1_ls, o.gamma2_ls, o.b_ls, e]);
+        if let Some(&h) = hs.get(k) {
+            cl.step(h).unwrap();
+            t += h;
+        }
+    }
+    rows
+}
+
+/// The first (row, column) where the recording and the rows differ in any bit.
+fn first_difference(rec: &Recording, rows: &[[f64; 16]]) -> Option<(usize, &'static str, f64, f64)> {
+    assert_eq!(rec.rows(), rows.len());
+    let columns: Vec<(&'static str, usize)> =
+        std::iter::once(("time", 0)).chain(bench::IDENTIFY_RECORD.iter().map(|c| (*c, rec.index(c).expect("recorded")))).collect();
+    for (k, row) in rows.iter().enumerate() {
+        for (j, (name, at)) in columns.iter().enumerate() {
+            let (fmu, model) = (rec.row(k)[*at], row[j]);
+            if fmu.to_bits() != model.to_bits() {
+                return Some((k, name, fmu, model));
+            }
+        }
+    }
+    None
+}
+
+fn record_identify(plant: &harness::import::Fmu, ident: &harness::import::Fmu, stop: f64) -> Recording {
+    let sys = bench::identify_system(plant, ident, &bench::IDENTIFY_RECORD).unwrap();
+    let cfg = RunConfig { start: 0.0, stop, step: StepPlan::Fixed(1e-3), record_every: 1, ..RunConfig::default() };
+    sys.run(cfg).unwrap()
+}
+
+/// The servo-models tests show the method's accuracy on `servo_models::ClosedLoop`; the same
+/// 60 s identification run through the packaged FMUs, the importer and the master gives every
+/// recorded value at every communication point bit for bit, so that accuracy is the FMUs'.
+#[test]
+fn the_model_loop_equals_the_fmus_through_the_master_bit_for_bit() {
+    let (plant, ident, _) = bench::load_fmus(common::servo_fmus(), false).unwrap();
+    let rec = record_identify(&plant, &ident, 60.0);
+    let rows = closed_loop_rows(bench::direct_loop().unwrap(), &bench::time_grid(60.0, 1e-3));
+    assert_eq!(rows.len(), 60_001);
+    assert_eq!(first_difference(&rec, &rows), None);
+
+    // Control: the last bit of one plant parameter on the model side is seen.
+    let nudged = PlantParams { gamma1: f64::from_bits(26.0f64.to_bits() + 1), gamma2: 10.0, b: 3.0, ..PlantParams::default() };
+    let ident_params = IdentifierParams { reference: 1, track: 0, ..IdentifierParams::default() };
+    let other = closed_loop_rows(ClosedLoop::new(nudged, ident_params).unwrap(), &bench::time_grid(2.0, 1e-3));
+    let short = record_identify(&plant, &ident, 2.0);
+    assert!(first_difference(&short, &other).is_some(), "a changed gamma1 went unnoticed");
 }
 
 #[test]
@@ -249,7 +295,7 @@ fn the_direct_path_and_the_time_grid_match_the_master() {
 /// The commands as a user types them (argument parsing included).
 #[test]
 fn the_commands_run_from_the_command_line() {
-    let Some((_keep, dist)) = fmus() else { return };
+    let dist = common::servo_fmus();
     let exe = env!("CARGO_BIN_EXE_servo-harness");
     let tmp = tempfile::tempdir().unwrap();
     let run = |args: &[&str]| {

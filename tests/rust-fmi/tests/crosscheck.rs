@@ -4,8 +4,9 @@
 //! (harness/src/master.rs, module notes): the trajectories must be bit-identical to the
 //! harness's, for each connection propagation of the master.
 //!
-//! Run after `servo-harness package` (scripts/test.sh packages before the Rust tests);
-//! `SERVO_FMU_DIR` points at other copies of the two FMUs.
+//! The FMUs are built from the current source and packaged once per run into the target
+//! directory (what `servo-harness package` does), so the check never runs a stale build;
+//! `SERVO_FMU_DIR` points at other copies of the two FMUs instead.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -21,15 +22,22 @@ fn root() -> PathBuf {
 }
 
 fn fmu_dir() -> PathBuf {
+    static FRESH: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     match std::env::var_os("SERVO_FMU_DIR") {
         Some(d) => PathBuf::from(d),
-        None => root().join("dist"),
+        None => FRESH
+            .get_or_init(|| {
+                let dist = harness::package::release_dir(&root()).join("test-fmus").join("rust-fmi");
+                harness::package::package(&dist, true, true).unwrap_or_else(|e| panic!("building and packaging the FMUs failed: {e}"));
+                dist
+            })
+            .clone(),
     }
 }
 
 fn fmu(name: &str) -> PathBuf {
     let p = fmu_dir().join(format!("{name}.fmu"));
-    assert!(p.is_file(), "{} is missing: run `cargo run --release -p harness -- package`", p.display());
+    assert!(p.is_file(), "{} is missing (SERVO_FMU_DIR names a folder without it)", p.display());
     p
 }
 
