@@ -41,14 +41,15 @@ def _outcome(info, instance, status, fmu) -> dict:
 
 
 def check(outcome: dict, what: str, about: str) -> None:
-    """The call was refused with fmi2Error, an error message mentioning ``about``
-    (a regular expression, case-insensitive) arrived, and the FMU library still works."""
+    """The call was refused with fmi2Error, an error message saying why (``about``, a
+    regular expression for that one refusal, see the ``*_reason`` functions) arrived, and
+    the FMU library still works."""
     status = outcome["status"]
     log = "\n".join(f"  {logs.STATUS_NAMES[s]} [{c}] {m}" for s, c, m in outcome["messages"]) or "  (nothing)"
     assert status == fmutk.ERROR, f"{what} returned {logs.STATUS_NAMES[status]}, expected Error; log:\n{log}"
     errors = [m for s, _, m in outcome["messages"] if s >= fmutk.ERROR]
     assert errors, f"{what}: no message with status Error reached the logger; log:\n{log}"
-    assert any(re.search(about, m, re.IGNORECASE) for m in errors), (
+    assert any(re.search(about, m) for m in errors), (
         f"{what}: no error message says why (expected /{about}/); log:\n{log}")
     assert outcome["alive"], f"after {what}, a new instance did not work"
 
@@ -63,12 +64,16 @@ def _nan_input(info, name):
     return _outcome(info, instance, status, fmu)
 
 
+def nan_reason(name: str) -> str:
+    return re.escape(f'fmi2SetReal: value NaN for "{name}" is not finite')
+
+
 @pytest.mark.parametrize("fmu_name,input_name", [(f, i) for f, ins in REAL_INPUTS.items() for i in ins])
 def test_nan_input_is_an_error(fmus, fmu_name, input_name):
     info = fmus[fmu_name]
     assert info.variables[input_name].causality == "input"
     outcome = run_in_child(_nan_input, info, input_name, timeout=60)
-    check(outcome, f"{fmu_name}: fmi2SetReal({input_name} = NaN)", r"nan|not a number|finite")
+    check(outcome, f"{fmu_name}: fmi2SetReal({input_name} = NaN)", nan_reason(input_name))
 
 
 # -- unknown value references ------------------------------------------------------------------
@@ -96,12 +101,17 @@ def _unknown_vr(info, accessor, vr):
     return _outcome(info, instance, status, fmu)
 
 
+def unknown_vr_reason(accessor: str, vr: int) -> str:
+    function = f"fmi2{accessor[0].upper()}{accessor[1:]}"
+    return re.escape(f"{function}: unknown value reference {vr} for type {accessor[3:]}")
+
+
 @pytest.mark.parametrize("accessor", ACCESSORS)
 def test_unknown_value_reference_is_an_error(each_fmu, accessor):
     vr = unknown_vr(each_fmu)
     outcome = run_in_child(_unknown_vr, each_fmu, accessor, vr, timeout=60)
     check(outcome, f"{each_fmu.name}: fmi2{accessor[0].upper()}{accessor[1:]}(vr={vr})",
-          rf"\b{vr}\b|value ?reference")
+          unknown_vr_reason(accessor, vr))
 
 
 # -- fmi2DoStep before initialization -------------------------------------------------------------
@@ -120,11 +130,15 @@ def _step_early(info, stage):
     return _outcome(info, instance, status, fmu)
 
 
+def early_step_reason(stage: str) -> str:
+    state = "initialization mode" if stage == "initialization mode" else "instantiated"
+    return re.escape(f"fmi2DoStep: not allowed in state {state}") + "$"
+
+
 @pytest.mark.parametrize("stage", STAGES)
 def test_do_step_before_initialization_is_an_error(each_fmu, stage):
     outcome = run_in_child(_step_early, each_fmu, stage, timeout=60)
-    check(outcome, f"{each_fmu.name}: fmi2DoStep when {stage}",
-          r"state|mode|initiali|not allowed|illegal|before")
+    check(outcome, f"{each_fmu.name}: fmi2DoStep when {stage}", early_step_reason(stage))
 
 
 # -- non-positive step sizes ------------------------------------------------------------------------
@@ -137,10 +151,50 @@ def _bad_step(info, h):
     return _outcome(info, instance, status, fmu)
 
 
+def bad_step_reason(h: float) -> str:
+    # Python's "g" format writes these sizes as Rust's Display does: 0, -0.001, -1.
+    return re.escape(f"fmi2DoStep: communicationStepSize {h:g} must be finite and > 0")
+
+
 @pytest.mark.parametrize("h", [0.0, -1e-3, -1.0], ids=["zero", "minus-1ms", "minus-1s"])
 def test_non_positive_step_size_is_an_error(each_fmu, h):
     outcome = run_in_child(_bad_step, each_fmu, h, timeout=60)
-    check(outcome, f"{each_fmu.name}: fmi2DoStep(t=0.001, h={h})", r"step")
+    check(outcome, f"{each_fmu.name}: fmi2DoStep(t=0.001, h={h})", bad_step_reason(h))
+
+
+# -- control: each reason matches its own refusal and no other ------------------------------
+
+#: The reasons above, each with the message the FMUs give for it.
+REASONS = {
+    "nan": (nan_reason("u"), 'fmi2SetReal: value NaN for "u" is not finite'),
+    "unknown vr": (unknown_vr_reason("getReal", 1017), "fmi2GetReal: unknown value reference 1017 for type Real"),
+    "early step": (early_step_reason("instantiated"), "fmi2DoStep: not allowed in state instantiated"),
+    "early step in initialization": (early_step_reason("initialization mode"),
+                                     "fmi2DoStep: not allowed in state initialization mode"),
+    "step size": (bad_step_reason(-1e-3), "fmi2DoStep: communicationStepSize -0.001 must be finite and > 0"),
+}
+
+#: Refusals for other reasons, which a check must not take for the one it expects.
+OTHER_REFUSALS = [
+    "fmi2DoStep: not allowed in state error",
+    "fmi2DoStep: internal error (panic: x); the instance is now in the error state",
+    "fmi2DoStep: currentCommunicationPoint 0.001 differs from the FMU's time 0",
+    "fmi2DoStep: step to 0.002 passes the stopTime 0.001",
+    'fmi2SetReal: value inf for "u" is not finite',
+    'fmi2SetReal: value NaN for "d" is not finite',
+    "fmi2GetReal: unknown value reference 1018 for type Real",
+    "fmi2GetInteger: unknown value reference 1017 for type Integer",
+    "fmi2DoStep: communicationStepSize 0 must be finite and > 0",
+]
+
+
+@pytest.mark.parametrize("case", REASONS)
+def test_each_reason_matches_only_its_own_refusal(case):
+    pattern, message = REASONS[case]
+    assert re.search(pattern, message), (pattern, message)
+    others = [m for m in OTHER_REFUSALS + [msg for _, msg in REASONS.values()] if m != message]
+    wrongly = [m for m in others if re.search(pattern, m)]
+    assert not wrongly, f"/{pattern}/ also matches {wrongly}"
 
 
 # -- the logger -------------------------------------------------------------------------------------
@@ -166,7 +220,7 @@ def test_log_categories_switch_the_call_log(each_fmu):
     quiet, loud = run_in_child(_log_categories, each_fmu, timeout=60)
     assert not [m for m in quiet if m[1] == "logCalls"], f"logCalls messages while logging was off: {quiet}"
     assert any(c == "logCalls" for _, c, _ in loud), f"no logCalls message after enabling it: {loud}"
-    assert any(re.search("step", m, re.IGNORECASE) for _, c, m in loud if c == "logCalls"), loud
+    assert "fmi2DoStep" in [m for _, c, m in loud if c == "logCalls"], loud
 
 
 def test_fmu_names_are_the_expected_ones():

@@ -91,7 +91,8 @@ def test_harness_trajectories_equal_the_fmpy_loop(harness_rows, fmpy_rows):
     largest = max(d for d, _ in worst.values())
     print("largest difference harness vs fmpy over 60 s:", largest,
           {name: d for name, (d, _) in worst.items() if d > 0})
-    bad = {name: w for name, w in worst.items() if w[0] >= 1e-12}
+    # Bit for bit: the CSV holds the shortest text that reads back as the same double.
+    bad = {name: w for name, w in worst.items() if w[0] > 0.0}
     assert not bad, f"harness and fmpy differ (difference, step): {bad}"
     # The runs move: equality of two constant trajectories would prove nothing.
     assert max(abs(r["plant.x_true"]) for r in harness_rows) > 0.1

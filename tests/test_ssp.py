@@ -6,7 +6,7 @@ both step every FMU, then read every output, then set every input ("Jacobi"). Th
 identifier's `u` depends directly on its input `x` (ModelStructure), so with its default
 `u_delay = 0` the `u` they pass to the plant was computed before the new `x` was set: the loop
 runs with a one-step delay through `u` that the identifier does not know of, and its
-estimates are biased (gamma2 by about 4.5 %; test_an_unannounced_delay_biases_the_estimates).
+estimates are biased (gamma2_hat by 5.4 %; test_an_unannounced_delay_biases_the_estimates).
 ecos propagates the connections during initialization; fmpy's connector values start at 0.
 The harness reproduces each with `--propagation jacobi` (ecos) and `--propagation
 jacobi-start-values` (fmpy).
@@ -14,7 +14,7 @@ jacobi-start-values` (fmpy).
 The archives therefore set the identifier's `u_delay = 1`: its `u` at t_k is the command of
 t_{k-1}, which no longer depends on the `x` of the same instant, and its model side is
 delayed alike. Sequential and Jacobi masters then run the same loop, and the tools'
-estimates are within 1 % of the plant's truth.
+estimates are within 0.2 % of the plant's truth.
 
 Not bit-identical, and why: both tools pass exactly `h` to every fmi2DoStep and accumulate
 `t += h`; the harness computes `t_k = k h` and passes `t_{k+1} - t_k`, which differs from `h`
@@ -33,10 +33,12 @@ import numpy as np
 import pytest
 from fmpy.ssp.ssd import read_ssd
 
-from servo_testkit import interop, paths, report
+from servo_testkit import docs, interop, paths, report
 from servo_testkit.cosim import PLANT_TRUTH
 
 EXAMPLES = paths.TESTS_DIR / "examples"
+DOC = paths.REPO_ROOT / "docs" / "interoperability.md"
+README = paths.REPO_ROOT / "README.md"
 ESTIMATES = ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls"]
 PROPOSED = ["gamma1_hat", "gamma2_hat", "b_hat"]
 
@@ -111,13 +113,13 @@ def test_the_schema_check_refuses_a_broken_archive(ssp_dir, tmp_path):
         read_ssd(str(broken), validate=True)
 
 
-def delayed_experiment(tmp_path, name: str):
-    """harness/experiments/<name>.toml with the identifier's u_delay = 1, as the archive has."""
+def delayed_experiment(tmp_path, name: str, u_delay: int = 1):
+    """harness/experiments/<name>.toml with the identifier's u_delay set (1: as the archive has)."""
     text = (paths.REPO_ROOT / "harness" / "experiments" / f"{name}.toml").read_text(encoding="utf-8")
     marker = 'start = { reference = 1, track = 0 }'
     assert marker in text, f"{name}.toml changed: update this test"
-    path = tmp_path / f"{name}.toml"
-    path.write_text(text.replace(marker, 'start = { reference = 1, track = 0, u_delay = 1 }'), encoding="utf-8")
+    path = tmp_path / f"{name}-u_delay-{u_delay}.toml"
+    path.write_text(text.replace(marker, f'start = {{ reference = 1, track = 0, u_delay = {u_delay} }}'), encoding="utf-8")
     return path
 
 
@@ -158,13 +160,13 @@ def test_fmpy_simulate_ssp_matches_the_harness(runs):
     h = {k: v[1:] for k, v in runs.harness("identify", "sequential").items()}
     dx = np.max(np.abs(f["plant.x_true"] - h["plant.x_true"]))
     report.record("fmpy simulate_ssp vs harness: max |x_true diff| [rad]", float(dx))
-    assert dx <= 1e-12, f"x_true differs by up to {dx} rad"
+    assert dx <= 1e-13, f"x_true differs by up to {dx} rad"
     # The measured (quantized) position and the committed proposed estimates: the same values.
     assert np.array_equal(f["plant.x"], h["plant.x"])
     for name in PROPOSED:
         rel = np.max(np.abs(f["ident." + name] - h["ident." + name])) / PLANT_TRUTH[name[:-4]]
         report.record(f"fmpy vs harness: max relative {name} difference", float(rel))
-        assert rel <= 1e-9, (name, rel)
+        assert rel <= 1e-11, (name, rel)
     # LS is compared only against the truth (below): fmpy reads the outputs after the step,
     # before it sets the new x, so the LS value it records includes an update of the next
     # instant computed with the previous x (which the FMU recomputes once x is set).
@@ -177,25 +179,48 @@ def test_ecospy_matches_the_harness(runs):
     assert np.max(np.abs(ecos["time"] - h["time"])) < 1e-9
     dx = np.max(np.abs(ecos["plant.x_true"] - h["plant.x_true"]))
     report.record("ecos vs harness: max |x_true diff| [rad]", float(dx))
-    assert dx <= 1e-12, f"x_true differs by up to {dx} rad"
+    assert dx <= 1e-13, f"x_true differs by up to {dx} rad"
     for name in ESTIMATES:
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
         rel = np.max(np.abs(ecos["ident." + name] - h["ident." + name])) / truth
         report.record(f"ecos vs harness: max relative {name} difference", float(rel))
-        assert rel <= 1e-9, (name, rel)
+        assert rel <= 1e-11, (name, rel)
+
+
+def tool_estimates(runs, tool: str) -> dict[str, float]:
+    """The estimates at 60 s as the tool's run (or the harness's, sequential) recorded them."""
+    if tool == "harness":
+        data = runs.harness("identify", "sequential")
+    else:
+        data = runs.tool(tool, "identify")[0]
+        if tool == "fmpy":
+            data = fmpy_at_harness_rows(data)
+    return {name: data["ident." + name][-1] for name in ESTIMATES}
 
 
 @pytest.mark.parametrize("tool", ["fmpy", "ecospy"])
-def test_the_tools_estimates_are_within_1_percent_of_the_truth(runs, tool):
-    data, _ = runs.tool(tool, "identify")
-    if tool == "fmpy":
-        data = fmpy_at_harness_rows(data)
-    harness = runs.harness("identify", "sequential")
-    for name in ESTIMATES:
+def test_the_tools_estimates_are_within_0_2_percent_of_the_truth(runs, tool):
+    estimates, ours = tool_estimates(runs, tool), tool_estimates(runs, "harness")
+    for name, value in estimates.items():
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
-        value, ours = data["ident." + name][-1], harness["ident." + name][-1]
-        report.record(f"identify at 60 s, {name}: {tool} {value:.5g}, harness {ours:.5g} (truth {truth})", "")
-        assert abs(value - truth) <= 0.01 * truth, (tool, name, value)
+        report.record(f"identify at 60 s, {name}: {tool} {value:.5g}, harness {ours[name]:.5g} (truth {truth})", "")
+        assert abs(value - truth) <= 0.002 * truth, (tool, name, value)
+    docs.assert_states(DOC, "both tools land within 0.2 % of the truth")
+
+
+def test_the_documented_estimates_are_what_the_tools_give(runs):
+    """docs/interoperability.md's table of the archive's estimates, cell by cell."""
+    rows = docs.table(DOC, "| estimate at 60 s (`identify.ssp`) |")
+    assert list(rows) == ESTIMATES
+    columns = ["harness", "ecospy", "fmpy"]
+    measured = {tool: tool_estimates(runs, tool) for tool in columns}
+    for name, (truth, *cells) in rows.items():
+        assert float(truth) == PLANT_TRUTH[name.rsplit("_", 1)[0]]
+        for tool, text in zip(columns, cells, strict=True):
+            assert docs.rounds_to(measured[tool][name], text), f"{tool} {name}: the document says {text}, the run gives {measured[tool][name]}"
+    # fmpy records LS one update early (its outputs are read before the new x is set).
+    ls_gap = max(abs(measured["fmpy"][n] - measured["harness"][n]) / PLANT_TRUTH[n[:-3]] for n in ESTIMATES if n.endswith("_ls"))
+    docs.assert_states(DOC, f"(up to {100 * ls_gap:.2f} % off the LS state the FMU keeps here)")
 
 
 @pytest.mark.parametrize("tool", ["fmpy", "ecospy"])
@@ -216,17 +241,23 @@ def test_the_disturbance_archive_runs_the_same_in_the_tool(runs, tool):
 
 
 def test_an_unannounced_delay_biases_the_estimates(fmu_dir, tmp_path):
-    """Why the archives set u_delay: the experiment file as it is (u_delay = 0) run the way the
-    SSP masters run it (Jacobi) is biased by more than 1 %, while its sequential run is not."""
-    toml = paths.REPO_ROOT / "harness" / "experiments" / "identify.toml"
+    """Why the archives set u_delay: the experiment file with u_delay = 0 run the way the SSP
+    masters run it (Jacobi) is biased by more than 1 %, while its sequential run is not; the
+    figures are those of docs/interoperability.md's first table and the README."""
+    toml = delayed_experiment(tmp_path, "identify", u_delay=0)
     fmus = ("--fmu", f"plant={fmu_dir / 'ServoPlant.fmu'}", "--fmu", f"ident={fmu_dir / 'ServoIdentifier.fmu'}")
     seq = interop.harness_run(toml, tmp_path / "seq", *fmus)
     jac = interop.harness_run(toml, tmp_path / "jac", *fmus, "--propagation", "jacobi")
+    rows = docs.table(DOC, "| estimate at 60 s | truth | harness, sequential | harness, Jacobi (as ecos) |")
+    assert list(rows) == ESTIMATES
     worst_delayed = 0.0
     for name in ESTIMATES:
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
         s, j = seq["ident." + name][-1], jac["ident." + name][-1]
         assert abs(s - truth) <= 0.01 * truth, (name, s)
         worst_delayed = max(worst_delayed, abs(j - truth) / truth)
+        for value, text in zip((s, j), rows[name][1:], strict=True):
+            assert docs.rounds_to(value, text), f"{name}: the document says {text}, the run gives {value}"
     report.record("identify, u_delay = 0 under Jacobi: largest relative error at 60 s", worst_delayed)
     assert worst_delayed > 0.01, "the unannounced delay is expected to bias some estimate by more than 1 %"
+    docs.assert_states(README, f"the estimates are biased by up to {100 * worst_delayed:.1f} %")
