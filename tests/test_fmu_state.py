@@ -83,18 +83,24 @@ def _flip(data: bytes, index: int, mask: int = 0x01) -> bytes:
     return bytes(b)
 
 
+SHORT = "bytes is shorter than any serialized state"
+LENGTH = "declared payload of"
+MAGIC = "not a serialized FMU state of this layer (bad magic)"
+CHECKSUM = "checksum mismatch: the bytes were corrupted"
+
+#: Each corruption and the reason the FMU must give for refusing it.
 CORRUPTIONS = {
-    "empty": lambda d, other: b"",
-    "truncated to one byte": lambda d, other: d[:1],
-    "truncated to half": lambda d, other: d[: len(d) // 2],
-    "last byte missing": lambda d, other: d[:-1],
-    "one byte appended": lambda d, other: d + b"\x00",
-    "first byte flipped": lambda d, other: _flip(d, 0, 0xFF),
-    "middle bit flipped": lambda d, other: _flip(d, len(d) // 2),
-    "last bit flipped": lambda d, other: _flip(d, len(d) - 1),
-    "all zeros": lambda d, other: bytes(len(d)),
-    "random bytes": lambda d, other: random.Random(12121).randbytes(len(d)),
-    "the other FMU's state": lambda d, other: other,
+    "empty": (lambda d, other: b"", SHORT),
+    "truncated to one byte": (lambda d, other: d[:1], SHORT),
+    "truncated to half": (lambda d, other: d[: len(d) // 2], LENGTH),
+    "last byte missing": (lambda d, other: d[:-1], LENGTH),
+    "one byte appended": (lambda d, other: d + b"\x00", LENGTH),
+    "first byte flipped": (lambda d, other: _flip(d, 0, 0xFF), MAGIC),
+    "middle bit flipped": (lambda d, other: _flip(d, len(d) // 2), CHECKSUM),
+    "last bit flipped": (lambda d, other: _flip(d, len(d) - 1), CHECKSUM),
+    "all zeros": (lambda d, other: bytes(len(d)), MAGIC),
+    "random bytes": (lambda d, other: random.Random(12121).randbytes(len(d)), MAGIC),
+    "the other FMU's state": (lambda d, other: other, "serialized state belongs to another FMU (GUID differs)"),
 }
 
 
@@ -146,7 +152,8 @@ def test_valid_serialized_bytes_are_accepted(each_fmu, serialized_samples):
 @pytest.mark.parametrize("corruption", CORRUPTIONS)
 def test_corrupt_serialized_state_is_refused(each_fmu, serialized_samples, corruption):
     other = next(v for k, v in serialized_samples.items() if k != each_fmu.name)
-    data = CORRUPTIONS[corruption](serialized_samples[each_fmu.name], other)
+    corrupt, reason = CORRUPTIONS[corruption]
+    data = corrupt(serialized_samples[each_fmu.name], other)
     assert data != serialized_samples[each_fmu.name]
     instance = f"{each_fmu.name}.corrupt"
     status, messages = run_in_child(_deserialize_in_child, each_fmu, data, instance, timeout=60)
@@ -155,3 +162,6 @@ def test_corrupt_serialized_state_is_refused(each_fmu, serialized_samples, corru
         f"{logs.STATUS_NAMES[status]}, expected Error; log: {messages}")
     assert any(s >= fmutk.ERROR and text for s, _, text in messages), (
         f"no error message was logged for {corruption} bytes; log: {messages}")
+    assert any(s >= fmutk.ERROR and text.startswith("fmi2DeSerializeFMUstate: serialized state refused: ")
+               and reason in text for s, _, text in messages), (
+        f"{corruption}: no error message gives the reason {reason!r}; log: {messages}")

@@ -2,7 +2,7 @@
 
 - PendulumPlant (tests/pythonfmu/PendulumPlant.py): ServoPlant's variables, the RK4 of
   rk4.rs ported to Python. Under the ServoIdentifier, with ideal sensing on both sides
-  (counts_per_rev = 0, dac_bits = 0), its position must follow ServoPlant's to 1e-9 rad.
+  (counts_per_rev = 0, dac_bits = 0), its position must follow ServoPlant's to 1e-12 rad.
 - Counter (tests/pythonfmu/Counter.py): another shape, only Integer and Boolean signals and a
   String parameter; `info` lists it and `run` connects two of them.
 
@@ -87,7 +87,7 @@ def test_the_pythonfmu_plant_follows_servoplant(built, preload, servo_run, fmu_d
     assert np.max(np.abs(ref["plant.x_true"])) > 0.05, "the compared trajectory is trivial"
     dx = float(np.max(np.abs(py["plant.x"] - ref["plant.x"])))
     report.record("pythonfmu PendulumPlant vs ServoPlant: max |x diff| over 60 s [rad]", dx)
-    assert dx <= 1e-9, f"positions differ by up to {dx} rad"
+    assert dx <= 1e-12, f"positions differ by up to {dx} rad"
     assert float(np.max(np.abs(py["plant.v_true"] - ref["plant.v_true"]))) <= 1e-7
     for name in ("gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls"):
         a, b = py["ident." + name][-1], ref["ident." + name][-1]
@@ -95,7 +95,8 @@ def test_the_pythonfmu_plant_follows_servoplant(built, preload, servo_run, fmu_d
 
 
 def test_a_slightly_different_plant_is_seen(built, preload, servo_run, fmu_dir, tmp_path):
-    """Control: gamma1 off by 1e-6 relative moves the position by more than the tolerance."""
+    """Control: gamma1 off by 1e-6 relative moves the position by more than 1e-9 rad, a thousand
+    times the tolerance."""
     py = ideal_run(tmp_path, "ideal_off", built["PendulumPlant"], fmu_dir, env=preload, extra=", gamma1 = 26.000026")
     assert float(np.max(np.abs(py["plant.x"] - servo_run["plant.x"]))) > 1e-9
 

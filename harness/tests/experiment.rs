@@ -172,4 +172,5 @@ fn every_kind_of_mistake_names_the_line_and_the_variable() {
         assert_eq!(first_error(&file, text).as_deref(), Some(*want), "{what}");
     }
     println!("{} broken experiment files, each refused with the line", cases.len());
+    assert_documented("docs/reliability.md", &format!("| **{}**, plus 10 earlier ones and a missing experiment file |", cases.len()));
 }

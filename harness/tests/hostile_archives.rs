@@ -188,6 +188,8 @@ fn hostile_archives_are_refused_and_leave_nothing_behind() {
     }
     assert!(wrong.is_empty(), "unexpected errors:\n{}", wrong.join("\n"));
     println!("{ok} hostile or broken archives refused; the temporary folder had 0 entries before and after each");
+    assert_documented("docs/reliability.md", &format!("| **{ok}** | `harness/tests/hostile_archives.rs` |"));
+    assert_documented("harness/README.md", &format!("`tests/hostile_archives.rs`: {ok} hostile or broken archives"));
 
     // And a good archive through the same path extracts into the temporary folder, which is
     // removed with the last handle.

@@ -369,7 +369,9 @@ fn check_import(doc: &[u8], archive: &Path, temp: &Path, so: &[u8]) -> (Option<S
 
 #[test]
 fn fuzz_the_model_description_parser() {
-    let iterations: usize = std::env::var("MD_FUZZ_ITERATIONS").ok().and_then(|s| s.parse().ok()).unwrap_or(20_000);
+    const DEFAULT_ITERATIONS: usize = 20_000;
+    let iterations: usize = std::env::var("MD_FUZZ_ITERATIONS").ok().and_then(|s| s.parse().ok()).unwrap_or(DEFAULT_ITERATIONS);
+    assert_documented("docs/reliability.md", &format!("| {} 000 by default (about 5 s)", DEFAULT_ITERATIONS / 1000));
     let seed: u64 = std::env::var("MD_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(20_240_501);
     let seeds = seeds();
     let mut elements: Vec<String> = Vec::new();
@@ -607,6 +609,7 @@ fn hand_made_documents_are_refused_with_the_element_and_line() {
         assert_eq!(refusal(xml), *want, "{what}");
     }
     println!("{} hand-made documents refused with the expected text", cases.len());
+    assert_documented("docs/reliability.md", &format!("| **{}**, each through the parser and through the whole importer |", cases.len()));
 }
 
 #[test]

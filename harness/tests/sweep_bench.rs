@@ -288,6 +288,13 @@ fn the_direct_path_and_the_time_grid_match_the_master() {
         assert_eq!((t + h).to_bits(), next.to_bits(), "step {k}");
         t = next;
     }
+    // docs/performance.md: the filters' two-slot cache sees few distinct step sizes.
+    let mut sizes: Vec<u64> = hs.iter().map(|h| h.to_bits()).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let doc = std::fs::read_to_string(harness::package::workspace_root().join("docs/performance.md")).unwrap();
+    let claim = format!("produces {} distinct step sizes in 60 000 steps", sizes.len());
+    assert!(doc.split_whitespace().collect::<Vec<_>>().join(" ").contains(&claim), "docs/performance.md does not say {claim:?}");
     assert_eq!(bench::median(&[3.0, 1.0, 2.0]), 2.0);
     assert_eq!(bench::median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
 }

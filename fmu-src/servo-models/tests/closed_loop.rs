@@ -132,11 +132,46 @@ fn bias_parameter_removes_the_disturbance_bias() {
     assert!(max_abs(rel_err(ls(&r.last), TRUTH)) < 2e-3);
     assert!(max_abs(rel_err(r.ls_mean, TRUTH)) < 1e-3);
     assert!((r.ls_mean[3] - 0.5).abs() < 5e-3);
-    // The proposed method nearly so (measured: 1.8 % at 60 s, 0.7 % as a 10 s mean).
+    // The proposed method nearly so (1.8 % at 60 s, 0.7 % as a 10 s mean: the README's figures).
     assert!(max_abs(rel_err(proposed(&r.last), TRUTH)) < 0.04);
     assert!(max_abs(rel_err(r.proposed_mean, TRUTH)) < 0.015);
     assert!((r.proposed_mean[3] - 0.5).abs() < 0.02);
     assert!(ls_spread[0] < 0.02 && pr_spread[0] < 0.12);
+    let pct = |est: [f64; 4]| 100.0 * max_abs(rel_err(est, TRUTH));
+    assert_readme_says(&format!(
+        "LS is within {:.2} % of the truth at 60 s and the proposed method within {:.1} % (means over the last 10 s: {:.2} % and {:.1} %; \
+         the disturbance estimates average {:.5} and {:.5})",
+        pct(ls(&r.last)),
+        pct(proposed(&r.last)),
+        pct(r.ls_mean),
+        pct(r.proposed_mean),
+        r.ls_mean[3],
+        r.proposed_mean[3]
+    ));
+}
+
+/// The README's reasons for departing from the paper's reference settings, from the plant's
+/// defaults: what holding and following the paper's references would take.
+#[test]
+fn the_papers_literal_references_exceed_the_motor() {
+    let p = PlantParams::default();
+    let (g1, g2, b, u_max) = (p.gamma1, p.gamma2, p.b, p.u_max);
+    // Power 5 random steps: the share of communication points where the command saturates.
+    let r = run(p.clone(), IdentifierParams { ref_power: 5.0, ..Default::default() }, 0.0, 60.0, |_| 1e-3, 10.0, 1);
+    let saturated = r.trace.iter().filter(|(_, o)| o.u.abs() >= u_max).count() as f64 / r.trace.len() as f64;
+    // At rest, the voltage holds the pendulum up to g1 sin x = b u_max.
+    let hold = (b * u_max / g1).asin().to_degrees();
+    // x = A sin(4 t) with A = pi/2 (0.25 turn) needs u = (x'' + g2 x' + g1 sin x) / b; the
+    // phase 4 t sampled over one period.
+    let a = std::f64::consts::FRAC_PI_2;
+    let need = (0..100_000)
+        .map(|i| std::f64::consts::TAU * i as f64 / 100_000.0)
+        .map(|ph| ((-16.0 * a * ph.sin() + g2 * 4.0 * a * ph.cos() + g1 * (a * ph.sin()).sin()) / b).abs())
+        .fold(0.0f64, f64::max);
+    println!("power 5: {:.1} % saturated; holding up to {hold:.1} degrees; 0.25 turn needs {need:.2} V", 100.0 * saturated);
+    assert_readme_says(&format!("saturates the motor {:.0} % of the time", 100.0 * saturated));
+    assert_readme_says(&format!("the pendulum only up to {hold:.0} degrees"));
+    assert_readme_says(&format!("0.25 turn, which would need {need:.1} V"));
 }
 
 #[test]

@@ -89,6 +89,16 @@ pub fn servo_fmus() -> &'static Path {
     })
 }
 
+/// Fails unless the document (a path from the repository root) contains `text`, read with
+/// line breaks as spaces: a figure the calling test measured, so the document cannot keep one
+/// the tests no longer give.
+pub fn assert_documented(doc: &str, text: &str) {
+    let path = harness::package::workspace_root().join(doc);
+    let content = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let flat = |t: &str| t.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat(&content).contains(&flat(text)), "{doc} does not say {text:?}, which this test measured: update it");
+}
+
 /// Writes an archive with the zip crate (deflated).
 pub fn write_zip(path: &Path, entries: &[(&str, &[u8])]) {
     let f = std::fs::File::create(path).unwrap();

@@ -139,3 +139,12 @@ pub fn spread(r: &Run, from: f64) -> ([f64; 3], [f64; 3]) {
     let s = |j: usize| [0, 1, 2].map(|i| (hi[j][i] - lo[j][i]) / TRUTH[i]);
     (s(0), s(1))
 }
+
+/// Fails unless the repository's README (read with line breaks as spaces) contains `text`:
+/// a figure the calling test measured.
+pub fn assert_readme_says(text: &str) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md");
+    let readme = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let flat = |t: &str| t.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat(&readme).contains(&flat(text)), "README.md does not say {text:?}, which this test measured: update it");
+}
