@@ -139,10 +139,13 @@ def test_the_harness_runs_its_ssp_like_the_experiment_file(ssp_dir, fmu_dir, tmp
 
 
 def test_with_the_delay_announced_every_propagation_runs_the_same_loop(runs):
+    """Bit-identical runs: every recorded column (every output connector) of the archive."""
     seq = runs.harness("identify", "sequential")
+    assert {"plant.x_true", "ident.gamma1_hat", "ident.b_ls"} <= set(seq)
     for propagation in ("jacobi", "jacobi-start-values"):
         other = runs.harness("identify", propagation)
-        for name in ("plant.x_true", "plant.x", "ident.gamma1_hat", "ident.gamma2_hat", "ident.b_hat"):
+        assert set(other) == set(seq)
+        for name in seq:
             assert np.array_equal(seq[name], other[name]), (propagation, name)
 
 

@@ -99,27 +99,20 @@ fn readme_states_the_results(s: &harness::paper::Summary) {
         .iter()
         .fold(0.0f64, |m, r| m.max((r - 1.0).abs()));
     let floor = s.paper_gamma.b_hat_at_floor_from.expect("the paper's gains drive b_hat to its floor");
+    let disturbed = |method: &str, mean: &harness::paper::Params, spread: &harness::paper::Params| {
+        let cell = |m: f64, s: f64| format!("{m:.2} / {}", pct(s));
+        format!(
+            "| {method} under d = 0.5: mean / spread | {} | {} | {} |",
+            cell(mean.gamma1, spread.gamma1),
+            cell(mean.gamma2, spread.gamma2),
+            cell(mean.b, spread.b)
+        )
+    };
     let figures = [
         format!("| LS, no disturbance | {:.4} | {:.4} | {:.4} |", id.ls.gamma1, id.ls.gamma2, id.ls.b),
         format!("| proposed, no disturbance | {:.4} | {:.4} | {:.4} |", id.proposed.gamma1, id.proposed.gamma2, id.proposed.b),
-        format!(
-            "| LS under d = 0.5: mean / spread | {:.2} / {} | {:.2} / {} | {:.2} / {} |",
-            di.ls.gamma1,
-            pct(di.ls_spread.gamma1),
-            di.ls.gamma2,
-            pct(di.ls_spread.gamma2),
-            di.ls.b,
-            pct(di.ls_spread.b)
-        ),
-        format!(
-            "| proposed under d = 0.5: mean / spread | {:.2} / {} | {:.2} / {} | {:.2} / {} |",
-            di.proposed.gamma1,
-            pct(di.proposed_spread.gamma1),
-            di.proposed.gamma2,
-            pct(di.proposed_spread.gamma2),
-            di.proposed.b,
-            pct(di.proposed_spread.b)
-        ),
+        disturbed("LS", &di.ls, &di.ls_spread),
+        disturbed("proposed", &di.proposed, &di.proposed_spread),
         format!("{:.3} mrad with the true parameters, {:.3} with LS, {:.3} with the proposed", 1e3 * tr.rms_true, 1e3 * tr.rms_ls, 1e3 * tr.rms_proposed),
         format!("{:.3}, {:.3} and {:.3} mrad in steady state", 1e3 * tr.rms_steady_true, 1e3 * tr.rms_steady_ls, 1e3 * tr.rms_steady_proposed),
         format!("within {:.2} % of the truth", 100.0 * worst),

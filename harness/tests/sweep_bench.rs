@@ -55,7 +55,7 @@ fn merged_shards_equal_the_single_run_exactly() {
     let tmp = tempfile::tempdir().unwrap();
     let runs = 11;
     let single = tmp.path().join("single");
-    let whole = sweep::sweep(&opts(&dist, &single, runs, 2, None)).unwrap();
+    let whole = sweep::sweep(&opts(dist, &single, runs, 2, None)).unwrap();
     assert_eq!(whole.rows.len(), runs as usize);
     assert!(whole.rows.iter().all(|r| r.ok), "{:?}", whole.rows.iter().find(|r| !r.ok).map(|r| &r.message));
     for f in ["runs.csv", "summary.json", "summary.md", "sweep.png", "sweep.json"] {
@@ -66,7 +66,7 @@ fn merged_shards_equal_the_single_run_exactly() {
     let mut dirs = Vec::new();
     for i in 1..=3 {
         let d = tmp.path().join(format!("shard{i}"));
-        sweep::sweep(&opts(&dist, &d, runs, 1, Some(Shard { index: i, count: 3 }))).unwrap();
+        sweep::sweep(&opts(dist, &d, runs, 1, Some(Shard { index: i, count: 3 }))).unwrap();
         dirs.push(d);
     }
     dirs.swap(0, 2);
@@ -89,8 +89,8 @@ fn merged_shards_equal_the_single_run_exactly() {
 fn results_do_not_depend_on_the_thread_count() {
     let dist = common::servo_fmus();
     let tmp = tempfile::tempdir().unwrap();
-    let a = sweep::sweep(&opts(&dist, &tmp.path().join("t1"), 6, 1, None)).unwrap();
-    let b = sweep::sweep(&opts(&dist, &tmp.path().join("t3"), 6, 3, None)).unwrap();
+    let a = sweep::sweep(&opts(dist, &tmp.path().join("t1"), 6, 1, None)).unwrap();
+    let b = sweep::sweep(&opts(dist, &tmp.path().join("t3"), 6, 3, None)).unwrap();
     assert_eq!(a.rows, b.rows);
     assert_eq!(read(&tmp.path().join("t1/runs.csv")), read(&tmp.path().join("t3/runs.csv")));
     // The values set differ from run to run (the random axes are drawn per run).
@@ -127,8 +127,8 @@ fn merge_refuses_overlaps_gaps_and_other_sweeps() {
     let tmp = tempfile::tempdir().unwrap();
     let d = |name: &str| tmp.path().join(name);
     let runs = 4;
-    sweep::sweep(&opts(&dist, &d("a"), runs, 1, Some(Shard { index: 1, count: 2 }))).unwrap();
-    sweep::sweep(&opts(&dist, &d("b"), runs, 1, Some(Shard { index: 2, count: 2 }))).unwrap();
+    sweep::sweep(&opts(dist, &d("a"), runs, 1, Some(Shard { index: 1, count: 2 }))).unwrap();
+    sweep::sweep(&opts(dist, &d("b"), runs, 1, Some(Shard { index: 2, count: 2 }))).unwrap();
 
     let e = sweep::merge(&[d("a"), d("a")], &d("m1"), false).err().expect("overlap refused").to_string();
     assert!(e.contains("more than one shard"), "{e}");
@@ -138,7 +138,7 @@ fn merge_refuses_overlaps_gaps_and_other_sweeps() {
     assert_eq!(partial.rows.len(), 2);
 
     // Another seed is another sweep.
-    let mut other = opts(&dist, &d("c"), runs, 1, Some(Shard { index: 2, count: 2 }));
+    let mut other = opts(dist, &d("c"), runs, 1, Some(Shard { index: 2, count: 2 }));
     other.spec_text = SPEC.replace("seed = 42", "seed = 43");
     sweep::sweep(&other).unwrap();
     let e = sweep::merge(&[d("a"), d("c")], &d("m4"), false).err().expect("mixed sweeps refused").to_string();
@@ -163,7 +163,7 @@ fn bad_specifications_are_refused() {
     // A variable the FMU does not have fails the run, not the sweep.
     let dist = common::servo_fmus();
     let tmp = tempfile::tempdir().unwrap();
-    let mut o = opts(&dist, tmp.path(), 2, 1, None);
+    let mut o = opts(dist, tmp.path(), 2, 1, None);
     o.spec_text = "tail = 0.1\n[random]\n\"plant.no_such\" = { uniform = [0.0, 1.0] }\n".into();
     let r = sweep::sweep(&o).unwrap();
     assert!(r.rows.iter().all(|r| !r.ok && r.message.contains("no_such")), "{:?}", r.rows);
