@@ -132,7 +132,7 @@ fn bias_parameter_removes_the_disturbance_bias() {
     assert!(max_abs(rel_err(ls(&r.last), TRUTH)) < 2e-3);
     assert!(max_abs(rel_err(r.ls_mean, TRUTH)) < 1e-3);
     assert!((r.ls_mean[3] - 0.5).abs() < 5e-3);
-    // The proposed method nearly so (1.8 % at 60 s, 0.7 % as a 10 s mean: the README's figures).
+    // The proposed method nearly so (the README gives the figures; checked below).
     assert!(max_abs(rel_err(proposed(&r.last), TRUTH)) < 0.04);
     assert!(max_abs(rel_err(r.proposed_mean, TRUTH)) < 0.015);
     assert!((r.proposed_mean[3] - 0.5).abs() < 0.02);
@@ -210,8 +210,10 @@ fn tracking_controller_with_each_estimate() {
         let before = r.trace.iter().rev().find(|(t, _)| *t < 10.0 - 1e-6).unwrap().1;
         let after = r.trace.iter().find(|(t, _)| *t >= 10.0 - 1e-9).unwrap();
         assert!(!before.tracking && after.1.tracking && (after.0 - 10.0).abs() < 1e-9);
+        // Both estimators show, from the switch instant on, the estimates frozen there.
         assert_eq!(proposed(&r.last), proposed(&after.1));
-        assert_eq!(ls(&r.last), ls(&before));
+        assert_eq!(ls(&r.last), ls(&after.1));
+        assert_ne!(ls(&r.last), ls(&before), "LS still adapted up to the switch");
         // Reference: 0.25 sin(4 (t - 10)).
         let (t, o) = r.trace.last().unwrap();
         assert!((o.xd - 0.25 * (4.0 * (t - 10.0)).sin()).abs() < 1e-12);
