@@ -20,7 +20,7 @@ import itertools
 
 import pytest
 
-from servo_testkit import report
+from servo_testkit import docs, paths, report
 from servo_testkit.cosim import PLANT_TRUTH
 from servo_testkit.masters import ESTIMATES, Runs, fmpy_at_harness_rows
 
@@ -69,3 +69,18 @@ def test_the_masters_agree_with_each_other(runs: Runs):
             worst = max(worst, (gap, a, b, name))
             assert gap <= AGREEMENT_TOLERANCE, f"{a} and {b} differ in {name}: {ea[name]} vs {eb[name]}"
     report.record(f"any master: largest disagreement ({worst[1]} vs {worst[2]}, {worst[3]})", worst[0])
+
+
+def test_the_readme_table_is_what_the_masters_give(runs: Runs):
+    """The README's "Any master, same answer" table, row by row in the order of MASTERS, every
+    estimate and the worst error at the printed digits."""
+    rows = docs.table(paths.REPO_ROOT / "README.md", "| master, used as its documentation shows |")
+    assert len(rows) == len(MASTERS), list(rows)
+    for (label, cells), (master, get) in zip(rows.items(), MASTERS.items()):
+        estimates = get(runs)
+        *values, worst = cells
+        for name, text in zip(ESTIMATES, values, strict=True):
+            assert docs.rounds_to(estimates[name], text), f"{label} ({master}): {name} is {estimates[name]}, the README says {text}"
+        measured = 100 * max(relative_error(n, v) for n, v in estimates.items())
+        assert docs.rounds_to(measured, worst.removesuffix(" %")), f"{label}: worst error {measured} %, the README says {worst}"
+

@@ -207,3 +207,5 @@ def test_an_unannounced_delay_biases_the_estimates(fmu_dir, tmp_path):
             assert docs.rounds_to(value, text), f"{name}: the document says {text}, the run gives {value}"
     report.record("identify, u_delay = 0 under Jacobi: largest relative error at 60 s", worst_delayed)
     assert worst_delayed > 0.01, "the unannounced delay is expected to bias some estimate by more than 1 %"
+    gamma2 = abs(jac["ident.gamma2_hat"][-1] - 10.0) / 10.0
+    docs.assert_states(paths.REPO_ROOT / "README.md", f"{100 * gamma2:.1f} % in `gamma2_hat` at 60 s through the FMUs")

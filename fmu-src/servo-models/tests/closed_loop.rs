@@ -139,7 +139,7 @@ fn bias_parameter_removes_the_disturbance_bias() {
     assert!(ls_spread[0] < 0.02 && pr_spread[0] < 0.12);
     let pct = |est: [f64; 4]| 100.0 * max_abs(rel_err(est, TRUTH));
     assert_readme_says(&format!(
-        "LS is within {:.2} % of the truth at 60 s and the proposed method within {:.1} % (means over the last 10 s: {:.2} % and {:.1} %; \
+        "LS is within {:.2} % of the truth at 60 s and the proposed method within {:.1} % (means over the last 10 s: {:.2} % and {:.2} %; \
          the disturbance estimates average {:.5} and {:.5})",
         pct(ls(&r.last)),
         pct(proposed(&r.last)),
