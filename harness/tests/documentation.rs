@@ -2,6 +2,8 @@
 //! mistake in its text. (That the page shows every variable with its unit and start value is
 //! checked in fmi2-schema's tests/docs_page.rs.)
 
+mod common;
+
 use std::io::Read;
 use std::path::Path;
 
@@ -62,20 +64,9 @@ fn a_variable_missing_from_the_text_stops_packaging() {
 #[test]
 fn the_packaged_fmu_carries_the_page() {
     let root = package::workspace_root();
-    let rel = package::release_dir(&root);
-    if !package::FMUS
-        .iter()
-        .all(|(n, _)| rel.join(format!("lib{n}.so")).exists())
-    {
-        eprintln!(
-            "SKIPPED: the FMU libraries are not built in {}",
-            rel.display()
-        );
-        return;
-    }
-    let out = tempfile::tempdir().unwrap();
+    let dist = common::servo_fmus();
     for (name, _) in package::FMUS {
-        let fmu = package::package_one(&root, name, out.path()).unwrap();
+        let fmu = dist.join(format!("{name}.fmu"));
         let mut zip = zip::ZipArchive::new(std::fs::File::open(&fmu).unwrap()).unwrap();
         let mut page = String::new();
         zip.by_name(DOCUMENTATION_ENTRY)
