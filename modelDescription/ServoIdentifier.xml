@@ -310,7 +310,7 @@
     <!-- 53 -->
     <ScalarVariable name="max_substep" valueReference="130" causality="parameter" variability="fixed" initial="exact"
       description="Largest internal RK4 step of the estimated model">
-      <Real unit="s" min="1e-9" start="1e-4"/>
+      <Real unit="s" min="1e-9" start="1e-3"/>
     </ScalarVariable>
     <!-- 54 -->
     <ScalarVariable name="dac_bits" valueReference="140" causality="parameter" variability="fixed" initial="exact"

@@ -120,7 +120,7 @@
     <!-- 15 -->
     <ScalarVariable name="max_substep" valueReference="28" causality="parameter" variability="fixed" initial="exact"
       description="Largest internal RK4 step">
-      <Real unit="s" min="1e-9" start="1e-4"/>
+      <Real unit="s" min="1e-9" start="1e-3"/>
     </ScalarVariable>
     <!-- 16 -->
     <ScalarVariable name="counts_per_rev" valueReference="40" causality="parameter" variability="fixed" initial="exact"

@@ -4,8 +4,8 @@ variable names, for checking that the harness imports foreign FMUs correctly.
     x'' = -gamma1 sin(x) - gamma2 x' + b sat(u) + d - coulomb sign(x')
 
 Integrated over each communication step by a line-for-line port of
-``fmu-src/servo-models/src/rk4.rs`` (``integrate`` and ``substep_count``, as of the commit
-that added this file), the same floating-point operations in the same order, so with ideal
+``fmu-src/servo-models/src/rk4.rs`` (``integrate`` and ``substep_count``, with its series of
+the stage offsets to 7th order and the default ``max_substep`` of 1 ms), the same floating-point operations in the same order, so with ideal
 sensing (``counts_per_rev = 0``, ``dac_bits = 0``) this plant and ServoPlant follow the same
 trajectory up to the rounding of ``sin``/``cos`` (both call the C library's).
 
@@ -18,7 +18,7 @@ import math
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
 MAX_SUBSTEPS = 1e8
-SERIES_MAX_DELTA = 2e-3
+SERIES_MAX_DELTA = 2e-2
 REFRESH_SUBSTEPS = 16
 
 
@@ -46,24 +46,37 @@ def substep_count(h, max_substep):
 def sin_cosm1_small(d):
     S3 = -1.0 / 6.0
     S5 = 1.0 / 120.0
+    S7 = -1.0 / 5040.0
     C2 = -0.5
     C4 = 1.0 / 24.0
+    C6 = -1.0 / 720.0
     d2 = d * d
-    s = d + (d * d2) * (S3 + d2 * S5)
-    cm1 = d2 * (C2 + d2 * C4)
+    s = d + (d * d2) * (S3 + d2 * (S5 + d2 * S7))
+    cm1 = d2 * (C2 + d2 * (C4 + d2 * C6))
     return s, cm1
 
 
 def stage_poly(gs, gc, b0, tau_pow):
-    return (b0, gc * tau_pow[1], -gs * tau_pow[2], -gc * tau_pow[3], gs * tau_pow[4], gc * tau_pow[5])
+    return (
+        b0,
+        gc * tau_pow[1],
+        -gs * tau_pow[2],
+        -gc * tau_pow[3],
+        gs * tau_pow[4],
+        gc * tau_pow[5],
+        -gs * tau_pow[6],
+        -gc * tau_pow[7],
+    )
 
 
 def poly_eval(b, w):
     w2 = w * w
+    w4 = w2 * w2
     p01 = b[0] + b[1] * w
     p23 = b[2] + b[3] * w
     p45 = b[4] + b[5] * w
-    return p01 + w2 * (p23 + w2 * p45)
+    p67 = b[6] + b[7] * w
+    return (p01 + w2 * p23) + w4 * (p45 + w2 * p67)
 
 
 def sign(v):
@@ -72,7 +85,17 @@ def sign(v):
 
 def powers(tau):
     t2 = tau * tau
-    return (1.0, tau, t2 * 0.5, t2 * tau * (1.0 / 6.0), t2 * t2 * (1.0 / 24.0), t2 * t2 * tau * (1.0 / 120.0))
+    t4 = t2 * t2
+    return (
+        1.0,
+        tau,
+        t2 * 0.5,
+        t2 * tau * (1.0 / 6.0),
+        t4 * (1.0 / 24.0),
+        t4 * tau * (1.0 / 120.0),
+        t4 * t2 * (1.0 / 720.0),
+        t4 * t2 * tau * (1.0 / 5040.0),
+    )
 
 
 def integrate(gamma1, gamma2, b, coulomb, state, u, d, h, n):
@@ -164,7 +187,7 @@ class PendulumPlant(Fmi2Slave):
         self.v0 = 0.0
         self.u_max = 5.0
         self.coulomb = 0.0
-        self.max_substep = 1e-4
+        self.max_substep = 1e-3
         self.counts_per_rev = 10000
         self.dac_bits = 12
         self.x_true = 0.0

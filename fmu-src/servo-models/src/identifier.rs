@@ -121,7 +121,7 @@ impl Default for IdentifierParams {
             k1: 40.0,
             k2: 400.0,
             pe_window: 1.0,
-            max_substep: 1e-4,
+            max_substep: 1e-3,
             u_delay: 1,
         }
     }

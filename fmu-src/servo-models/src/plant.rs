@@ -37,7 +37,7 @@ impl Default for PlantParams {
             u_max: 5.0,
             noise_counts: 0.0,
             coulomb: 0.0,
-            max_substep: 1e-4,
+            max_substep: 1e-3,
             counts_per_rev: 10000,
             dac_bits: 12,
             seed: 1,
@@ -210,7 +210,7 @@ mod tests {
         let p = PlantParams::default();
         assert_eq!((p.gamma1, p.gamma2, p.b), (26.0, 10.0, 3.0));
         assert_eq!((p.counts_per_rev, p.dac_bits, p.seed), (10000, 12, 1));
-        assert_eq!((p.u_max, p.max_substep, p.noise_counts, p.coulomb), (5.0, 1e-4, 0.0, 0.0));
+        assert_eq!((p.u_max, p.max_substep, p.noise_counts, p.coulomb), (5.0, 1e-3, 0.0, 0.0));
     }
 
     #[test]

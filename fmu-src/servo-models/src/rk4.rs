@@ -62,30 +62,33 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     Ok(n.max(1.0) as u64)
 }
 
-/// Largest angle increment for which [`sin_cos_add`] uses its series; beyond it, `sin` and
-/// `cos` of the new angle are evaluated directly. At the default substep of 0.1 ms this covers
-/// velocities up to 20 rad/s.
-pub const SERIES_MAX_DELTA: f64 = 2e-3;
+/// Largest angle increment for which [`sin_cos_add`] and the stage polynomials use their
+/// series; beyond it, `sin` and `cos` of the new angle are evaluated directly. At the default
+/// substep of 1 ms this covers velocities up to 20 rad/s (the identification run stays below
+/// 1.2 rad/s).
+pub const SERIES_MAX_DELTA: f64 = 2e-2;
 
 /// Substeps after which [`integrate`] re-evaluates `sin` and `cos` of the position directly
 /// instead of carrying them forward, so the rounding of the angle-addition updates never
 /// accumulates over more than this many substeps.
 pub const REFRESH_SUBSTEPS: u64 = 16;
 
-/// `(sin δ, cos δ - 1)` by their Taylor series, for `|δ| <= SERIES_MAX_DELTA`: the first
-/// omitted terms, `δ^7/7!` and `δ^6/6!`, are below 2e-20 relative to `δ` and below 1e-19
-/// there, so the result is the correctly rounded value up to the rounding of the few
+/// `(sin δ, cos δ - 1)` by their Taylor series to 7th order, for `|δ| <= SERIES_MAX_DELTA`:
+/// the first omitted terms, `δ^9/9!` and `δ^8/8!`, are below 1e-19 relative to `δ` and below
+/// 1e-18 there, so the result is the correctly rounded value up to the rounding of the few
 /// operations. Multiplications only: the chain of stages in RK4 is latency-bound, and a
 /// division would lengthen it.
 #[inline(always)]
 fn sin_cosm1_small(d: f64) -> (f64, f64) {
     const S3: f64 = -1.0 / 6.0;
     const S5: f64 = 1.0 / 120.0;
+    const S7: f64 = -1.0 / 5040.0;
     const C2: f64 = -0.5;
     const C4: f64 = 1.0 / 24.0;
+    const C6: f64 = -1.0 / 720.0;
     let d2 = d * d;
-    let s = d + (d * d2) * (S3 + d2 * S5);
-    let cm1 = d2 * (C2 + d2 * C4);
+    let s = d + (d * d2) * (S3 + d2 * (S5 + d2 * S7));
+    let cm1 = d2 * (C2 + d2 * (C4 + d2 * C6));
     (s, cm1)
 }
 
@@ -106,19 +109,36 @@ fn sin_cos_add(s: f64, c: f64, d: f64, x_plus_d: f64) -> (f64, f64) {
 /// The gravity and drive terms of the acceleration at a stage whose position is `x + τ w`
 /// (`x` the substep's start, `w` the previous stage's velocity), as a polynomial in `w`:
 /// `-g1 sin(x + τ w) + b u + d` with `sin(x + τ w)` expanded by angle addition and the Taylor
-/// series of `sin(τ w)`, `cos(τ w)` to fifth order (the first omitted term, `(τ w)^6/6!`, is
-/// below 1e-19 for `|τ w| <= SERIES_MAX_DELTA`). Built once per substep from `sin x`, `cos x`.
+/// series of `sin(τ w)`, `cos(τ w)` to 7th order (the first omitted term, `(τ w)^8/8!`, is
+/// below 1e-18 for `|τ w| <= SERIES_MAX_DELTA`). Built once per substep from `sin x`, `cos x`.
 #[derive(Clone, Copy)]
 struct StagePoly {
-    b: [f64; 6],
+    b: [f64; 8],
+}
+
+/// `[1, τ, τ²/2!, ..., τ⁷/7!]`, the factors of the stage polynomials' coefficients.
+#[inline(always)]
+fn taylor_powers(tau: f64) -> [f64; 8] {
+    let t2 = tau * tau;
+    let t4 = t2 * t2;
+    [
+        1.0,
+        tau,
+        t2 * 0.5,
+        t2 * tau * (1.0 / 6.0),
+        t4 * (1.0 / 24.0),
+        t4 * tau * (1.0 / 120.0),
+        t4 * t2 * (1.0 / 720.0),
+        t4 * t2 * tau * (1.0 / 5040.0),
+    ]
 }
 
 impl StagePoly {
-    /// `tau_pow[k] = τ^k / k!` for k = 1..=5.
+    /// `tau_pow` from [`taylor_powers`].
     #[inline(always)]
-    fn new(gs: f64, gc: f64, b0: f64, tau_pow: &[f64; 6]) -> Self {
-        // -g1 sin(x + δ) = gs (1 - δ²/2 + δ⁴/24) + gc (δ - δ³/6 + δ⁵/120), gs = -g1 sin x,
-        // gc = -g1 cos x, δ = τ w.
+    fn new(gs: f64, gc: f64, b0: f64, tau_pow: &[f64; 8]) -> Self {
+        // -g1 sin(x + δ) = gs (1 - δ²/2 + δ⁴/24 - δ⁶/720) + gc (δ - δ³/6 + δ⁵/120 - δ⁷/5040),
+        // gs = -g1 sin x, gc = -g1 cos x, δ = τ w.
         StagePoly {
             b: [
                 b0,
@@ -127,32 +147,37 @@ impl StagePoly {
                 -gc * tau_pow[3],
                 gs * tau_pow[4],
                 gc * tau_pow[5],
+                -gs * tau_pow[6],
+                -gc * tau_pow[7],
             ],
         }
     }
 
-    /// Estrin's scheme: three multiplications deep after `w`, since the stages of RK4 form a
+    /// Estrin's scheme: four multiplications deep after `w`, since the stages of RK4 form a
     /// chain and its latency is the integrator's cost.
     #[inline(always)]
     fn eval(&self, w: f64) -> f64 {
         let b = &self.b;
         let w2 = w * w;
+        let w4 = w2 * w2;
         let p01 = b[0] + b[1] * w;
         let p23 = b[2] + b[3] * w;
         let p45 = b[4] + b[5] * w;
-        p01 + w2 * (p23 + w2 * p45)
+        let p67 = b[6] + b[7] * w;
+        (p01 + w2 * p23) + w4 * (p45 + w2 * p67)
     }
 }
 
-/// `s (cos δ - 1) + c sin δ` to fifth order in `δ` (`|δ| <= SERIES_MAX_DELTA`): the change of
+/// `s (cos δ - 1) + c sin δ` to 7th order in `δ` (`|δ| <= SERIES_MAX_DELTA`): the change of
 /// `A sin x` when `x` grows by `δ`, for `s = A sin x`, `c = A cos x` (and of `A cos x` for
 /// `s = A cos x`, `c = -A sin x`). Grouped so that few operations wait for `δ`.
 #[inline(always)]
 fn rotation_delta(s: f64, c: f64, d: f64) -> f64 {
-    let (k2, k3, k4, k5) = (-0.5 * s, c * (-1.0 / 6.0), s * (1.0 / 24.0), c * (1.0 / 120.0));
+    let (k2, k3, k4) = (-0.5 * s, c * (-1.0 / 6.0), s * (1.0 / 24.0));
+    let (k5, k6, k7) = (c * (1.0 / 120.0), s * (-1.0 / 720.0), c * (-1.0 / 5040.0));
     let d2 = d * d;
-    let d3 = d2 * d;
-    d * (c + k2 * d) + d3 * ((k3 + k4 * d) + k5 * d2)
+    let d4 = d2 * d2;
+    d * (((c + k2 * d) + d2 * (k3 + k4 * d)) + d4 * ((k5 + k6 * d) + d2 * k7))
 }
 
 /// `sign` without branches on the data (the stage chain must not wait on a misprediction).
@@ -166,13 +191,13 @@ fn sign_branchless(v: f64) -> f64 {
 ///
 /// The classical scheme; what differs is how `sin` is evaluated. Every stage's position is the
 /// substep's start `x` plus a small offset `τ w` (`τ = dt/2` or `dt`, `w` the previous stage's
-/// velocity; about 1e-4 rad at the default substep), so the stage's gravity term is a short
+/// velocity; about 1e-3 rad at the default substep), so the stage's gravity term is a short
 /// polynomial in `w` whose coefficients come from `sin x` and `cos x` (angle addition, Taylor series of the
 /// offset; see `StagePoly`), and `sin`/`cos` of the next substep's start follow by angle
 /// addition too. `sin` and `cos` are evaluated directly at the first substep, every
 /// [`REFRESH_SUBSTEPS`] substeps after it, and for any stage whose offset exceeds
 /// [`SERIES_MAX_DELTA`] (fast motion), which then takes the classical route. This replaces 4
-/// `sin` calls per substep (40 per 1 ms step at the default `max_substep`) by 2 calls per step,
+/// `sin` calls per substep by one `sin_cos` call per [`REFRESH_SUBSTEPS`] substeps,
 /// and shortens the chain of dependent operations from one stage to the next; the results agree
 /// with the classical evaluation to a few units in the last place.
 pub fn integrate(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
@@ -189,11 +214,7 @@ fn integrate_with<const COULOMB: bool>(c: &ServoCoefficients, state: [f64; 2], u
     let half = 0.5 * dt;
     let sixth = dt / 6.0;
     let drive = c.b * u + d;
-    let powers = |tau: f64| {
-        let t2 = tau * tau;
-        [1.0, tau, t2 * 0.5, t2 * tau * (1.0 / 6.0), t2 * t2 * (1.0 / 24.0), t2 * t2 * tau * (1.0 / 120.0)]
-    };
-    let (tau_half, tau_full) = (powers(half), powers(dt));
+    let (tau_half, tau_full) = (taylor_powers(half), taylor_powers(dt));
     // Stage velocities up to this keep the stage offset inside the series' range.
     let (w_half, w_full) = (SERIES_MAX_DELTA / half, SERIES_MAX_DELTA / dt);
     let friction = |w: f64| if COULOMB { c.coulomb * sign_branchless(w) } else { 0.0 };
@@ -345,7 +366,7 @@ mod tests {
             let cos_ref = d.cos();
             assert!(((1.0 + cm1) - cos_ref).abs() <= f64::EPSILON, "cos {d}");
         }
-        for &x in &[0.0f64, 0.3, -1.2, 2.9, 3.14159, 100.0] {
+        for &x in &[0.0f64, 0.3, -1.2, 2.9, 3.1, 100.0] {
             let (s, c) = x.sin_cos();
             for &d in &[1e-12, -3e-7, 1e-4, -1e-3, 0.019, 0.5] {
                 // As `integrate` does: the offset is the difference of the rounded positions.
@@ -353,6 +374,31 @@ mod tests {
                 let (sd, cd) = sin_cos_add(s, c, xd - x, xd);
                 let (rs, rc) = xd.sin_cos();
                 assert!((sd - rs).abs() <= 4.0 * f64::EPSILON && (cd - rc).abs() <= 4.0 * f64::EPSILON, "x {x} d {d}");
+            }
+        }
+    }
+
+    #[test]
+    fn stage_polynomial_and_rotation_are_exact_to_rounding() {
+        let (g1, drive) = (26.0, 1.7);
+        for &x in &[0.0f64, 0.3, -1.2, 1.57, 2.9, 3.1, 100.0] {
+            let (gs, gc) = (-g1 * x.sin(), -g1 * x.cos());
+            for &tau in &[5e-5, 5e-4, 1e-3] {
+                let p = StagePoly::new(gs, gc, gs + drive, &taylor_powers(tau));
+                for k in -100..=100 {
+                    // The offset as the difference of rounded positions (as in `integrate`).
+                    let xw = x + tau * (k as f64 * (SERIES_MAX_DELTA / tau / 100.0));
+                    let w = (xw - x) / tau;
+                    let exact = -g1 * xw.sin() + drive;
+                    assert!((p.eval(w) - exact).abs() <= 8.0 * f64::EPSILON * g1, "x {x} tau {tau} w {w}");
+                }
+            }
+            for k in -100..=100 {
+                let xd = x + k as f64 * (SERIES_MAX_DELTA / 100.0);
+                let d = xd - x;
+                let (rs, rc) = (-g1 * xd.sin(), -g1 * xd.cos());
+                assert!((gs + rotation_delta(gs, gc, d) - rs).abs() <= 8.0 * f64::EPSILON * g1, "x {x} d {d}");
+                assert!((gc + rotation_delta(gc, -gs, d) - rc).abs() <= 8.0 * f64::EPSILON * g1, "x {x} d {d}");
             }
         }
     }
@@ -366,6 +412,10 @@ mod tests {
             ([-2.0, 30.0], -5.0, 1e-3, 10),
             ([1.0, 400.0], 5.0, 1e-3, 1),
             ([0.4, -3.0], 1.0, 1e-2, 1000),
+            // One substep per step (the default): series up to 20 rad/s, sin beyond.
+            ([0.3, 1.0], 2.0, 1e-3, 1),
+            ([-2.0, 15.0], -5.0, 1e-3, 1),
+            ([2.5, -25.0], 5.0, 1e-3, 1),
         ] {
             let mut a = state;
             let mut b = state;

@@ -36,24 +36,33 @@ fn model_side_dac_mismatch_is_visible() {
     assert!(r.points_off > 0);
 }
 
+/// The integration budget (docs/performance.md): over the 60 s identification run, with and
+/// without the disturbance, the plant's position at the default `max_substep` stays within
+/// 1e-9 rad of a 1 µs integration, five orders of magnitude below one encoder count (6.3e-4 rad).
 #[test]
-fn rk4_substeps_match_a_much_finer_integration() {
-    // Record the voltages of a 10 s closed-loop run, replay them open loop on a plant with
-    // 100x smaller substeps, and compare the true positions.
-    let mut cl = ClosedLoop::new(PlantParams::default(), IdentifierParams::default()).unwrap();
-    let mut fine = Plant::new(PlantParams { max_substep: 1e-6, ..Default::default() }).unwrap();
-    let mut max_err = 0.0f64;
-    let mut max_x = 0.0f64;
-    for _ in 0..10_000 {
-        cl.step(1e-3).unwrap();
-        fine.set_u(cl.plant.u());
-        fine.step(1e-3).unwrap();
-        max_err = max_err.max((fine.x_true() - cl.plant.x_true()).abs());
-        max_x = max_x.max(cl.plant.x_true().abs());
+fn default_substep_meets_the_integration_budget() {
+    const BUDGET: f64 = 1e-9;
+    for d in [0.0, 0.5] {
+        // Record the voltages of the closed-loop run and replay them open loop on a plant
+        // with 1 µs substeps: the difference is the integration error alone.
+        let mut cl = ClosedLoop::new(PlantParams::default(), IdentifierParams::default()).unwrap();
+        cl.d = d;
+        let mut fine = Plant::new(PlantParams { max_substep: 1e-6, ..Default::default() }).unwrap();
+        fine.set_d(d);
+        let (mut max_err, mut max_x) = (0.0f64, 0.0f64);
+        for _ in 0..60_000 {
+            cl.step(1e-3).unwrap();
+            fine.set_u(cl.plant.u());
+            fine.step(1e-3).unwrap();
+            max_err = max_err.max((fine.x_true() - cl.plant.x_true()).abs());
+            max_x = max_x.max(cl.plant.x_true().abs());
+        }
+        let substep = PlantParams::default().max_substep;
+        println!("d = {d}: RK4 with {substep:e} s substeps vs 1 us over 60 s: max |dx| = {max_err:.2e} rad (max |x| {max_x:.3})");
+        assert!(max_x > 0.1, "the run must move");
+        assert!(max_err > 0.0, "the two integrations must differ in some bit, or the comparison is void");
+        assert!(max_err <= BUDGET, "d = {d}: max error {max_err:e} rad over the budget {BUDGET:e}");
     }
-    println!("RK4 with 0.1 ms substeps vs 1 us substeps over 10 s: max |dx| = {max_err:e} rad (max |x| {max_x:.3})");
-    assert!(max_x > 0.1, "the run must move");
-    assert!(max_err < 1e-9, "max error {max_err:e}");
 }
 
 #[test]

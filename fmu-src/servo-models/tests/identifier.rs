@@ -215,7 +215,7 @@ fn parameter_validation() {
     let mut ok = Identifier::new(IdentifierParams::default(), 0.0).unwrap();
     assert!(ok.step(0.0).is_err());
     assert!(ok.step(f64::NAN).is_err());
-    assert!(ok.step(1.0e5).is_err()); // 1e9 substeps
+    assert!(ok.step(1.0e6).is_err()); // 1e9 substeps
     assert_eq!(ok.time(), 0.0);
     assert!(ok.step(1e-3).is_ok());
 }
