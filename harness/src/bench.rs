@@ -29,6 +29,10 @@
 //!
 //! Repeats are interleaved (direct, harness, direct, harness, ...) so that load from other
 //! processes hits all paths alike; every figure is the median over the repeats.
+//!
+//! Then `step_latency_ns`, the distribution of the wall time of each unit's `fmi2DoStep` and of
+//! a whole communication step over `latency_steps` steps, and `master_overhead`: the master
+//! with two trivial FMUs, its own cost per step (both in [`crate::bench_latency`]).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -39,6 +43,7 @@ use std::time::Instant;
 use serde::Serialize;
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
+use crate::bench_latency::{self, Latency, StepLatency};
 use crate::cli::CliError;
 use crate::import::{Fmu, InstanceOptions, LogRecord, LogSink, Value};
 use crate::master::{Recording, RunConfig, StepPlan, System};
@@ -100,6 +105,8 @@ pub struct BenchOptions {
     pub fmpy: FmpyMode,
     /// Runs of the (slow) fmpy path.
     pub fmpy_repeats: usize,
+    /// Communication steps of the latency runs (timed after 1 % more untimed).
+    pub latency_steps: u64,
 }
 
 impl Default for BenchOptions {
@@ -112,6 +119,7 @@ impl Default for BenchOptions {
             repeats: 7,
             fmpy: FmpyMode::Auto,
             fmpy_repeats: 1,
+            latency_steps: 1_000_000,
         }
     }
 }
@@ -153,9 +161,33 @@ pub struct BenchReport {
     pub min_ns_per_step: MinSamples,
     /// Every repeat, ns per step.
     pub samples: Samples,
+    /// Wall time of `fmi2DoStep` of each unit and of a whole communication step, over
+    /// `latency_steps` steps of one run, ns.
+    pub step_latency_ns: StepLatency,
+    pub latency_steps: u64,
+    /// Median of two consecutive clock reads, ns: contained once in each latency sample.
+    pub latency_clock_ns: u64,
+    /// The master with two trivial FMUs; `None` when the C test FMU could not be built.
+    pub master_overhead: Option<MasterOverhead>,
+    pub master_overhead_note: Option<String>,
     pub fmpy_python: Option<String>,
     /// Why fmpy was not measured, or what it reported as unusual.
     pub fmpy_note: Option<String>,
+}
+
+/// The master's own cost: the same system shape (two units, two connections, two steps per
+/// communication step) with two trivial FMUs.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct MasterOverhead {
+    /// `System::run` (setup, initialization, the steps, terminate) per step: median of the
+    /// repeats, interleaved with the other paths.
+    pub ns_per_step: f64,
+    pub min_ns_per_step: f64,
+    pub samples: Vec<f64>,
+    /// The latency loop on the trivial pair, over `latency_steps` steps: a whole step, and
+    /// each unit's `fmi2DoStep`.
+    pub loop_latency_ns: Latency,
+    pub do_step_latency_ns: [Latency; 2],
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -442,30 +474,73 @@ fn run_fmpy(python: &Path, dist: &Path, duration: f64, h: f64, repeats: usize) -
     Ok((parsed.samples_ns_per_step, parsed.final_bits.into_iter().map(f64::from_bits).collect()))
 }
 
-/// Runs the whole bench.
-pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<BenchReport, CliError> {
-    if !(opts.duration.is_finite() && opts.duration > 0.0 && opts.step.is_finite() && opts.step > 0.0) {
-        return Err(CliError::Other(format!("duration {} and step {} must be positive", opts.duration, opts.step)));
-    }
+/// Runs the fmpy path if a Python with fmpy is found; stores its samples in `s` and returns
+/// (the interpreter, a note on why it was not measured or what was unusual).
+fn measure_fmpy(opts: &BenchOptions, hs: &[f64], s: &mut Samples, progress: &mut impl FnMut(&str)) -> Result<(Option<String>, Option<String>), CliError> {
+    let py = match find_python(&opts.fmpy) {
+        Ok(py) => py,
+        Err(e) => return Ok((None, Some(e))),
+    };
+    progress(&format!("fmpy ({})", py.display()));
+    let note = match run_fmpy(&py, &opts.dist, opts.duration, opts.step, opts.fmpy_repeats.max(1)) {
+        Ok((samples, finals)) => {
+            s.fmpy = samples;
+            let reference = run_direct(hs, false)?.1;
+            let same = finals.len() == 8 && finals.iter().zip(reference).all(|(a, b)| a.to_bits() == b.to_bits());
+            (!same).then(|| format!("fmpy's final state differs from the harness's: {finals:?} vs {reference:?}"))
+        }
+        Err(e) => Some(e),
+    };
+    Ok((Some(py.display().to_string()), note))
+}
+
+/// The trivial FMU, compiled and loaded; the error says why it could not be.
+fn load_gain_fmu() -> Result<Fmu, String> {
+    let dir = tempfile::tempdir().map_err(|e| format!("no temporary folder: {e}"))?;
+    let archive = bench_latency::build_gain_fmu(dir.path()).map_err(|e| e.to_string())?;
+    Fmu::load(&archive).map_err(|e| e.to_string())
+}
+
+/// The latency loop on the identify system: plant `x -> ident.x`, `ident.u -> plant.u`.
+fn servo_latency(plant: &Fmu, ident: &Fmu, h: f64, steps: u64) -> Result<(StepLatency, u64), CliError> {
+    let p = bench_latency::initialized(plant, "plant", &[("gamma1", 26.0), ("gamma2", 10.0), ("b", 3.0)], &[])?;
+    let i = bench_latency::initialized(ident, "ident", &[], &[("reference", 1), ("track", 0)])?;
+    let l = bench_latency::latency_of((p, plant, "x", "u"), (i, ident, "u", "x"), h, steps)?;
+    Ok((StepLatency { plant: l.a, identifier: l.b, whole_step: l.whole_step }, l.clock_ns))
+}
+
+/// The latency loop on the trivial pair: `a.x -> b.u`, `b.y -> a.u`.
+fn trivial_latency(gain: &Fmu, h: f64, steps: u64, samples: Vec<f64>) -> Result<MasterOverhead, CliError> {
+    let a = bench_latency::initialized(gain, "a", &[], &[])?;
+    let b = bench_latency::initialized(gain, "b", &[], &[])?;
+    let l = bench_latency::latency_of((a, gain, "x", "u"), (b, gain, "y", "u"), h, steps)?;
+    Ok(MasterOverhead {
+        ns_per_step: median(&samples),
+        min_ns_per_step: min_of(&samples),
+        samples,
+        loop_latency_ns: l.whole_step,
+        do_step_latency_ns: [l.a, l.b],
+    })
+}
+
+/// The interleaved repeats of the direct, harness and trivial-master runs: (samples, wall
+/// seconds of each recorded run from instantiation, trivial-master samples, all final states
+/// bit-identical).
+fn interleaved_repeats(opts: &BenchOptions, fmus: (&Fmu, &Fmu, Option<&Fmu>), hs: &[f64], progress: &mut impl FnMut(&str)) -> Result<(Samples, Vec<f64>, Vec<f64>, bool), CliError> {
+    let (plant, ident, gain) = fmus;
     let repeats = opts.repeats.max(1);
-    let (plant, ident, load) = load_fmus(&opts.dist, opts.build)?;
-    let hs = time_grid(opts.duration, opts.step);
-    let steps = hs.len() as u64;
-    let per = |s: f64| s * 1e9 / steps as f64;
-
-    // Warm up caches, the page cache and the CPU's frequency once, untimed.
-    run_direct(&hs, false)?;
-    run_harness(&plant, &ident, opts.duration, opts.step, false)?;
-
+    let per = |s: f64| s * 1e9 / hs.len() as f64;
     let mut s = Samples::default();
-    let mut wall_recorded = Vec::new();
-    let mut identical = true;
+    let (mut wall_recorded, mut trivial, mut identical) = (Vec::new(), Vec::new(), true);
     for r in 0..repeats {
         progress(&format!("repeat {}/{repeats}", r + 1));
-        let (wd, fd) = run_direct(&hs, false)?;
-        let (wh, _, fh) = run_harness(&plant, &ident, opts.duration, opts.step, false)?;
-        let (wdr, fdr) = run_direct(&hs, true)?;
-        let (whr, total, fhr) = run_harness(&plant, &ident, opts.duration, opts.step, true)?;
+        let (wd, fd) = run_direct(hs, false)?;
+        let (wh, _, fh) = run_harness(plant, ident, opts.duration, opts.step, false)?;
+        let (wdr, fdr) = run_direct(hs, true)?;
+        let (whr, total, fhr) = run_harness(plant, ident, opts.duration, opts.step, true)?;
+        if let Some(g) = gain {
+            trivial.push(per(bench_latency::run_unrecorded(bench_latency::trivial_system(g)?, opts.duration, opts.step)?));
+        }
         let bits = |a: &[f64; 8], b: &[f64; 8]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
         identical &= bits(&fd, &fh) && bits(&fdr, &fhr) && bits(&fd, &fdr);
         s.direct.push(per(wd));
@@ -474,31 +549,63 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
         s.harness_recorded.push(per(whr));
         wall_recorded.push(total);
     }
+    Ok((s, wall_recorded, trivial, identical))
+}
+
+/// Runs the whole bench.
+pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<BenchReport, CliError> {
+    if !(opts.duration.is_finite() && opts.duration > 0.0 && opts.step.is_finite() && opts.step > 0.0) {
+        return Err(CliError::Other(format!("duration {} and step {} must be positive", opts.duration, opts.step)));
+    }
+    let repeats = opts.repeats.max(1);
+    let (plant, ident, load) = load_fmus(&opts.dist, opts.build)?;
+    let (gain, master_overhead_note) = match load_gain_fmu() {
+        Ok(g) => (Some(g), None),
+        Err(e) => (None, Some(format!("the trivial FMU ({}) was not measured: {e}", bench_latency::gain_source().display()))),
+    };
+    let hs = time_grid(opts.duration, opts.step);
+    let steps = hs.len() as u64;
+
+    // Warm up caches, the page cache and the CPU's frequency once, untimed.
+    run_direct(&hs, false)?;
+    run_harness(&plant, &ident, opts.duration, opts.step, false)?;
+
+    let (mut s, wall_recorded, trivial, identical) = interleaved_repeats(opts, (&plant, &ident, gain.as_ref()), &hs, &mut progress)?;
 
     progress("logging on");
     let logging_on = measure_logging_on(&plant, &ident, opts.duration, opts.step, repeats)?;
 
-    let mut fmpy_python = None;
-    let mut fmpy_note = None;
-    match find_python(&opts.fmpy) {
-        Ok(py) => {
-            progress(&format!("fmpy ({})", py.display()));
-            fmpy_python = Some(py.display().to_string());
-            match run_fmpy(&py, &opts.dist, opts.duration, opts.step, opts.fmpy_repeats.max(1)) {
-                Ok((samples, finals)) => {
-                    s.fmpy = samples;
-                    let reference = run_direct(&hs, false)?.1;
-                    let same = finals.len() == 8 && finals.iter().zip(reference).all(|(a, b)| a.to_bits() == b.to_bits());
-                    if !same {
-                        fmpy_note = Some(format!("fmpy's final state differs from the harness's: {finals:?} vs {reference:?}"));
-                    }
-                }
-                Err(e) => fmpy_note = Some(e),
-            }
-        }
-        Err(e) => fmpy_note = Some(e),
-    }
+    progress(&format!("step latency ({} steps per system)", opts.latency_steps));
+    let (step_latency_ns, latency_clock_ns) = servo_latency(&plant, &ident, opts.step, opts.latency_steps)?;
+    let master_overhead = match &gain {
+        Some(g) => Some(trivial_latency(g, opts.step, opts.latency_steps, trivial)?),
+        None => None,
+    };
+    let (fmpy_python, fmpy_note) = measure_fmpy(opts, &hs, &mut s, &mut progress)?;
 
+    let figures = Figures { steps, load, wall_recorded, identical, logging_on };
+    let mut report = report_from(opts, s, figures);
+    report.step_latency_ns = step_latency_ns;
+    report.latency_clock_ns = latency_clock_ns;
+    report.master_overhead = master_overhead;
+    report.master_overhead_note = master_overhead_note;
+    report.fmpy_python = fmpy_python;
+    report.fmpy_note = fmpy_note;
+    Ok(report)
+}
+
+/// What [`report_from`] needs beside the samples.
+struct Figures {
+    steps: u64,
+    load: f64,
+    wall_recorded: Vec<f64>,
+    identical: bool,
+    logging_on: LoggingFigures,
+}
+
+/// The medians, ratios and fastest repeats of the interleaved runs (latency, master overhead and
+/// fmpy's interpreter are left empty for the caller).
+fn report_from(opts: &BenchOptions, s: Samples, f: Figures) -> BenchReport {
     let direct = median(&s.direct);
     let harness = median(&s.harness);
     let fmpy = (!s.fmpy.is_empty()).then(|| median(&s.fmpy));
@@ -506,14 +613,14 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
     let harness_rec = median(&s.harness_recorded);
     let steps_per_s = 1.0 / opts.step;
     let ms_per_sim_s = |ns: f64| ns * steps_per_s * 1e-6;
-    let wall = median(&wall_recorded);
+    let wall = median(&f.wall_recorded);
     let extrapolated = (opts.duration - 60.0).abs() > 1e-12;
     let wall60 = if extrapolated { wall * 60.0 / opts.duration } else { wall };
-    Ok(BenchReport {
+    BenchReport {
         duration_s: opts.duration,
         step_s: opts.step,
-        steps,
-        repeats,
+        steps: f.steps,
+        repeats: opts.repeats.max(1),
         direct_ns_per_step: direct,
         harness_ns_per_step: harness,
         fmpy_ns_per_step: fmpy,
@@ -528,9 +635,9 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
         identify_60s_wall_ms: wall60 * 1e3,
         identify_60s_extrapolated: extrapolated,
         realtime_factor: opts.duration / wall,
-        load_ms: load * 1e3,
-        direct_equals_harness: identical,
-        logging_on,
+        load_ms: f.load * 1e3,
+        direct_equals_harness: f.identical,
+        logging_on: f.logging_on,
         min_ns_per_step: MinSamples {
             direct: min_of(&s.direct),
             harness: min_of(&s.harness),
@@ -541,9 +648,14 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
             harness_over_direct_recorded: min_of(&s.harness_recorded) / min_of(&s.direct_recorded),
         },
         samples: s,
-        fmpy_python,
-        fmpy_note,
-    })
+        step_latency_ns: StepLatency::default(),
+        latency_steps: opts.latency_steps,
+        latency_clock_ns: 0,
+        master_overhead: None,
+        master_overhead_note: None,
+        fmpy_python: None,
+        fmpy_note: None,
+    }
 }
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
@@ -616,8 +728,40 @@ pub fn report_text(r: &BenchReport) -> String {
         "loggingOn = fmi2True: {:.0} ns per step against {:.0} off ({:.3}), {} messages per run",
         l.on_ns_per_step, l.off_ns_per_step, l.on_over_off, l.messages_per_run
     );
+    s.push_str(&latency_text(r));
     if let Some(n) = &r.fmpy_note {
         let _ = writeln!(s, "fmpy: {n}");
+    }
+    s
+}
+
+/// The latency and master-overhead lines of [`report_text`].
+fn latency_text(r: &BenchReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "step latency over {} steps, ns (each sample includes one clock read pair, median {} ns):",
+        r.latency_steps, r.latency_clock_ns
+    );
+    let _ = writeln!(s, "{:<34} {:>7} {:>7} {:>7} {:>7} {:>9}", "", "p50", "p99", "p99.9", "p99.99", "max");
+    let mut row = |name: &str, l: &Latency| {
+        let _ = writeln!(s, "{name:<34} {:>7} {:>7} {:>7} {:>7} {:>9}", l.p50, l.p99, l.p999, l.p9999, l.max);
+    };
+    let l = &r.step_latency_ns;
+    row("ServoPlant fmi2DoStep", &l.plant);
+    row("ServoIdentifier fmi2DoStep", &l.identifier);
+    row("whole communication step", &l.whole_step);
+    if let Some(m) = &r.master_overhead {
+        row("trivial pair: whole step", &m.loop_latency_ns);
+        let _ = writeln!(
+            s,
+            "master with two trivial FMUs (System::run): {:.0} ns per step (fastest repeat {:.0})",
+            m.ns_per_step, m.min_ns_per_step
+        );
+    }
+    if let Some(n) = &r.master_overhead_note {
+        let _ = writeln!(s, "master overhead: {n}");
     }
     s
 }
@@ -643,6 +787,9 @@ pub struct BenchArgs {
     /// Runs of the fmpy path.
     #[arg(long, default_value_t = 1)]
     pub fmpy_repeats: usize,
+    /// Communication steps timed one by one for `step_latency_ns`, per system.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub latency_steps: u64,
     /// Python interpreter with fmpy (default: .venv/bin/python, then python3).
     #[arg(long, conflicts_with = "no_fmpy")]
     pub python: Option<PathBuf>,
@@ -668,6 +815,7 @@ impl BenchArgs {
                 (None, false) => FmpyMode::Auto,
             },
             fmpy_repeats: self.fmpy_repeats,
+            latency_steps: self.latency_steps,
         }
     }
 }

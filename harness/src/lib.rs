@@ -2,6 +2,7 @@
 //! package this project's FMUs and reproduce the paper's experiments with them.
 
 pub mod bench;
+pub mod bench_latency;
 pub mod cli;
 pub mod experiment;
 pub mod fsutil;

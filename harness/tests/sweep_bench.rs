@@ -181,6 +181,7 @@ fn bench_runs_and_reports_every_figure() {
         repeats: 2,
         fmpy: FmpyMode::Off,
         fmpy_repeats: 1,
+        latency_steps: 20_000,
     };
     let r = bench::bench(&opts, |_| {}).unwrap();
     assert_eq!(r.steps, 50);
@@ -206,6 +207,21 @@ fn bench_runs_and_reports_every_figure() {
     }
     assert!(json["fmpy_ns_per_step"].is_null());
     assert!(bench::report_text(&r).contains("harness / direct"));
+
+    // The latency distributions: every unit's fmi2DoStep and the whole step, in order, and the
+    // whole step at least as long as either unit's step in every percentile.
+    assert_eq!(r.latency_steps, 20_000);
+    for unit in ["plant", "identifier", "loop"] {
+        let l = &json["step_latency_ns"][unit];
+        let q: Vec<u64> = ["p50", "p99", "p999", "p9999", "max"].iter().map(|k| l[k].as_u64().unwrap_or_else(|| panic!("{unit}.{k}: {l}"))).collect();
+        assert!(q[0] > 0 && q.windows(2).all(|w| w[0] <= w[1]), "{unit}: {q:?}");
+    }
+    let l = &r.step_latency_ns;
+    assert!(l.whole_step.p50 >= l.plant.p50 && l.whole_step.p50 >= l.identifier.p50, "{l:?}");
+    // The master with two trivial FMUs (the C test FMU is compiled by the bench).
+    let m = r.master_overhead.as_ref().unwrap_or_else(|| panic!("{:?}", r.master_overhead_note));
+    assert!(m.ns_per_step > 0.0 && m.samples.len() == 2 && m.loop_latency_ns.p50 > 0, "{m:?}");
+    assert!(bench::report_text(&r).contains("trivial pair"));
 
     // An interpreter without fmpy: reported as null with the reason, not an error.
     let no_fmpy = BenchOptions { fmpy: FmpyMode::Python(PathBuf::from("/nonexistent/python")), repeats: 1, ..opts };
