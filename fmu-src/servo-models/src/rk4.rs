@@ -57,15 +57,9 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
             "step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"
         ));
     }
-    // `round` and `ceil` by integer conversion: exact for a positive ratio below 2^53, and a
-    // conversion is one instruction where the library calls (no SSE4.1 in the baseline
-    // x86-64 target) cost about a hundred, three times per communication step.
-    let floor = ratio as u64;
-    let frac = ratio - floor as f64;
-    let nearest = if frac >= 0.5 { floor + 1 } else { floor };
-    let ceil = if frac > 0.0 { floor + 1 } else { floor };
-    let n = if (ratio - nearest as f64).abs() <= 1e-9 * (nearest as f64).max(1.0) { nearest } else { ceil };
-    Ok(n.max(1))
+    let nearest = ratio.round();
+    let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
+    Ok(n.max(1.0) as u64)
 }
 
 /// Largest angle increment for which [`sin_cos_add`] and the stage polynomials use their
@@ -294,14 +288,6 @@ mod tests {
         for k in 1..2000u64 {
             let h = k as f64 * 1e-4;
             assert_eq!(substep_count(h, 1e-4).unwrap(), k, "h = {h}");
-        }
-        // The library's round and ceil, on ratios near integers and halves.
-        for k in 0..20_000u64 {
-            let h = 1e-3 * (1.0 + k as f64 * 0.037);
-            let ratio = h / 1e-4;
-            let nearest = ratio.round();
-            let by_library = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
-            assert_eq!(substep_count(h, 1e-4).unwrap(), by_library.max(1.0) as u64, "h = {h}");
         }
     }
 
