@@ -136,8 +136,8 @@ impl Model for ServoIdentifier {
     const GUID: &'static str = md::GUID;
     const VARIABLES: &'static [fmi2_export::meta::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
-    /// 2: the delayed commands of `u_delay`.
-    const STATE_VERSION: u16 = 2;
+    /// 2: the delayed commands of `u_delay`; 3: the excitation window's sum in two epochs.
+    const STATE_VERSION: u16 = 3;
 
     fn new() -> Self {
         ServoIdentifier {

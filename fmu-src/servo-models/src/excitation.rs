@@ -3,9 +3,17 @@
 //!
 //! The integral is a running sum over a ring buffer of `(h_j, phi_j)`, so adding and evicting
 //! a step is O(1) and allocation-free once the buffer has its size (allocated at the first
-//! step for `pe_window / h` entries; it only grows if the step size later shrinks). The running
-//! sum is rebuilt from the buffer once per buffer length, so round-off from the
-//! add/subtract pairs cannot accumulate over a long run.
+//! step for `pe_window / h` entries; it only grows if the step size later shrinks).
+//!
+//! Round-off from the add/subtract pairs must not accumulate over a long run, and no single
+//! step may pay for preventing it (a real-time host sees the slowest step): the sum is held in
+//! two parts. `new` takes every pushed entry (additions only); `old` holds the entries of the
+//! previous epoch that are still in the window and loses them one by one as they are evicted
+//! (subtractions only). When the last entry of `old` is evicted, `old` (by then zero up to the
+//! round-off of one window's operations) is dropped and `new` becomes `old`. So every figure
+//! carries the round-off of at most two windows of operations, at the same cost at every step.
+//! (It replaces a rebuild of the sum from the buffer once per buffer length, which made one
+//! step in a thousand about 20 times slower than the others.)
 
 use nalgebra::{Matrix3, Matrix4};
 use serde::{Deserialize, Serialize};
@@ -23,9 +31,13 @@ pub struct ExcitationWindow {
     entries: Vec<[f64; 5]>,
     head: usize,
     len: usize,
-    covered: f64,
-    sum: Matrix4<f64>,
-    pushes_since_rebuild: usize,
+    /// The current epoch's entries: `sum(h phi phi^T)` and `sum(h)`.
+    new: Matrix4<f64>,
+    covered_new: f64,
+    /// The previous epoch's entries still held, the oldest `old_len` of the buffer.
+    old: Matrix4<f64>,
+    covered_old: f64,
+    old_len: usize,
 }
 
 impl ExcitationWindow {
@@ -37,9 +49,11 @@ impl ExcitationWindow {
             entries: Vec::new(),
             head: 0,
             len: 0,
-            covered: 0.0,
-            sum: Matrix4::zeros(),
-            pushes_since_rebuild: 0,
+            new: Matrix4::zeros(),
+            covered_new: 0.0,
+            old: Matrix4::zeros(),
+            covered_old: 0.0,
+            old_len: 0,
         }
     }
 
@@ -76,21 +90,28 @@ impl ExcitationWindow {
         let tail = (self.head + self.len) % cap;
         self.entries[tail] = [h, phi[0], phi[1], phi[2], phi[3]];
         self.len += 1;
-        self.covered += h;
-        self.sum += Self::outer(h, &phi);
+        self.covered_new += h;
+        self.new += Self::outer(h, &phi);
         // Keep the newest entries that fit in the window (at least one).
-        while self.len > 1 && self.covered > self.window * (1.0 + 1e-9) {
+        while self.len > 1 && self.covered() > self.window * (1.0 + 1e-9) {
+            if self.old_len == 0 {
+                self.next_epoch();
+            }
             let e = self.entries[self.head];
-            self.covered -= e[0];
-            self.sum -= Self::outer(e[0], &[e[1], e[2], e[3], e[4]]);
+            self.covered_old -= e[0];
+            self.old -= Self::outer(e[0], &[e[1], e[2], e[3], e[4]]);
+            self.old_len -= 1;
             self.head = (self.head + 1) % cap;
             self.len -= 1;
         }
-        self.pushes_since_rebuild += 1;
-        if self.pushes_since_rebuild >= cap {
-            self.rebuild();
-        }
         Ok(())
+    }
+
+    /// The previous epoch's entries are all evicted: its sums are dropped, and the current
+    /// epoch's entries (every entry held) become the previous epoch.
+    fn next_epoch(&mut self) {
+        (self.old, self.covered_old, self.old_len) = (self.new, self.covered_new, self.len);
+        (self.new, self.covered_new) = (Matrix4::zeros(), 0.0);
     }
 
     fn grow(&mut self, h: f64) {
@@ -103,31 +124,16 @@ impl ExcitationWindow {
         self.head = 0;
     }
 
-    /// Recompute the running sums from the buffer.
-    fn rebuild(&mut self) {
-        let cap = self.entries.len();
-        let mut sum = Matrix4::zeros();
-        let mut covered = 0.0;
-        for i in 0..self.len {
-            let e = self.entries[(self.head + i) % cap];
-            sum += Self::outer(e[0], &[e[1], e[2], e[3], e[4]]);
-            covered += e[0];
-        }
-        self.sum = sum;
-        self.covered = covered;
-        self.pushes_since_rebuild = 0;
-    }
-
     /// Time covered by the entries held.
     pub fn covered(&self) -> f64 {
-        self.covered
+        self.covered_old + self.covered_new
     }
 
     /// `(1/T) int phi phi^T` over the window. Before the window has filled, the sum is still
     /// divided by `T` (the definition's integral over `[t-T, t]` with phi = 0 before the start);
     /// if a single step is longer than the window it is divided by that step.
     pub fn normalized(&self) -> Matrix4<f64> {
-        self.sum / self.window.max(self.covered)
+        (self.old + self.new) / self.window.max(self.covered())
     }
 
     /// Smallest eigenvalue of the normalized integral (of its 3x3 block with the bias off).
@@ -154,7 +160,10 @@ impl ExcitationWindow {
         if n > MAX_ENTRIES || self.len > n || (n > 0 && self.head >= n) || (n == 0 && self.head != 0) {
             return Err(format!("excitation window indices out of range (head {}, len {}, capacity {n})", self.head, self.len));
         }
-        if self.covered < 0.0 {
+        if self.old_len > self.len {
+            return Err(format!("excitation window: {} entries of the previous epoch in {} held", self.old_len, self.len));
+        }
+        if self.covered() < 0.0 {
             return Err("excitation window covers negative time".into());
         }
         Ok(())
@@ -289,6 +298,33 @@ mod tests {
         assert!((m[(2, 2)] - 4.0 * b).abs() < 4e-3, "{m}");
         assert_eq!(m[(0, 2)], 0.0);
         assert!((w.covered() - 1.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn running_sum_does_not_drift_over_a_long_run() {
+        // 200 windows of pseudo-random regressors, the first window a million times larger:
+        // the running sum agrees with the sum of the entries held, recomputed from scratch (a
+        // sum that only adds and subtracts would keep the round-off of the large entries,
+        // about 1e-10 here, for ever).
+        let mut w = ExcitationWindow::new(1.0, 4);
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..200_000 {
+            let scale = if k < 1000 { 1e6 } else { 1.0 };
+            w.push(1e-3, [scale * next(), next(), 1e-3 * next(), next()]).unwrap();
+        }
+        let cap = w.entries.len();
+        let mut fresh = Matrix4::zeros();
+        for i in 0..w.len {
+            let e = w.entries[(w.head + i) % cap];
+            fresh += ExcitationWindow::outer(e[0], &[e[1], e[2], e[3], e[4]]);
+        }
+        let err = (w.old + w.new - fresh).abs().max();
+        assert!(err <= 1e-12 * fresh.abs().max(), "running sum off by {err:e} of {:e}", fresh.abs().max());
+        assert!(w.old_len <= w.len && (w.covered() - 1.0).abs() < 1e-9, "{} {}", w.old_len, w.covered());
     }
 
     #[test]
