@@ -41,7 +41,7 @@ def test_estimates_within_1_percent_at_60_s(reference_run, estimator):
 
 @pytest.mark.parametrize("estimator", ESTIMATORS)
 def test_estimates_mean_over_last_10_s_within_1_percent(reference_run, estimator):
-    """The summary's statistic (INTERFACE.md): the mean over 50..60 s, here sampled every 10 ms."""
+    """The summary's statistic (docs/interface.md section 6): the mean over 50..60 s, here sampled every 10 ms."""
     col = {c.removeprefix("identifier."): i for i, c in enumerate(COLUMNS)}
     tail = [r for r in reference_run.rows if r[0] >= 50_000]
     assert len(tail) >= 1000

@@ -474,7 +474,7 @@ fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &
         reproduced: !diverged,
         detail: format!(
             "Not in these units (rad, V): {}after {} s the proposed estimates are gamma1 {:.3}, gamma2 {:.3}, b {:.3}, while LS on the same data gives {:.3}, {:.3}, {:.3}. \
-             The shipped default gains (DESIGN.md section 3) converge.",
+             The shipped default gains (docs/design.md section 3.2) converge.",
             match pg.b_hat_at_floor_from {
                 Some(t) => format!("b_hat reaches its projection floor at t = {t:.3} s; "),
                 None => String::new(),

@@ -47,7 +47,7 @@ fn the_paper_experiments_reproduce_the_expected_numbers() {
         ]
     );
 
-    // summary.json has the shape INTERFACE.md gives.
+    // summary.json has the shape docs/interface.md section 6 gives.
     let j: serde_json::Value = serde_json::from_slice(&std::fs::read(out.path().join("summary.json")).unwrap()).unwrap();
     for p in ["gamma1", "gamma2", "b"] {
         assert!(j["plant"][p].is_number());

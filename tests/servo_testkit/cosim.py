@@ -29,7 +29,7 @@ IDENTIFIER_RECORDED = (
 #: Column names of a recorded row: the step index, then plant, then identifier outputs.
 COLUMNS = ("k",) + tuple(f"plant.{n}" for n in PLANT_RECORDED) + tuple(f"identifier.{n}" for n in IDENTIFIER_RECORDED)
 
-#: Plant parameters of the default experiment (ServoPlant defaults, INTERFACE.md).
+#: Plant parameters of the default experiment (ServoPlant defaults, docs/interface.md).
 PLANT_TRUTH = {"gamma1": 26.0, "gamma2": 10.0, "b": 3.0}
 
 ESTIMATES = ("gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls")

@@ -1,13 +1,13 @@
 //! Exact discretization of the second-order LTI filters the identifier uses.
 //!
 //! Every filter here has the form `y'' + a1 y' + a0 y = g r`, state `xi = [y, y']`:
-//! the velocity filter (`g = a0`, velocity = `y'`, DESIGN.md sec. 1) and the least-squares
+//! the velocity filter (`g = a0`, velocity = `y'`, docs/design.md section 1) and the least-squares
 //! regressor filter `F(s) = 1/(s^2 + l1 s + l2)` (`g = 1`).
 //!
 //! Over one communication step of length `h` the input is either held (zero-order hold, exact
 //! for the DAC output, which really is piecewise constant) or interpolated linearly between the
 //! samples at both ends (first-order hold, used for the measured position and `sin x`, which are
-//! smooth between samples). DESIGN.md sec. 2: holding `x` constant instead biases LS by ~1.5 %.
+//! smooth between samples). docs/design.md section 2: holding `x` constant instead biases LS by ~1.5 %.
 //!
 //! Both input terms come from one matrix exponential of the augmented system
 //! `d/dt [xi, r, r'] = [[A, B, 0], [0, 0, 1], [0, 0, 0]] [xi, r, r']` (Van Loan's construction):
@@ -44,7 +44,7 @@ pub struct Discretization {
 }
 
 impl SecondOrderFilter {
-    /// Velocity filter of DESIGN.md sec. 1: unit DC gain, velocity = `y'`.
+    /// Velocity filter of docs/design.md section 1: unit DC gain, velocity = `y'`.
     pub fn velocity(a1: f64, a0: f64) -> Self {
         SecondOrderFilter { a1, a0, gain: a0 }
     }

@@ -2,7 +2,7 @@
 //! its own PD loop, the proposed (passivity-based) estimator, recursive least squares on
 //! filtered signals, the tracking controller, the reference generator and the excitation monitor.
 //!
-//! # Sampling (DESIGN.md sec. 2)
+//! # Sampling (docs/design.md section 2)
 //! The controller samples at every communication point `t_k`. Its output `u_k` depends on the
 //! measured `x_k` of the same instant, and the filters are advanced over `[t_{k-1}, t_k]` with a
 //! first-order hold of `x`, which needs `x_k`. So the work of instant `t_k` is done when the
@@ -14,10 +14,10 @@
 //!
 //! # Why the holds and the model-side DAC matter (measured on the default experiment)
 //! - Filtering `x` and `sin x` with a zero-order hold instead of the first-order hold biases
-//!   LS by about 1.5 % in `gamma1` and `b` (DESIGN.md sec. 2 says the same); with FOH the
+//!   LS by about 1.5 % in `gamma1` and `b` (docs/design.md section 2); with FOH the
 //!   residual is 3e-5 with ideal sensing.
 //! - Leaving the model's `ue` unsaturated and unquantized biases the proposed estimates by
-//!   5-6 % (DESIGN.md: 6-8 %).
+//!   5-6 % (docs/design.md section 2).
 //! - With ideal sensing the proposed estimator converges to the truth to round-off; its
 //!   residual wander in the default run (about +-2 % in `gamma1`) comes from the encoder's
 //!   quantization reaching `s` through the velocity filter.
@@ -89,7 +89,7 @@ impl Default for IdentifierParams {
             filter_a1: 1100.0,
             filter_a0: 300000.0,
             mu: 0.5,
-            // Converging gains in SI units (DESIGN.md sec. 3); the paper's 500, 15000, 10000
+            // Converging gains in SI units (docs/design.md section 3.2); the paper's 500, 15000, 10000
             // diverge here.
             gamma_gamma1: 17000.0,
             gamma_gamma2: 280.0,
@@ -510,7 +510,7 @@ impl Identifier {
             let fd = *self.regressor_filter.get(last.h);
             let l = &last.filters;
             FilterStates {
-                // FOH: v_k depends directly on x_k, by design (DESIGN.md sec. 2).
+                // FOH: v_k depends directly on x_k, by design (docs/design.md section 2).
                 velocity_x: vd.step_foh(l.velocity_x, last.x, x),
                 velocity_xe: vd.step_foh(l.velocity_xe, last.xe, self.model[0]),
                 ls_x: fd.step_foh(l.ls_x, last.x, x),
@@ -556,7 +556,7 @@ impl Identifier {
             None => p.kp * (r.xd - x) - p.kd * v,
         };
 
-        // The model's loop, saturated and quantized exactly like the plant's (DESIGN.md sec. 2).
+        // The model's loop, saturated and quantized exactly like the plant's (docs/design.md section 2).
         let [xe, xe_dot] = self.model;
         let ue_command = quantize::dac(p.kp * (r.xd - xe) - p.kd * ve, p.u_max, p.dac_bits);
         let commands = Commands { u: u_command, ue: ue_command };
@@ -627,7 +627,7 @@ impl Identifier {
         let c = ServoCoefficients { gamma1: th[0], gamma2: th[1], b: th[2], coulomb: 0.0 };
         let model = rk4::integrate(&c, self.model, smp.ue, th[3], h, n);
 
-        // Proposed estimator, eq. 5: theta' = -Gamma phi s (DESIGN.md sec. 1 proves this sign;
+        // Proposed estimator, eq. 5: theta' = -Gamma phi s (docs/design.md section 1 proves this sign;
         // the other one diverges), with b kept >= b_min by projection.
         let mut theta = th;
         if self.adapt && !smp.tracking {

@@ -2,7 +2,7 @@
 //! ([`plant::Plant`], FMU `ServoPlant`) and the closed-loop identifier
 //! ([`identifier::Identifier`], FMU `ServoIdentifier`), following
 //! "Closed-Loop Identification of a Nonlinear Servomechanism: Theory and Experiments" as
-//! amended by `DESIGN.md` (the contract for the math).
+//! amended as `docs/design.md` says (the contract for the math).
 //!
 //! Every state struct is `Clone + Serialize + Deserialize` and holds everything needed to
 //! continue bit for bit (RNG states, cached discretizations), so an FMU can serialize it as its

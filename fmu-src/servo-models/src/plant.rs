@@ -1,6 +1,6 @@
 //! The servo plant (ServoPlant FMU): a DC motor driving a pendulum,
 //! `x'' = -gamma1 sin x - gamma2 x' + b dac(u) + d - coulomb sign(x')`,
-//! seen through an incremental encoder and driven through a DAC (DESIGN.md sec. 1 and 3).
+//! seen through an incremental encoder and driven through a DAC (docs/design.md sections 1 and 2).
 
 use serde::{Deserialize, Serialize};
 

@@ -2,7 +2,7 @@
 //! amplifier sees, and the incremental encoder that turns the shaft angle into counts.
 //!
 //! Both are deterministic functions of their input so that the identifier can reproduce the
-//! plant's DAC exactly (DESIGN.md sec. 2: the model side must saturate like the plant, otherwise
+//! plant's DAC exactly (docs/design.md section 2: the model side must saturate like the plant, otherwise
 //! the estimates are biased by 6-8 %).
 
 /// Saturate `u` to `[-u_max, u_max]` and, unless `bits == 0`, quantize it like a `bits`-bit

@@ -1,4 +1,4 @@
-//! Closed-loop experiments of DESIGN.md sec. 3 with the models wired directly (no FMI).
+//! Closed-loop experiments of docs/design.md section 3 with the models wired directly (no FMI).
 //! Each test prints what it measured (run with `--nocapture` to see the numbers).
 #![allow(clippy::needless_range_loop)]
 
@@ -62,11 +62,11 @@ fn default_experiment_meets_accuracy_targets() {
     let pr_err = max_abs(rel_err(proposed(&r.last), TRUTH));
     assert!(ls_err < 1e-3, "LS at 60 s: {:?}", ls(&r.last));
     assert!(pr_err < 5e-3, "proposed at 60 s: {:?}", proposed(&r.last));
-    // The means over the last 10 s are the robust figures (DESIGN.md: <= 0.3 %).
+    // The means over the last 10 s are the robust figures (docs/design.md section 3.2: <= 0.3 %).
     assert!(max_abs(rel_err(r.ls_mean, TRUTH)) < 1e-3);
     assert!(max_abs(rel_err(r.proposed_mean, TRUTH)) < 3e-3);
     assert_eq!((r.last.d_ls, r.last.d_hat), (0.0, 0.0));
-    // Convergence from 50 % of truth: within 5 % by 6 s (DESIGN.md: about 4-6 s).
+    // Convergence from 50 % of truth: within 5 % by 6 s (docs/design.md section 3.2: by 6 s).
     let at6 = r.trace.iter().find(|(t, _)| *t >= 6.0 - 1e-9).unwrap().1;
     assert!(max_abs(rel_err(proposed(&at6), TRUTH)) < 0.05, "proposed at 6 s {:?}", proposed(&at6));
 }
@@ -104,7 +104,7 @@ fn constant_disturbance_without_bias_biases_ls_more() {
     report("d = 0.5, bias off", &r);
     let (ls_spread, pr_spread) = spread(&r, 10.0);
     println!("  spread (max-min)/truth over 10-60 s: LS {ls_spread:.4?}, proposed {pr_spread:.4?}");
-    // DESIGN.md sec. 3: LS wanders widely (g1 between about 15 and 36), the proposed estimates
+    // docs/design.md section 4: LS wanders widely (g1 spans about 74 %), the proposed estimates
     // about 3 times less, but not near the undisturbed values.
     assert!(ls_spread[0] > 0.3, "LS g1 spread {}", ls_spread[0]);
     for i in 0..3 {

@@ -275,7 +275,7 @@ impl Drop for Raw<'_> {
 }
 
 /// The two FMUs connected as the paper's loop, stepped through the C ABI: the ordering of
-/// DESIGN.md section 2 (set x, read u, set the plant's u, step both).
+/// docs/design.md section 2 (set x, read u, set the plant's u, step both).
 pub struct Loop<'a> {
     pub plant: Raw<'a>,
     pub ident: Raw<'a>,
