@@ -33,6 +33,7 @@ use serde::Serialize;
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
 use crate::cli::CliError;
+use crate::stats;
 use crate::import::{Fmu, Value};
 use crate::master::{Recording, RunConfig, StepPlan, System};
 
@@ -170,18 +171,10 @@ pub struct MinSamples {
 }
 
 fn min_of(xs: &[f64]) -> f64 {
-    xs.iter().copied().fold(f64::INFINITY, f64::min)
+    stats::min(xs.iter().copied())
 }
 
-pub fn median(xs: &[f64]) -> f64 {
-    if xs.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
-}
+pub use crate::stats::median;
 
 /// The master's communication points for a fixed step: `t_k = start + k h`, the last one
 /// clamped to the stop time (see `master::Stepper`). Returns the step sizes.

@@ -11,5 +11,7 @@ pub mod package;
 pub mod paper;
 pub mod plot;
 pub mod ssp;
+pub mod stats;
 pub mod supervise;
 pub mod sweep;
+pub mod table;

@@ -196,35 +196,13 @@ impl Recording {
     /// reads back to the same f64 (`NaN`, `inf`, `-inf` for the non-finite). Atomic: a reader never sees a half-written file.
     pub fn write_csv(&self, path: &std::path::Path) -> std::io::Result<()> {
         use std::io::Write;
-        crate::fsutil::write_with(path, |w| {
-            {
-                let mut header = csv::WriterBuilder::new().from_writer(&mut *w);
-                header.write_field("time")?;
-                for n in &self.names {
-                    header.write_field(n)?;
-                }
-                header.write_record(None::<&[u8]>)?;
-                header.flush()?;
-            }
+        let header = std::iter::once("time").chain(self.names.iter().map(String::as_str));
+        crate::table::write_csv(path, header, |w| {
             let mut buf = ryu::Buffer::new();
             let mut line = Vec::with_capacity(32 * self.width());
             for row in self.data.chunks_exact(self.width()) {
                 line.clear();
-                for (i, v) in row.iter().enumerate() {
-                    if i > 0 {
-                        line.push(b',');
-                    }
-                    if v.is_finite() {
-                        line.extend_from_slice(buf.format_finite(*v).as_bytes());
-                    } else if v.is_nan() {
-                        line.extend_from_slice(b"NaN");
-                    } else if *v > 0.0 {
-                        line.extend_from_slice(b"inf");
-                    } else {
-                        line.extend_from_slice(b"-inf");
-                    }
-                }
-                line.push(b'\n');
+                crate::table::push_numbers(&mut line, &mut buf, row);
                 w.write_all(&line)?;
             }
             Ok(())

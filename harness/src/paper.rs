@@ -13,6 +13,7 @@ use crate::experiment::{Experiment, FmuCache};
 use crate::import::Fmu;
 use crate::master::{MasterError, Recording};
 use crate::plot::{self, Line, Panel};
+use crate::stats;
 
 /// The experiment files `paper` runs, compiled in (they also live in `harness/experiments/`).
 pub const EXPERIMENTS: [(&str, &str); 6] = [
@@ -124,17 +125,11 @@ fn col(rec: &Recording, name: &str) -> Result<Vec<f64>, CliError> {
 }
 
 fn mean_in(t: &[f64], y: &[f64], lo: f64, hi: f64) -> f64 {
-    let (s, n) = t.iter().zip(y).filter(|(t, _)| **t >= lo && **t <= hi).fold((0.0, 0usize), |(s, n), (_, y)| (s + y, n + 1));
-    if n == 0 { f64::NAN } else { s / n as f64 }
+    stats::mean(stats::window(t, y, lo, hi))
 }
 
 fn spread_in(t: &[f64], y: &[f64], lo: f64, hi: f64, truth: f64) -> f64 {
-    let (mn, mx) = t
-        .iter()
-        .zip(y)
-        .filter(|(t, _)| **t >= lo && **t <= hi)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, y)| (a.min(*y), b.max(*y)));
-    (mx - mn) / truth
+    stats::range(stats::window(t, y, lo, hi)) / truth
 }
 
 fn estimates(rec: &Recording, unit: &str, suffix: &str, lo: f64, hi: f64) -> Result<Params, CliError> {
@@ -303,16 +298,11 @@ pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Resul
     let track_rms = |n: &str, lo: f64| -> Result<f64, CliError> {
         let r = by_name(n);
         let (t, e, on) = (col(r, "time")?, col(r, "ident.e")?, col(r, "ident.tracking")?);
-        let (s, k) = t
-            .iter()
-            .zip(&e)
-            .zip(&on)
-            .filter(|((t, _), on)| **on > 0.5 && **t >= lo)
-            .fold((0.0, 0usize), |(s, k), ((_, e), _)| (s + e * e, k + 1));
-        if k == 0 {
+        let in_phase = || t.iter().zip(&e).zip(&on).filter(|((t, _), on)| **on > 0.5 && **t >= lo).map(|((_, e), _)| *e);
+        if in_phase().next().is_none() {
             return Err(CliError::Other(format!("{n}: the tracking controller never took over")));
         }
-        Ok((s / k as f64).sqrt())
+        Ok(stats::rms(in_phase()))
     };
     let tracking = Tracking {
         rms_true: track_rms("tracking_true", t_switch)?,

@@ -53,11 +53,14 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use servo_models::rng::SplitMix64;
 
 use crate::cli::CliError;
 use crate::experiment::{Experiment, FmuCache};
 use crate::import::Fmu;
 use crate::master::Recording;
+use crate::stats;
+use crate::table;
 
 /// The identify experiment, the default of a sweep.
 pub const IDENTIFY_TOML: &str = include_str!("../experiments/identify.toml");
@@ -235,16 +238,16 @@ impl Spec {
     pub fn run_values(&self, index: u64) -> (usize, Vec<(String, toml::Value)>) {
         let c = (index % self.condition_count() as u64) as usize;
         let mut values = self.condition(c);
-        let mut rng = SplitMix64::new(self.seed, index);
+        let mut rng = run_rng(self.seed, index);
         for (name, d) in &self.random {
             let v = match d {
-                Draw::Uniform([a, b]) => toml::Value::Float(a + (b - a) * rng.unit()),
-                Draw::LogUniform([a, b]) => toml::Value::Float((a.ln() + (b.ln() - a.ln()) * rng.unit()).exp()),
+                Draw::Uniform([a, b]) => toml::Value::Float(a + (b - a) * rng.next_f64()),
+                Draw::LogUniform([a, b]) => toml::Value::Float((a.ln() + (b.ln() - a.ln()) * rng.next_f64()).exp()),
                 Draw::Int([a, b]) => {
                     let span = (b - a) as u64 + 1;
-                    toml::Value::Integer(a + (rng.next() % span) as i64)
+                    toml::Value::Integer(a + (rng.next_u64() % span) as i64)
                 }
-                Draw::Choice(options) => options[(rng.next() % options.len() as u64) as usize].clone(),
+                Draw::Choice(options) => options[(rng.next_u64() % options.len() as u64) as usize].clone(),
             };
             values.push((name.clone(), v));
         }
@@ -257,26 +260,12 @@ impl Spec {
     }
 }
 
-/// splitmix64, seeded from the sweep seed and the run index (documented, reproducible).
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn new(seed: u64, index: u64) -> Self {
-        let mut s = SplitMix64(seed ^ 0x5EED_5EED_5EED_5EED);
-        let a = s.next();
-        SplitMix64(a ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03))
-    }
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
+/// The generator of run `index`: the models' SplitMix64 (documented in
+/// `servo_models::rng`), seeded from the sweep seed and the run index, so every run draws its
+/// own reproducible stream whatever the thread or shard that runs it.
+pub fn run_rng(seed: u64, index: u64) -> SplitMix64 {
+    let mixed_seed = SplitMix64::new(seed ^ 0x5EED_5EED_5EED_5EED).next_u64();
+    SplitMix64::new(mixed_seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03))
 }
 
 fn value_f64(v: &toml::Value) -> f64 {
@@ -343,24 +332,17 @@ fn estimate_ports() -> Vec<String> {
 
 /// Means of the estimate columns over `t >= stop - tail`.
 fn tail_means(rec: &Recording, stop: f64, tail: f64) -> Result<[[f64; NP]; 2], String> {
-    let from = stop - tail;
-    let mut sums = [[0.0; NP]; 2];
-    let mut n = 0usize;
-    let cols: Vec<usize> = estimate_ports().iter().map(|p| rec.index(p).ok_or(format!("{p} not recorded"))).collect::<Result<_, _>>()?;
-    for i in 0..rec.rows() {
-        let row = rec.row(i);
-        if row[0] < from - 1e-9 * stop.abs().max(1.0) {
-            continue;
-        }
-        for (k, &c) in cols.iter().enumerate() {
-            sums[k / NP][k % NP] += row[c];
-        }
-        n += 1;
-    }
-    if n == 0 {
+    let from = stop - tail - 1e-9 * stop.abs().max(1.0);
+    let time = rec.time();
+    if !time.iter().any(|t| *t >= from) {
         return Err("no recorded point in the tail".into());
     }
-    Ok(sums.map(|m| m.map(|s| s / n as f64)))
+    let mut means = [[0.0; NP]; 2];
+    for (k, port) in estimate_ports().iter().enumerate() {
+        let column = rec.column(port).ok_or(format!("{port} not recorded"))?;
+        means[k / NP][k % NP] = stats::mean(stats::window(&time, &column, from, f64::INFINITY));
+    }
+    Ok(means)
 }
 
 /// Runs one index of the sweep.
@@ -604,38 +586,20 @@ fn csv_header(spec: &Spec) -> Vec<String> {
     h
 }
 
-fn fmt_f64(v: f64) -> String {
-    if v.is_nan() {
-        "NaN".into()
-    } else if v.is_infinite() {
-        if v > 0.0 { "inf".into() } else { "-inf".into() }
-    } else {
-        format!("{v:?}")
-    }
-}
-
-fn parse_f64(s: &str) -> Result<f64, String> {
-    match s {
-        "NaN" => Ok(f64::NAN),
-        "inf" => Ok(f64::INFINITY),
-        "-inf" => Ok(f64::NEG_INFINITY),
-        _ => s.parse().map_err(|_| format!("{s:?} is not a number")),
-    }
-}
-
 fn write_rows(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError> {
-    crate::fsutil::write_with(path, |w| {
-        let mut csv = csv::WriterBuilder::new().from_writer(w);
-        csv.write_record(csv_header(spec))?;
+    table::write_csv(path, csv_header(spec), |w| {
+        let mut csv = csv::WriterBuilder::new().has_headers(false).from_writer(w);
+        let mut buf = ryu::Buffer::new();
+        let mut number = |v: f64| table::format_number(&mut buf, v).to_string();
         for r in rows {
             let mut rec: Vec<String> = vec![r.index.to_string(), r.condition.to_string()];
-            rec.extend(r.values.iter().map(|v| fmt_f64(*v)));
+            rec.extend(r.values.iter().map(|v| number(*v)));
             rec.push(if r.ok { "ok".into() } else { "failed".into() });
-            rec.extend(r.estimates.iter().flatten().map(|v| fmt_f64(*v)));
-            rec.extend(r.truth.iter().map(|v| fmt_f64(*v)));
+            rec.extend(r.estimates.iter().flatten().map(|v| number(*v)));
+            rec.extend(r.truth.iter().map(|v| number(*v)));
             for m in 0..2 {
                 for p in 0..NP {
-                    rec.push(fmt_f64(r.rel_error(m, p)));
+                    rec.push(number(r.rel_error(m, p)));
                 }
             }
             rec.push(r.message.clone());
@@ -658,7 +622,7 @@ fn read_rows(path: &Path, spec: &Spec) -> Result<Vec<RunRow>, CliError> {
     let mut rows = Vec::new();
     for rec in rd.records() {
         let rec = rec.map_err(|e| bad(e.to_string()))?;
-        let f = |i: usize| parse_f64(rec.get(i).unwrap_or("")).map_err(&bad);
+        let f = |i: usize| table::parse_number(rec.get(i).unwrap_or("")).map_err(&bad);
         let index: u64 = rec.get(0).unwrap_or("").parse().map_err(|_| bad("bad run index".into()))?;
         let condition: usize = rec.get(1).unwrap_or("").parse().map_err(|_| bad("bad condition".into()))?;
         let values = (0..na).map(|i| f(2 + i)).collect::<Result<Vec<_>, _>>()?;
@@ -718,11 +682,9 @@ pub struct Summary {
 }
 
 fn stat(rows: &[&RunRow], m: usize, p: usize) -> Stat {
-    let n = rows.len() as f64;
     let est: Vec<f64> = rows.iter().map(|r| r.estimates[m][p]).collect();
     let rel: Vec<f64> = rows.iter().map(|r| r.rel_error(m, p)).collect();
-    let mean = est.iter().sum::<f64>() / n;
-    let var = est.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
+    let mean = stats::mean(est.iter().copied());
     let (mut worst, mut worst_run) = (-1.0, 0);
     for (r, e) in rows.iter().zip(&rel) {
         if e.abs() > worst {
@@ -730,15 +692,13 @@ fn stat(rows: &[&RunRow], m: usize, p: usize) -> Stat {
             worst_run = r.index;
         }
     }
-    let rmin = rel.iter().copied().fold(f64::INFINITY, f64::min);
-    let rmax = rel.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     Stat {
         mean,
-        std: var.sqrt(),
-        min: est.iter().copied().fold(f64::INFINITY, f64::min),
-        max: est.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        bias: rel.iter().sum::<f64>() / n,
-        spread: rmax - rmin,
+        std: stats::std_about(&est, mean),
+        min: stats::min(est.iter().copied()),
+        max: stats::max(est.iter().copied()),
+        bias: stats::mean(rel.iter().copied()),
+        spread: stats::range(rel.iter().copied()),
         worst,
         worst_run,
     }
@@ -1041,4 +1001,24 @@ pub fn merge_main(args: &MergeArgs) -> Result<(), CliError> {
     let r = merge(&args.dirs, &args.out, args.allow_partial)?;
     print_done("merge", &args.out, &r);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::run_rng;
+
+    /// The streams the sweep drew before it used the models' generator (its own copy of
+    /// SplitMix64, seeded the same way): runs keep their random values.
+    #[test]
+    fn run_streams_are_unchanged() {
+        let expected: [(u64, u64, [u64; 3]); 3] = [
+            (1, 0, [16650443260919947373, 5048237209390883352, 12719272036584424889]),
+            (1, 7, [9598250853687982600, 2864719213613953854, 7082680630785288237]),
+            (42, 123456, [14530685102496335210, 6256253297444803853, 7198754347119658442]),
+        ];
+        for (seed, index, stream) in expected {
+            let mut rng = run_rng(seed, index);
+            assert_eq!(stream.map(|_| rng.next_u64()), stream, "seed {seed}, run {index}");
+        }
+    }
 }
