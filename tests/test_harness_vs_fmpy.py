@@ -1,5 +1,5 @@
 """The harness's master and a Python loop driving the same FMUs with fmpy produce the same
-trajectories, for the same ordering and step (harness/README.md, "The master's calling
+trajectories, for the same ordering and step (master/README.md, "The master's calling
 sequence"): the paper's identification experiment file, run by ``servo-harness run``,
 against ``servo_testkit.cosim.ClosedLoop``'s exchange over the same 60 s at 1 ms.
 

@@ -32,10 +32,10 @@ use std::time::Instant;
 use serde::Serialize;
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
-use crate::cli::CliError;
+use crate::error::CliError;
 use crate::stats;
-use crate::import::{Fmu, Value};
-use crate::master::{Recording, RunConfig, StepPlan, System};
+use fmi_importer::{Fmu, Value};
+use cosim_master::{Recording, RunConfig, StepPlan, System};
 
 /// The columns the identify experiment records (harness/experiments/identify.toml).
 pub const IDENTIFY_RECORD: [&str; 15] = [

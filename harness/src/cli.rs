@@ -3,28 +3,13 @@
 use std::io::Write;
 use std::path::Path;
 
+use cosim_master::experiment::Experiment;
 use fmi2_schema::{Causality, StartValue, Variability};
 
-use crate::import::Fmu;
+use fmi_importer::Fmu;
 
-/// Any error a command reports; each message is complete on its own.
-#[derive(Debug, thiserror::Error)]
-pub enum CliError {
-    #[error(transparent)]
-    Package(#[from] crate::package::PackageError),
-    #[error(transparent)]
-    Import(#[from] crate::import::ImportError),
-    #[error(transparent)]
-    Fmi(#[from] crate::import::FmiError),
-    #[error(transparent)]
-    Experiment(#[from] crate::experiment::ExperimentError),
-    #[error(transparent)]
-    Master(#[from] crate::master::MasterError),
-    #[error(transparent)]
-    Ssp(#[from] crate::ssp::SspError),
-    #[error("{0}")]
-    Other(String),
-}
+use crate::error::CliError;
+use crate::progress::progress_bar;
 
 struct StderrLogger {
     level: log::LevelFilter,
@@ -222,30 +207,19 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
 /// Prints what an FMU declares. When its binary cannot be loaded, the model description is
 /// still shown, with the reason, and the command fails.
 pub fn info(path: &Path) -> Result<(), CliError> {
-    use crate::import::ImportError as E;
+    use fmi_importer::ImportError as E;
     match Fmu::load(path) {
         Ok(fmu) => {
             print!("{}", info_text(&fmu));
             Ok(())
         }
         Err(e @ (E::NoBinary { .. } | E::WrongPlatform { .. } | E::Load { .. } | E::MissingSymbol { .. } | E::Version { .. })) => {
-            let md = crate::import::Fmu::inspect(path, &Default::default())?;
+            let md = fmi_importer::Fmu::inspect(path, &Default::default())?;
             print!("{}", describe(&md, path, &format!("NOT LOADABLE: {e}")));
             Err(e.into())
         }
         Err(e) => Err(e.into()),
     }
-}
-
-pub fn progress_bar(len: u64, prefix: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{prefix:>18} [{bar:30}] {percent:>3}% {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(prefix.to_string());
-    bar
 }
 
 /// Options of `run` beyond the experiment file.
@@ -262,12 +236,12 @@ pub struct RunOptions {
     #[arg(long, default_value = "sequential", value_parser = parse_propagation)]
     pub propagation: Propagation,
     /// Run the FMUs in this process, not in a supervised child process: an FMU that
-    /// crashes then takes the harness with it, unreported (see harness/README.md).
+    /// crashes then takes the harness with it, unreported (see master/README.md).
     #[arg(long)]
     pub in_process: bool,
 }
 
-pub use crate::master::Propagation;
+pub use cosim_master::Propagation;
 
 /// Parses a `--propagation` value.
 pub fn parse_propagation(s: &str) -> Result<Propagation, String> {
@@ -292,7 +266,12 @@ pub fn ssp(experiments: &[std::path::PathBuf], out: &Path, dist: &Path, fmus: &[
             .ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
         overrides.push((name.to_string(), std::path::PathBuf::from(path)));
     }
-    for p in crate::ssp::write_experiments(experiments, out, &overrides)? {
+    let exps = if experiments.is_empty() {
+        crate::experiments::parse_all(&crate::experiments::SSP_DEFAULT)?
+    } else {
+        experiments.iter().map(|f| Experiment::from_file(f)).collect::<Result<_, _>>()?
+    };
+    for p in cosim_master::ssp::write_experiments(exps, out, &overrides)? {
         let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
         println!("wrote {} ({} kB)", p.display(), size / 1024);
     }
@@ -307,8 +286,8 @@ pub fn run(experiment: &Path, out: Option<&Path>, fmus: &[String]) -> Result<(),
 /// `run FILE` with options; `FILE` is an experiment file or an SSP archive (`.ssp`).
 pub fn run_with(experiment: &Path, out: Option<&Path>, fmus: &[String], opts: &RunOptions) -> Result<(), CliError> {
     // In `run`'s supervised worker process, the run is published to the supervisor
-    // (crate::supervise), and the end says whether the worker reported by itself.
-    let worker = crate::supervise::Worker::from_env();
+    // (cosim_master::supervise), and the end says whether the worker reported by itself.
+    let worker = cosim_master::supervise::Worker::from_env();
     let result = run_body(experiment, out, fmus, opts, worker.as_ref());
     if let Some(w) = &worker {
         w.finish(result.is_ok());
@@ -321,18 +300,18 @@ fn run_body(
     out: Option<&Path>,
     fmus: &[String],
     opts: &RunOptions,
-    worker: Option<&crate::supervise::Worker>,
+    worker: Option<&cosim_master::supervise::Worker>,
 ) -> Result<(), CliError> {
-    use crate::experiment::{Experiment, FmuCache};
+    use cosim_master::experiment::FmuCache;
     // The SSP's extraction folder lives until the FMUs are loaded (they are extracted again).
-    let (mut exp, _ssp_dir) = if crate::ssp::is_ssp(experiment) {
-        let s = crate::ssp::read_ssp(experiment, opts.step)?;
+    let (mut exp, _ssp_dir) = if cosim_master::ssp::is_ssp(experiment) {
+        let s = cosim_master::ssp::read_ssp(experiment, opts.step)?;
         (s.experiment, Some(s.dir))
     } else {
         (Experiment::from_file(experiment)?, None)
     };
     if let Some(h) = opts.step {
-        exp.step = crate::master::StepPlan::Fixed(h);
+        exp.step = cosim_master::StepPlan::Fixed(h);
     }
     for spec in fmus {
         let (name, path) = spec
@@ -366,8 +345,8 @@ fn run_body(
         Ok(rec) => rec,
         Err(e) => {
             let partial = match &e {
-                crate::master::MasterError::Failed { partial, .. }
-                | crate::master::MasterError::Discarded { partial, .. } => Some(partial),
+                cosim_master::MasterError::Failed { partial, .. }
+                | cosim_master::MasterError::Discarded { partial, .. } => Some(partial),
                 _ => None,
             };
             if let Some(p) = partial {
@@ -381,8 +360,8 @@ fn run_body(
     };
     rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
     let steps = ((exp.stop - exp.start) / match &exp.step {
-        crate::master::StepPlan::Fixed(h) | crate::master::StepPlan::Jitter { h, .. } => *h,
-        crate::master::StepPlan::Schedule(s) => s[0].1,
+        cosim_master::StepPlan::Fixed(h) | cosim_master::StepPlan::Jitter { h, .. } => *h,
+        cosim_master::StepPlan::Schedule(s) => s[0].1,
     })
     .round();
     println!(

@@ -1,17 +1,19 @@
-//! The servo harness: an FMI 2.0 co-simulation importer and master, and the commands that
-//! package this project's FMUs and reproduce the paper's experiments with them.
+//! `servo-harness`: the commands that package this project's FMUs and reproduce the paper's
+//! experiments with them, on the importer ([`fmi_importer`]) and the co-simulation master
+//! ([`cosim_master`]).
+//!
+//! One module per command or concern: [`cli`] (`package`, `info`, `run`, `ssp`, `paper` and
+//! logging), [`paper`], [`sweep`] (`sweep` and `merge`), [`bench`], [`package`]; their shared
+//! parts: [`experiments`] (the paper's experiment files), [`stats`], [`plot`], [`progress`] and
+//! [`error`].
 
 pub mod bench;
 pub mod cli;
-pub mod experiment;
-pub mod fsutil;
-pub mod import;
-pub mod master;
+pub mod error;
+pub mod experiments;
 pub mod package;
 pub mod paper;
 pub mod plot;
-pub mod ssp;
+pub mod progress;
 pub mod stats;
-pub mod supervise;
 pub mod sweep;
-pub mod table;

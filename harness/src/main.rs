@@ -79,10 +79,10 @@ fn main() -> ExitCode {
     cli::init_logging(args.verbose);
     // `run` executes in a worker process that this one supervises, so that an FMU that
     // crashes, exits or hangs is reported and the rows recorded so far are kept
-    // (harness/src/supervise.rs).
+    // (cosim_master::supervise).
     if let Cmd::Run { opts, .. } = &args.command
         && !opts.in_process
-        && let Some(code) = harness::supervise::supervise_run()
+        && let Some(code) = cosim_master::supervise::supervise_run()
     {
         return code;
     }

@@ -7,7 +7,7 @@ use std::process::Command;
 
 use fmi2_schema::ModelDescription;
 
-use crate::fsutil::{self, atomic_write};
+use cosim_master::fsutil::{self, atomic_write};
 
 /// The FMUs this project builds: (model identifier, cargo package).
 pub const FMUS: [(&str, &str); 2] = [("ServoIdentifier", "servo-identifier"), ("ServoPlant", "servo-plant")];
@@ -43,7 +43,7 @@ pub enum PackageError {
         source: zip::result::ZipError,
     },
     #[error("the packaged FMU does not load: {0}")]
-    Verify(#[from] crate::import::ImportError),
+    Verify(#[from] fmi_importer::ImportError),
 }
 
 /// The workspace root, from this crate's manifest directory at compile time.
@@ -115,9 +115,9 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
         zip.start_file("modelDescription.xml", opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
         zip.write_all(&xml).map_err(io(&target))?;
         zip.add_directory("binaries/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
-        zip.add_directory(format!("binaries/{}/", crate::import::PLATFORM), opts.unix_permissions(0o755))
+        zip.add_directory(format!("binaries/{}/", fmi_importer::PLATFORM), opts.unix_permissions(0o755))
             .map_err(zip_err(&target))?;
-        zip.start_file(format!("binaries/{}/{name}.so", crate::import::PLATFORM), opts.unix_permissions(0o755))
+        zip.start_file(format!("binaries/{}/{name}.so", fmi_importer::PLATFORM), opts.unix_permissions(0o755))
             .map_err(zip_err(&target))?;
         zip.write_all(&lib).map_err(io(&target))?;
         let file = zip.finish().map_err(zip_err(&target))?;
@@ -140,7 +140,7 @@ pub fn package(out: &Path, build: bool, quiet: bool) -> Result<Vec<PathBuf>, Pac
     let mut written = Vec::new();
     for (name, _) in FMUS {
         let path = package_one(&root, name, out)?;
-        crate::import::Fmu::load(&path)?;
+        fmi_importer::Fmu::load(&path)?;
         written.push(path);
     }
     Ok(written)

@@ -8,22 +8,14 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::cli::CliError;
-use crate::experiment::{Experiment, FmuCache};
-use crate::import::Fmu;
-use crate::master::{MasterError, Recording};
+use crate::error::CliError;
+use cosim_master::experiment::{Experiment, FmuCache};
+use fmi_importer::Fmu;
+use cosim_master::{MasterError, Recording};
 use crate::plot::{self, Line, Panel};
 use crate::stats;
 
-/// The experiment files `paper` runs, compiled in (they also live in `harness/experiments/`).
-pub const EXPERIMENTS: [(&str, &str); 6] = [
-    ("identify", include_str!("../experiments/identify.toml")),
-    ("disturbance", include_str!("../experiments/disturbance.toml")),
-    ("tracking_true", include_str!("../experiments/tracking_true.toml")),
-    ("tracking_ls", include_str!("../experiments/tracking_ls.toml")),
-    ("tracking_proposed", include_str!("../experiments/tracking_proposed.toml")),
-    ("identify_paper_gamma", include_str!("../experiments/identify_paper_gamma.toml")),
-];
+use crate::experiments::PAPER as EXPERIMENTS;
 
 /// The paper's reported estimates `[gamma1, gamma2, b]` (sec. 3.1).
 pub const PAPER_LS: [f64; 3] = [28.0, 8.0, 2.0];
@@ -194,7 +186,7 @@ fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<JobResult> {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = jobs.get(i) else { break };
-                    let bar = multi.add(crate::cli::progress_bar(1000, &job.exp.name));
+                    let bar = multi.add(crate::progress::progress_bar(1000, &job.exp.name));
                     let b = bar.clone();
                     let t0 = Instant::now();
                     let r = (|| -> JobResult {
@@ -240,11 +232,9 @@ fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<JobResult> {
 pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Result<Summary, CliError> {
     let t0 = Instant::now();
     std::fs::create_dir_all(out).map_err(|e| CliError::Other(format!("{}: {e}", out.display())))?;
-    let dir = crate::package::workspace_root().join("harness").join("experiments");
     let mut cache = FmuCache::new();
     let mut jobs = Vec::new();
-    for (name, text) in EXPERIMENTS {
-        let mut exp = Experiment::parse(text, &dir.join(format!("{name}.toml")))?;
+    for mut exp in crate::experiments::parse_all(&EXPERIMENTS)? {
         for f in &mut exp.fmus {
             let file = f.path.file_name().map(PathBuf::from).unwrap_or_default();
             f.path = dist.join(file);
@@ -371,8 +361,8 @@ pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Resul
     };
     summary.run.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
     let json = serde_json::to_string_pretty(&summary).map_err(|e| CliError::Other(e.to_string()))? + "\n";
-    crate::fsutil::write_file(&out.join("summary.json"), json.as_bytes()).map_err(|e| CliError::Other(format!("summary.json: {e}")))?;
-    crate::fsutil::write_file(&out.join("summary.md"), summary_md(&summary).as_bytes())
+    cosim_master::fsutil::write_file(&out.join("summary.json"), json.as_bytes()).map_err(|e| CliError::Other(format!("summary.json: {e}")))?;
+    cosim_master::fsutil::write_file(&out.join("summary.md"), summary_md(&summary).as_bytes())
         .map_err(|e| CliError::Other(format!("summary.md: {e}")))?;
     Ok(summary)
 }

@@ -55,15 +55,13 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use servo_models::rng::SplitMix64;
 
-use crate::cli::CliError;
-use crate::experiment::{Experiment, FmuCache};
-use crate::import::Fmu;
-use crate::master::Recording;
+use crate::error::CliError;
+use cosim_master::experiment::{Experiment, FmuCache};
+use fmi_importer::Fmu;
+use cosim_master::Recording;
 use crate::stats;
-use crate::table;
+use cosim_master::table;
 
-/// The identify experiment, the default of a sweep.
-pub const IDENTIFY_TOML: &str = include_str!("../experiments/identify.toml");
 
 /// The built-in specification.
 pub const DEFAULT_SPEC: &str = r#"
@@ -165,7 +163,7 @@ impl Spec {
     pub fn parse(text: &str, base: &Path) -> Result<(Spec, Experiment), CliError> {
         let raw: SpecToml = toml::from_str(text).map_err(|e| err(format!("sweep specification: {e}")))?;
         let (exp_text, exp_path) = if raw.experiment == "identify" {
-            (IDENTIFY_TOML.to_string(), crate::package::workspace_root().join("harness/experiments/identify.toml"))
+            (crate::experiments::IDENTIFY.1.to_string(), crate::experiments::path(crate::experiments::IDENTIFY.0))
         } else {
             let p = base.join(&raw.experiment);
             let t = std::fs::read_to_string(&p).map_err(|e| err(format!("{}: {e}", p.display())))?;
@@ -551,15 +549,15 @@ fn write_outputs(out: &Path, meta: &SweepMeta, rows: &[RunRow]) -> Result<SweepR
     let summary = summarize(&meta.spec, meta.runs, &rows);
     let json = serde_json::to_string_pretty(&summary).map_err(err)? + "\n";
     let p = out.join("summary.json");
-    crate::fsutil::write_with(&p, |w| w.write_all(json.as_bytes())).map_err(io_err(&p))?;
+    cosim_master::fsutil::write_with(&p, |w| w.write_all(json.as_bytes())).map_err(io_err(&p))?;
     let md = summary_markdown(&meta.spec, &summary);
     let p = out.join("summary.md");
-    crate::fsutil::write_with(&p, |w| w.write_all(md.as_bytes())).map_err(io_err(&p))?;
+    cosim_master::fsutil::write_with(&p, |w| w.write_all(md.as_bytes())).map_err(io_err(&p))?;
     let p = out.join("sweep.png");
     plot_errors(&p, &meta.spec, &rows)?;
     let m = serde_json::to_string_pretty(meta).map_err(err)? + "\n";
     let p = out.join("sweep.json");
-    crate::fsutil::write_with(&p, |w| w.write_all(m.as_bytes())).map_err(io_err(&p))?;
+    cosim_master::fsutil::write_with(&p, |w| w.write_all(m.as_bytes())).map_err(io_err(&p))?;
     Ok(SweepResult { meta: meta.clone(), rows, summary })
 }
 

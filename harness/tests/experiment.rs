@@ -1,11 +1,10 @@
 //! Experiment files: a run from TOML, and errors that name the file, line and variable.
 
-mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::*;
-use harness::experiment::{Experiment, FmuCache};
+use test_fmus::*;
+use cosim_master::experiment::{Experiment, FmuCache};
 
 const GOOD: &str = r#"name = "chain"
 stop = 1.0

@@ -2,13 +2,12 @@
 //! refused with an error that says what is wrong, and nothing is written outside the
 //! extraction folder, which is removed again.
 
-mod common;
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use common::*;
-use harness::import::*;
+use test_fmus::*;
+use fmi_importer::*;
 
 struct Sandbox {
     root: tempfile::TempDir,

@@ -16,15 +16,14 @@
 //!
 //! A finding is written to `target/md-fuzz-findings/` and named in the failure.
 
-mod common;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use common::*;
+use test_fmus::*;
 use fmi2_schema::{ModelDescription, SchemaError};
-use harness::import::{Fmu, ImportError, LoadOptions};
+use fmi_importer::{Fmu, ImportError, LoadOptions};
 use servo_models::rng::SplitMix64;
 
 /// The fuzzer's deterministic generator: the models' SplitMix64, so a seed names one

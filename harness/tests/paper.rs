@@ -8,8 +8,8 @@
 
 use std::path::PathBuf;
 
-use harness::experiment::{Experiment, FmuCache};
-use harness::import::Fmu;
+use cosim_master::experiment::{Experiment, FmuCache};
+use fmi_importer::Fmu;
 use harness::package;
 
 fn dist() -> Option<(Option<tempfile::TempDir>, PathBuf)> {
@@ -94,7 +94,7 @@ fn the_paper_experiments_reproduce_the_expected_numbers() {
     }
 }
 
-/// The calling sequence documented in `harness::master`, written out by hand with the
+/// The calling sequence documented in `cosim_master::system`, written out by hand with the
 /// importer's API, gives the master's trajectory bit for bit.
 #[test]
 fn the_documented_calling_sequence_reproduces_the_master() {

@@ -5,14 +5,13 @@
 //! and `<name>.partial.csv` holds exactly the rows of a good run up to that point; a result
 //! file from an earlier run is left as it was, and no temporary file is left behind.
 
-mod common;
 
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-use common::*;
+use test_fmus::*;
 
 const EXE: &str = env!("CARGO_BIN_EXE_servo-harness");
 

@@ -1,7 +1,7 @@
 //! The fmi crate (rust-fmi, an FMI 2.0 importer this project did not write) loads
 //! dist/ServoPlant.fmu and dist/ServoIdentifier.fmu and runs the identification experiment
 //! (harness/experiments/identify.toml, 60 s at 1 ms) with the harness's calling sequence
-//! (harness/src/master.rs, module notes): the trajectories must be bit-identical to the
+//! (master/src/system.rs, module notes): the trajectories must be bit-identical to the
 //! harness's, for each connection propagation of the master.
 //!
 //! Run after `servo-harness package` (scripts/test.sh packages before the Rust tests);
@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common, Instance};
 use fmi::traits::FmiImport;
-use harness::experiment::{Experiment, FmuCache};
-use harness::master::{Propagation, Recording, StepPlan};
+use cosim_master::experiment::{Experiment, FmuCache};
+use cosim_master::{Propagation, Recording, StepPlan};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()

@@ -1,14 +1,13 @@
 //! The co-simulation master on hand-made FMUs: ordering by direct feedthrough, algebraic
 //! loops, start values, recording, variable steps, failures and hangs.
 
-mod common;
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use common::*;
-use harness::import::{Fmu, Value};
-use harness::master::{HangReport, MasterError, RunConfig, StepPlan, System};
+use test_fmus::*;
+use fmi_importer::{Fmu, Value};
+use cosim_master::{HangReport, MasterError, RunConfig, StepPlan, System};
 
 fn gain() -> (tempfile::TempDir, Fmu) {
     let dir = tempfile::tempdir().unwrap();

@@ -75,7 +75,7 @@ functions! {
     get_string_status: fmi2GetStringStatusTYPE = "fmi2GetStringStatus",
 }
 
-/// The platform folder and file suffix of binaries this harness can load.
+/// The platform folder and file suffix of binaries this importer can load.
 #[cfg(all(target_os = "linux", target_pointer_width = "64"))]
 pub const PLATFORM: &str = "linux64";
 #[cfg(all(target_os = "linux", target_pointer_width = "32"))]
@@ -100,7 +100,7 @@ pub struct Library {
 }
 
 // SAFETY: the function pointers are plain code addresses; whether calling them concurrently
-// is allowed is a property of the instances, which the harness never shares across threads.
+// is allowed is a property of the instances, which this crate never shares across threads.
 unsafe impl Send for Library {}
 unsafe impl Sync for Library {}
 

@@ -35,7 +35,7 @@ use std::time::{Duration, Instant};
 
 use fmi2_schema::Causality;
 
-use crate::import::*;
+use fmi_importer::*;
 
 #[derive(Debug, thiserror::Error)]
 pub enum MasterError {

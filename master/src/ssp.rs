@@ -25,7 +25,7 @@
 //! all outputs right after the step and set all inputs before the next one (Jacobi), so the
 //! identifier's `u`, which depends directly on `x`, reaches the plant one step late: it is read
 //! before the new `x` is set. The harness reproduces both with
-//! [`Propagation`](crate::master::Propagation) (`run --propagation`).
+//! [`Propagation`](crate::system::Propagation) (`run --propagation`).
 //!
 //! So that an archive gives the same, unbiased identification under any master, a component
 //! whose FMU has the Integer parameter [`DELAY_PARAMETER`] (the ServoIdentifier's `u_delay`)
@@ -50,8 +50,8 @@ use fmi2_schema::{Causality, VarType};
 use serde::Deserialize;
 
 use crate::experiment::{Experiment, FmuCache, FmuEntry};
-use crate::import::{Fmu, Limits};
-use crate::master::StepPlan;
+use fmi_importer::{Fmu, Limits};
+use crate::system::StepPlan;
 
 pub const SSD_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
 pub const SSC_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
@@ -65,7 +65,7 @@ pub enum SspError {
     #[error("{}: {message}", file.display())]
     Invalid { file: PathBuf, message: String },
     #[error(transparent)]
-    Import(#[from] crate::import::ImportError),
+    Import(#[from] fmi_importer::ImportError),
     #[error(transparent)]
     Experiment(#[from] crate::experiment::ExperimentError),
     #[error("{}: {source}", path.display())]
@@ -382,26 +382,9 @@ pub fn write_ssp(exp: &Experiment, fmus: &[Fmu], out: &Path) -> Result<(), SspEr
     })
 }
 
-/// The experiments `ssp` writes by default: the paper's identification and disturbance runs.
-pub const DEFAULT_EXPERIMENTS: [(&str, &str); 2] = [
-    ("identify", include_str!("../experiments/identify.toml")),
-    ("disturbance", include_str!("../experiments/disturbance.toml")),
-];
-
-/// `servo-harness ssp`: writes `<out>/<experiment>.ssp` for each experiment file given (the
-/// default two when none), with `NAME=PATH` FMU overrides. Returns the paths written.
-pub fn write_experiments(files: &[PathBuf], out: &Path, fmu_overrides: &[(String, PathBuf)]) -> Result<Vec<PathBuf>, SspError> {
-    let mut exps = Vec::new();
-    if files.is_empty() {
-        let dir = crate::package::workspace_root().join("harness").join("experiments");
-        for (name, text) in DEFAULT_EXPERIMENTS {
-            exps.push(Experiment::parse(text, &dir.join(format!("{name}.toml")))?);
-        }
-    } else {
-        for f in files {
-            exps.push(Experiment::from_file(f)?);
-        }
-    }
+/// Writes `<out>/<experiment>.ssp` for each experiment, each with its FMUs, with `NAME=PATH`
+/// overrides of the archives of the FMUs they name. Returns the paths written.
+pub fn write_experiments(exps: Vec<Experiment>, out: &Path, fmu_overrides: &[(String, PathBuf)]) -> Result<Vec<PathBuf>, SspError> {
     std::fs::create_dir_all(out).map_err(|source| SspError::Io { path: out.to_path_buf(), source })?;
     let mut cache = FmuCache::new();
     let mut written = Vec::new();
@@ -666,8 +649,8 @@ pub struct SspExperiment {
 /// Reads an `.ssp` archive into an [`Experiment`]: its FMUs (extracted safely), connections,
 /// parameter values and default experiment. `step` overrides or supplies the step size.
 pub fn read_ssp(path: &Path, step: Option<f64>) -> Result<SspExperiment, SspError> {
-    let ex = crate::import::archive::extract_with_main(path, None, &Limits::default(), "SystemStructure.ssd").map_err(|e| match e {
-        crate::import::ImportError::MissingModelDescription { .. } => invalid(path, "no SystemStructure.ssd at the root of the archive"),
+    let ex = fmi_importer::archive::extract_with_main(path, None, &Limits::default(), "SystemStructure.ssd").map_err(|e| match e {
+        fmi_importer::ImportError::MissingModelDescription { .. } => invalid(path, "no SystemStructure.ssd at the root of the archive"),
         e => SspError::Import(e),
     })?;
     let text = std::str::from_utf8(&ex.model_description).map_err(|_| invalid(path, "SystemStructure.ssd is not UTF-8"))?;
@@ -699,7 +682,7 @@ pub fn read_ssp(path: &Path, step: Option<f64>) -> Result<SspExperiment, SspErro
     }
     let files: std::collections::HashSet<&str> = ex.files.iter().map(String::as_str).collect();
     let inside = |what: &str, source: &str| -> Result<PathBuf, SspError> {
-        let rel = crate::import::archive::check_entry_name(source)
+        let rel = fmi_importer::archive::check_entry_name(source)
             .map_err(|reason| invalid(&ssd_file, format!("{what}: source {source:?} refused: {reason}")))?;
         if !files.contains(rel.as_str()) {
             return Err(invalid(&ssd_file, format!("{what}: source {source:?} is not a file in the archive")));

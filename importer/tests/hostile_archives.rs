@@ -3,19 +3,18 @@
 //! has as many entries after the refusal as before (none), and nothing is written anywhere
 //! else. One test, so that no other test of this binary creates temporary folders meanwhile.
 
-mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::*;
-use harness::import::{Fmu, LoadOptions};
+use test_fmus::*;
+use fmi_importer::{Fmu, LoadOptions};
 
 struct Case {
     what: &'static str,
     entries: Vec<Entry>,
     /// The expected error after `<archive>: `.
     error: String,
-    limits: Option<harness::import::Limits>,
+    limits: Option<fmi_importer::Limits>,
     /// Instead of `entries`: the archive's bytes.
     raw: Option<Vec<u8>>,
 }
@@ -128,17 +127,17 @@ fn hostile_archives_are_refused_and_leave_nothing_behind() {
         case("deflate data that is not deflate", good(vec![Entry { method: 8, ..Entry::new("resources/a.txt", "definitely not deflate") }]), "entry \"resources/a.txt\" cannot be extracted: corrupt deflate stream"),
         // Sizes.
         Case {
-            limits: Some(harness::import::Limits { max_total_bytes: 16 << 20, ..Default::default() }),
+            limits: Some(fmi_importer::Limits { max_total_bytes: 16 << 20, ..Default::default() }),
             ..case("a zip bomb (64 MiB of zeros in 64 kB)", good(vec![Entry { method: 8, size: Some(big), ..Entry::new("resources/zeros", &zeros) }]),
                 "uncompressed contents exceed the limit of 16777216 bytes (at entry \"resources/zeros\"); a zip bomb or an unreasonably large FMU")
         },
         Case {
-            limits: Some(harness::import::Limits { max_total_bytes: 16 << 20, ..Default::default() }),
+            limits: Some(fmi_importer::Limits { max_total_bytes: 16 << 20, ..Default::default() }),
             ..case("a zip bomb whose headers claim 1 kB", good(vec![Entry { method: 8, size: Some(1000), crc: Some(0), ..Entry::new("resources/zeros", &zeros) }]),
                 "entry \"resources/zeros\" cannot be extracted: File is larger than its declared uncompressed size")
         },
         Case {
-            limits: Some(harness::import::Limits { max_entries: 2, ..Default::default() }),
+            limits: Some(fmi_importer::Limits { max_entries: 2, ..Default::default() }),
             ..case("too many entries", good(vec![Entry::new("resources/a", "1")]), "3 entries, more than the limit of 2")
         },
         case("a modelDescription.xml over 64 MiB", vec![Entry { method: 8, size: Some(big + 1), ..Entry::new("modelDescription.xml", &huge_deflated) }, lib(&so)],

@@ -5,27 +5,27 @@
  *
  * `message` is a printf format. This shim formats it with vsnprintf and hands the finished
  * text to a Rust function whose pointer is the first field of the environment struct the
- * harness passes as componentEnvironment. No Rust symbol is referenced from C.
+ * importer passes as componentEnvironment. No Rust symbol is referenced from C.
  */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 
-typedef void (*harness_log_sink)(void *env, const char *instance, int status,
+typedef void (*fmi_importer_log_sink)(void *env, const char *instance, int status,
                                  const char *category, const char *text);
 
 /* Layout shared with Rust (`#[repr(C)] struct LogEnv`, first field). */
 typedef struct {
-    harness_log_sink sink;
-} harness_log_env;
+    fmi_importer_log_sink sink;
+} fmi_importer_log_env;
 
-#define HARNESS_LOG_STACK 1024
+#define FMI_IMPORTER_LOG_STACK 1024
 /* Longer messages are truncated to this many bytes. */
-#define HARNESS_LOG_MAX (64 * 1024)
+#define FMI_IMPORTER_LOG_MAX (64 * 1024)
 
-void harness_fmi2_logger(void *env, const char *instance, int status, const char *category,
+void fmi_importer_fmi2_logger(void *env, const char *instance, int status, const char *category,
                          const char *message, ...) {
-    char stack_buf[HARNESS_LOG_STACK];
+    char stack_buf[FMI_IMPORTER_LOG_STACK];
     char *text = stack_buf;
     char *heap = NULL;
     if (message == NULL) {
@@ -40,7 +40,7 @@ void harness_fmi2_logger(void *env, const char *instance, int status, const char
         if (n < 0) {
             snprintf(stack_buf, sizeof stack_buf, "(unformattable log message)");
         } else if ((size_t)n >= sizeof stack_buf) {
-            size_t len = (size_t)n < HARNESS_LOG_MAX ? (size_t)n + 1 : HARNESS_LOG_MAX;
+            size_t len = (size_t)n < FMI_IMPORTER_LOG_MAX ? (size_t)n + 1 : FMI_IMPORTER_LOG_MAX;
             heap = (char *)malloc(len);
             if (heap != NULL) {
                 vsnprintf(heap, len, message, ap2);
@@ -49,7 +49,7 @@ void harness_fmi2_logger(void *env, const char *instance, int status, const char
         }
         va_end(ap2);
     }
-    harness_log_env *e = (harness_log_env *)env;
+    fmi_importer_log_env *e = (fmi_importer_log_env *)env;
     if (e != NULL && e->sink != NULL) {
         e->sink(env, instance, status, category, text);
     } else {

@@ -1,7 +1,6 @@
-//! Hand-made FMUs for the importer and master tests: a small C model compiled with the
-//! system C compiler, archives written with the zip crate or byte by byte (for entries the
-//! zip crate would refuse to write).
-#![allow(dead_code)]
+//! Hand-made FMUs for the tests of the importer, the master and the harness: a small C model
+//! (`gain_fmu.c`) compiled with the system C compiler, archives written with the zip crate or
+//! byte by byte (for entries the zip crate would refuse to write).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -10,7 +9,7 @@ use std::sync::OnceLock;
 
 pub const GUID: &str = "{gain-test-guid}";
 
-/// The Gain model description (see fixtures/gain_fmu.c), with the given GUID.
+/// The Gain model description (see gain_fmu.c), with the given GUID.
 pub fn gain_xml(guid: &str) -> String {
     format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
@@ -42,7 +41,7 @@ pub fn gain_xml(guid: &str) -> String {
 }
 
 fn fixture() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/gain_fmu.c")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("gain_fmu.c")
 }
 
 /// Compiles the Gain model into `<dir>/<name>.so` with extra compiler flags.

@@ -5,5 +5,5 @@ fn main() {
     cc::Build::new()
         .file("csrc/logger_shim.c")
         .warnings(true)
-        .compile("harness_logger_shim");
+        .compile("fmi_importer_logger_shim");
 }

@@ -24,8 +24,8 @@ use std::time::Duration;
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::import::{Fmu, ImportError, LoadOptions, Value};
-use crate::master::{MasterError, RunConfig, StepPlan, System};
+use fmi_importer::{Fmu, ImportError, LoadOptions, Value};
+use crate::system::{MasterError, RunConfig, StepPlan, System};
 
 #[derive(Debug, thiserror::Error)]
 #[error("{}{}: {message}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
@@ -324,7 +324,7 @@ impl Experiment {
     }
 
     /// Loads, builds and runs in one go.
-    pub fn run(&self, cache: &mut FmuCache) -> Result<crate::master::Recording, RunError> {
+    pub fn run(&self, cache: &mut FmuCache) -> Result<crate::system::Recording, RunError> {
         let fmus = self.load_fmus(cache)?;
         let sys = self.build(&fmus)?;
         Ok(sys.run(self.run_config())?)

@@ -1,15 +1,14 @@
-//! SSP archives (harness/src/ssp.rs) and the master's propagation modes, on the Gain test FMU
-//! (tests/fixtures/gain_fmu.c: Real, Integer, Boolean and String variables, `y = k u` with
+//! SSP archives (master/src/ssp.rs) and the master's propagation modes, on the Gain test FMU
+//! (tests/test-fmus/gain_fmu.c: Real, Integer, Boolean and String variables, `y = k u` with
 //! direct feedthrough, `x' = u`).
 
-mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::*;
-use harness::experiment::{Experiment, FmuCache};
-use harness::master::{Propagation, Recording};
-use harness::ssp::{read_ssp, ssp_entries, write_ssp};
+use test_fmus::*;
+use cosim_master::experiment::{Experiment, FmuCache};
+use cosim_master::{Propagation, Recording};
+use cosim_master::ssp::{read_ssp, ssp_entries, write_ssp};
 
 /// a integrates its constant input (a.x = t); b passes a.x through its gain (b.y = 0.5 a.x,
 /// direct feedthrough); c receives b.y.

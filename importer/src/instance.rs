@@ -9,7 +9,7 @@ use fmi2_types::*;
 use super::error::{FmiError, ReturnedStatus};
 use super::fmu::Fmu;
 use super::library::Functions;
-use super::logger::{LogEnv, LogSink, StdLogSink, harness_fmi2_logger};
+use super::logger::{LogEnv, LogSink, StdLogSink, fmi_importer_fmi2_logger};
 use super::vars::*;
 
 unsafe extern "C" {
@@ -123,7 +123,7 @@ impl Fmu {
         };
         let env = LogEnv::new(name.to_string(), opts.sink.clone());
         // The C shim has exactly the FMI 2.0 logger signature.
-        let logger: fmi2CallbackLogger = Some(harness_fmi2_logger);
+        let logger: fmi2CallbackLogger = Some(fmi_importer_fmi2_logger);
         let callbacks = Box::new(fmi2CallbackFunctions {
             logger,
             allocateMemory: Some(allocate_memory),

@@ -1,8 +1,8 @@
-//! The FMU's logger callback, routed to the harness log.
+//! The FMU's logger callback, routed to a [`LogSink`] (by default the `log` crate).
 //!
 //! FMI 2.0 declares the logger C-variadic; `csrc/logger_shim.c` formats the message with
 //! `vsnprintf` and calls [`sink_trampoline`] through the function pointer stored first in
-//! [`LogEnv`], which is what the harness passes as `componentEnvironment`.
+//! [`LogEnv`], which is what the importer passes as `componentEnvironment`.
 
 use std::collections::VecDeque;
 use std::ffi::{CStr, c_char, c_int, c_void};
@@ -13,7 +13,7 @@ use fmi2_types::fmi2Status;
 /// One message from an FMU, already formatted.
 #[derive(Debug, Clone, Copy)]
 pub struct LogRecord<'a> {
-    /// The harness's name for the instance (for example `plant`).
+    /// The importer's name for the instance (for example `plant`).
     pub instance: &'a str,
     /// The instance name the FMU passed back.
     pub fmu_instance: &'a str,
@@ -106,7 +106,7 @@ impl LogEnv {
 
 unsafe extern "C" {
     /// Defined in `csrc/logger_shim.c`; has the FMI 2.0 logger signature.
-    pub(crate) fn harness_fmi2_logger(
+    pub(crate) fn fmi_importer_fmi2_logger(
         env: *mut c_void,
         instance: *const c_char,
         status: c_int,
@@ -140,7 +140,7 @@ unsafe extern "C" fn sink_trampoline(
     }
     // A panic must not cross the C boundary; a lost log line is the lesser harm.
     let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        // SAFETY: env is the `LogEnv` this harness passed to fmi2Instantiate; it outlives the
+        // SAFETY: env is the `LogEnv` this importer passed to fmi2Instantiate; it outlives the
         // instance. The strings come from the shim and the FMU and are valid during the call.
         let env = unsafe { &*(env as *const LogEnv) };
         let (inst, cat, msg) = unsafe { (text(instance), text(category), text(message)) };
