@@ -25,7 +25,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use fmi_importer::{Fmu, ImportError, LoadOptions, Value};
-use crate::system::{MasterError, RunConfig, StepPlan, System};
+use crate::{MasterError, RunConfig, StepPlan, System};
 
 #[derive(Debug, thiserror::Error)]
 #[error("{}{}: {message}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
@@ -324,7 +324,7 @@ impl Experiment {
     }
 
     /// Loads, builds and runs in one go.
-    pub fn run(&self, cache: &mut FmuCache) -> Result<crate::system::Recording, RunError> {
+    pub fn run(&self, cache: &mut FmuCache) -> Result<crate::Recording, RunError> {
         let fmus = self.load_fmus(cache)?;
         let sys = self.build(&fmus)?;
         Ok(sys.run(self.run_config())?)

@@ -29,13 +29,21 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod activity;
 pub mod experiment;
 pub mod fsutil;
+pub mod recording;
+pub mod run;
 pub mod ssp;
+pub mod steps;
 pub mod supervise;
 pub mod system;
 pub mod table;
+pub mod watchdog;
 
-pub use system::{
-    Activity, Call, HangHandler, HangReport, MasterError, Propagation, Recording, RowHook, RunConfig, StepPlan, System,
-};
+pub use activity::{Activity, Call};
+pub use recording::Recording;
+pub use run::{Propagation, RowHook, RunConfig};
+pub use steps::StepPlan;
+pub use system::{MasterError, System};
+pub use watchdog::{HangHandler, HangReport};

@@ -32,7 +32,7 @@
 //! all outputs right after the step and set all inputs before the next one (Jacobi), so the
 //! identifier's `u`, which depends directly on `x`, reaches the plant one step late: it is read
 //! before the new `x` is set. The harness reproduces both with
-//! [`Propagation`](crate::system::Propagation) (`run --propagation`).
+//! [`Propagation`](crate::Propagation) (`run --propagation`).
 //!
 //! The ServoIdentifier's default `u_delay = 1` makes its `u` at `t_k` the command of `t_{k-1}`,
 //! which no longer depends on the `x` of the same instant, with its model side delayed alike;
@@ -59,7 +59,7 @@ use serde::Deserialize;
 
 use crate::experiment::{Experiment, FmuCache, FmuEntry};
 use fmi_importer::{Fmu, Limits};
-use crate::system::StepPlan;
+use crate::StepPlan;
 
 pub const SSD_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
 pub const SSC_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";

@@ -41,7 +41,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::system::Activity;
+use crate::Activity;
 
 /// The environment variable that makes `run` a worker and names the shared memory file.
 pub const WORKER_FD_ENV: &str = "SERVO_HARNESS_WORKER_FD";
@@ -91,7 +91,7 @@ mod imp {
     use std::sync::Arc;
 
     use super::*;
-    use crate::system::{HangHandler, HangReport};
+    use crate::{HangHandler, HangReport};
 
     #[repr(C)]
     pub(super) struct Header {
@@ -331,7 +331,7 @@ mod imp {
     /// What the supervisor found after the worker ended.
     struct Found {
         state: State,
-        activity: (usize, crate::system::Call, f64),
+        activity: (usize, crate::Call, f64),
         steps: u64,
         meta: Option<Meta>,
         width: usize,
@@ -369,8 +369,8 @@ mod imp {
     }
 
     /// "in fmi2DoStep from t = 0.35" and the like.
-    fn where_(call: crate::system::Call, time: f64) -> String {
-        use crate::system::Call;
+    fn where_(call: crate::Call, time: f64) -> String {
+        use crate::Call;
         match call {
             Call::None => "before the first FMU call of the run".into(),
             Call::DoStep => format!("in fmi2DoStep from t = {time}"),
@@ -384,7 +384,7 @@ mod imp {
         if found.width == 0 {
             return None;
         }
-        let rec = crate::system::Recording { names: meta.columns.clone(), data: found.data.clone() };
+        let rec = crate::Recording { names: meta.columns.clone(), data: found.data.clone() };
         if let Some(dir) = meta.partial.parent() {
             let _ = std::fs::create_dir_all(dir);
         }
@@ -547,7 +547,7 @@ impl Worker {
         RowSink
     }
     pub fn finish(&self, _: bool) {}
-    pub fn hang_handler(&self) -> crate::system::HangHandler {
+    pub fn hang_handler(&self) -> crate::HangHandler {
         unreachable!()
     }
 }

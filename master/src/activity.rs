@@ -1,0 +1,116 @@
+//! What the running master is calling, published for a watchdog thread or a supervising
+//! process.
+
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+/// Which FMI function the master is calling (see [`Activity`]).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Call {
+    None = 0,
+    SetupExperiment,
+    SetReal,
+    SetInteger,
+    SetBoolean,
+    SetString,
+    EnterInitializationMode,
+    ExitInitializationMode,
+    GetReal,
+    GetInteger,
+    GetBoolean,
+    DoStep,
+    Terminate,
+    FreeInstance,
+}
+
+impl Call {
+    const ALL: [Call; 14] = [
+        Call::None,
+        Call::SetupExperiment,
+        Call::SetReal,
+        Call::SetInteger,
+        Call::SetBoolean,
+        Call::SetString,
+        Call::EnterInitializationMode,
+        Call::ExitInitializationMode,
+        Call::GetReal,
+        Call::GetInteger,
+        Call::GetBoolean,
+        Call::DoStep,
+        Call::Terminate,
+        Call::FreeInstance,
+    ];
+
+    pub fn from_code(code: u32) -> Option<Call> {
+        Self::ALL.get(code as usize).copied()
+    }
+
+    /// The FMI function's name (`""` for `None`).
+    pub fn function(self) -> &'static str {
+        match self {
+            Call::None => "",
+            Call::SetupExperiment => "fmi2SetupExperiment",
+            Call::SetReal => "fmi2SetReal",
+            Call::SetInteger => "fmi2SetInteger",
+            Call::SetBoolean => "fmi2SetBoolean",
+            Call::SetString => "fmi2SetString",
+            Call::EnterInitializationMode => "fmi2EnterInitializationMode",
+            Call::ExitInitializationMode => "fmi2ExitInitializationMode",
+            Call::GetReal => "fmi2GetReal",
+            Call::GetInteger => "fmi2GetInteger",
+            Call::GetBoolean => "fmi2GetBoolean",
+            Call::DoStep => "fmi2DoStep",
+            Call::Terminate => "fmi2Terminate",
+            Call::FreeInstance => "fmi2FreeInstance",
+        }
+    }
+}
+
+/// What the running master is calling: which unit, which function, at which communication
+/// point, and how many `fmi2DoStep` calls have returned. Written by the master with relaxed
+/// stores before each FMU call (the step counter with a release store after each step; no
+/// read-modify-write, no clock), read by the step time limit's watchdog thread, or by a
+/// supervising process when it lives in shared memory (`crate::supervise`), to say where an
+/// FMU hung or crashed. `#[repr(C)]` and atomics only, so it can live in such memory.
+#[repr(C)]
+#[derive(Debug, Default)]
+pub struct Activity {
+    /// Index of the unit being called, in the order the units were added.
+    pub unit: AtomicU32,
+    /// A [`Call`] code.
+    pub call: AtomicU32,
+    /// The communication point, as `f64` bits.
+    pub time_bits: AtomicU64,
+    /// `fmi2DoStep` calls that have returned.
+    pub steps: AtomicU64,
+}
+
+impl Activity {
+    #[inline(always)]
+    pub(crate) fn calling(&self, unit: usize, call: Call) {
+        self.unit.store(unit as u32, Ordering::Relaxed);
+        self.call.store(call as u32, Ordering::Relaxed);
+    }
+
+    /// The master is at communication point `t`.
+    #[inline(always)]
+    pub(crate) fn at(&self, t: f64) {
+        self.time_bits.store(t.to_bits(), Ordering::Relaxed);
+    }
+
+    /// One more `fmi2DoStep` has returned. One writer: a load and a store, not a locked
+    /// increment.
+    #[inline(always)]
+    pub(crate) fn step_returned(&self) {
+        self.steps.store(self.steps.load(Ordering::Relaxed) + 1, Ordering::Release);
+    }
+
+    /// `(unit index, call, time)` as last published.
+    pub fn snapshot(&self) -> (usize, Call, f64) {
+        (
+            self.unit.load(Ordering::Relaxed) as usize,
+            Call::from_code(self.call.load(Ordering::Relaxed)).unwrap_or(Call::None),
+            f64::from_bits(self.time_bits.load(Ordering::Relaxed)),
+        )
+    }
+}

@@ -1,0 +1,168 @@
+//! What a run records: the [`Recording`] it returns, and the plan by which each row is read.
+
+use fmi_importer::{BooleanRef, FmiError, IntegerRef, RealRef, VarRef};
+
+use crate::activity::{Activity, Call};
+use crate::system::{Probe, Unit};
+
+/// What was recorded: one row per recorded communication point, `time` first.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    /// Column names without `time`, as given (`unit.variable`).
+    pub names: Vec<String>,
+    /// Row-major: `[t, v_1, ..., v_n]` per row.
+    pub data: Vec<f64>,
+}
+
+impl Recording {
+    /// An empty recording of `names` with room for `rows` rows (at most 2 GiB reserved).
+    pub fn with_capacity(names: Vec<String>, rows: usize) -> Self {
+        let width = names.len() + 1;
+        Recording { names, data: Vec::with_capacity(rows.saturating_mul(width).min(1 << 28)) }
+    }
+
+    pub fn width(&self) -> usize {
+        self.names.len() + 1
+    }
+
+    pub fn rows(&self) -> usize {
+        self.data.len() / self.width()
+    }
+
+    pub fn row(&self, i: usize) -> &[f64] {
+        let w = self.width();
+        &self.data[i * w..(i + 1) * w]
+    }
+
+    pub fn time(&self) -> Vec<f64> {
+        self.data.chunks_exact(self.width()).map(|r| r[0]).collect()
+    }
+
+    pub fn index(&self, name: &str) -> Option<usize> {
+        if name == "time" {
+            return Some(0);
+        }
+        self.names.iter().position(|n| n == name).map(|i| i + 1)
+    }
+
+    /// A copy of one column (`time` or a recorded name).
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.index(name)?;
+        Some(self.data.chunks_exact(self.width()).map(|r| r[i]).collect())
+    }
+
+    /// Writes `time,<names...>` and one line per row, each number in its shortest form that
+    /// reads back to the same f64 (`NaN`, `inf`, `-inf` for the non-finite). Atomic: a reader never sees a half-written file.
+    pub fn write_csv(&self, path: &std::path::Path) -> std::io::Result<()> {
+        use std::io::Write;
+        let header = std::iter::once("time").chain(self.names.iter().map(String::as_str));
+        crate::table::write_csv(path, header, |w| {
+            let mut buf = ryu::Buffer::new();
+            let mut line = Vec::with_capacity(32 * self.width());
+            for row in self.data.chunks_exact(self.width()) {
+                line.clear();
+                crate::table::push_numbers(&mut line, &mut buf, row);
+                w.write_all(&line)?;
+            }
+            Ok(())
+        })
+    }
+}
+
+/// One batched get of one type from one unit: the handles, and the row columns their values
+/// go to.
+struct Batch<R> {
+    refs: Vec<R>,
+    columns: Vec<usize>,
+}
+
+impl<R> Default for Batch<R> {
+    fn default() -> Self {
+        Batch { refs: Vec::new(), columns: Vec::new() }
+    }
+}
+
+impl<R: Copy> Batch<R> {
+    fn push(&mut self, handle: R, column: usize) {
+        self.refs.push(handle);
+        self.columns.push(column);
+    }
+}
+
+/// Per unit, one batched call per type.
+#[derive(Default)]
+struct UnitBatches {
+    reals: Batch<RealRef>,
+    integers: Batch<IntegerRef>,
+    booleans: Batch<BooleanRef>,
+}
+
+/// How a row is read at a recorded communication point: per unit one `fmi2GetReal`,
+/// `fmi2GetInteger` and `fmi2GetBoolean` for all its recorded variables, the values scattered
+/// into the row. The buffers are allocated once, so sampling allocates nothing.
+pub(crate) struct RecordingPlan {
+    units: Vec<UnitBatches>,
+    reals: Vec<f64>,
+    integers: Vec<i32>,
+    booleans: Vec<bool>,
+    row: Vec<f64>,
+}
+
+impl RecordingPlan {
+    /// The plan for `probes` (column `c + 1` is probe `c`, column 0 the time) over `units`
+    /// units.
+    pub(crate) fn new(units: usize, probes: &[Probe]) -> Self {
+        let mut batches: Vec<UnitBatches> = (0..units).map(|_| UnitBatches::default()).collect();
+        for (c, p) in probes.iter().enumerate() {
+            let unit = &mut batches[p.unit];
+            match p.var {
+                VarRef::Real(r) => unit.reals.push(r, c + 1),
+                VarRef::Integer(r) => unit.integers.push(r, c + 1),
+                VarRef::Boolean(r) => unit.booleans.push(r, c + 1),
+                VarRef::String(_) => unreachable!("refused in System::record"),
+            }
+        }
+        let most = batches.iter().map(|b| b.reals.refs.len().max(b.integers.refs.len()).max(b.booleans.refs.len())).max().unwrap_or(0);
+        RecordingPlan {
+            units: batches,
+            reals: vec![0.0; most],
+            integers: vec![0; most],
+            booleans: vec![false; most],
+            row: vec![0.0; probes.len() + 1],
+        }
+    }
+
+    /// Reads the row of communication point `t` from `units`.
+    #[inline]
+    pub(crate) fn sample(&mut self, t: f64, units: &mut [Unit], act: &Activity) -> Result<&[f64], FmiError> {
+        self.row[0] = t;
+        for (u, (plan, unit)) in self.units.iter().zip(units.iter_mut()).enumerate() {
+            let inst = &mut unit.inst;
+            let n = plan.reals.refs.len();
+            if n > 0 {
+                act.calling(u, Call::GetReal);
+                inst.get_reals(&plan.reals.refs, &mut self.reals[..n])?;
+                for (c, v) in plan.reals.columns.iter().zip(&self.reals[..n]) {
+                    self.row[*c] = *v;
+                }
+            }
+            let n = plan.integers.refs.len();
+            if n > 0 {
+                act.calling(u, Call::GetInteger);
+                inst.get_integers(&plan.integers.refs, &mut self.integers[..n])?;
+                for (c, v) in plan.integers.columns.iter().zip(&self.integers[..n]) {
+                    self.row[*c] = *v as f64;
+                }
+            }
+            let n = plan.booleans.refs.len();
+            if n > 0 {
+                act.calling(u, Call::GetBoolean);
+                inst.get_booleans(&plan.booleans.refs, &mut self.booleans[..n])?;
+                for (c, v) in plan.booleans.columns.iter().zip(&self.booleans[..n]) {
+                    self.row[*c] = if *v { 1.0 } else { 0.0 };
+                }
+            }
+        }
+        Ok(&self.row)
+    }
+}

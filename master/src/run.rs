@@ -1,0 +1,383 @@
+//! [`System::run`], phase by phase: check the plan, initialize the units, then at each
+//! communication point exchange the connections, record and step; finish, or report what
+//! failed together with the rows recorded so far.
+
+use std::time::Duration;
+
+use fmi_importer::{FmiError, StepStatus, Value, VarRef};
+
+use crate::activity::{Activity, Call};
+use crate::recording::{Recording, RecordingPlan};
+use crate::steps::{StepPlan, Stepper};
+use crate::system::{Link, LinkKind, MasterError, System, Unit};
+use crate::watchdog::{HangHandler, Watchdog};
+
+/// How to run a built [`System`].
+pub struct RunConfig<'a> {
+    pub start: f64,
+    pub stop: f64,
+    pub step: StepPlan,
+    pub tolerance: Option<f64>,
+    /// Record every N-th communication point (1 = all); the last point is always recorded.
+    pub record_every: u64,
+    /// A single `fmi2DoStep` that takes longer than this is a hang (see [`HangHandler`]).
+    pub step_time_limit: Option<Duration>,
+    /// Called from a watchdog thread when a step exceeds the limit; the stuck call cannot be
+    /// interrupted, so the default handler reports the unit and time and exits the process
+    /// with status 124. Result files already written are complete (they are written
+    /// atomically).
+    pub on_hang: Option<HangHandler>,
+    /// Called with the fraction done, about every 1 % of the run.
+    pub progress: Option<Box<dyn FnMut(f64) + Send + 'a>>,
+    /// Where to publish what is being called (default: a private one, read only by the
+    /// watchdog of `step_time_limit`).
+    pub activity: Option<&'a Activity>,
+    /// Called with each recorded row (`[t, v_1, ..., v_n]`) as soon as it is recorded, so a
+    /// supervisor has every row even if the process dies before the run returns.
+    pub on_row: Option<RowHook<'a>>,
+}
+
+/// See [`RunConfig::on_row`].
+pub type RowHook<'a> = Box<dyn FnMut(&[f64]) + Send + 'a>;
+
+impl Default for RunConfig<'_> {
+    fn default() -> Self {
+        RunConfig {
+            start: 0.0,
+            stop: 1.0,
+            step: StepPlan::Fixed(1e-3),
+            tolerance: None,
+            record_every: 1,
+            step_time_limit: None,
+            on_hang: None,
+            progress: None,
+            activity: None,
+            on_row: None,
+        }
+    }
+}
+
+/// How connection values reach the inputs at a communication point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Propagation {
+    /// In dependency order (the module notes): an output is read after the inputs it depends
+    /// on directly were set at the same point.
+    #[default]
+    Sequential,
+    /// Every connected output is read right after the step to this point, before any input is
+    /// set here ("Jacobi"), so an output with direct feedthrough passes on the value computed
+    /// with the previous point's inputs: a one-step delay through that path. At the start time
+    /// the connections are propagated sequentially (as an initialization that iterates them
+    /// would). What ecos does.
+    Jacobi,
+    /// As `Jacobi`, but nothing is propagated at the start time: the inputs keep their start
+    /// values for the first step. What fmpy's `simulate_ssp` does (its connector values start
+    /// at 0).
+    JacobiStartValues,
+}
+
+/// Why the stepping loop stopped early.
+enum Stop {
+    /// An FMI call failed.
+    Failed(FmiError),
+    /// `fmi2DoStep` of unit `unit` discarded the step of size `h`.
+    Discarded { unit: usize, h: f64, last_successful: Option<f64> },
+}
+
+impl From<FmiError> for Stop {
+    fn from(e: FmiError) -> Self {
+        Stop::Failed(e)
+    }
+}
+
+/// A value read from an output, held until it is set (Jacobi propagation).
+enum Held {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+}
+
+impl System {
+    /// Runs from `cfg.start` to `cfg.stop` and returns what was recorded.
+    pub fn run(mut self, mut cfg: RunConfig<'_>) -> Result<Recording, MasterError> {
+        let links = self.check(&cfg)?;
+        let own_activity = Activity::default();
+        let act: &Activity = cfg.activity.unwrap_or(&own_activity);
+        self.initialize(&cfg, act)?;
+        let names: Vec<String> = self.units.iter().map(|u| u.name.clone()).collect();
+        let watchdog = Watchdog::new(cfg.step_time_limit, names, cfg.on_hang.clone().unwrap_or_else(crate::watchdog::exit_on_hang));
+        let mut run = Loop::new(&mut self, &links, &mut cfg, act);
+        let outcome = watchdog.guard(act, || run.communication_points());
+        let Loop { recording, mut progress, .. } = run;
+        match outcome {
+            Ok(()) => {
+                self.finish(act)?;
+                if let Some(p) = progress.as_mut() {
+                    p(1.0);
+                }
+                Ok(recording)
+            }
+            Err(stop) => Err(self.report(stop, recording, act)),
+        }
+    }
+
+    /// Refuses a run that cannot start, and returns the links in the order they are propagated.
+    fn check(&mut self, cfg: &RunConfig<'_>) -> Result<Vec<Link>, MasterError> {
+        if !(cfg.start.is_finite() && cfg.stop.is_finite() && cfg.stop > cfg.start) {
+            return Err(MasterError::BadTimes(format!("start {} and stop {}", cfg.start, cfg.stop)));
+        }
+        cfg.step.validate()?;
+        if cfg.step.is_variable()
+            && let Some(u) = self.units.iter().find(|u| !u.fmu.co_simulation().can_handle_variable_communication_step_size)
+        {
+            return Err(MasterError::VariableStepUnsupported { unit: u.name.clone() });
+        }
+        let order = self.order()?;
+        let mut slots: Vec<Option<Link>> = std::mem::take(&mut self.links).into_iter().map(Some).collect();
+        Ok(order.iter().map(|&i| slots[i].take().expect("each once")).collect())
+    }
+
+    /// `fmi2SetupExperiment` on every unit, the start values in the order given, then
+    /// initialization mode entered and left, unit by unit.
+    fn initialize(&mut self, cfg: &RunConfig<'_>, act: &Activity) -> Result<(), FmiError> {
+        act.at(cfg.start);
+        for (i, u) in self.units.iter_mut().enumerate() {
+            act.calling(i, Call::SetupExperiment);
+            u.inst.setup_experiment(cfg.tolerance, cfg.start, Some(cfg.stop))?;
+        }
+        for s in std::mem::take(&mut self.starts) {
+            let inst = &mut self.units[s.unit].inst;
+            match (s.var, s.value) {
+                (VarRef::Real(r), Value::Real(x)) => {
+                    act.calling(s.unit, Call::SetReal);
+                    inst.set_real(r, x)?
+                }
+                (VarRef::Integer(r), Value::Integer(i)) => {
+                    act.calling(s.unit, Call::SetInteger);
+                    inst.set_integer(r, i)?
+                }
+                (VarRef::Boolean(r), Value::Boolean(b)) => {
+                    act.calling(s.unit, Call::SetBoolean);
+                    inst.set_boolean(r, b)?
+                }
+                (VarRef::String(r), Value::String(v)) => {
+                    act.calling(s.unit, Call::SetString);
+                    inst.set_string(r, &v)?
+                }
+                _ => unreachable!("checked in set_start"),
+            }
+        }
+        for (i, u) in self.units.iter_mut().enumerate() {
+            act.calling(i, Call::EnterInitializationMode);
+            u.inst.enter_initialization_mode()?;
+        }
+        for (i, u) in self.units.iter_mut().enumerate() {
+            act.calling(i, Call::ExitInitializationMode);
+            u.inst.exit_initialization_mode()?;
+        }
+        Ok(())
+    }
+
+    /// `fmi2Terminate` on every unit, then each freed.
+    fn finish(&mut self, act: &Activity) -> Result<(), FmiError> {
+        for (i, u) in self.units.iter_mut().enumerate() {
+            act.calling(i, Call::Terminate);
+            u.inst.terminate()?;
+        }
+        self.free(act);
+        Ok(())
+    }
+
+    /// Frees the units one by one, so that a crash in `fmi2FreeInstance` is attributed.
+    fn free(&mut self, act: &Activity) {
+        for (i, u) in std::mem::take(&mut self.units).into_iter().enumerate() {
+            act.calling(i, Call::FreeInstance);
+            drop(u);
+        }
+    }
+
+    /// The error of a run that stopped early, carrying the rows recorded so far; frees the
+    /// units.
+    fn report(&mut self, stop: Stop, partial: Recording, act: &Activity) -> MasterError {
+        let rows = partial.rows();
+        let partial = Box::new(partial);
+        let err = match stop {
+            Stop::Discarded { unit, h, last_successful } => MasterError::Discarded {
+                unit: self.units[unit].name.clone(),
+                time: self.units[unit].inst.time(),
+                h,
+                last_successful,
+                rows,
+                partial,
+            },
+            Stop::Failed(source) => MasterError::Failed { source, rows, partial },
+        };
+        self.free(act);
+        err
+    }
+}
+
+/// The stepping loop of one run and everything it touches, allocated before it starts.
+struct Loop<'r, 'c> {
+    units: &'r mut [Unit],
+    links: &'r [Link],
+    propagation: Propagation,
+    act: &'r Activity,
+    stepper: Stepper,
+    start: f64,
+    stop: f64,
+    record_every: u64,
+    plan: RecordingPlan,
+    recording: Recording,
+    on_row: Option<RowHook<'c>>,
+    progress: Option<Box<dyn FnMut(f64) + Send + 'c>>,
+    progress_every: u64,
+    held: Vec<Held>,
+}
+
+impl<'r, 'c> Loop<'r, 'c> {
+    fn new(sys: &'r mut System, links: &'r [Link], cfg: &mut RunConfig<'c>, act: &'r Activity) -> Self {
+        let estimated_steps = ((cfg.stop - cfg.start) / cfg.step.nominal_step()).ceil() as u64 + 1;
+        let record_every = cfg.record_every.max(1);
+        let estimated_rows = (estimated_steps / record_every + 2) as usize;
+        let names = std::mem::take(&mut sys.names);
+        Loop {
+            plan: RecordingPlan::new(sys.units.len(), &sys.probes),
+            recording: Recording::with_capacity(names, estimated_rows),
+            units: &mut sys.units,
+            links,
+            propagation: sys.propagation,
+            act,
+            stepper: Stepper::new(&cfg.step, cfg.start, cfg.stop),
+            start: cfg.start,
+            stop: cfg.stop,
+            record_every,
+            on_row: cfg.on_row.take(),
+            progress: cfg.progress.take(),
+            progress_every: (estimated_steps / 100).max(1),
+            held: Vec::with_capacity(links.len()),
+        }
+    }
+
+    /// At each communication point `t_k`: exchange, record (every N-th point and the last),
+    /// then step every unit to `t_{k+1}`, until the stop time.
+    fn communication_points(&mut self) -> Result<(), Stop> {
+        let (mut t, mut k) = (self.start, 0u64);
+        loop {
+            self.act.at(t);
+            self.exchange(k)?;
+            let last = t >= self.stop;
+            if last || k.is_multiple_of(self.record_every) {
+                self.record(t)?;
+            }
+            if last {
+                return Ok(());
+            }
+            let next = self.stepper.next(k, t);
+            self.step(t, next - t)?;
+            t = next;
+            k += 1;
+            self.report_progress(k, t);
+        }
+    }
+
+    /// Propagates the connections at the `k`-th communication point, as `propagation` says.
+    #[inline]
+    fn exchange(&mut self, k: u64) -> Result<(), FmiError> {
+        match (self.propagation, k) {
+            (Propagation::JacobiStartValues, 0) => Ok(()),
+            (Propagation::Sequential, _) | (Propagation::Jacobi, 0) => self.propagate_in_order(),
+            (Propagation::Jacobi | Propagation::JacobiStartValues, _) => self.propagate_jacobi(),
+        }
+    }
+
+    /// Each connection in dependency order: get the output, set the input.
+    #[inline]
+    fn propagate_in_order(&mut self) -> Result<(), FmiError> {
+        let (units, act) = (&mut *self.units, self.act);
+        for l in self.links {
+            match l.kind {
+                LinkKind::Real(a, b) => {
+                    act.calling(l.from_unit, Call::GetReal);
+                    let v = units[l.from_unit].inst.get_real(a)?;
+                    act.calling(l.to_unit, Call::SetReal);
+                    units[l.to_unit].inst.set_real(b, v)?;
+                }
+                LinkKind::Integer(a, b) => {
+                    act.calling(l.from_unit, Call::GetInteger);
+                    let v = units[l.from_unit].inst.get_integer(a)?;
+                    act.calling(l.to_unit, Call::SetInteger);
+                    units[l.to_unit].inst.set_integer(b, v)?;
+                }
+                LinkKind::Boolean(a, b) => {
+                    act.calling(l.from_unit, Call::GetBoolean);
+                    let v = units[l.from_unit].inst.get_boolean(a)?;
+                    act.calling(l.to_unit, Call::SetBoolean);
+                    units[l.to_unit].inst.set_boolean(b, v)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Every connected output read first, then every input set (see [`Propagation::Jacobi`]).
+    fn propagate_jacobi(&mut self) -> Result<(), FmiError> {
+        let (units, act) = (&mut *self.units, self.act);
+        self.held.clear();
+        for l in self.links {
+            let inst = &mut units[l.from_unit].inst;
+            act.calling(l.from_unit, l.kind.get_call());
+            self.held.push(match l.kind {
+                LinkKind::Real(a, _) => Held::Real(inst.get_real(a)?),
+                LinkKind::Integer(a, _) => Held::Integer(inst.get_integer(a)?),
+                LinkKind::Boolean(a, _) => Held::Boolean(inst.get_boolean(a)?),
+            });
+        }
+        for (l, v) in self.links.iter().zip(&self.held) {
+            let inst = &mut units[l.to_unit].inst;
+            act.calling(l.to_unit, l.kind.set_call());
+            match (&l.kind, v) {
+                (LinkKind::Real(_, b), Held::Real(v)) => inst.set_real(*b, *v),
+                (LinkKind::Integer(_, b), Held::Integer(v)) => inst.set_integer(*b, *v),
+                (LinkKind::Boolean(_, b), Held::Boolean(v)) => inst.set_boolean(*b, *v),
+                _ => unreachable!("held in link order"),
+            }?;
+        }
+        Ok(())
+    }
+
+    /// Reads the row of `t`, appends it and hands it to the row hook.
+    #[inline]
+    fn record(&mut self, t: f64) -> Result<(), FmiError> {
+        let row = self.plan.sample(t, self.units, self.act)?;
+        self.recording.data.extend_from_slice(row);
+        if let Some(f) = self.on_row.as_mut() {
+            f(row);
+        }
+        Ok(())
+    }
+
+    /// `fmi2DoStep(t, h, fmi2True)` on every unit in the order they were added.
+    #[inline]
+    fn step(&mut self, t: f64, h: f64) -> Result<(), Stop> {
+        for (i, u) in self.units.iter_mut().enumerate() {
+            self.act.calling(i, Call::DoStep);
+            let status = u.inst.do_step(t, h, true)?;
+            self.act.step_returned();
+            if status == StepStatus::Discard {
+                let last_successful = u.inst.last_successful_time().ok().filter(|t| !t.is_nan());
+                return Err(Stop::Discarded { unit: i, h, last_successful });
+            }
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn report_progress(&mut self, k: u64, t: f64) {
+        if let Some(p) = self.progress.as_mut()
+            && k.is_multiple_of(self.progress_every)
+        {
+            p(((t - self.start) / (self.stop - self.start)).min(1.0));
+        }
+    }
+}
