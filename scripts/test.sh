@@ -3,11 +3,13 @@
 # and Python 3.11:
 #   1. installs the Debian packages the tests need (skipped when all are there),
 #   2. builds the workspace (release),
-#   3. packages the FMUs into dist/ (servo-harness package),
-#   4. runs the Rust tests,
-#   5. creates the Python venv .venv/ from tests/requirements.txt (reused while that
+#   3. checks the code: cargo fmt --check, cargo clippy (all targets, warnings are errors),
+#      and the library crates' documentation (rustdoc warnings are errors),
+#   4. packages the FMUs into dist/ (servo-harness package),
+#   5. runs the Rust tests,
+#   6. creates the Python venv .venv/ from tests/requirements.txt (reused while that
 #      file and the interpreter are unchanged),
-#   6. runs the Python tests in tests/ with pytest.
+#   7. runs the Python tests in tests/ with pytest.
 # Exits non-zero if any step fails; pytest collecting no test counts as a failure.
 #
 # Environment: PYTHON (interpreter for the venv, default python3); PYTEST_ADDOPTS is
@@ -38,7 +40,7 @@ elapsed() {
 START=$SECONDS
 
 # ---------------------------------------------------------------------------------------
-section "1/6 Debian packages: ${APT_PACKAGES[*]}"
+section "1/7 Debian packages: ${APT_PACKAGES[*]}"
 t=$SECONDS
 missing=()
 if command -v dpkg-query >/dev/null 2>&1; then
@@ -75,13 +77,21 @@ fi
 elapsed "Debian packages" "$t"
 
 # ---------------------------------------------------------------------------------------
-section "2/6 cargo build --release --workspace --locked"
+section "2/7 cargo build --release --workspace --locked"
 t=$SECONDS
 cargo build --release --workspace --locked
 elapsed "build" "$t"
 
 # ---------------------------------------------------------------------------------------
-section "3/6 package the FMUs into dist/"
+section "3/7 cargo fmt --check, cargo clippy, cargo doc (library crates)"
+t=$SECONDS
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked -p fmi-importer -p cosim-master
+elapsed "checks" "$t"
+
+# ---------------------------------------------------------------------------------------
+section "4/7 package the FMUs into dist/"
 t=$SECONDS
 cargo run --release --locked -p harness -- package
 for fmu in dist/ServoPlant.fmu dist/ServoIdentifier.fmu; do
@@ -94,13 +104,13 @@ done
 elapsed "package" "$t"
 
 # ---------------------------------------------------------------------------------------
-section "4/6 cargo test --workspace --release --locked"
+section "5/7 cargo test --workspace --release --locked"
 t=$SECONDS
 cargo test --workspace --release --locked
 elapsed "Rust tests" "$t"
 
 # ---------------------------------------------------------------------------------------
-section "5/6 Python venv (.venv) from tests/requirements.txt"
+section "6/7 Python venv (.venv) from tests/requirements.txt"
 t=$SECONDS
 if ! command -v "$PYTHON" >/dev/null 2>&1; then
     echo "error: $PYTHON not found (set PYTHON to a Python 3.11 interpreter)" >&2
@@ -131,7 +141,7 @@ fi
 elapsed "venv" "$t"
 
 # ---------------------------------------------------------------------------------------
-section "6/6 Python tests (pytest tests/)"
+section "7/7 Python tests (pytest tests/)"
 echo "(so far: $(( SECONDS - START )) s)"
 rc=0
 "$VENV/bin/python" -m pytest tests || rc=$?

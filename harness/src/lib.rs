@@ -3,7 +3,7 @@
 //! ([`cosim_master`]).
 //!
 //! One module per command or concern: [`cli`] (`package`, `info`, `run`, `ssp`, `paper` and
-//! logging), [`paper`], [`sweep`] (`sweep` and `merge`), [`bench`], [`package`]; their shared
+//! logging), [`paper`], [`sweep`] (`sweep` and `merge`), [`bench`](mod@bench), [`package`]; their shared
 //! parts: [`experiments`] (the paper's experiment files), [`stats`], [`plot`], [`progress`] and
 //! [`error`].
 

@@ -1,8 +1,8 @@
 //! The FMU's logger callback, routed to a [`LogSink`] (by default the `log` crate).
 //!
 //! FMI 2.0 declares the logger C-variadic; `csrc/logger_shim.c` formats the message with
-//! `vsnprintf` and calls [`sink_trampoline`] through the function pointer stored first in
-//! [`LogEnv`], which is what the importer passes as `componentEnvironment`.
+//! `vsnprintf` and calls `sink_trampoline` through the function pointer stored first in
+//! `LogEnv`, which is what the importer passes as `componentEnvironment`.
 
 use std::collections::VecDeque;
 use std::ffi::{CStr, c_char, c_int, c_void};

@@ -1,5 +1,11 @@
 //! The generic bodies of the exported functions. Each checks its pointers and the state
 //! machine, runs inside `catch_unwind`, and reports every refusal through the logger.
+//!
+//! Every `pub unsafe fn` here is the body of the FMI 2.0 function of the same name, and its
+//! safety contract is that function's in the standard: `c` is an instance returned by this
+//! library's `fmi2Instantiate`, and every array pointer is valid for the length passed with
+//! it. What can be checked (null pointers, foreign instances) is.
+#![allow(clippy::missing_safety_doc)]
 
 use std::ffi::{CStr, CString, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -34,7 +40,7 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 /// library (anything else is undefined behaviour in FMI; the magic check catches the
 /// common mistakes, such as passing another FMU's instance).
 unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
-    if c.is_null() || (c as usize) % std::mem::align_of::<Instance<M>>() != 0 {
+    if c.is_null() || !(c as usize).is_multiple_of(std::mem::align_of::<Instance<M>>()) {
         return None;
     }
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
@@ -367,7 +373,9 @@ pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v
 }
 
 /// The shared body of the setters: every value is checked before any is applied, so a
-/// refused call changes nothing.
+/// refused call changes nothing. The arguments are the C call's, plus the per-type check and
+/// write.
+#[allow(clippy::too_many_arguments)]
 unsafe fn set<M: Model, T: Copy>(
     c: fmi2Component,
     function: &'static str,
@@ -457,10 +465,10 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: fmi2Real, h: fmi2Real, _no_
             if !t.is_finite() || (t - now).abs() > tolerance {
                 return refuse(format!("currentCommunicationPoint {t} differs from the FMU's time {now}"));
             }
-            if let Some(stop) = inst.clock.stop_time {
-                if t + h > stop + 1e-9 * stop.abs().max(1.0) {
-                    return refuse(format!("step to {} passes the stopTime {stop}", t + h));
-                }
+            if let Some(stop) = inst.clock.stop_time
+                && t + h > stop + 1e-9 * stop.abs().max(1.0)
+            {
+                return refuse(format!("step to {} passes the stopTime {stop}", t + h));
             }
             inst.model.check_step(h).map_err(Fail::Refused)?;
             inst.model.do_step(t, h, &inst.logger).map_err(Fail::Failed)?;

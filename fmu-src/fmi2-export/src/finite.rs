@@ -42,7 +42,7 @@ impl Walker {
 
 type R = Result<(), NotFinite>;
 
-impl<'a> ser::Serializer for &'a mut Walker {
+impl ser::Serializer for &mut Walker {
     type Ok = ();
     type Error = NotFinite;
     type SerializeSeq = Self;
@@ -101,7 +101,7 @@ macro_rules! elements {
 }
 elements!(SerializeSeq::serialize_element, SerializeTuple::serialize_element, SerializeTupleStruct::serialize_field, SerializeTupleVariant::serialize_field);
 
-impl<'a> ser::SerializeMap for &'a mut Walker {
+impl ser::SerializeMap for &mut Walker {
     type Ok = ();
     type Error = NotFinite;
     fn serialize_key<T: Serialize + ?Sized>(&mut self, k: &T) -> R { k.serialize(&mut **self) }

@@ -107,9 +107,11 @@ struct Fixture {
 impl Fixture {
     fn new() -> Self {
         let log = Box::new(Log(Mutex::new(Vec::new())));
-        let callback: unsafe extern "C" fn(*mut c_void, fmi2String, c_int, fmi2String, fmi2String, *const c_char) = logger;
+        type OneArgument = unsafe extern "C" fn(*mut c_void, fmi2String, c_int, fmi2String, fmi2String, *const c_char);
+        type Variadic = unsafe extern "C" fn(*mut c_void, fmi2String, c_int, fmi2String, fmi2String, ...);
+        let callback: OneArgument = logger;
         let functions = Box::new(fmi2CallbackFunctions {
-            logger: Some(unsafe { std::mem::transmute::<_, unsafe extern "C" fn(*mut c_void, fmi2String, c_int, fmi2String, fmi2String, ...)>(callback) }),
+            logger: Some(unsafe { std::mem::transmute::<OneArgument, Variadic>(callback) }),
             allocateMemory: None,
             freeMemory: None,
             stepFinished: None,

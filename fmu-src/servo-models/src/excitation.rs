@@ -167,6 +167,8 @@ impl ExcitationWindow {
 /// result agrees with `symmetric_eigenvalues().min()` to about 1e-15 of the matrix's norm.
 /// When the two smallest eigenvalues (nearly) coincide (a rank-deficient window, as at the
 /// start of a run), it falls back to the iterative decomposition.
+// `!(x > 0.0)` on purpose: NaN takes the same exit as zero.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn smallest_eigenvalue_sym3(m: &Matrix3<f64>) -> f64 {
     let (a, b, c) = (m[(0, 0)], m[(1, 1)], m[(2, 2)]);
     let (d, e, f) = (0.5 * (m[(0, 1)] + m[(1, 0)]), 0.5 * (m[(1, 2)] + m[(2, 1)]), 0.5 * (m[(0, 2)] + m[(2, 0)]));
@@ -223,7 +225,7 @@ mod tests {
             // Sums of outer products, some nearly rank-deficient, some with scaled columns.
             let mut m = Matrix3::<f64>::zeros();
             let terms = 1 + case % 5;
-            let scale = [1.0, 10f64.powi((case % 7) as i32 - 3), 25.0];
+            let scale = [1.0, 10f64.powi(case % 7 - 3), 25.0];
             for _ in 0..terms {
                 let v = nalgebra::Vector3::new(scale[0] * next(), scale[1] * next(), scale[2] * next());
                 m += v * v.transpose();

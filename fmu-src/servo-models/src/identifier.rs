@@ -719,10 +719,10 @@ impl Identifier {
         if self.theta_hat[2] < self.params.b_min || self.rls.theta[2] < self.params.b_min {
             return Err("b estimate below the projection floor".into());
         }
-        if let Some(bar) = self.theta_bar.or(self.sample.theta_bar) {
-            if bar[2] <= 0.0 {
-                return Err("frozen b estimate is not positive".into());
-            }
+        if let Some(bar) = self.theta_bar.or(self.sample.theta_bar)
+            && bar[2] <= 0.0
+        {
+            return Err("frozen b estimate is not positive".into());
         }
         Ok(())
     }

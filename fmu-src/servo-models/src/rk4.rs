@@ -337,6 +337,8 @@ mod tests {
     }
 
     #[test]
+    // 3.14159 is a point near pi on purpose, not an approximation of it.
+    #[allow(clippy::approx_constant)]
     fn angle_addition_series_is_exact_to_rounding() {
         for k in -2000..=2000 {
             let d = k as f64 * (SERIES_MAX_DELTA / 2000.0);
