@@ -4,6 +4,8 @@
 //! except that a point at or past the stop time, or within `1e-9 h` of it, is the stop time
 //! itself; `h_k = t_{k+1} - t_k`.
 
+use splitmix::SplitMix64;
+
 use crate::system::MasterError;
 
 /// How communication points are spaced.
@@ -13,7 +15,7 @@ pub enum StepPlan {
     Fixed(f64),
     /// Piecewise-constant step size: `(from_time, h)` pairs, sorted by time.
     Schedule(Vec<(f64, f64)>),
-    /// Each step drawn uniformly from `h (1 ± rel)` with a seeded generator (splitmix64).
+    /// Each step drawn uniformly from `h (1 ± rel)` by SplitMix64 seeded with `seed`.
     Jitter { h: f64, rel: f64, seed: u64 },
 }
 
@@ -61,15 +63,16 @@ pub(crate) struct Stepper {
     plan: StepPlan,
     start: f64,
     stop: f64,
-    rng: u64,
+    /// The jitter's draws.
+    rng: SplitMix64,
 }
 
 impl Stepper {
     pub(crate) fn new(plan: &StepPlan, start: f64, stop: f64) -> Self {
-        let rng = match plan {
+        let rng = SplitMix64::new(match plan {
             StepPlan::Jitter { seed, .. } => *seed,
             _ => 0,
-        };
+        });
         Stepper { plan: plan.clone(), start, stop, rng }
     }
 
@@ -83,17 +86,41 @@ impl Stepper {
                 t + h
             }
             StepPlan::Jitter { h, rel, .. } => {
-                self.rng = self.rng.wrapping_add(0x9E37_79B9_7F4A_7C15);
-                let mut z = self.rng;
-                z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-                z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-                z ^= z >> 31;
-                let u = (z >> 11) as f64 / (1u64 << 53) as f64; // [0, 1)
+                let u = self.rng.next_f64(); // [0, 1)
                 t + h * (1.0 + rel * (2.0 * u - 1.0))
             }
         };
         let h_nominal = (next - t).abs().max(f64::MIN_POSITIVE);
         // Do not leave a sliver of a step before the stop time.
         if next >= self.stop || self.stop - next < 1e-9 * h_nominal { self.stop } else { next }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The points a jittered plan gave when the master had its own copy of SplitMix64: the
+    /// generator is shared now, the steps are the same to the bit.
+    #[test]
+    fn jittered_points_are_unchanged() {
+        let plan = StepPlan::Jitter { h: 1e-3, rel: 0.2, seed: 1 };
+        let mut stepper = Stepper::new(&plan, 0.0, 1.0);
+        let expected: [u64; 4] = [0x3f50d1f9cd87cee9, 0x3f6168510b3cceaa, 0x3f6b249306ec76d6, 0x3f71938696009039];
+        let mut t = 0.0;
+        for (k, bits) in expected.into_iter().enumerate() {
+            t = stepper.next(k as u64, t);
+            assert_eq!(t.to_bits(), bits, "point {}", k + 1);
+        }
+    }
+
+    #[test]
+    fn a_fixed_plan_ends_exactly_at_the_stop_time() {
+        let mut stepper = Stepper::new(&StepPlan::Fixed(0.3), 0.0, 1.0);
+        let points: Vec<f64> = (0..4).scan(0.0, |t, k| {
+            *t = stepper.next(k, *t);
+            Some(*t)
+        }).collect();
+        assert_eq!(points, [0.3, 0.6, 0.8999999999999999, 1.0]);
     }
 }
