@@ -232,6 +232,38 @@ fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<JobResult> {
 pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Result<Summary, CliError> {
     let t0 = Instant::now();
     std::fs::create_dir_all(out).map_err(|e| CliError::Other(format!("{}: {e}", out.display())))?;
+    let jobs = load_jobs(dist)?;
+    log::info!("paper: FMUs loaded and experiments parsed after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let (recs, times) = recordings(&jobs, run_all(&jobs, out, threads))?;
+    log::info!("paper: runs and CSVs done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    let runs = Runs { jobs: &jobs, recs: &recs };
+    let truth = runs.plant_truth();
+    let identify = runs.identification()?;
+    let tracking = runs.tracking()?;
+    let disturbance = runs.disturbance(&truth)?;
+    let paper_gamma = runs.paper_gamma()?;
+    let claims = claims(&truth, &identify, &tracking, &disturbance, &paper_gamma, runs.job("identify_paper_gamma").exp.stop);
+    log::info!("paper: analysis done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    figures(out, &truth, &recs, tracking.phase[0], tracking.phase[1])?;
+    log::info!("paper: figures done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    let mut summary = Summary {
+        plant: truth,
+        identify,
+        tracking,
+        disturbance,
+        paper: PaperValues { ls: PAPER_LS, proposed: PAPER_PROPOSED },
+        paper_gamma,
+        claims,
+        run: RunInfo { wall_ms: 0.0, threads, experiments_ms: times },
+    };
+    summary.run.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+    write_summary(out, &summary)?;
+    Ok(summary)
+}
+
+/// The experiments of `paper`, with the FMUs of `dist`, each archive loaded once.
+fn load_jobs(dist: &Path) -> Result<Vec<Job>, CliError> {
     let mut cache = FmuCache::new();
     let mut jobs = Vec::new();
     for mut exp in crate::experiments::parse_all(&EXPERIMENTS)? {
@@ -242,10 +274,11 @@ pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Resul
         let fmus = exp.load_fmus(&mut cache)?;
         jobs.push(Job { exp, fmus });
     }
-    log::info!("paper: FMUs loaded and experiments parsed after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
-    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    let results = run_all(&jobs, out, threads);
-    log::info!("paper: runs and CSVs done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    Ok(jobs)
+}
+
+/// The recordings in job order and each run's wall time in ms, or the first failure.
+fn recordings(jobs: &[Job], results: Vec<JobResult>) -> Result<(Vec<Recording>, Vec<(String, f64)>), CliError> {
     let mut recs = Vec::new();
     let mut times = Vec::new();
     for (job, r) in jobs.iter().zip(results) {
@@ -263,108 +296,115 @@ pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Resul
             }
         }
     }
-    let by_name = |n: &str| -> &Recording { &recs[EXPERIMENTS.iter().position(|e| e.0 == n).expect("listed")] };
-    let exp_of = |n: &str| -> &Job { &jobs[EXPERIMENTS.iter().position(|e| e.0 == n).expect("listed")] };
+    Ok((recs, times))
+}
 
-    // Plant truth, from the identification experiment.
-    let idj = exp_of("identify");
-    let truth_of = |v: &str| start_real(&idj.exp, &idj.fmus, "plant", v).unwrap_or(f64::NAN);
-    let truth = Params { gamma1: truth_of("gamma1"), gamma2: truth_of("gamma2"), b: truth_of("b") };
+fn write_summary(out: &Path, summary: &Summary) -> Result<(), CliError> {
+    let json = serde_json::to_string_pretty(summary).map_err(|e| CliError::Other(e.to_string()))? + "\n";
+    cosim_master::fsutil::write_file(&out.join("summary.json"), json.as_bytes()).map_err(|e| CliError::Other(format!("summary.json: {e}")))?;
+    cosim_master::fsutil::write_file(&out.join("summary.md"), summary_md(summary).as_bytes())
+        .map_err(|e| CliError::Other(format!("summary.md: {e}")))
+}
 
-    // Identification: means over the last 10 s.
-    let id = by_name("identify");
-    let stop = idj.exp.stop;
-    let identify = Estimates {
-        ls: estimates(id, "ident", "ls", stop - 10.0, stop)?,
-        proposed: estimates(id, "ident", "hat", stop - 10.0, stop)?,
-    };
+/// The finished runs of `paper`, by experiment name.
+struct Runs<'a> {
+    jobs: &'a [Job],
+    recs: &'a [Recording],
+}
 
-    // Tracking.
-    let tj = exp_of("tracking_true");
-    let t_switch = start_real(&tj.exp, &tj.fmus, "ident", "t_switch").unwrap_or(10.0);
-    let t_stop = tj.exp.stop;
-    let steady = t_switch + STEADY_AFTER_SWITCH;
-    // The tracking phase is where the identifier reports `tracking` (from t_switch on).
-    let track_rms = |n: &str, lo: f64| -> Result<f64, CliError> {
-        let r = by_name(n);
+impl Runs<'_> {
+    fn position(name: &str) -> usize {
+        EXPERIMENTS.iter().position(|e| e.0 == name).expect("listed")
+    }
+
+    fn job(&self, name: &str) -> &Job {
+        &self.jobs[Self::position(name)]
+    }
+
+    fn recording(&self, name: &str) -> &Recording {
+        &self.recs[Self::position(name)]
+    }
+
+    /// A start value of one unit of one experiment (the experiment's, else the FMU's).
+    fn start(&self, experiment: &str, unit: &str, var: &str) -> Option<f64> {
+        let job = self.job(experiment);
+        start_real(&job.exp, &job.fmus, unit, var)
+    }
+
+    /// The plant's true parameters, from the identification experiment.
+    fn plant_truth(&self) -> Params {
+        let truth_of = |v: &str| self.start("identify", "plant", v).unwrap_or(f64::NAN);
+        Params { gamma1: truth_of("gamma1"), gamma2: truth_of("gamma2"), b: truth_of("b") }
+    }
+
+    /// Both methods' means over the last 10 s of the identification run.
+    fn identification(&self) -> Result<Estimates, CliError> {
+        let (rec, stop) = (self.recording("identify"), self.job("identify").exp.stop);
+        Ok(Estimates { ls: estimates(rec, "ident", "ls", stop - 10.0, stop)?, proposed: estimates(rec, "ident", "hat", stop - 10.0, stop)? })
+    }
+
+    /// RMS tracking errors over the tracking phase and its steady part.
+    fn tracking(&self) -> Result<Tracking, CliError> {
+        let t_switch = self.start("tracking_true", "ident", "t_switch").unwrap_or(10.0);
+        let t_stop = self.job("tracking_true").exp.stop;
+        let steady = t_switch + STEADY_AFTER_SWITCH;
+        let rms = |name: &str, from: f64| self.tracking_rms(name, from);
+        Ok(Tracking {
+            rms_true: rms("tracking_true", t_switch)?,
+            rms_ls: rms("tracking_ls", t_switch)?,
+            rms_proposed: rms("tracking_proposed", t_switch)?,
+            rms_steady_true: rms("tracking_true", steady)?,
+            rms_steady_ls: rms("tracking_ls", steady)?,
+            rms_steady_proposed: rms("tracking_proposed", steady)?,
+            phase: [t_switch, t_stop],
+            steady_phase: [steady, t_stop],
+        })
+    }
+
+    /// RMS of `e` from `from` on, where the identifier reports `tracking` (from t_switch on).
+    fn tracking_rms(&self, name: &str, from: f64) -> Result<f64, CliError> {
+        let r = self.recording(name);
         let (t, e, on) = (col(r, "time")?, col(r, "ident.e")?, col(r, "ident.tracking")?);
-        let in_phase = || t.iter().zip(&e).zip(&on).filter(|((t, _), on)| **on > 0.5 && **t >= lo).map(|((_, e), _)| *e);
+        let in_phase = || t.iter().zip(&e).zip(&on).filter(|((t, _), on)| **on > 0.5 && **t >= from).map(|((_, e), _)| *e);
         if in_phase().next().is_none() {
-            return Err(CliError::Other(format!("{n}: the tracking controller never took over")));
+            return Err(CliError::Other(format!("{name}: the tracking controller never took over")));
         }
         Ok(stats::rms(in_phase()))
-    };
-    let tracking = Tracking {
-        rms_true: track_rms("tracking_true", t_switch)?,
-        rms_ls: track_rms("tracking_ls", t_switch)?,
-        rms_proposed: track_rms("tracking_proposed", t_switch)?,
-        rms_steady_true: track_rms("tracking_true", steady)?,
-        rms_steady_ls: track_rms("tracking_ls", steady)?,
-        rms_steady_proposed: track_rms("tracking_proposed", steady)?,
-        phase: [t_switch, t_stop],
-        steady_phase: [steady, t_stop],
-    };
+    }
 
-    // Disturbance.
-    let dj = exp_of("disturbance");
-    let dr = by_name("disturbance");
-    let d_stop = dj.exp.stop;
-    let d = start_real(&dj.exp, &dj.fmus, "plant", "d").unwrap_or(f64::NAN);
-    let window = [10.0_f64.min(d_stop), d_stop];
-    let disturbance = Disturbance {
-        ls: estimates(dr, "ident", "ls", d_stop - 10.0, d_stop)?,
-        proposed: estimates(dr, "ident", "hat", d_stop - 10.0, d_stop)?,
-        ls_spread: spreads(dr, "ident", "ls", window[0], window[1], &truth)?,
-        proposed_spread: spreads(dr, "ident", "hat", window[0], window[1], &truth)?,
-        d,
-        spread_window: window,
-    };
+    /// Means over the last 10 s and spreads over 10 s to the end, under the disturbance.
+    fn disturbance(&self, truth: &Params) -> Result<Disturbance, CliError> {
+        let (rec, stop) = (self.recording("disturbance"), self.job("disturbance").exp.stop);
+        let window = [10.0_f64.min(stop), stop];
+        Ok(Disturbance {
+            ls: estimates(rec, "ident", "ls", stop - 10.0, stop)?,
+            proposed: estimates(rec, "ident", "hat", stop - 10.0, stop)?,
+            ls_spread: spreads(rec, "ident", "ls", window[0], window[1], truth)?,
+            proposed_spread: spreads(rec, "ident", "hat", window[0], window[1], truth)?,
+            d: self.start("disturbance", "plant", "d").unwrap_or(f64::NAN),
+            spread_window: window,
+        })
+    }
 
-    // The paper's Gamma.
-    let gj = exp_of("identify_paper_gamma");
-    let gr = by_name("identify_paper_gamma");
-    let gamma = ["Gamma_gamma1", "Gamma_gamma2", "Gamma_b"].map(|v| start_real(&gj.exp, &gj.fmus, "ident", v).unwrap_or(f64::NAN));
-    let b_min = start_real(&gj.exp, &gj.fmus, "ident", "b_min").unwrap_or(0.05);
-    let gt = col(gr, "time")?;
-    let gb = col(gr, "ident.b_hat")?;
-    let at_floor = gt.iter().zip(&gb).find(|(_, b)| **b <= b_min * (1.0 + 1e-9)).map(|(t, _)| *t);
-    let last = gr.rows() - 1;
-    let final_of = |suffix: &str| -> Result<Params, CliError> {
-        let mut a = [0.0; 3];
-        for (i, p) in ["gamma1", "gamma2", "b"].iter().enumerate() {
-            a[i] = gr.row(last)[gr.index(&format!("ident.{p}_{suffix}")).ok_or_else(|| CliError::Other("missing column".into()))?];
-        }
-        Ok(Params::from_arr(a))
-    };
-    let paper_gamma = PaperGamma {
-        gamma,
-        b_hat_at_floor_from: at_floor,
-        final_proposed: final_of("hat")?,
-        final_ls: final_of("ls")?,
-    };
-
-    let claims = claims(&truth, &identify, &tracking, &disturbance, &paper_gamma, gj.exp.stop);
-
-    log::info!("paper: analysis done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
-    figures(out, &truth, &recs, t_switch, t_stop)?;
-    log::info!("paper: figures done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
-
-    let mut summary = Summary {
-        plant: truth,
-        identify,
-        tracking,
-        disturbance,
-        paper: PaperValues { ls: PAPER_LS, proposed: PAPER_PROPOSED },
-        paper_gamma,
-        claims,
-        run: RunInfo { wall_ms: 0.0, threads, experiments_ms: times },
-    };
-    summary.run.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| CliError::Other(e.to_string()))? + "\n";
-    cosim_master::fsutil::write_file(&out.join("summary.json"), json.as_bytes()).map_err(|e| CliError::Other(format!("summary.json: {e}")))?;
-    cosim_master::fsutil::write_file(&out.join("summary.md"), summary_md(&summary).as_bytes())
-        .map_err(|e| CliError::Other(format!("summary.md: {e}")))?;
-    Ok(summary)
+    /// The run with the paper's gains: when `b_hat` first reaches its floor, and the final
+    /// estimates.
+    fn paper_gamma(&self) -> Result<PaperGamma, CliError> {
+        let name = "identify_paper_gamma";
+        let rec = self.recording(name);
+        let gamma = ["Gamma_gamma1", "Gamma_gamma2", "Gamma_b"].map(|v| self.start(name, "ident", v).unwrap_or(f64::NAN));
+        let b_min = self.start(name, "ident", "b_min").unwrap_or(0.05);
+        let (t, b_hat) = (col(rec, "time")?, col(rec, "ident.b_hat")?);
+        let at_floor = t.iter().zip(&b_hat).find(|(_, b)| **b <= b_min * (1.0 + 1e-9)).map(|(t, _)| *t);
+        let last = rec.row(rec.rows() - 1);
+        let final_of = |suffix: &str| -> Result<Params, CliError> {
+            let mut a = [0.0; 3];
+            for (i, p) in ["gamma1", "gamma2", "b"].iter().enumerate() {
+                a[i] = last[rec.index(&format!("ident.{p}_{suffix}")).ok_or_else(|| CliError::Other("missing column".into()))?];
+            }
+            Ok(Params::from_arr(a))
+        };
+        Ok(PaperGamma { gamma, b_hat_at_floor_from: at_floor, final_proposed: final_of("hat")?, final_ls: final_of("ls")? })
+    }
 }
 
 fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &PaperGamma, pg_stop: f64) -> Vec<Claim> {

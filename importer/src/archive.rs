@@ -143,54 +143,91 @@ pub fn extract(archive: &Path, parent: Option<&Path>, limits: &Limits) -> Result
 /// in `model_description`; missing, it is [`ImportError::MissingModelDescription`]). SSP
 /// archives use `SystemStructure.ssd`.
 pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits, main: &str) -> Result<Extracted, ImportError> {
+    let mut zip = open_zip(archive, limits)?;
+    check_central_directory(archive, limits)?;
+    // Every name and declared size is checked before anything is written.
+    let plan = plan_entries(&mut zip, archive, limits, main)?;
+    check_no_file_is_a_directory(archive, &plan)?;
+    let dir = match parent {
+        Some(p) => tempfile::Builder::new().prefix("fmu-").tempdir_in(p),
+        None => tempfile::Builder::new().prefix("fmu-").tempdir(),
+    }
+    .map_err(io(parent.unwrap_or(Path::new("temporary directory"))))?;
+    let mut inflated = Inflated { archive, limits, total: 0, buf: vec![0u8; 64 * 1024] };
+    let mut files = Vec::new();
+    let mut model_description = None;
+    for entry in plan {
+        let target: PathBuf = dir.path().join(&entry.name);
+        if entry.is_dir {
+            fs::create_dir_all(&target).map_err(io(&target))?;
+            continue;
+        }
+        let keep = entry.name == main;
+        let kept = inflated.write(&mut zip, &entry, &target, keep)?;
+        if keep {
+            model_description = Some(kept);
+        }
+        files.push(entry.name);
+    }
+    let model_description = model_description
+        .ok_or_else(|| ImportError::MissingModelDescription { archive: archive.to_path_buf() })?;
+    Ok(Extracted { dir, files, model_description })
+}
+
+type Zip = zip::ZipArchive<std::io::BufReader<fs::File>>;
+
+fn zip_error(archive: &Path) -> impl Fn(zip::result::ZipError) -> ImportError + '_ {
+    move |source| ImportError::Zip { archive: archive.to_path_buf(), source }
+}
+
+/// Opens the archive; refuses an empty one and one with too many entries.
+fn open_zip(archive: &Path, limits: &Limits) -> Result<Zip, ImportError> {
     let file = fs::File::open(archive).map_err(io(archive))?;
-    let zip_err = |source| ImportError::Zip { archive: archive.to_path_buf(), source };
-    let mut zip = zip::ZipArchive::new(std::io::BufReader::new(file)).map_err(zip_err)?;
+    let zip = zip::ZipArchive::new(std::io::BufReader::new(file)).map_err(zip_error(archive))?;
     if zip.is_empty() {
         return Err(ImportError::EmptyArchive { archive: archive.to_path_buf() });
     }
     if zip.len() > limits.max_entries {
-        return Err(ImportError::TooManyEntries {
-            archive: archive.to_path_buf(),
-            count: zip.len(),
-            limit: limits.max_entries,
-        });
+        return Err(ImportError::TooManyEntries { archive: archive.to_path_buf(), count: zip.len(), limit: limits.max_entries });
     }
+    Ok(zip)
+}
 
-    // The zip reader keeps one entry per name, so duplicates are looked for in the central
-    // directory itself.
-    if let Some(names) = central_directory_names(archive) {
-        let mut seen = HashSet::new();
-        for n in &names {
-            if !seen.insert(n.as_slice()) {
-                return Err(ImportError::DuplicateEntry {
-                    archive: archive.to_path_buf(),
-                    entry: String::from_utf8_lossy(n).into_owned(),
-                });
-            }
-        }
-        if names.len() > limits.max_entries {
-            return Err(ImportError::TooManyEntries {
-                archive: archive.to_path_buf(),
-                count: names.len(),
-                limit: limits.max_entries,
-            });
+/// The zip reader keeps one entry per name, so duplicates (and the entry count) are looked for
+/// in the central directory itself.
+fn check_central_directory(archive: &Path, limits: &Limits) -> Result<(), ImportError> {
+    let Some(names) = central_directory_names(archive) else {
+        return Ok(());
+    };
+    let mut seen = HashSet::new();
+    for n in &names {
+        if !seen.insert(n.as_slice()) {
+            return Err(ImportError::DuplicateEntry { archive: archive.to_path_buf(), entry: String::from_utf8_lossy(n).into_owned() });
         }
     }
+    if names.len() > limits.max_entries {
+        return Err(ImportError::TooManyEntries { archive: archive.to_path_buf(), count: names.len(), limit: limits.max_entries });
+    }
+    Ok(())
+}
 
-    // First pass: validate every name and the declared sizes before writing anything.
+/// One entry to extract: its index in the archive, its normalized name, whether a folder.
+struct PlannedEntry {
+    index: usize,
+    name: String,
+    is_dir: bool,
+}
+
+/// Checks every entry's name, kind and declared size, in archive order.
+fn plan_entries(zip: &mut Zip, archive: &Path, limits: &Limits, main: &str) -> Result<Vec<PlannedEntry>, ImportError> {
     let mut local = fs::File::open(archive).map_err(io(archive))?;
     let mut seen = HashSet::new();
     let mut plan = Vec::with_capacity(zip.len());
     let mut declared: u64 = 0;
-    for i in 0..zip.len() {
-        let entry = zip.by_index_raw(i).map_err(zip_err)?;
+    for index in 0..zip.len() {
+        let entry = zip.by_index_raw(index).map_err(zip_error(archive))?;
         let raw_name = String::from_utf8_lossy(entry.name_raw()).into_owned();
-        let refuse = |reason| ImportError::UnsafeEntry {
-            archive: archive.to_path_buf(),
-            entry: raw_name.clone(),
-            reason,
-        };
+        let refuse = |reason| ImportError::UnsafeEntry { archive: archive.to_path_buf(), entry: raw_name.clone(), reason };
         // A reader that goes by the local headers (a streaming unzip) must see the same name.
         if local_name(&mut local, entry.header_start()).as_deref() != Some(entry.name_raw()) {
             return Err(refuse("the local header gives another name than the central directory"));
@@ -214,102 +251,77 @@ pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits,
             return Err(ImportError::DuplicateEntry { archive: archive.to_path_buf(), entry: raw_name });
         }
         if name == main && entry.size() > limits.max_model_description_bytes {
-            return Err(ImportError::MainEntryTooLarge {
-                archive: archive.to_path_buf(),
-                entry: name,
-                limit: limits.max_model_description_bytes,
-            });
+            return Err(ImportError::MainEntryTooLarge { archive: archive.to_path_buf(), entry: name, limit: limits.max_model_description_bytes });
         }
         declared = declared.saturating_add(entry.size());
         if declared > limits.max_total_bytes {
-            return Err(ImportError::TooLarge {
+            return Err(ImportError::TooLarge { archive: archive.to_path_buf(), entry: raw_name, limit: limits.max_total_bytes });
+        }
+        plan.push(PlannedEntry { index, name, is_dir });
+    }
+    Ok(plan)
+}
+
+/// Refuses a file and a directory of the same name, or a file used as a directory ("a" and
+/// "a/b").
+fn check_no_file_is_a_directory(archive: &Path, plan: &[PlannedEntry]) -> Result<(), ImportError> {
+    for file in plan.iter().filter(|e| !e.is_dir) {
+        let prefix = format!("{}/", file.name);
+        if plan.iter().any(|other| other.name.starts_with(&prefix)) {
+            return Err(ImportError::UnsafeEntry {
                 archive: archive.to_path_buf(),
-                entry: raw_name,
-                limit: limits.max_total_bytes,
+                entry: file.name.clone(),
+                reason: "a file that is also used as a directory",
             });
         }
-        plan.push((i, name, is_dir));
     }
-    // A file and a directory of the same name, or a file used as a directory ("a" and "a/b").
-    for (_, name, is_dir) in &plan {
-        if !*is_dir {
-            let prefix = format!("{name}/");
-            if plan.iter().any(|(_, other, _)| other.starts_with(&prefix)) {
-                return Err(ImportError::UnsafeEntry {
-                    archive: archive.to_path_buf(),
-                    entry: name.clone(),
-                    reason: "a file that is also used as a directory",
-                });
-            }
-        }
-    }
+    Ok(())
+}
 
-    let dir = match parent {
-        Some(p) => tempfile::Builder::new().prefix("fmu-").tempdir_in(p),
-        None => tempfile::Builder::new().prefix("fmu-").tempdir(),
-    }
-    .map_err(io(parent.unwrap_or(Path::new("temporary directory"))))?;
-    let root = dir.path().to_path_buf();
+/// The inflation of the planned entries, with the bytes counted as they are inflated (the
+/// headers' sizes may lie).
+struct Inflated<'a> {
+    archive: &'a Path,
+    limits: &'a Limits,
+    total: u64,
+    buf: Vec<u8>,
+}
 
-    let mut total: u64 = 0;
-    let mut files = Vec::new();
-    let mut model_description = None;
-    let mut buf = vec![0u8; 64 * 1024];
-    for (i, name, is_dir) in plan {
-        let target: PathBuf = root.join(&name);
-        if is_dir {
-            fs::create_dir_all(&target).map_err(io(&target))?;
-            continue;
-        }
+impl Inflated<'_> {
+    /// Inflates one file entry into `target` (created new, never overwritten); returns its
+    /// bytes when `keep` (the main entry), else nothing.
+    fn write(&mut self, zip: &mut Zip, entry: &PlannedEntry, target: &Path, keep: bool) -> Result<Vec<u8>, ImportError> {
         if let Some(parent) = target.parent() {
             fs::create_dir_all(parent).map_err(io(parent))?;
         }
-        let mut entry = zip.by_index(i).map_err(zip_err)?;
-        let mut out = fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&target)
-            .map_err(io(&target))?;
-        let keep = name == main;
+        let archive = self.archive;
+        let mut reader = zip.by_index(entry.index).map_err(zip_error(archive))?;
+        let mut out = fs::OpenOptions::new().write(true).create_new(true).open(target).map_err(io(target))?;
         let mut kept = Vec::new();
         loop {
-            let n = entry.read(&mut buf).map_err(|source| ImportError::BadEntry {
-                archive: archive.to_path_buf(),
-                entry: name.clone(),
-                source,
-            })?;
+            let n = reader
+                .read(&mut self.buf)
+                .map_err(|source| ImportError::BadEntry { archive: archive.to_path_buf(), entry: entry.name.clone(), source })?;
             if n == 0 {
-                break;
+                return Ok(kept);
             }
-            total += n as u64;
-            if total > limits.max_total_bytes {
-                return Err(ImportError::TooLarge {
-                    archive: archive.to_path_buf(),
-                    entry: name,
-                    limit: limits.max_total_bytes,
-                });
+            self.total += n as u64;
+            if self.total > self.limits.max_total_bytes {
+                return Err(ImportError::TooLarge { archive: archive.to_path_buf(), entry: entry.name.clone(), limit: self.limits.max_total_bytes });
             }
             if keep {
-                // Checked on the inflated bytes too: the header's size may lie.
-                if kept.len() as u64 + n as u64 > limits.max_model_description_bytes {
+                if kept.len() as u64 + n as u64 > self.limits.max_model_description_bytes {
                     return Err(ImportError::MainEntryTooLarge {
                         archive: archive.to_path_buf(),
-                        entry: name,
-                        limit: limits.max_model_description_bytes,
+                        entry: entry.name.clone(),
+                        limit: self.limits.max_model_description_bytes,
                     });
                 }
-                kept.extend_from_slice(&buf[..n]);
+                kept.extend_from_slice(&self.buf[..n]);
             }
-            out.write_all(&buf[..n]).map_err(io(&target))?;
+            out.write_all(&self.buf[..n]).map_err(io(target))?;
         }
-        if keep {
-            model_description = Some(kept);
-        }
-        files.push(name);
     }
-    let model_description = model_description
-        .ok_or_else(|| ImportError::MissingModelDescription { archive: archive.to_path_buf() })?;
-    Ok(Extracted { dir, files, model_description })
 }
 
 #[cfg(test)]
