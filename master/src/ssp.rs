@@ -49,7 +49,6 @@
 //! Anything else is refused with a message that names it. The archive is extracted with the
 //! FMU importer's checks (no `..`, absolute paths, links, duplicates, size bombs).
 
-use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -211,7 +210,43 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
         StepPlan::Fixed(h) => *h,
         _ => return Err(invalid(&exp.file, "an SSP archive can carry a fixed step size only")),
     };
-    // Archive names of the FMUs (one entry per distinct archive).
+    let (resources, source_of) = resource_names(exp);
+    let mut connectors = connectors(exp, fmus)?;
+    let sets = parameter_sets(exp, fmus, &mut connectors)?;
+    let mut ssd = String::new();
+    let w = &mut ssd;
+    let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let desc = exp.description.as_deref().map(|d| format!(r#" description="{}""#, esc(d))).unwrap_or_default();
+    let _ = writeln!(
+        w,
+        r#"<ssd:SystemStructureDescription xmlns:ssd="{SSD_NS}" xmlns:ssc="{SSC_NS}" xmlns:oms="{OMS_NS}" version="1.0" name="{}"{desc} generationTool="servo-harness {}">"#,
+        esc(&exp.name),
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(w, r#"  <ssd:System name="{}">"#, esc(&exp.name));
+    let _ = writeln!(w, "    <ssd:Elements>");
+    let ssv_files = write_components(w, exp, &source_of, &connectors, &sets);
+    let _ = writeln!(w, "    </ssd:Elements>");
+    write_connections(w, exp);
+    w.push_str(&oms_system_annotation(h));
+    let _ = writeln!(w, "  </ssd:System>");
+    write_default_experiment(w, exp, h);
+    let _ = writeln!(w, "</ssd:SystemStructureDescription>");
+
+    let mut entries = vec![("SystemStructure.ssd".to_string(), ssd.into_bytes())];
+    for (name, path) in &resources {
+        let bytes = std::fs::read(path).map_err(|source| SspError::Io { path: path.clone(), source })?;
+        entries.push((name.clone(), bytes));
+    }
+    entries.extend(ssv_files);
+    Ok(entries)
+}
+
+/// A connector of a component: (variable, kind, type).
+type Connector = (String, &'static str, VarType);
+
+/// The archive names of the FMUs, one entry per distinct archive, and each FMU's source.
+fn resource_names(exp: &Experiment) -> (Vec<(String, PathBuf)>, Vec<String>) {
     let mut resources: Vec<(String, PathBuf)> = Vec::new();
     let mut source_of = Vec::new();
     for f in &exp.fmus {
@@ -229,28 +264,24 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
         source_of.push(name);
     }
 
-    // Connectors per component: (variable, kind, type), first mention first.
-    let mut connectors: Vec<Vec<(String, &'static str, VarType)>> = vec![Vec::new(); exp.fmus.len()];
+    (resources, source_of)
+}
+
+/// Connectors per component, first mention first: every connected variable and every
+/// recorded one.
+fn connectors(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<Vec<Connector>>, SspError> {
+    let mut connectors: Vec<Vec<Connector>> = vec![Vec::new(); exp.fmus.len()];
     let unit_of = |port: &str| -> Result<(usize, String), SspError> {
         let (u, v) = port.split_once('.').ok_or_else(|| invalid(&exp.file, format!("{port:?} is not of the form unit.variable")))?;
         let i = exp.fmus.iter().position(|f| f.name == u).ok_or_else(|| invalid(&exp.file, format!("no fmu named {u:?}")))?;
         Ok((i, v.to_string()))
     };
-    let declare = |conn: &mut Vec<Vec<(String, &'static str, VarType)>>, i: usize, var: &str| -> Result<(), SspError> {
-        let (_, sv) = fmus[i].variable(var).map_err(|e| invalid(&exp.file, format!("{}: {e}", exp.fmus[i].name)))?;
-        let (Some(kind), Some(t)) = (kind_of(sv.causality), sv.var_type()) else {
-            return Ok(());
-        };
-        if !conn[i].iter().any(|c| c.0 == var) {
-            conn[i].push((var.to_string(), kind, t));
-        }
-        Ok(())
-    };
+    let mut declare = |i: usize, var: &str| declare(exp, fmus, &mut connectors, i, var);
     for (a, b, _) in &exp.connections {
         let (ia, va) = unit_of(a)?;
         let (ib, vb) = unit_of(b)?;
-        declare(&mut connectors, ia, &va)?;
-        declare(&mut connectors, ib, &vb)?;
+        declare(ia, &va)?;
+        declare(ib, &vb)?;
     }
     for (r, _) in &exp.record {
         match r.strip_suffix(".*") {
@@ -263,16 +294,33 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
                     .map(|v| v.name.clone())
                     .collect();
                 for o in outs {
-                    declare(&mut connectors, i, &o)?;
+                    declare(i, &o)?;
                 }
             }
             None => {
                 let (i, v) = unit_of(r)?;
-                declare(&mut connectors, i, &v)?;
+                declare(i, &v)?;
             }
         }
     }
-    // Parameter sets, and connectors for the parameters among them.
+    Ok(connectors)
+}
+
+/// Declares `var` of component `i` as a connector, unless it is one already or has no kind.
+fn declare(exp: &Experiment, fmus: &[Fmu], connectors: &mut [Vec<Connector>], i: usize, var: &str) -> Result<(), SspError> {
+    let (_, sv) = fmus[i].variable(var).map_err(|e| invalid(&exp.file, format!("{}: {e}", exp.fmus[i].name)))?;
+    let (Some(kind), Some(t)) = (kind_of(sv.causality), sv.var_type()) else {
+        return Ok(());
+    };
+    if !connectors[i].iter().any(|c| c.0 == var) {
+        connectors[i].push((var.to_string(), kind, t));
+    }
+    Ok(())
+}
+
+/// Each component's start values as a parameter set; the parameters among them become
+/// connectors too.
+fn parameter_sets(exp: &Experiment, fmus: &[Fmu], connectors: &mut [Vec<Connector>]) -> Result<Vec<Vec<(String, SsvValue)>>, SspError> {
     let mut sets: Vec<Vec<(String, SsvValue)>> = vec![Vec::new(); exp.fmus.len()];
     for (i, f) in exp.fmus.iter().enumerate() {
         for (var, value, line) in &f.starts {
@@ -281,23 +329,22 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
             let t = sv.var_type().ok_or_else(|| invalid(&exp.file, format!("{port}: no type")))?;
             sets[i].push((var.clone(), typed(exp, &port, t, value, *line)?));
             if matches!(sv.causality, Causality::Parameter | Causality::CalculatedParameter) {
-                declare(&mut connectors, i, var)?;
+                declare(exp, fmus, connectors, i, var)?;
             }
         }
     }
 
-    let mut ssd = String::new();
-    let w = &mut ssd;
-    let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let desc = exp.description.as_deref().map(|d| format!(r#" description="{}""#, esc(d))).unwrap_or_default();
-    let _ = writeln!(
-        w,
-        r#"<ssd:SystemStructureDescription xmlns:ssd="{SSD_NS}" xmlns:ssc="{SSC_NS}" xmlns:oms="{OMS_NS}" version="1.0" name="{}"{desc} generationTool="servo-harness {}">"#,
-        esc(&exp.name),
-        env!("CARGO_PKG_VERSION")
-    );
-    let _ = writeln!(w, r#"  <ssd:System name="{}">"#, esc(&exp.name));
-    let _ = writeln!(w, "    <ssd:Elements>");
+    Ok(sets)
+}
+
+/// The `Component` elements; returns the parameter-set files they bind.
+fn write_components(
+    w: &mut String,
+    exp: &Experiment,
+    source_of: &[String],
+    connectors: &[Vec<Connector>],
+    sets: &[Vec<(String, SsvValue)>],
+) -> Vec<(String, Vec<u8>)> {
     let mut ssv_files = Vec::new();
     for (i, f) in exp.fmus.iter().enumerate() {
         let _ = writeln!(
@@ -322,7 +369,11 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
         }
         let _ = writeln!(w, "      </ssd:Component>");
     }
-    let _ = writeln!(w, "    </ssd:Elements>");
+    ssv_files
+}
+
+/// The `Connections` element, in file order.
+fn write_connections(w: &mut String, exp: &Experiment) {
     if !exp.connections.is_empty() {
         let _ = writeln!(w, "    <ssd:Connections>");
         for (a, b, _) in &exp.connections {
@@ -339,8 +390,10 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
         }
         let _ = writeln!(w, "    </ssd:Connections>");
     }
-    w.push_str(&oms_system_annotation(h));
-    let _ = writeln!(w, "  </ssd:System>");
+}
+
+/// The `DefaultExperiment`, with the step size in this project's annotation.
+fn write_default_experiment(w: &mut String, exp: &Experiment, h: f64) {
     let _ = writeln!(w, r#"  <ssd:DefaultExperiment startTime="{}" stopTime="{}">"#, double(exp.start), double(exp.stop));
     let _ = writeln!(w, "    <ssd:Annotations>");
     let _ = writeln!(w, r#"      <ssc:Annotation type="{ANNOTATION_TYPE}">"#);
@@ -348,15 +401,6 @@ pub fn ssp_entries(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<(String, Vec<u8
     let _ = writeln!(w, "      </ssc:Annotation>");
     let _ = writeln!(w, "    </ssd:Annotations>");
     let _ = writeln!(w, "  </ssd:DefaultExperiment>");
-    let _ = writeln!(w, "</ssd:SystemStructureDescription>");
-
-    let mut entries = vec![("SystemStructure.ssd".to_string(), ssd.into_bytes())];
-    for (name, path) in &resources {
-        let bytes = std::fs::read(path).map_err(|source| SspError::Io { path: path.clone(), source })?;
-        entries.push((name.clone(), bytes));
-    }
-    entries.extend(ssv_files);
-    Ok(entries)
 }
 
 /// The system's OpenModelica annotation: a weakly coupled system stepped by OMSimulator's
@@ -710,194 +754,249 @@ pub fn read_ssp(path: &Path, step: Option<f64>) -> Result<SspExperiment, SspErro
         e => SspError::Import(e),
     })?;
     let text = std::str::from_utf8(&ex.model_description).map_err(|_| invalid(path, "SystemStructure.ssd is not UTF-8"))?;
-    let ssd_file = path.join("SystemStructure.ssd");
-    let doc: SsdDoc = quick_xml::de::from_str(text).map_err(|e| invalid(&ssd_file, format!("not a system structure description: {e}")))?;
-    let root_name = text.trim_start_matches('\u{feff}');
-    let root_ok = {
-        // The root element (after the declaration and comments) must be SystemStructureDescription.
-        let mut reader = quick_xml::Reader::from_str(root_name);
-        loop {
-            match reader.read_event() {
-                Ok(quick_xml::events::Event::Start(e)) | Ok(quick_xml::events::Event::Empty(e)) => {
-                    break e.local_name().as_ref() == b"SystemStructureDescription";
-                }
-                Ok(quick_xml::events::Event::Eof) | Err(_) => break false,
-                _ => {}
-            }
-        }
-    };
-    if !root_ok {
-        return Err(invalid(&ssd_file, "the root element is not SystemStructureDescription"));
-    }
-    if doc.version != "1.0" {
-        return Err(invalid(&ssd_file, format!("SSP version {:?}; only 1.0 is supported", doc.version)));
-    }
-    let sys = &doc.system;
-    if sys.connectors.as_ref().is_some_and(|c| !c.connector.is_empty()) {
-        return Err(invalid(&ssd_file, format!("system {:?}: connectors of the system itself are not supported (only components at the top level)", sys.name)));
-    }
-    let files: std::collections::HashSet<&str> = ex.files.iter().map(String::as_str).collect();
-    let inside = |what: &str, source: &str| -> Result<PathBuf, SspError> {
-        let rel = fmi_importer::archive::check_entry_name(source)
-            .map_err(|reason| invalid(&ssd_file, format!("{what}: source {source:?} refused: {reason}")))?;
-        if !files.contains(rel.as_str()) {
-            return Err(invalid(&ssd_file, format!("{what}: source {source:?} is not a file in the archive")));
-        }
-        Ok(ex.dir.path().join(rel))
-    };
-    let read_bindings = |what: &str, b: &SsdParameterBindings| -> Result<Vec<(String, SsvValue)>, SspError> {
-        let mut out = Vec::new();
-        for pb in &b.binding {
-            if pb.kind.as_deref().is_some_and(|t| t != "application/x-ssp-parameter-set") {
-                return Err(invalid(&ssd_file, format!("{what}: parameter binding of type {:?} is not supported", pb.kind)));
-            }
-            if pb.prefix.as_deref().is_some_and(|p| !p.is_empty()) {
-                return Err(invalid(&ssd_file, format!("{what}: parameter binding prefixes are not supported")));
-            }
-            if pb.mapping.is_some() {
-                return Err(invalid(&ssd_file, format!("{what}: parameter mappings are not supported")));
-            }
-            if pb.source_base.as_deref().is_some_and(|s| s != "SSD") {
-                return Err(invalid(&ssd_file, format!("{what}: sourceBase {:?} is not supported", pb.source_base)));
-            }
-            match (&pb.source, &pb.values) {
-                (Some(src), None) => {
-                    let p = inside(what, src)?;
-                    let bytes = std::fs::read(&p).map_err(|source| SspError::Io { path: p.clone(), source })?;
-                    let t = String::from_utf8(bytes).map_err(|_| invalid(&ssd_file, format!("{what}: {src} is not UTF-8")))?;
-                    let set: SsvParameterSet = quick_xml::de::from_str(&t)
-                        .map_err(|e| invalid(&path.join(src), format!("not a parameter set: {e}")))?;
-                    out.extend(parameter_set(&path.join(src), what, &set)?);
-                }
-                (None, Some(v)) => {
-                    let set = v.set.as_ref().ok_or_else(|| invalid(&ssd_file, format!("{what}: ParameterValues without a ParameterSet")))?;
-                    out.extend(parameter_set(&ssd_file, what, set)?);
-                }
-                (Some(_), Some(_)) => return Err(invalid(&ssd_file, format!("{what}: a parameter binding has both a source and inline values"))),
-                (None, None) => {}
-            }
-        }
-        Ok(out)
-    };
-    // System-level bindings name `component.variable`.
-    let mut system_params: Vec<(String, SsvValue)> = match &sys.parameter_bindings {
-        Some(b) => read_bindings(&format!("system {:?}", sys.name), b)?,
-        None => Vec::new(),
-    };
-
-    let mut fmus = Vec::new();
-    let mut record = Vec::new();
-    let mut names: HashMap<String, ()> = HashMap::new();
-    for item in sys.elements.iter().flat_map(|e| &e.items) {
-        let c = match item {
-            SsdElement::Component(c) => c,
-            SsdElement::System(_) => return Err(invalid(&ssd_file, "nested systems are not supported")),
-            SsdElement::SignalDictionaryReference(_) => return Err(invalid(&ssd_file, "signal dictionaries are not supported")),
-        };
-        let what = format!("component {:?}", c.name);
-        if c.name.is_empty() || c.name.contains('.') {
-            return Err(invalid(&ssd_file, format!("{what}: a name must be non-empty and contain no '.'")));
-        }
-        if names.insert(c.name.clone(), ()).is_some() {
-            return Err(invalid(&ssd_file, format!("{what} appears twice")));
-        }
-        if c.kind.as_deref().is_some_and(|t| t != "application/x-fmu-sharedlibrary") {
-            return Err(invalid(&ssd_file, format!("{what}: type {:?} is not an FMU", c.kind)));
-        }
-        if c.implementation.as_deref().is_some_and(|i| i == "ModelExchange") {
-            return Err(invalid(&ssd_file, format!("{what}: ModelExchange is not supported (co-simulation only)")));
-        }
-        let fmu_path = inside(&what, &c.source)?;
-        let mut starts: Vec<(String, toml::Value, Option<usize>)> = Vec::new();
-        let mut put = |name: &str, v: &SsvValue| {
-            starts.retain(|s| s.0 != name);
-            starts.push((name.to_string(), v.to_toml(), None));
-        };
-        // Component bindings, then system bindings for this component (the outer one wins).
-        if let Some(b) = &c.parameter_bindings {
-            for (n, v) in read_bindings(&what, b)? {
-                put(&n, &v);
-            }
-        }
-        let prefix = format!("{}.", c.name);
-        system_params.retain(|(n, v)| match n.strip_prefix(&prefix) {
-            Some(var) => {
-                put(var, v);
-                false
-            }
-            None => true,
-        });
-        for k in c.connectors.iter().flat_map(|k| &k.connector) {
-            if k.kind == "output" {
-                record.push((format!("{}.{}", c.name, k.name), None));
-            }
-        }
-        fmus.push(FmuEntry { name: c.name.clone(), path: fmu_path, starts, line: None });
-    }
-    if let Some((n, _)) = system_params.first() {
-        return Err(invalid(&ssd_file, format!("system parameter {n:?} names no component")));
-    }
-    if fmus.is_empty() {
-        return Err(invalid(&ssd_file, "the system has no components"));
-    }
-    if record.is_empty() {
-        record = fmus.iter().map(|f| (format!("{}.*", f.name), None)).collect();
-    }
-    let mut connections = Vec::new();
-    for c in sys.connections.iter().flat_map(|c| &c.connection) {
-        let label = format!(
-            "{}.{} -> {}.{}",
-            c.start_element.as_deref().unwrap_or(""),
-            c.start_connector,
-            c.end_element.as_deref().unwrap_or(""),
-            c.end_connector
-        );
-        let (Some(a), Some(b)) = (&c.start_element, &c.end_element) else {
-            return Err(invalid(&ssd_file, format!("connection {label}: connections to the system's own connectors are not supported")));
-        };
-        if c.linear.is_some() || c.boolean_mapping.is_some() || c.integer_mapping.is_some() || c.enumeration_mapping.is_some() {
-            return Err(invalid(&ssd_file, format!("connection {label}: transformations are not supported")));
-        }
-        connections.push((format!("{a}.{}", c.start_connector), format!("{b}.{}", c.end_connector), None));
-    }
-    let de = doc.default_experiment.as_ref();
-    let annotation = de
-        .and_then(|d| d.annotations.as_ref())
-        .and_then(|a| a.annotation.iter().find(|a| a.kind == ANNOTATION_TYPE))
-        .and_then(|a| a.experiment.as_ref());
-    let start = de.and_then(|d| d.start_time).unwrap_or(0.0);
-    let stop = de
-        .and_then(|d| d.stop_time)
-        .ok_or_else(|| invalid(&ssd_file, "no DefaultExperiment stopTime"))?;
-    let archive_step = annotation.and_then(|a| a.step_size).or_else(|| sys.annotations.as_ref().and_then(SsdAnnotations::oms_fixed_step));
-    let has_step = archive_step.is_some();
-    let h = step.or(archive_step).ok_or_else(|| {
-        invalid(
-            &ssd_file,
-            format!("no step size: neither a {ANNOTATION_TYPE} annotation, nor a fixed-step master in a {OMS_ANNOTATION_TYPE} annotation of the system, nor --step"),
-        )
-    })?;
-    if !(start.is_finite() && stop.is_finite() && stop > start) {
-        return Err(invalid(&ssd_file, format!("DefaultExperiment: stop ({stop}) must be after start ({start})")));
-    }
-    if !(h.is_finite() && h > 0.0) {
-        return Err(invalid(&ssd_file, format!("step size {h}: must be positive and finite")));
-    }
+    let reader = SsdReader { path, ssd_file: path.join("SystemStructure.ssd"), files: ex.files.iter().map(String::as_str).collect(), dir: ex.dir.path() };
+    let doc: SsdDoc =
+        quick_xml::de::from_str(text).map_err(|e| invalid(&reader.ssd_file, format!("not a system structure description: {e}")))?;
+    reader.check_document(text, &doc)?;
+    let (fmus, record) = reader.components(&doc.system)?;
+    let connections = reader.connections(&doc.system)?;
+    let (start, stop, h, record_every, has_step) = reader.timing(&doc, step)?;
     let experiment = Experiment {
         file: path.to_path_buf(),
-        name: if doc.name.is_empty() { sys.name.clone() } else { doc.name.clone() },
+        name: if doc.name.is_empty() { doc.system.name.clone() } else { doc.name.clone() },
         description: doc.description.clone(),
         start,
         stop,
         step: StepPlan::Fixed(h),
         tolerance: None,
-        record_every: annotation.and_then(|a| a.record_every).unwrap_or(1).max(1),
+        record_every,
         step_time_limit: None,
         fmus,
         connections,
         record,
     };
     Ok(SspExperiment { experiment, dir: ex.dir, has_step })
+}
+
+/// What reading one `.ssd` needs: where it came from, and the files extracted beside it.
+struct SsdReader<'a> {
+    path: &'a Path,
+    ssd_file: PathBuf,
+    files: std::collections::HashSet<&'a str>,
+    dir: &'a Path,
+}
+
+impl SsdReader<'_> {
+    fn invalid(&self, message: impl Into<String>) -> SspError {
+        invalid(&self.ssd_file, message)
+    }
+
+    /// The root element, the version and the top-level system's own connectors.
+    fn check_document(&self, text: &str, doc: &SsdDoc) -> Result<(), SspError> {
+        if !root_is_system_structure(text.trim_start_matches('\u{feff}')) {
+            return Err(self.invalid("the root element is not SystemStructureDescription"));
+        }
+        if doc.version != "1.0" {
+            return Err(self.invalid(format!("SSP version {:?}; only 1.0 is supported", doc.version)));
+        }
+        let sys = &doc.system;
+        if sys.connectors.as_ref().is_some_and(|c| !c.connector.is_empty()) {
+            return Err(self.invalid(format!(
+                "system {:?}: connectors of the system itself are not supported (only components at the top level)",
+                sys.name
+            )));
+        }
+        Ok(())
+    }
+
+    /// The extracted file a `source` attribute names, which must be inside the archive.
+    fn inside(&self, what: &str, source: &str) -> Result<PathBuf, SspError> {
+        let rel = fmi_importer::archive::check_entry_name(source)
+            .map_err(|reason| self.invalid(format!("{what}: source {source:?} refused: {reason}")))?;
+        if !self.files.contains(rel.as_str()) {
+            return Err(self.invalid(format!("{what}: source {source:?} is not a file in the archive")));
+        }
+        Ok(self.dir.join(rel))
+    }
+
+    /// The parameter values of `bindings`, from `.ssv` files or inline sets.
+    fn bindings(&self, what: &str, bindings: &SsdParameterBindings) -> Result<Vec<(String, SsvValue)>, SspError> {
+        let mut out = Vec::new();
+        for pb in &bindings.binding {
+            if pb.kind.as_deref().is_some_and(|t| t != "application/x-ssp-parameter-set") {
+                return Err(self.invalid(format!("{what}: parameter binding of type {:?} is not supported", pb.kind)));
+            }
+            if pb.prefix.as_deref().is_some_and(|p| !p.is_empty()) {
+                return Err(self.invalid(format!("{what}: parameter binding prefixes are not supported")));
+            }
+            if pb.mapping.is_some() {
+                return Err(self.invalid(format!("{what}: parameter mappings are not supported")));
+            }
+            if pb.source_base.as_deref().is_some_and(|s| s != "SSD") {
+                return Err(self.invalid(format!("{what}: sourceBase {:?} is not supported", pb.source_base)));
+            }
+            match (&pb.source, &pb.values) {
+                (Some(src), None) => out.extend(self.parameter_file(what, src)?),
+                (None, Some(v)) => {
+                    let set = v.set.as_ref().ok_or_else(|| self.invalid(format!("{what}: ParameterValues without a ParameterSet")))?;
+                    out.extend(parameter_set(&self.ssd_file, what, set)?);
+                }
+                (Some(_), Some(_)) => return Err(self.invalid(format!("{what}: a parameter binding has both a source and inline values"))),
+                (None, None) => {}
+            }
+        }
+        Ok(out)
+    }
+
+    /// The values of an `.ssv` file inside the archive.
+    fn parameter_file(&self, what: &str, src: &str) -> Result<Vec<(String, SsvValue)>, SspError> {
+        let p = self.inside(what, src)?;
+        let bytes = std::fs::read(&p).map_err(|source| SspError::Io { path: p.clone(), source })?;
+        let t = String::from_utf8(bytes).map_err(|_| self.invalid(format!("{what}: {src} is not UTF-8")))?;
+        let set: SsvParameterSet =
+            quick_xml::de::from_str(&t).map_err(|e| invalid(&self.path.join(src), format!("not a parameter set: {e}")))?;
+        parameter_set(&self.path.join(src), what, &set)
+    }
+
+    /// The FMUs of the system with their start values (component bindings, then the system's
+    /// for that component: the outer one wins), and what to record: every output connector,
+    /// or every output when there is none.
+    #[allow(clippy::type_complexity)]
+    fn components(&self, sys: &SsdSystem) -> Result<(Vec<FmuEntry>, Vec<(String, Option<usize>)>), SspError> {
+        // System-level bindings name `component.variable`.
+        let mut system_params: Vec<(String, SsvValue)> = match &sys.parameter_bindings {
+            Some(b) => self.bindings(&format!("system {:?}", sys.name), b)?,
+            None => Vec::new(),
+        };
+        let mut fmus: Vec<FmuEntry> = Vec::new();
+        let mut record = Vec::new();
+        for item in sys.elements.iter().flat_map(|e| &e.items) {
+            let c = match item {
+                SsdElement::Component(c) => c,
+                SsdElement::System(_) => return Err(self.invalid("nested systems are not supported")),
+                SsdElement::SignalDictionaryReference(_) => return Err(self.invalid("signal dictionaries are not supported")),
+            };
+            let what = format!("component {:?}", c.name);
+            self.check_component(c, &what, &fmus)?;
+            let path = self.inside(&what, &c.source)?;
+            let mut starts: Vec<(String, toml::Value, Option<usize>)> = Vec::new();
+            let mut put = |name: &str, v: &SsvValue| {
+                starts.retain(|s| s.0 != name);
+                starts.push((name.to_string(), v.to_toml(), None));
+            };
+            if let Some(b) = &c.parameter_bindings {
+                for (n, v) in self.bindings(&what, b)? {
+                    put(&n, &v);
+                }
+            }
+            let prefix = format!("{}.", c.name);
+            system_params.retain(|(n, v)| match n.strip_prefix(&prefix) {
+                Some(var) => {
+                    put(var, v);
+                    false
+                }
+                None => true,
+            });
+            for k in c.connectors.iter().flat_map(|k| &k.connector) {
+                if k.kind == "output" {
+                    record.push((format!("{}.{}", c.name, k.name), None));
+                }
+            }
+            fmus.push(FmuEntry { name: c.name.clone(), path, starts, line: None });
+        }
+        if let Some((n, _)) = system_params.first() {
+            return Err(self.invalid(format!("system parameter {n:?} names no component")));
+        }
+        if fmus.is_empty() {
+            return Err(self.invalid("the system has no components"));
+        }
+        if record.is_empty() {
+            record = fmus.iter().map(|f| (format!("{}.*", f.name), None)).collect();
+        }
+        Ok((fmus, record))
+    }
+
+    /// A component's name (unique, no '.'), type (an FMU) and kind (co-simulation).
+    fn check_component(&self, c: &SsdComponent, what: &str, earlier: &[FmuEntry]) -> Result<(), SspError> {
+        if c.name.is_empty() || c.name.contains('.') {
+            return Err(self.invalid(format!("{what}: a name must be non-empty and contain no '.'")));
+        }
+        if earlier.iter().any(|f| f.name == c.name) {
+            return Err(self.invalid(format!("{what} appears twice")));
+        }
+        if c.kind.as_deref().is_some_and(|t| t != "application/x-fmu-sharedlibrary") {
+            return Err(self.invalid(format!("{what}: type {:?} is not an FMU", c.kind)));
+        }
+        if c.implementation.as_deref().is_some_and(|i| i == "ModelExchange") {
+            return Err(self.invalid(format!("{what}: ModelExchange is not supported (co-simulation only)")));
+        }
+        Ok(())
+    }
+
+    /// The connections between component connectors, without transformations.
+    #[allow(clippy::type_complexity)]
+    fn connections(&self, sys: &SsdSystem) -> Result<Vec<(String, String, Option<usize>)>, SspError> {
+        let mut connections = Vec::new();
+        for c in sys.connections.iter().flat_map(|c| &c.connection) {
+            let label = format!(
+                "{}.{} -> {}.{}",
+                c.start_element.as_deref().unwrap_or(""),
+                c.start_connector,
+                c.end_element.as_deref().unwrap_or(""),
+                c.end_connector
+            );
+            let (Some(a), Some(b)) = (&c.start_element, &c.end_element) else {
+                return Err(self.invalid(format!("connection {label}: connections to the system's own connectors are not supported")));
+            };
+            if c.linear.is_some() || c.boolean_mapping.is_some() || c.integer_mapping.is_some() || c.enumeration_mapping.is_some() {
+                return Err(self.invalid(format!("connection {label}: transformations are not supported")));
+            }
+            connections.push((format!("{a}.{}", c.start_connector), format!("{b}.{}", c.end_connector), None));
+        }
+        Ok(connections)
+    }
+
+    /// `(start, stop, step, record every, whether the archive gave the step)`: the default
+    /// experiment, the step from the harness's annotation or OpenModelica's fixed-step master
+    /// (or `step`, which overrides both).
+    fn timing(&self, doc: &SsdDoc, step: Option<f64>) -> Result<(f64, f64, f64, u64, bool), SspError> {
+        let de = doc.default_experiment.as_ref();
+        let annotation = de
+            .and_then(|d| d.annotations.as_ref())
+            .and_then(|a| a.annotation.iter().find(|a| a.kind == ANNOTATION_TYPE))
+            .and_then(|a| a.experiment.as_ref());
+        let start = de.and_then(|d| d.start_time).unwrap_or(0.0);
+        let stop = de.and_then(|d| d.stop_time).ok_or_else(|| self.invalid("no DefaultExperiment stopTime"))?;
+        let archive_step =
+            annotation.and_then(|a| a.step_size).or_else(|| doc.system.annotations.as_ref().and_then(SsdAnnotations::oms_fixed_step));
+        let h = step.or(archive_step).ok_or_else(|| {
+            self.invalid(format!(
+                "no step size: neither a {ANNOTATION_TYPE} annotation, nor a fixed-step master in a {OMS_ANNOTATION_TYPE} annotation of the system, nor --step"
+            ))
+        })?;
+        if !(start.is_finite() && stop.is_finite() && stop > start) {
+            return Err(self.invalid(format!("DefaultExperiment: stop ({stop}) must be after start ({start})")));
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return Err(self.invalid(format!("step size {h}: must be positive and finite")));
+        }
+        let record_every = annotation.and_then(|a| a.record_every).unwrap_or(1).max(1);
+        Ok((start, stop, h, record_every, archive_step.is_some()))
+    }
+}
+
+/// Whether the root element (after the declaration and comments) is SystemStructureDescription.
+fn root_is_system_structure(text: &str) -> bool {
+    let mut reader = quick_xml::Reader::from_str(text);
+    loop {
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Start(e)) | Ok(quick_xml::events::Event::Empty(e)) => {
+                return e.local_name().as_ref() == b"SystemStructureDescription";
+            }
+            Ok(quick_xml::events::Event::Eof) | Err(_) => return false,
+            _ => {}
+        }
+    }
 }
 
 /// Whether `path` looks like an SSP archive (by its extension).
