@@ -29,10 +29,11 @@ import numpy as np
 import pytest
 from fmpy.ssp.ssd import read_ssd
 
-from servo_testkit import interop, paths, report
+from servo_testkit import docs, interop, paths, report
 from servo_testkit.cosim import PLANT_TRUTH
 from servo_testkit.masters import ESTIMATES, fmpy_at_harness_rows
 
+DOC = paths.REPO_ROOT / "docs" / "interoperability.md"
 PROPOSED = ["gamma1_hat", "gamma2_hat", "b_hat"]
 
 
@@ -93,10 +94,13 @@ def test_the_harness_runs_its_ssp_like_the_experiment_file(runs):
 
 
 def test_with_the_default_delay_every_propagation_runs_the_same_loop(runs):
+    """Bit-identical runs: every recorded column (every output connector) of the archive."""
     seq = runs.harness("identify", "sequential")
+    assert {"plant.x_true", "ident.gamma1_hat", "ident.b_ls"} <= set(seq)
     for propagation in ("jacobi", "jacobi-start-values"):
         other = runs.harness("identify", propagation)
-        for name in ("plant.x_true", "plant.x", "ident.gamma1_hat", "ident.gamma2_hat", "ident.b_hat"):
+        assert set(other) == set(seq)
+        for name in seq:
             assert np.array_equal(seq[name], other[name]), (propagation, name)
 
 
@@ -107,13 +111,13 @@ def test_fmpy_simulate_ssp_matches_the_harness(runs):
     h = {k: v[1:] for k, v in runs.harness("identify", "sequential").items()}
     dx = np.max(np.abs(f["plant.x_true"] - h["plant.x_true"]))
     report.record("fmpy simulate_ssp vs harness: max |x_true diff| [rad]", float(dx))
-    assert dx <= 1e-12, f"x_true differs by up to {dx} rad"
+    assert dx <= 1e-13, f"x_true differs by up to {dx} rad"
     # The measured (quantized) position and the committed proposed estimates: the same values.
     assert np.array_equal(f["plant.x"], h["plant.x"])
     for name in PROPOSED:
         rel = np.max(np.abs(f["ident." + name] - h["ident." + name])) / PLANT_TRUTH[name[:-4]]
         report.record(f"fmpy vs harness: max relative {name} difference", float(rel))
-        assert rel <= 1e-9, (name, rel)
+        assert rel <= 1e-11, (name, rel)
     # LS is compared only against the truth (below): fmpy reads the outputs after the step,
     # before it sets the new x, so the LS value it records includes an update of the next
     # instant computed with the previous x (which the FMU recomputes once x is set).
@@ -126,25 +130,44 @@ def test_ecospy_matches_the_harness(runs):
     assert np.max(np.abs(ecos["time"] - h["time"])) < 1e-9
     dx = np.max(np.abs(ecos["plant.x_true"] - h["plant.x_true"]))
     report.record("ecos vs harness: max |x_true diff| [rad]", float(dx))
-    assert dx <= 1e-12, f"x_true differs by up to {dx} rad"
+    assert dx <= 1e-13, f"x_true differs by up to {dx} rad"
     for name in ESTIMATES:
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
         rel = np.max(np.abs(ecos["ident." + name] - h["ident." + name])) / truth
         report.record(f"ecos vs harness: max relative {name} difference", float(rel))
-        assert rel <= 1e-9, (name, rel)
+        assert rel <= 1e-11, (name, rel)
+
+
+def tool_estimates(runs, tool: str) -> dict[str, float]:
+    """The estimates at 60 s as the tool's run (or the harness's, sequential) recorded them."""
+    if tool == "harness":
+        data = runs.harness("identify", "sequential")
+    else:
+        data = runs.tool(tool, "identify")[0]
+        if tool == "fmpy":
+            data = fmpy_at_harness_rows(data)
+    return {name: data["ident." + name][-1] for name in ESTIMATES}
 
 
 @pytest.mark.parametrize("tool", ["fmpy", "ecospy"])
-def test_the_tools_estimates_are_within_1_percent_of_the_truth(runs, tool):
-    data, _ = runs.tool(tool, "identify")
-    if tool == "fmpy":
-        data = fmpy_at_harness_rows(data)
-    harness = runs.harness("identify", "sequential")
-    for name in ESTIMATES:
+def test_the_tools_estimates_are_within_0_3_percent_of_the_truth(runs, tool):
+    estimates, ours = tool_estimates(runs, tool), tool_estimates(runs, "harness")
+    for name, value in estimates.items():
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
-        value, ours = data["ident." + name][-1], harness["ident." + name][-1]
-        report.record(f"identify at 60 s, {name}: {tool} {value:.5g}, harness {ours:.5g} (truth {truth})", "")
-        assert abs(value - truth) <= 0.01 * truth, (tool, name, value)
+        report.record(f"identify at 60 s, {name}: {tool} {value:.5g}, harness {ours[name]:.5g} (truth {truth})", "")
+        assert abs(value - truth) <= 0.003 * truth, (tool, name, value)
+
+
+def test_the_documented_estimates_are_what_the_tools_give(runs):
+    """docs/interoperability.md's table of the archive's estimates, cell by cell."""
+    rows = docs.table(DOC, "| estimate at 60 s (`identify.ssp`) |")
+    assert list(rows) == ESTIMATES
+    columns = ["harness", "ecospy", "fmpy"]
+    measured = {tool: tool_estimates(runs, tool) for tool in columns}
+    for name, (truth, *cells) in rows.items():
+        assert float(truth) == PLANT_TRUTH[name.rsplit("_", 1)[0]]
+        for tool, text in zip(columns, cells, strict=True):
+            assert docs.rounds_to(measured[tool][name], text), f"{tool} {name}: the document says {text}, the run gives {measured[tool][name]}"
 
 
 @pytest.mark.parametrize("tool", ["fmpy", "ecospy"])
@@ -166,16 +189,23 @@ def test_the_disturbance_archive_runs_the_same_in_the_tool(runs, tool):
 
 def test_an_unannounced_delay_biases_the_estimates(fmu_dir, tmp_path):
     """Why the identifier's default is u_delay = 1: with u_delay = 0, the experiment run the way
-    the SSP masters run it (Jacobi) is biased by more than 1 %, while its sequential run is not."""
+    the SSP masters run it (Jacobi) is biased by more than 1 %, while its sequential run is not;
+    the figures are those of docs/interoperability.md's first table."""
     toml = experiment_with(tmp_path, "identify", "u_delay = 0")
     fmus = ("--fmu", f"plant={fmu_dir / 'ServoPlant.fmu'}", "--fmu", f"ident={fmu_dir / 'ServoIdentifier.fmu'}")
     seq = interop.harness_run(toml, tmp_path / "seq", *fmus)
     jac = interop.harness_run(toml, tmp_path / "jac", *fmus, "--propagation", "jacobi")
+    rows = docs.table(DOC, "| estimate at 60 s, `u_delay = 0` | truth | harness, sequential | harness, Jacobi (as ecos) |")
+    assert list(rows) == ESTIMATES
     worst_delayed = 0.0
     for name in ESTIMATES:
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
         s, j = seq["ident." + name][-1], jac["ident." + name][-1]
         assert abs(s - truth) <= 0.01 * truth, (name, s)
         worst_delayed = max(worst_delayed, abs(j - truth) / truth)
+        for value, text in zip((s, j), rows[name][1:], strict=True):
+            assert docs.rounds_to(value, text), f"{name}: the document says {text}, the run gives {value}"
     report.record("identify, u_delay = 0 under Jacobi: largest relative error at 60 s", worst_delayed)
     assert worst_delayed > 0.01, "the unannounced delay is expected to bias some estimate by more than 1 %"
+    gamma2 = abs(jac["ident.gamma2_hat"][-1] - 10.0) / 10.0
+    docs.assert_states(paths.REPO_ROOT / "README.md", f"{100 * gamma2:.1f} % in `gamma2_hat` at 60 s through the FMUs")
