@@ -277,8 +277,11 @@ fn load_jobs(dist: &Path) -> Result<Vec<Job>, CliError> {
     Ok(jobs)
 }
 
-/// The recordings in job order and each run's wall time in ms, or the first failure.
-fn recordings(jobs: &[Job], results: Vec<JobResult>) -> Result<(Vec<Recording>, Vec<(String, f64)>), CliError> {
+/// Each experiment's name and the wall time of its run, ms.
+type RunTimes = Vec<(String, f64)>;
+
+/// The recordings in job order and each run's wall time, or the first failure.
+fn recordings(jobs: &[Job], results: Vec<JobResult>) -> Result<(Vec<Recording>, RunTimes), CliError> {
     let mut recs = Vec::new();
     let mut times = Vec::new();
     for (job, r) in jobs.iter().zip(results) {
