@@ -28,7 +28,8 @@
 //! direct dependencies is an algebraic loop and is refused. (That is the default,
 //! [`Propagation::Sequential`]; the Jacobi modes reproduce SSP masters that read every output
 //! before setting any input, see [`Propagation`].)
-
+//!
+//! This module builds a [`System`]; [`crate::run`] runs it, phase by phase.
 
 use fmi2_schema::Causality;
 use fmi_importer::*;
