@@ -574,14 +574,8 @@ pub fn report_text(r: &BenchReport) -> String {
         ("harness, 15 cols recorded", Some(r.harness_recorded_ns_per_step), &r.samples.harness_recorded),
     ];
     for (name, ns, samples) in rows {
-        let _ = writeln!(
-            s,
-            "{:<28} {:>12} {:>16} {:>14}",
-            name,
-            fmt_opt(ns, 0),
-            fmt_opt(ns.map(|x| x / r.step_s * 1e-6), 3),
-            spread(samples)
-        );
+        let _ =
+            writeln!(s, "{:<28} {:>12} {:>16} {:>14}", name, fmt_opt(ns, 0), fmt_opt(ns.map(|x| x / r.step_s * 1e-6), 3), spread(samples));
     }
     let _ = writeln!(
         s,

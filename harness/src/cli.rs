@@ -261,9 +261,7 @@ pub fn ssp(experiments: &[std::path::PathBuf], out: &Path, dist: &Path, fmus: &[
         overrides.push(("ident".to_string(), dist.join("ServoIdentifier.fmu")));
     }
     for spec in fmus {
-        let (name, path) = spec
-            .split_once('=')
-            .ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
+        let (name, path) = spec.split_once('=').ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
         overrides.push((name.to_string(), std::path::PathBuf::from(path)));
     }
     let exps = if experiments.is_empty() {
@@ -314,9 +312,7 @@ fn run_body(
         exp.step = cosim_master::StepPlan::Fixed(h);
     }
     for spec in fmus {
-        let (name, path) = spec
-            .split_once('=')
-            .ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
+        let (name, path) = spec.split_once('=').ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
         exp.set_fmu_path(name, path.into())?;
     }
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(&exp.name));
@@ -345,8 +341,7 @@ fn run_body(
         Ok(rec) => rec,
         Err(e) => {
             let partial = match &e {
-                cosim_master::MasterError::Failed { partial, .. }
-                | cosim_master::MasterError::Discarded { partial, .. } => Some(partial),
+                cosim_master::MasterError::Failed { partial, .. } | cosim_master::MasterError::Discarded { partial, .. } => Some(partial),
                 _ => None,
             };
             if let Some(p) = partial {
@@ -359,10 +354,11 @@ fn run_body(
         }
     };
     rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
-    let steps = ((exp.stop - exp.start) / match &exp.step {
-        cosim_master::StepPlan::Fixed(h) | cosim_master::StepPlan::Jitter { h, .. } => *h,
-        cosim_master::StepPlan::Schedule(s) => s[0].1,
-    })
+    let steps = ((exp.stop - exp.start)
+        / match &exp.step {
+            cosim_master::StepPlan::Fixed(h) | cosim_master::StepPlan::Jitter { h, .. } => *h,
+            cosim_master::StepPlan::Schedule(s) => s[0].1,
+        })
     .round();
     println!(
         "{}: {} s simulated in {:.1} ms wall ({} rows, about {:.0} steps), wrote {}",

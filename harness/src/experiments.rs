@@ -8,26 +8,11 @@ use cosim_master::experiment::{Experiment, ExperimentError};
 /// Every experiment `paper` runs, by name.
 pub const PAPER: [(&str, &str); 6] = [
     ("identify", include_str!("../experiments/identify.toml")),
-    (
-        "disturbance",
-        include_str!("../experiments/disturbance.toml"),
-    ),
-    (
-        "tracking_true",
-        include_str!("../experiments/tracking_true.toml"),
-    ),
-    (
-        "tracking_ls",
-        include_str!("../experiments/tracking_ls.toml"),
-    ),
-    (
-        "tracking_proposed",
-        include_str!("../experiments/tracking_proposed.toml"),
-    ),
-    (
-        "identify_paper_gamma",
-        include_str!("../experiments/identify_paper_gamma.toml"),
-    ),
+    ("disturbance", include_str!("../experiments/disturbance.toml")),
+    ("tracking_true", include_str!("../experiments/tracking_true.toml")),
+    ("tracking_ls", include_str!("../experiments/tracking_ls.toml")),
+    ("tracking_proposed", include_str!("../experiments/tracking_proposed.toml")),
+    ("identify_paper_gamma", include_str!("../experiments/identify_paper_gamma.toml")),
 ];
 
 /// The experiments `ssp` writes by default: the identification and disturbance runs.
@@ -38,9 +23,7 @@ pub const IDENTIFY: (&str, &str) = PAPER[0];
 
 /// Where the experiment files live in the source tree.
 pub fn dir() -> PathBuf {
-    crate::package::workspace_root()
-        .join("harness")
-        .join("experiments")
+    crate::package::workspace_root().join("harness").join("experiments")
 }
 
 /// The file an experiment of this module comes from.

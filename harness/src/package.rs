@@ -91,8 +91,7 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
     };
     let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
     let xml = fs::read(&xml_path).map_err(io(&xml_path))?;
-    let md = ModelDescription::parse_bytes(&xml)
-        .map_err(|source| PackageError::Schema { path: xml_path.clone(), source })?;
+    let md = ModelDescription::parse_bytes(&xml).map_err(|source| PackageError::Schema { path: xml_path.clone(), source })?;
     let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone()).unwrap_or_default();
     if id != name {
         return Err(PackageError::Identifier { path: xml_path, found: id, expected: name.into() });
@@ -115,10 +114,8 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
         zip.start_file("modelDescription.xml", opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
         zip.write_all(&xml).map_err(io(&target))?;
         zip.add_directory("binaries/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
-        zip.add_directory(format!("binaries/{}/", fmi_importer::PLATFORM), opts.unix_permissions(0o755))
-            .map_err(zip_err(&target))?;
-        zip.start_file(format!("binaries/{}/{name}.so", fmi_importer::PLATFORM), opts.unix_permissions(0o755))
-            .map_err(zip_err(&target))?;
+        zip.add_directory(format!("binaries/{}/", fmi_importer::PLATFORM), opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
+        zip.start_file(format!("binaries/{}/{name}.so", fmi_importer::PLATFORM), opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
         zip.write_all(&lib).map_err(io(&target))?;
         let file = zip.finish().map_err(zip_err(&target))?;
         file.sync_all().map_err(io(&target))?;

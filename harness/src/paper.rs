@@ -9,11 +9,11 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::error::CliError;
-use cosim_master::experiment::{Experiment, FmuCache};
-use fmi_importer::Fmu;
-use cosim_master::{MasterError, Recording};
 use crate::plot::{self, Line, Panel};
 use crate::stats;
+use cosim_master::experiment::{Experiment, FmuCache};
+use cosim_master::{MasterError, Recording};
+use fmi_importer::Fmu;
 
 use crate::experiments::PAPER as EXPERIMENTS;
 
@@ -304,7 +304,8 @@ fn recordings(jobs: &[Job], results: Vec<JobResult>) -> Result<(Vec<Recording>, 
 
 fn write_summary(out: &Path, summary: &Summary) -> Result<(), CliError> {
     let json = serde_json::to_string_pretty(summary).map_err(|e| CliError::Other(e.to_string()))? + "\n";
-    cosim_master::fsutil::write_file(&out.join("summary.json"), json.as_bytes()).map_err(|e| CliError::Other(format!("summary.json: {e}")))?;
+    cosim_master::fsutil::write_file(&out.join("summary.json"), json.as_bytes())
+        .map_err(|e| CliError::Other(format!("summary.json: {e}")))?;
     cosim_master::fsutil::write_file(&out.join("summary.md"), summary_md(summary).as_bytes())
         .map_err(|e| CliError::Other(format!("summary.md: {e}")))
 }
@@ -343,7 +344,10 @@ impl Runs<'_> {
     /// Both methods' means over the last 10 s of the identification run.
     fn identification(&self) -> Result<Estimates, CliError> {
         let (rec, stop) = (self.recording("identify"), self.job("identify").exp.stop);
-        Ok(Estimates { ls: estimates(rec, "ident", "ls", stop - 10.0, stop)?, proposed: estimates(rec, "ident", "hat", stop - 10.0, stop)? })
+        Ok(Estimates {
+            ls: estimates(rec, "ident", "ls", stop - 10.0, stop)?,
+            proposed: estimates(rec, "ident", "hat", stop - 10.0, stop)?,
+        })
     }
 
     /// RMS tracking errors over the tracking phase and its steady part.
@@ -595,8 +599,15 @@ fn figures(out: &Path, truth: &Params, recs: &[Recording], t_switch: f64, t_stop
         });
     }
     // Row-major grid: the whole phase on top, the steady state below.
-    plot::draw(&out.join("fig5_tracking.png"), "Fig. 5 — tracking error with frozen estimates, reference 0.25 rad sin(4 t)", &panels, 2, 2, (1400, 900))
-        .map_err(CliError::Other)
+    plot::draw(
+        &out.join("fig5_tracking.png"),
+        "Fig. 5 — tracking error with frozen estimates, reference 0.25 rad sin(4 t)",
+        &panels,
+        2,
+        2,
+        (1400, 900),
+    )
+    .map_err(CliError::Other)
 }
 
 fn summary_md(s: &Summary) -> String {
@@ -649,11 +660,7 @@ fn summary_md(s: &Summary) -> String {
     }
     let d = &s.disturbance;
     let _ = writeln!(w, "\n## Identification under the disturbance d = {} (Fig. 6)\n", d.d);
-    let _ = writeln!(
-        w,
-        "Means over the last 10 s; spread = (max - min) / truth over {}–{} s.\n",
-        d.spread_window[0], d.spread_window[1]
-    );
+    let _ = writeln!(w, "Means over the last 10 s; spread = (max - min) / truth over {}–{} s.\n", d.spread_window[0], d.spread_window[1]);
     let _ = writeln!(w, "| parameter | truth | LS mean | LS spread | proposed mean | proposed spread | LS / proposed spread |");
     let _ = writeln!(w, "|---|---:|---:|---:|---:|---:|---:|");
     for (i, n) in ["gamma1", "gamma2", "b"].iter().enumerate() {
@@ -744,10 +751,6 @@ pub fn run_paper(out: &Path, dist: &Path, build: bool, threads: Option<usize>) -
     }
     let summary = run_experiments(out, dist, threads)?;
     print!("{}", summary_table(&summary));
-    println!(
-        "\nwrote {} (CSV, figures, summary.md, summary.json) in {:.0} ms after packaging",
-        out.display(),
-        summary.run.wall_ms
-    );
+    println!("\nwrote {} (CSV, figures, summary.md, summary.json) in {:.0} ms after packaging", out.display(), summary.run.wall_ms);
     Ok(())
 }

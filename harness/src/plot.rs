@@ -106,10 +106,8 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel<'_>], rows: usize, cols: u
                 .draw()
                 .map_err(|e| e.to_string())?;
             for l in &panel.lines {
-                let pts: Vec<(f64, f64)> = thin(l.x, l.y, panel.x_range, 4000)
-                    .into_iter()
-                    .map(|(x, y)| (x, y.clamp(y0 - (y1 - y0), y1 + (y1 - y0))))
-                    .collect();
+                let pts: Vec<(f64, f64)> =
+                    thin(l.x, l.y, panel.x_range, 4000).into_iter().map(|(x, y)| (x, y.clamp(y0 - (y1 - y0), y1 + (y1 - y0)))).collect();
                 let style = l.color.stroke_width(l.width);
                 let color = l.color;
                 let anno = if l.dashed {

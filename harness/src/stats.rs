@@ -4,9 +4,7 @@
 
 /// The arithmetic mean.
 pub fn mean(xs: impl IntoIterator<Item = f64>) -> f64 {
-    let (sum, n) = xs
-        .into_iter()
-        .fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    let (sum, n) = xs.into_iter().fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
     if n == 0 { f64::NAN } else { sum / n as f64 }
 }
 
@@ -43,24 +41,12 @@ pub fn median(xs: &[f64]) -> f64 {
     let mut v = xs.to_vec();
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
 /// The values of `y` whose time in `t` lies in `[lo, hi]`.
-pub fn window<'a>(
-    t: &'a [f64],
-    y: &'a [f64],
-    lo: f64,
-    hi: f64,
-) -> impl Iterator<Item = f64> + Clone + 'a {
-    t.iter()
-        .zip(y)
-        .filter(move |(t, _)| **t >= lo && **t <= hi)
-        .map(|(_, y)| *y)
+pub fn window<'a>(t: &'a [f64], y: &'a [f64], lo: f64, hi: f64) -> impl Iterator<Item = f64> + Clone + 'a {
+    t.iter().zip(y).filter(move |(t, _)| **t >= lo && **t <= hi).map(|(_, y)| *y)
 }
 
 #[cfg(test)]
@@ -78,9 +64,6 @@ mod tests {
         assert_eq!(rms([3.0, 4.0]), 12.5f64.sqrt());
         assert!(mean([]).is_nan() && median(&[]).is_nan());
         let t = [0.0, 1.0, 2.0, 3.0];
-        assert_eq!(
-            window(&t, &xs[..4], 1.0, 2.0).collect::<Vec<_>>(),
-            [1.0, 4.0]
-        );
+        assert_eq!(window(&t, &xs[..4], 1.0, 2.0).collect::<Vec<_>>(), [1.0, 4.0]);
     }
 }

@@ -56,12 +56,11 @@ use serde::{Deserialize, Serialize};
 use servo_models::rng::SplitMix64;
 
 use crate::error::CliError;
-use cosim_master::experiment::{Experiment, FmuCache};
-use fmi_importer::Fmu;
-use cosim_master::Recording;
 use crate::stats;
+use cosim_master::Recording;
+use cosim_master::experiment::{Experiment, FmuCache};
 use cosim_master::table;
-
+use fmi_importer::Fmu;
 
 /// The built-in specification.
 pub const DEFAULT_SPEC: &str = r#"
@@ -322,10 +321,7 @@ fn truth_of(exp: &Experiment, plant: Option<&Fmu>, values: &[(String, toml::Valu
 
 /// The columns a run records: the estimates of both methods.
 fn estimate_ports() -> Vec<String> {
-    METHODS
-        .iter()
-        .flat_map(|(_, suffix)| PARAMETERS.iter().map(move |(p, _)| format!("ident.{p}{suffix}")))
-        .collect()
+    METHODS.iter().flat_map(|(_, suffix)| PARAMETERS.iter().map(move |(p, _)| format!("ident.{p}{suffix}"))).collect()
 }
 
 /// Means of the estimate columns over `t >= stop - tail`.
@@ -726,14 +722,7 @@ pub fn summarize(spec: &Spec, runs: u64, rows: &[RunRow]) -> Summary {
             methods,
         });
     }
-    Summary {
-        experiment: spec.experiment.clone(),
-        runs,
-        completed: rows.len(),
-        stop: spec.stop,
-        tail: spec.tail,
-        conditions,
-    }
+    Summary { experiment: spec.experiment.clone(), runs, completed: rows.len(), stop: spec.stop, tail: spec.tail, conditions }
 }
 
 fn summary_markdown(spec: &Spec, s: &Summary) -> String {
@@ -800,7 +789,8 @@ fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError
         let mut lines = Vec::new();
         for c in 0..spec.condition_count() {
             for (m, (mname, _)) in METHODS.iter().enumerate() {
-                let mut e: Vec<f64> = rows.iter().filter(|r| r.ok && r.condition == c).map(|r| error_scale(p) * r.rel_error(m, p)).collect();
+                let mut e: Vec<f64> =
+                    rows.iter().filter(|r| r.ok && r.condition == c).map(|r| error_scale(p) * r.rel_error(m, p)).collect();
                 if e.is_empty() {
                     continue;
                 }
@@ -847,11 +837,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepR
     let first = &metas[0];
     for (m, d) in metas.iter().zip(dirs).skip(1) {
         if m.spec != first.spec || m.runs != first.runs {
-            return Err(err(format!(
-                "{} is from another sweep than {} (specification or --runs differ)",
-                d.display(),
-                dirs[0].display()
-            )));
+            return Err(err(format!("{} is from another sweep than {} (specification or --runs differ)", d.display(), dirs[0].display())));
         }
     }
     let runs = first.runs;
@@ -972,10 +958,7 @@ fn print_done(what: &str, out: &Path, r: &SweepResult) {
 
 pub fn main(args: &SweepArgs) -> Result<(), CliError> {
     let (spec_text, spec_base) = match &args.spec {
-        Some(p) => (
-            std::fs::read_to_string(p).map_err(io_err(p))?,
-            p.parent().map(Path::to_path_buf).unwrap_or_default(),
-        ),
+        Some(p) => (std::fs::read_to_string(p).map_err(io_err(p))?, p.parent().map(Path::to_path_buf).unwrap_or_default()),
         None => (DEFAULT_SPEC.to_string(), PathBuf::from(".")),
     };
     let opts = SweepOptions {

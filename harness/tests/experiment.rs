@@ -1,10 +1,9 @@
 //! Experiment files: a run from TOML, and errors that name the file, line and variable.
 
-
 use std::path::{Path, PathBuf};
 
-use test_fmus::*;
 use cosim_master::experiment::{Experiment, FmuCache};
+use test_fmus::*;
 
 const GOOD: &str = r#"name = "chain"
 stop = 1.0
@@ -140,32 +139,96 @@ fn every_kind_of_mistake_names_the_line_and_the_variable() {
         // Names.
         ("an unknown variable", GOOD.replace("k = 3", "kk = 3"), "F:19: b: no variable named \"kk\" (did you mean \"k\"?)"),
         ("an unknown variable, quoted", GOOD.replace("k = 3", "\"kk\" = 3"), "F:19: b: no variable named \"kk\" (did you mean \"k\"?)"),
-        ("an output given a start value", GOOD.replace("k = 3", "y = 1.0"), "F:19: b.y: cannot set a variable of causality output (only parameters, inputs and variables with initial exact or approx)"),
-        ("an unknown source variable", GOOD.replace("\"a.x -> b.u\"", "\"a.xx -> b.u\""), "F:6: a: no variable named \"xx\" (did you mean \"x\"?)"),
-        ("an unknown target variable", GOOD.replace("\"a.x -> b.u\"", "\"a.x -> b.uu\""), "F:6: b: no variable named \"uu\" (did you mean \"u\"?)"),
+        (
+            "an output given a start value",
+            GOOD.replace("k = 3", "y = 1.0"),
+            "F:19: b.y: cannot set a variable of causality output (only parameters, inputs and variables with initial exact or approx)",
+        ),
+        (
+            "an unknown source variable",
+            GOOD.replace("\"a.x -> b.u\"", "\"a.xx -> b.u\""),
+            "F:6: a: no variable named \"xx\" (did you mean \"x\"?)",
+        ),
+        (
+            "an unknown target variable",
+            GOOD.replace("\"a.x -> b.u\"", "\"a.x -> b.uu\""),
+            "F:6: b: no variable named \"uu\" (did you mean \"u\"?)",
+        ),
         ("an unknown unit", GOOD.replace("\"a.x -> b.u\"", "\"q.x -> b.u\""), "F:6: no unit named \"q\" (units: a, b)"),
-        ("a connection of mismatched types", GOOD.replace("\"a.x -> b.u\"", "\"a.count -> b.u\""), "F:6: a.count -> b.u: cannot connect Integer to Real"),
-        ("a connection into an output", GOOD.replace("\"a.x -> b.u\"", "\"a.x -> b.y\""), "F:6: b.y: causality is output, a connection needs input here"),
-        ("a recorded unknown variable", GOOD.replace("record = [\"a.x\", \"b.*\"]", "record = [\"a.x\", \"b.yy\"]"), "F:8: b: no variable named \"yy\" (did you mean \"y\"?)"),
-        ("a recorded String", GOOD.replace("record = [\"a.x\", \"b.*\"]", "record = [\"a.x\", \"b.label\"]"), "F:8: b.label: a String variable cannot be recorded (only Real, Integer and Boolean)"),
+        (
+            "a connection of mismatched types",
+            GOOD.replace("\"a.x -> b.u\"", "\"a.count -> b.u\""),
+            "F:6: a.count -> b.u: cannot connect Integer to Real",
+        ),
+        (
+            "a connection into an output",
+            GOOD.replace("\"a.x -> b.u\"", "\"a.x -> b.y\""),
+            "F:6: b.y: causality is output, a connection needs input here",
+        ),
+        (
+            "a recorded unknown variable",
+            GOOD.replace("record = [\"a.x\", \"b.*\"]", "record = [\"a.x\", \"b.yy\"]"),
+            "F:8: b: no variable named \"yy\" (did you mean \"y\"?)",
+        ),
+        (
+            "a recorded String",
+            GOOD.replace("record = [\"a.x\", \"b.*\"]", "record = [\"a.x\", \"b.label\"]"),
+            "F:8: b.label: a String variable cannot be recorded (only Real, Integer and Boolean)",
+        ),
         ("two units of one name", GOOD.replace("name = \"b\"", "name = \"a\""), "F:15: a unit named \"a\" already exists"),
-        ("a unit name with a dot", GOOD.replace("name = \"b\"", "name = \"b.c\""), "F:15: fmu name \"b.c\" must be non-empty and contain no '.'"),
+        (
+            "a unit name with a dot",
+            GOOD.replace("name = \"b\"", "name = \"b.c\""),
+            "F:15: fmu name \"b.c\" must be non-empty and contain no '.'",
+        ),
         // Keys.
-        ("an unknown key in an [[fmu]]", GOOD.replacen("path = \"Gain.fmu\"", "paht = \"Gain.fmu\"", 1), "F:12: unknown field `paht`, expected one of `name`, `path`, `start`"),
+        (
+            "an unknown key in an [[fmu]]",
+            GOOD.replacen("path = \"Gain.fmu\"", "paht = \"Gain.fmu\"", 1),
+            "F:12: unknown field `paht`, expected one of `name`, `path`, `start`",
+        ),
         ("no path", GOOD.replacen("path = \"Gain.fmu\"\n", "", 1), "F:10: missing field `path`"),
         ("no stop", GOOD.replace("stop = 1.0\n", ""), "F:1: missing field `stop`"),
         ("no [[fmu]]", "name = \"x\"\nstop = 1.0\nstep = 0.1\n".to_string(), "F:1: missing field `fmu`"),
         // Times.
         ("a negative step", GOOD.replace("step = 0.1", "step = -0.1"), "F:3: step: invalid time grid: step -0.1 must be positive"),
-        ("a string for the step", GOOD.replace("step = 0.1", "step = \"fast\""), "F:3: step: \"fast\" is neither a step size in seconds nor a table ({ size, jitter, seed } or { schedule })"),
-        ("a jitter of 2", GOOD.replace("step = 0.1", "step = { size = 0.1, jitter = 2.0 }"), "F:3: step: invalid time grid: jitter needs h > 0 and 0 <= rel < 1 (h = 0.1, rel = 2)"),
-        ("a schedule going back", GOOD.replace("step = 0.1", "step = { schedule = [[0.5, 0.1], [0.0, 0.1]] }"), "F:3: step: invalid time grid: step schedule times must increase"),
-        ("an unknown key in step", GOOD.replace("step = 0.1", "step = { size = 0.1, sizee = 2 }"), "F:3: step: unknown field `sizee`, expected one of `size`, `jitter`, `seed`, `schedule`"),
+        (
+            "a string for the step",
+            GOOD.replace("step = 0.1", "step = \"fast\""),
+            "F:3: step: \"fast\" is neither a step size in seconds nor a table ({ size, jitter, seed } or { schedule })",
+        ),
+        (
+            "a jitter of 2",
+            GOOD.replace("step = 0.1", "step = { size = 0.1, jitter = 2.0 }"),
+            "F:3: step: invalid time grid: jitter needs h > 0 and 0 <= rel < 1 (h = 0.1, rel = 2)",
+        ),
+        (
+            "a schedule going back",
+            GOOD.replace("step = 0.1", "step = { schedule = [[0.5, 0.1], [0.0, 0.1]] }"),
+            "F:3: step: invalid time grid: step schedule times must increase",
+        ),
+        (
+            "an unknown key in step",
+            GOOD.replace("step = 0.1", "step = { size = 0.1, sizee = 2 }"),
+            "F:3: step: unknown field `sizee`, expected one of `size`, `jitter`, `seed`, `schedule`",
+        ),
         ("stop before start", GOOD.replace("stop = 1.0", "stop = -1.0"), "F:2: stop (-1) must be after start (0)"),
-        ("a negative step time limit", GOOD.replace("step = 0.1", "step = 0.1\nstep_time_limit = -1"), "F:4: step_time_limit -1 must be a positive number of seconds"),
-        ("a string for record_every", GOOD.replace("record_every = 2", "record_every = \"2\""), "F:4: invalid type: string \"2\", expected u64"),
+        (
+            "a negative step time limit",
+            GOOD.replace("step = 0.1", "step = 0.1\nstep_time_limit = -1"),
+            "F:4: step_time_limit -1 must be a positive number of seconds",
+        ),
+        (
+            "a string for record_every",
+            GOOD.replace("record_every = 2", "record_every = \"2\""),
+            "F:4: invalid type: string \"2\", expected u64",
+        ),
         // Files.
-        ("an FMU that is not a zip", GOOD.replacen("path = \"Gain.fmu\"", "path = \"exp.toml\"", 1), "F:10: F: not a readable zip archive: invalid Zip archive: Could not find EOCD"),
+        (
+            "an FMU that is not a zip",
+            GOOD.replacen("path = \"Gain.fmu\"", "path = \"exp.toml\"", 1),
+            "F:10: F: not a readable zip archive: invalid Zip archive: Could not find EOCD",
+        ),
     ];
     for (what, text, want) in &cases {
         assert_eq!(first_error(&file, text).as_deref(), Some(*want), "{what}");

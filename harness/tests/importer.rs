@@ -2,12 +2,11 @@
 //! refused with an error that says what is wrong, and nothing is written outside the
 //! extraction folder, which is removed again.
 
-
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use test_fmus::*;
 use fmi_importer::*;
+use test_fmus::*;
 
 struct Sandbox {
     root: tempfile::TempDir,
@@ -182,11 +181,7 @@ fn parent_directory_entries_are_refused() {
 
 #[test]
 fn absolute_paths_backslashes_and_drive_letters_are_refused() {
-    for (name, reason) in [
-        ("/tmp/evil", "absolute path"),
-        ("..\\x", "backslash in the name"),
-        ("C:/evil", "drive letter"),
-    ] {
+    for (name, reason) in [("/tmp/evil", "absolute path"), ("..\\x", "backslash in the name"), ("C:/evil", "drive letter")] {
         let s = Sandbox::new();
         write_raw_zip(&s.archive(), &with_good_entries(vec![raw(name, b"payload")]));
         let e = s.refuse();
@@ -255,7 +250,10 @@ fn missing_or_foreign_binaries_are_refused() {
     let xml = gain_xml(GUID);
     write_zip(&s.archive(), &[("modelDescription.xml", xml.as_bytes()), ("binaries/win64/Gain.dll", b"MZ")]);
     let e = s.refuse();
-    assert!(e.contains("no binary for platform linux64: expected binaries/linux64/Gain.so (the archive has: binaries/win64/Gain.dll)"), "{e}");
+    assert!(
+        e.contains("no binary for platform linux64: expected binaries/linux64/Gain.so (the archive has: binaries/win64/Gain.dll)"),
+        "{e}"
+    );
 
     // An AArch64 ELF header where an x86-64 one is needed.
     let mut elf = std::fs::read(gain_so()).unwrap();
@@ -368,7 +366,10 @@ fn info_lists_variables_and_capabilities() {
     let fmu = s.load().unwrap();
     let text = harness::cli::info_text(&fmu);
     assert!(text.contains("Gain (FMI 2.0, co-simulation)"), "{text}");
-    assert!(text.contains("capabilities:     canHandleVariableCommunicationStepSize, canGetAndSetFMUstate, canSerializeFMUstate"), "{text}");
+    assert!(
+        text.contains("capabilities:     canHandleVariableCommunicationStepSize, canGetAndSetFMUstate, canSerializeFMUstate"),
+        "{text}"
+    );
     assert!(text.lines().any(|l| l.split_whitespace().collect::<Vec<_>>() == ["y", "1", "Real", "output", "continuous", "V"]), "{text}");
     assert!(text.lines().any(|l| l.split_whitespace().collect::<Vec<_>>() == ["k", "3", "Real", "parameter", "fixed", "2"]), "{text}");
     assert!(text.contains("y <- u"), "{text}");

@@ -16,15 +16,14 @@
 //!
 //! A finding is written to `target/md-fuzz-findings/` and named in the failure.
 
-
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use test_fmus::*;
-use fmi2_schema::{ModelDescription, SchemaError};
 use fmi_importer::{Fmu, ImportError, LoadOptions};
+use fmi2_schema::{ModelDescription, SchemaError};
 use servo_models::rng::SplitMix64;
+use test_fmus::*;
 
 /// The fuzzer's deterministic generator: the models' SplitMix64, so a seed names one
 /// sequence of cases on every machine.
@@ -45,10 +44,8 @@ impl Rng {
 
 fn seeds() -> Vec<(String, Vec<u8>)> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../modelDescription");
-    let mut v: Vec<(String, Vec<u8>)> = ["ServoPlant", "ServoIdentifier"]
-        .iter()
-        .map(|n| (n.to_string(), std::fs::read(dir.join(format!("{n}.xml"))).unwrap()))
-        .collect();
+    let mut v: Vec<(String, Vec<u8>)> =
+        ["ServoPlant", "ServoIdentifier"].iter().map(|n| (n.to_string(), std::fs::read(dir.join(format!("{n}.xml"))).unwrap())).collect();
     v.push(("Gain".into(), gain_xml(GUID).into_bytes()));
     for (name, bytes) in &v {
         ModelDescription::parse_bytes(bytes).unwrap_or_else(|e| panic!("seed {name} does not parse: {e}"));
@@ -141,20 +138,119 @@ fn attributes(doc: &[u8], tag: std::ops::Range<usize>) -> Vec<(std::ops::Range<u
 }
 
 const VALUES: &[&str] = &[
-    "", "abc", "x", "-1", "0", "1", "2", "99", "4294967295", "4294967296", "-2147483649", "2147483648",
-    "18446744073709551616", "1e309", "-1e309", "1e-400", "NaN", "nan", "inf", "-INF", "Infinity", " 1", "1 ",
-    "\t1\n", "0x10", "+5", "1.5", ".5", "5.", "1e", "--1", "true", "false", "yes", "TRUE", "1 2 3", "0 1", "1 0",
-    "&amp;", "&lt;", "&bogus;", "&#0;", "&#x1;", "&#xFFFFFFFF;", "&#xD800;", "&#65;", "&", "<", ">", "\u{feff}",
-    "é", "名前", "😀", "\u{0}", "parameter", "calculatedParameter", "input", "output", "local", "independent",
-    "exact", "approx", "calculated", "fixed", "tunable", "constant", "discrete", "continuous", "2.0", "1.0",
-    "3.0", "ServoPlant", "Gain", "../x", "a/b", "{}", "u", "y", "x",
+    "",
+    "abc",
+    "x",
+    "-1",
+    "0",
+    "1",
+    "2",
+    "99",
+    "4294967295",
+    "4294967296",
+    "-2147483649",
+    "2147483648",
+    "18446744073709551616",
+    "1e309",
+    "-1e309",
+    "1e-400",
+    "NaN",
+    "nan",
+    "inf",
+    "-INF",
+    "Infinity",
+    " 1",
+    "1 ",
+    "\t1\n",
+    "0x10",
+    "+5",
+    "1.5",
+    ".5",
+    "5.",
+    "1e",
+    "--1",
+    "true",
+    "false",
+    "yes",
+    "TRUE",
+    "1 2 3",
+    "0 1",
+    "1 0",
+    "&amp;",
+    "&lt;",
+    "&bogus;",
+    "&#0;",
+    "&#x1;",
+    "&#xFFFFFFFF;",
+    "&#xD800;",
+    "&#65;",
+    "&",
+    "<",
+    ">",
+    "\u{feff}",
+    "é",
+    "名前",
+    "😀",
+    "\u{0}",
+    "parameter",
+    "calculatedParameter",
+    "input",
+    "output",
+    "local",
+    "independent",
+    "exact",
+    "approx",
+    "calculated",
+    "fixed",
+    "tunable",
+    "constant",
+    "discrete",
+    "continuous",
+    "2.0",
+    "1.0",
+    "3.0",
+    "ServoPlant",
+    "Gain",
+    "../x",
+    "a/b",
+    "{}",
+    "u",
+    "y",
+    "x",
 ];
 
 const SNIPPETS: &[&str] = &[
-    "<", ">", "/>", "</", "=", "\"", "'", "&", ";", " ", "\n", "<!--", "-->", "<![CDATA[", "]]>", "<?xml version=\"1.0\"?>",
-    "<!DOCTYPE fmiModelDescription [<!ENTITY a \"b\">]>", "&a;", "<x>", "</x>", "<Real/>", "<Integer start=\"1\"/>",
-    "<ScalarVariable name=\"q\" valueReference=\"0\"><Real/></ScalarVariable>", "<Unknown index=\"1\"/>",
-    "<ModelVariables/>", "<ModelStructure/>", "<CoSimulation modelIdentifier=\"M\"/>", "\u{0}", "\u{feff}", "é", "😀",
+    "<",
+    ">",
+    "/>",
+    "</",
+    "=",
+    "\"",
+    "'",
+    "&",
+    ";",
+    " ",
+    "\n",
+    "<!--",
+    "-->",
+    "<![CDATA[",
+    "]]>",
+    "<?xml version=\"1.0\"?>",
+    "<!DOCTYPE fmiModelDescription [<!ENTITY a \"b\">]>",
+    "&a;",
+    "<x>",
+    "</x>",
+    "<Real/>",
+    "<Integer start=\"1\"/>",
+    "<ScalarVariable name=\"q\" valueReference=\"0\"><Real/></ScalarVariable>",
+    "<Unknown index=\"1\"/>",
+    "<ModelVariables/>",
+    "<ModelStructure/>",
+    "<CoSimulation modelIdentifier=\"M\"/>",
+    "\u{0}",
+    "\u{feff}",
+    "é",
+    "😀",
 ];
 
 fn mutate(rng: &mut Rng, doc: &mut Vec<u8>, elements: &[String], attrs: &[String]) {
@@ -506,95 +602,224 @@ fn hand_made() -> Vec<(&'static str, Vec<u8>, &'static str)> {
     }
     vec![
         // Missing attributes.
-        ("no valueReference", gain_with(r#"name="y" valueReference="1""#, r#"name="y""#).into_bytes(),
-            r#"line 8, <ScalarVariable name="y">: missing required attribute valueReference"#),
-        ("no name", gain_with(r#"name="y" valueReference="1""#, r#"valueReference="1""#).into_bytes(),
-            "line 8, <ScalarVariable>: missing required attribute name"),
-        ("no guid", gain_with(r#" guid="{gain-test-guid}""#, "").into_bytes(),
-            "line 2, <fmiModelDescription>: missing required attribute guid"),
-        ("no modelIdentifier", gain_with(r#"modelIdentifier="Gain" "#, "").into_bytes(),
-            "line 3, <CoSimulation>: missing required attribute modelIdentifier"),
-        ("no Unknown index", gain_with(r#"<Unknown index="3" dependencies=""/>"#, r#"<Unknown dependencies=""/>"#).into_bytes(),
-            "line 20, <Unknown>: missing required attribute index"),
+        (
+            "no valueReference",
+            gain_with(r#"name="y" valueReference="1""#, r#"name="y""#).into_bytes(),
+            r#"line 8, <ScalarVariable name="y">: missing required attribute valueReference"#,
+        ),
+        (
+            "no name",
+            gain_with(r#"name="y" valueReference="1""#, r#"valueReference="1""#).into_bytes(),
+            "line 8, <ScalarVariable>: missing required attribute name",
+        ),
+        (
+            "no guid",
+            gain_with(r#" guid="{gain-test-guid}""#, "").into_bytes(),
+            "line 2, <fmiModelDescription>: missing required attribute guid",
+        ),
+        (
+            "no modelIdentifier",
+            gain_with(r#"modelIdentifier="Gain" "#, "").into_bytes(),
+            "line 3, <CoSimulation>: missing required attribute modelIdentifier",
+        ),
+        (
+            "no Unknown index",
+            gain_with(r#"<Unknown index="3" dependencies=""/>"#, r#"<Unknown dependencies=""/>"#).into_bytes(),
+            "line 20, <Unknown>: missing required attribute index",
+        ),
         // Duplicates.
-        ("duplicate value reference", gain_with(r#"name="k" valueReference="3""#, r#"name="k" valueReference="0""#).into_bytes(),
-            r#"line 10, <ScalarVariable name="k">: ModelVariables: value reference 0 of type Real is used by both "u" and "k""#),
-        ("duplicate name", gain_with(r#"name="x" valueReference="2""#, r#"name="u" valueReference="2""#).into_bytes(),
-            r#"line 9, <ScalarVariable name="u">: ModelVariables: duplicate variable name "u""#),
-        ("duplicate attribute", gain_with(r#"name="y" valueReference="1""#, r#"name="y" valueReference="1" valueReference="1""#).into_bytes(),
-            r#"line 8, <ScalarVariable name="y">: duplicated attribute valueReference"#),
+        (
+            "duplicate value reference",
+            gain_with(r#"name="k" valueReference="3""#, r#"name="k" valueReference="0""#).into_bytes(),
+            r#"line 10, <ScalarVariable name="k">: ModelVariables: value reference 0 of type Real is used by both "u" and "k""#,
+        ),
+        (
+            "duplicate name",
+            gain_with(r#"name="x" valueReference="2""#, r#"name="u" valueReference="2""#).into_bytes(),
+            r#"line 9, <ScalarVariable name="u">: ModelVariables: duplicate variable name "u""#,
+        ),
+        (
+            "duplicate attribute",
+            gain_with(r#"name="y" valueReference="1""#, r#"name="y" valueReference="1" valueReference="1""#).into_bytes(),
+            r#"line 8, <ScalarVariable name="y">: duplicated attribute valueReference"#,
+        ),
         // Wrong types.
-        ("valueReference=\"abc\"", gain_with(r#"name="y" valueReference="1""#, r#"name="y" valueReference="abc""#).into_bytes(),
-            r#"line 8, <ScalarVariable name="y">: attribute valueReference="abc": not an unsigned 32-bit integer"#),
-        ("valueReference=\" 1\"", gain_with(r#"name="y" valueReference="1""#, r#"name="y" valueReference=" 1""#).into_bytes(),
-            r#"line 8, <ScalarVariable name="y">: attribute valueReference=" 1": not an unsigned 32-bit integer"#),
-        ("valueReference=\"-1\"", gain_with(r#"name="y" valueReference="1""#, r#"name="y" valueReference="-1""#).into_bytes(),
-            r#"line 8, <ScalarVariable name="y">: attribute valueReference="-1": not an unsigned 32-bit integer"#),
-        ("Real start=\"x\"", gain_with(r#"<Real start="2"/>"#, r#"<Real start="x"/>"#).into_bytes(),
-            r#"line 10, <Real>: attribute start="x": not a number"#),
-        ("Integer start=\"1.5\"", gain_with(r#"<Integer start="0"/>"#, r#"<Integer start="1.5"/>"#).into_bytes(),
-            r#"line 11, <Integer>: attribute start="1.5": not a 32-bit integer"#),
-        ("Integer start out of range", gain_with(r#"<Integer start="0"/>"#, r#"<Integer start="2147483648"/>"#).into_bytes(),
-            r#"line 11, <Integer>: attribute start="2147483648": not a 32-bit integer"#),
-        ("Boolean start=\"yes\"", gain_with(r#"<Boolean start="false"/>"#, r#"<Boolean start="yes"/>"#).into_bytes(),
-            r#"line 12, <Boolean>: attribute start="yes": not a boolean (true, false, 1 or 0)"#),
-        ("capability flag=\"yes\"", gain_with(r#"canGetAndSetFMUstate="true""#, r#"canGetAndSetFMUstate="yes""#).into_bytes(),
-            r#"line 3, <CoSimulation>: attribute canGetAndSetFMUstate="yes": not a boolean (true, false, 1 or 0)"#),
-        ("causality=\"sideways\"", gain_with(r#"causality="output"><Real unit"#, r#"causality="sideways"><Real unit"#).into_bytes(),
-            r#"line 8, <ScalarVariable name="y">: attribute causality="sideways": not one of parameter, calculatedParameter, input, output, local, independent"#),
-        ("derivative=\"0\"", gain_with(r#"<Real/></ScalarVariable>"#, r#"<Real derivative="0"/></ScalarVariable>"#).into_bytes(),
-            r#"line 9, <Real>: attribute derivative="0": indices start at 1"#),
-        ("dependencies=\"1 x\"", gain_with(r#"<Unknown index="2" dependencies="1"/>"#, r#"<Unknown index="2" dependencies="1 x"/>"#).into_bytes(),
-            r#"line 19, <Unknown>: attribute dependencies="1 x": not a positive integer"#),
-        ("Unknown index out of range", gain_with(r#"<Unknown index="2" dependencies="1"/>"#, r#"<Unknown index="20" dependencies="1"/>"#).into_bytes(),
-            r#"line 19, <Outputs/Unknown>: ModelStructure/Outputs: Unknown index="20": index out of range 1..=9"#),
-        ("a parameter without start", gain_with(r#"<Real start="2"/>"#, "<Real/>").into_bytes(),
-            r#"line 10, <ScalarVariable name="k">: ScalarVariable "k": causality Parameter with initial Some(Exact) requires a start value"#),
-        ("fmiVersion=\"1.0\"", gain_with(r#"fmiVersion="2.0""#, r#"fmiVersion="1.0""#).into_bytes(),
-            r#"line 2, <fmiModelDescription>: fmiModelDescription: attribute fmiVersion is "1.0", expected "2.0""#),
+        (
+            "valueReference=\"abc\"",
+            gain_with(r#"name="y" valueReference="1""#, r#"name="y" valueReference="abc""#).into_bytes(),
+            r#"line 8, <ScalarVariable name="y">: attribute valueReference="abc": not an unsigned 32-bit integer"#,
+        ),
+        (
+            "valueReference=\" 1\"",
+            gain_with(r#"name="y" valueReference="1""#, r#"name="y" valueReference=" 1""#).into_bytes(),
+            r#"line 8, <ScalarVariable name="y">: attribute valueReference=" 1": not an unsigned 32-bit integer"#,
+        ),
+        (
+            "valueReference=\"-1\"",
+            gain_with(r#"name="y" valueReference="1""#, r#"name="y" valueReference="-1""#).into_bytes(),
+            r#"line 8, <ScalarVariable name="y">: attribute valueReference="-1": not an unsigned 32-bit integer"#,
+        ),
+        (
+            "Real start=\"x\"",
+            gain_with(r#"<Real start="2"/>"#, r#"<Real start="x"/>"#).into_bytes(),
+            r#"line 10, <Real>: attribute start="x": not a number"#,
+        ),
+        (
+            "Integer start=\"1.5\"",
+            gain_with(r#"<Integer start="0"/>"#, r#"<Integer start="1.5"/>"#).into_bytes(),
+            r#"line 11, <Integer>: attribute start="1.5": not a 32-bit integer"#,
+        ),
+        (
+            "Integer start out of range",
+            gain_with(r#"<Integer start="0"/>"#, r#"<Integer start="2147483648"/>"#).into_bytes(),
+            r#"line 11, <Integer>: attribute start="2147483648": not a 32-bit integer"#,
+        ),
+        (
+            "Boolean start=\"yes\"",
+            gain_with(r#"<Boolean start="false"/>"#, r#"<Boolean start="yes"/>"#).into_bytes(),
+            r#"line 12, <Boolean>: attribute start="yes": not a boolean (true, false, 1 or 0)"#,
+        ),
+        (
+            "capability flag=\"yes\"",
+            gain_with(r#"canGetAndSetFMUstate="true""#, r#"canGetAndSetFMUstate="yes""#).into_bytes(),
+            r#"line 3, <CoSimulation>: attribute canGetAndSetFMUstate="yes": not a boolean (true, false, 1 or 0)"#,
+        ),
+        (
+            "causality=\"sideways\"",
+            gain_with(r#"causality="output"><Real unit"#, r#"causality="sideways"><Real unit"#).into_bytes(),
+            r#"line 8, <ScalarVariable name="y">: attribute causality="sideways": not one of parameter, calculatedParameter, input, output, local, independent"#,
+        ),
+        (
+            "derivative=\"0\"",
+            gain_with(r#"<Real/></ScalarVariable>"#, r#"<Real derivative="0"/></ScalarVariable>"#).into_bytes(),
+            r#"line 9, <Real>: attribute derivative="0": indices start at 1"#,
+        ),
+        (
+            "dependencies=\"1 x\"",
+            gain_with(r#"<Unknown index="2" dependencies="1"/>"#, r#"<Unknown index="2" dependencies="1 x"/>"#).into_bytes(),
+            r#"line 19, <Unknown>: attribute dependencies="1 x": not a positive integer"#,
+        ),
+        (
+            "Unknown index out of range",
+            gain_with(r#"<Unknown index="2" dependencies="1"/>"#, r#"<Unknown index="20" dependencies="1"/>"#).into_bytes(),
+            r#"line 19, <Outputs/Unknown>: ModelStructure/Outputs: Unknown index="20": index out of range 1..=9"#,
+        ),
+        (
+            "a parameter without start",
+            gain_with(r#"<Real start="2"/>"#, "<Real/>").into_bytes(),
+            r#"line 10, <ScalarVariable name="k">: ScalarVariable "k": causality Parameter with initial Some(Exact) requires a start value"#,
+        ),
+        (
+            "fmiVersion=\"1.0\"",
+            gain_with(r#"fmiVersion="2.0""#, r#"fmiVersion="1.0""#).into_bytes(),
+            r#"line 2, <fmiModelDescription>: fmiModelDescription: attribute fmiVersion is "1.0", expected "2.0""#,
+        ),
         // Structure.
-        ("two type elements", gain_with(r#"<Real unit="V"/>"#, r#"<Real unit="V"/><Integer/>"#).into_bytes(),
-            r#"line 8, <ScalarVariable name="y">: ScalarVariable "y": more than one type element"#),
-        ("two Real elements", gain_with(r#"<Real unit="V"/>"#, r#"<Real unit="V"/><Real/>"#).into_bytes(),
-            r#"line 8, <Real>: a second <Real> in <ScalarVariable name="y">"#),
-        ("no type element", gain_with(r#"<Real unit="V"/>"#, "").into_bytes(),
-            r#"line 8, <ScalarVariable name="y">: ScalarVariable "y": no type element (Real, Integer, Boolean, String or Enumeration)"#),
-        ("two CoSimulation elements", gain_with("<VendorAnnotations>", r#"<CoSimulation modelIdentifier="B"/><VendorAnnotations>"#).into_bytes(),
-            "line 5, <CoSimulation>: a second <CoSimulation> in <fmiModelDescription>"),
-        ("no ModelStructure", cut("<ModelStructure>", "</ModelStructure>"),
-            "line 2, <fmiModelDescription>: missing required element <ModelStructure>"),
-        ("no ModelVariables", cut("<ModelVariables>", "</ModelVariables>"),
-            "line 2, <fmiModelDescription>: missing required element <ModelVariables>"),
-        ("another element in ModelVariables", gain_with("<ModelVariables>", "<ModelVariables><Comment/>").into_bytes(),
-            "line 6, <Comment>: <ModelVariables> may contain only <ScalarVariable> elements"),
-        ("text in ModelVariables", gain_with("<ModelVariables>", "<ModelVariables>hello").into_bytes(),
-            r#"line 6, <ModelVariables>: unexpected text "hello""#),
-        ("CDATA in ModelVariables", gain_with("<ModelVariables>", "<ModelVariables><![CDATA[x]]>").into_bytes(),
-            "line 6, <ModelVariables>: unexpected CDATA section"),
-        ("an output not in ModelStructure", gain_with(r#"<Unknown index="3" dependencies=""/>"#, "").into_bytes(),
-            r#"line 9, <ScalarVariable name="x">: ScalarVariable "x": output missing from ModelStructure/Outputs"#),
-        ("the wrong root", b"<?xml version=\"1.0\"?>\n<fmiModelDescriptio fmiVersion=\"2.0\"/>".to_vec(),
-            "line 2, <fmiModelDescriptio>: the root element must be fmiModelDescription"),
+        (
+            "two type elements",
+            gain_with(r#"<Real unit="V"/>"#, r#"<Real unit="V"/><Integer/>"#).into_bytes(),
+            r#"line 8, <ScalarVariable name="y">: ScalarVariable "y": more than one type element"#,
+        ),
+        (
+            "two Real elements",
+            gain_with(r#"<Real unit="V"/>"#, r#"<Real unit="V"/><Real/>"#).into_bytes(),
+            r#"line 8, <Real>: a second <Real> in <ScalarVariable name="y">"#,
+        ),
+        (
+            "no type element",
+            gain_with(r#"<Real unit="V"/>"#, "").into_bytes(),
+            r#"line 8, <ScalarVariable name="y">: ScalarVariable "y": no type element (Real, Integer, Boolean, String or Enumeration)"#,
+        ),
+        (
+            "two CoSimulation elements",
+            gain_with("<VendorAnnotations>", r#"<CoSimulation modelIdentifier="B"/><VendorAnnotations>"#).into_bytes(),
+            "line 5, <CoSimulation>: a second <CoSimulation> in <fmiModelDescription>",
+        ),
+        (
+            "no ModelStructure",
+            cut("<ModelStructure>", "</ModelStructure>"),
+            "line 2, <fmiModelDescription>: missing required element <ModelStructure>",
+        ),
+        (
+            "no ModelVariables",
+            cut("<ModelVariables>", "</ModelVariables>"),
+            "line 2, <fmiModelDescription>: missing required element <ModelVariables>",
+        ),
+        (
+            "another element in ModelVariables",
+            gain_with("<ModelVariables>", "<ModelVariables><Comment/>").into_bytes(),
+            "line 6, <Comment>: <ModelVariables> may contain only <ScalarVariable> elements",
+        ),
+        (
+            "text in ModelVariables",
+            gain_with("<ModelVariables>", "<ModelVariables>hello").into_bytes(),
+            r#"line 6, <ModelVariables>: unexpected text "hello""#,
+        ),
+        (
+            "CDATA in ModelVariables",
+            gain_with("<ModelVariables>", "<ModelVariables><![CDATA[x]]>").into_bytes(),
+            "line 6, <ModelVariables>: unexpected CDATA section",
+        ),
+        (
+            "an output not in ModelStructure",
+            gain_with(r#"<Unknown index="3" dependencies=""/>"#, "").into_bytes(),
+            r#"line 9, <ScalarVariable name="x">: ScalarVariable "x": output missing from ModelStructure/Outputs"#,
+        ),
+        (
+            "the wrong root",
+            b"<?xml version=\"1.0\"?>\n<fmiModelDescriptio fmiVersion=\"2.0\"/>".to_vec(),
+            "line 2, <fmiModelDescriptio>: the root element must be fmiModelDescription",
+        ),
         // Escapes, entities, NUL.
-        ("an unknown entity", gain_with(r#"modelName="Gain""#, r#"modelName="G&bogus;""#).into_bytes(),
-            "line 2, <fmiModelDescription>: attribute modelName=\"G&bogus;\": at 2..7: unrecognized entity `bogus`"),
-        ("a bare &", gain_with(r#"modelName="Gain""#, r#"modelName="G & H""#).into_bytes(),
-            "line 2, <fmiModelDescription>: attribute modelName=\"G & H\": Error while escaping character at range 2..5: Cannot find ';' after '&'"),
-        ("a bare & in vendor annotation text", gain_with("<VendorAnnotations>", "<VendorAnnotations>a & b").into_bytes(),
-            "line 5, <VendorAnnotations>: text: Error while escaping character at range 2..5: Cannot find ';' after '&'"),
-        ("an unknown entity in a vendor annotation's attribute", gain_with(r#"<Anything goes="here"/>"#, r#"<Anything goes="&here;"/>"#).into_bytes(),
-            "line 5, <Anything>: attribute goes=\"&here;\": at 1..5: unrecognized entity `here`"),
-        ("NUL as &#0;", gain_with(r#"guid="{gain-test-guid}""#, r#"guid="{gain&#0;}""#).into_bytes(),
-            "line 2, <fmiModelDescription>: attribute guid=\"{gain&#0;}\": invalid character reference: 0x0 character is not permitted in XML"),
-        ("entity expansion (DOCTYPE)", gain_xml(GUID).replacen("<fmiModelDescription", "<!DOCTYPE lol [<!ENTITY a \"aaaaaaaaaa\"><!ENTITY b \"&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;\">]>\n<fmiModelDescription", 1).replacen(r#"modelName="Gain""#, r#"modelName="&b;""#, 1).into_bytes(),
-            "line 2: a DOCTYPE declaration is not allowed in a model description"),
+        (
+            "an unknown entity",
+            gain_with(r#"modelName="Gain""#, r#"modelName="G&bogus;""#).into_bytes(),
+            "line 2, <fmiModelDescription>: attribute modelName=\"G&bogus;\": at 2..7: unrecognized entity `bogus`",
+        ),
+        (
+            "a bare &",
+            gain_with(r#"modelName="Gain""#, r#"modelName="G & H""#).into_bytes(),
+            "line 2, <fmiModelDescription>: attribute modelName=\"G & H\": Error while escaping character at range 2..5: Cannot find ';' after '&'",
+        ),
+        (
+            "a bare & in vendor annotation text",
+            gain_with("<VendorAnnotations>", "<VendorAnnotations>a & b").into_bytes(),
+            "line 5, <VendorAnnotations>: text: Error while escaping character at range 2..5: Cannot find ';' after '&'",
+        ),
+        (
+            "an unknown entity in a vendor annotation's attribute",
+            gain_with(r#"<Anything goes="here"/>"#, r#"<Anything goes="&here;"/>"#).into_bytes(),
+            "line 5, <Anything>: attribute goes=\"&here;\": at 1..5: unrecognized entity `here`",
+        ),
+        (
+            "NUL as &#0;",
+            gain_with(r#"guid="{gain-test-guid}""#, r#"guid="{gain&#0;}""#).into_bytes(),
+            "line 2, <fmiModelDescription>: attribute guid=\"{gain&#0;}\": invalid character reference: 0x0 character is not permitted in XML",
+        ),
+        (
+            "entity expansion (DOCTYPE)",
+            gain_xml(GUID)
+                .replacen(
+                    "<fmiModelDescription",
+                    "<!DOCTYPE lol [<!ENTITY a \"aaaaaaaaaa\"><!ENTITY b \"&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;\">]>\n<fmiModelDescription",
+                    1,
+                )
+                .replacen(r#"modelName="Gain""#, r#"modelName="&b;""#, 1)
+                .into_bytes(),
+            "line 2: a DOCTYPE declaration is not allowed in a model description",
+        ),
         // Syntax and encoding.
-        ("an unclosed element", gain_with("</ModelVariables>", "").into_bytes(),
-            "line 24: ill-formed document: expected `</ModelVariables>`, but `</fmiModelDescription>` was found"),
-        ("a mismatched end tag", gain_with(r#"<Real/></ScalarVariable>"#, r#"<Real/></ScalarVariabl>"#).into_bytes(),
-            "line 9: ill-formed document: expected `</ScalarVariable>`, but `</ScalarVariabl>` was found"),
-        ("truncated", gain_xml(GUID).as_bytes()[..300].to_vec(),
-            "line 5: syntax error: tag not closed: `>` not found before end of input"),
+        (
+            "an unclosed element",
+            gain_with("</ModelVariables>", "").into_bytes(),
+            "line 24: ill-formed document: expected `</ModelVariables>`, but `</fmiModelDescription>` was found",
+        ),
+        (
+            "a mismatched end tag",
+            gain_with(r#"<Real/></ScalarVariable>"#, r#"<Real/></ScalarVariabl>"#).into_bytes(),
+            "line 9: ill-formed document: expected `</ScalarVariable>`, but `</ScalarVariabl>` was found",
+        ),
+        ("truncated", gain_xml(GUID).as_bytes()[..300].to_vec(), "line 5: syntax error: tag not closed: `>` not found before end of input"),
         ("empty", Vec::new(), "line 1: no root element"),
         ("non-UTF-8 (Latin-1)", latin1, "modelDescription.xml is not valid UTF-8 (line 2: first bad byte at offset 143)"),
         ("UTF-16", utf16, "line 1: the document is UTF-16 (it starts with a UTF-16 byte order mark); FMI 2.0 requires UTF-8"),

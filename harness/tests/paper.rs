@@ -17,13 +17,23 @@ fn the_paper_experiments_reproduce_the_expected_numbers() {
     let out = tempfile::tempdir().unwrap();
     let s = harness::paper::run_experiments(out.path(), dist, Some(2)).unwrap();
 
-    let mut files: Vec<String> = std::fs::read_dir(out.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut files: Vec<String> =
+        std::fs::read_dir(out.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     files.sort();
     assert_eq!(
         files,
         [
-            "disturbance.csv", "fig4_estimates.png", "fig5_tracking.png", "fig6_disturbance.png", "identify.csv",
-            "identify_paper_gamma.csv", "summary.json", "summary.md", "tracking_ls.csv", "tracking_proposed.csv", "tracking_true.csv",
+            "disturbance.csv",
+            "fig4_estimates.png",
+            "fig5_tracking.png",
+            "fig6_disturbance.png",
+            "identify.csv",
+            "identify_paper_gamma.csv",
+            "summary.json",
+            "summary.md",
+            "tracking_ls.csv",
+            "tracking_proposed.csv",
+            "tracking_true.csv",
         ]
     );
 
@@ -95,9 +105,16 @@ fn readme_states_the_results(s: &harness::paper::Summary) {
     let readme = flat(&std::fs::read_to_string(package::workspace_root().join("README.md")).unwrap());
     let (id, di, tr) = (&s.identify, &s.disturbance, &s.tracking);
     let pct = |x: f64| format!("{:.1} %", 100.0 * x);
-    let worst = [id.ls.gamma1 / 26.0, id.ls.gamma2 / 10.0, id.ls.b / 3.0, id.proposed.gamma1 / 26.0, id.proposed.gamma2 / 10.0, id.proposed.b / 3.0]
-        .iter()
-        .fold(0.0f64, |m, r| m.max((r - 1.0).abs()));
+    let worst = [
+        id.ls.gamma1 / 26.0,
+        id.ls.gamma2 / 10.0,
+        id.ls.b / 3.0,
+        id.proposed.gamma1 / 26.0,
+        id.proposed.gamma2 / 10.0,
+        id.proposed.b / 3.0,
+    ]
+    .iter()
+    .fold(0.0f64, |m, r| m.max((r - 1.0).abs()));
     let floor = s.paper_gamma.b_hat_at_floor_from.expect("the paper's gains drive b_hat to its floor");
     let disturbed = |method: &str, mean: &harness::paper::Params, spread: &harness::paper::Params| {
         let cell = |m: f64, s: f64| format!("{m:.2} / {}", pct(s));
@@ -113,8 +130,18 @@ fn readme_states_the_results(s: &harness::paper::Summary) {
         format!("| proposed, no disturbance | {:.4} | {:.4} | {:.4} |", id.proposed.gamma1, id.proposed.gamma2, id.proposed.b),
         disturbed("LS", &di.ls, &di.ls_spread),
         disturbed("proposed", &di.proposed, &di.proposed_spread),
-        format!("{:.3} mrad with the true parameters, {:.3} with LS, {:.3} with the proposed", 1e3 * tr.rms_true, 1e3 * tr.rms_ls, 1e3 * tr.rms_proposed),
-        format!("{:.3}, {:.3} and {:.3} mrad in steady state", 1e3 * tr.rms_steady_true, 1e3 * tr.rms_steady_ls, 1e3 * tr.rms_steady_proposed),
+        format!(
+            "{:.3} mrad with the true parameters, {:.3} with LS, {:.3} with the proposed",
+            1e3 * tr.rms_true,
+            1e3 * tr.rms_ls,
+            1e3 * tr.rms_proposed
+        ),
+        format!(
+            "{:.3}, {:.3} and {:.3} mrad in steady state",
+            1e3 * tr.rms_steady_true,
+            1e3 * tr.rms_steady_ls,
+            1e3 * tr.rms_steady_proposed
+        ),
         format!("within {:.2} % of the truth", 100.0 * worst),
         format!("(gamma1 spans {:.0} % of its value)", 100.0 * di.ls_spread.gamma1),
         format!("vary {:.1} times less than LS", di.ls_spread.gamma1 / di.proposed_spread.gamma1),
@@ -197,7 +224,8 @@ fn packaging_is_reproducible_and_leaves_no_temporary_files() {
         let fmu = Fmu::load(&pa).unwrap();
         assert_eq!(fmu.co_simulation().model_identifier, n);
     }
-    let mut files: Vec<String> = std::fs::read_dir(a.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut files: Vec<String> =
+        std::fs::read_dir(a.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     files.sort();
     assert_eq!(files, ["ServoIdentifier.fmu", "ServoPlant.fmu"]);
 }

@@ -5,7 +5,6 @@
 //! and `<name>.partial.csv` holds exactly the rows of a good run up to that point; a result
 //! file from an earlier run is left as it was, and no temporary file is left behind.
 
-
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
@@ -134,10 +133,46 @@ fn a_failing_fmu_is_reported_and_the_rows_so_far_are_kept() {
     let cases: Vec<(i32, bool, i32, Vec<String>, usize)> = vec![
         (1, false, 1, vec![format!("error: b: fmi2DoStep returned fmi2Error at t = {T}"), "mode 1: failing at t = 0.35".into()], 8),
         (5, true, 124, vec![format!("error: b: fmi2DoStep from t = {T} has not returned after 1s, the step time limit; stopping")], 8),
-        (6, false, 134, vec![format!("error: b ({}): the FMU process was killed by signal 6 (SIGABRT, aborted) in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned)", s.path("Gain.fmu").display())], 8),
-        (7, false, 139, vec![format!("error: b ({}): the FMU process was killed by signal 11 (SIGSEGV, segmentation fault) in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned)", s.path("Gain.fmu").display())], 8),
-        (8, false, 1, vec![format!("error: b ({}): the FMU process exited with status 0 in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned), before the run ended", s.path("Gain.fmu").display())], 8),
-        (10, false, 134, vec![format!("error: b ({}): the FMU process was killed by signal 6 (SIGABRT, aborted) in fmi2GetReal at t = {T} (14 fmi2DoStep calls had returned)", s.path("Gain.fmu").display())], 7),
+        (
+            6,
+            false,
+            134,
+            vec![format!(
+                "error: b ({}): the FMU process was killed by signal 6 (SIGABRT, aborted) in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned)",
+                s.path("Gain.fmu").display()
+            )],
+            8,
+        ),
+        (
+            7,
+            false,
+            139,
+            vec![format!(
+                "error: b ({}): the FMU process was killed by signal 11 (SIGSEGV, segmentation fault) in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned)",
+                s.path("Gain.fmu").display()
+            )],
+            8,
+        ),
+        (
+            8,
+            false,
+            1,
+            vec![format!(
+                "error: b ({}): the FMU process exited with status 0 in fmi2DoStep from t = {T} (15 fmi2DoStep calls had returned), before the run ended",
+                s.path("Gain.fmu").display()
+            )],
+            8,
+        ),
+        (
+            10,
+            false,
+            134,
+            vec![format!(
+                "error: b ({}): the FMU process was killed by signal 6 (SIGABRT, aborted) in fmi2GetReal at t = {T} (14 fmi2DoStep calls had returned)",
+                s.path("Gain.fmu").display()
+            )],
+            7,
+        ),
     ];
     for (mode, limit, status, says, rows) in cases {
         let out = s.path(&format!("out{mode}"));

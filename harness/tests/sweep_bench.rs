@@ -9,8 +9,8 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use harness::bench::{self, BenchOptions, FmpyMode};
 use cosim_master::{Recording, RunConfig, StepPlan};
+use harness::bench::{self, BenchOptions, FmpyMode};
 use harness::sweep::{self, Shard, SweepOptions};
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
@@ -201,7 +201,14 @@ fn bench_runs_and_reports_every_figure() {
     assert!(r.fmpy_ns_per_step.is_none() && r.fmpy_note.is_some());
 
     let json: serde_json::Value = serde_json::to_value(&r).unwrap();
-    for key in ["direct_ns_per_step", "harness_ns_per_step", "fmpy_ns_per_step", "identify_60s_wall_ms", "harness_over_direct", "fmpy_over_harness"] {
+    for key in [
+        "direct_ns_per_step",
+        "harness_ns_per_step",
+        "fmpy_ns_per_step",
+        "identify_60s_wall_ms",
+        "harness_over_direct",
+        "fmpy_over_harness",
+    ] {
         assert!(json.get(key).is_some(), "{key} missing from the JSON");
     }
     assert!(json["fmpy_ns_per_step"].is_null());
@@ -226,7 +233,24 @@ fn closed_loop_rows(mut cl: ClosedLoop, hs: &[f64]) -> Vec<[f64; 16]> {
         let p = &cl.plant;
         let (x, x_true, v_true, u_applied) = (p.x_measured(), p.x_true(), p.v_true(), p.u_applied());
         let e = cl.ident.excitation();
-        rows.push([t, x, x_true, v_true, u_applied, o.xd, o.u, o.xe, o.eps, o.gamma1_hat, o.gamma2_hat, o.b_hat, o.gamma1_ls, o.gamma2_ls, o.b_ls, e]);
+        rows.push([
+            t,
+            x,
+            x_true,
+            v_true,
+            u_applied,
+            o.xd,
+            o.u,
+            o.xe,
+            o.eps,
+            o.gamma1_hat,
+            o.gamma2_hat,
+            o.b_hat,
+            o.gamma1_ls,
+            o.gamma2_ls,
+            o.b_ls,
+            e,
+        ]);
         if let Some(&h) = hs.get(k) {
             cl.step(h).unwrap();
             t += h;

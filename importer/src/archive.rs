@@ -26,11 +26,7 @@ pub struct Limits {
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits {
-            max_entries: 10_000,
-            max_total_bytes: 1 << 30,
-            max_model_description_bytes: 64 << 20,
-        }
+        Limits { max_entries: 10_000, max_total_bytes: 1 << 30, max_model_description_bytes: 64 << 20 }
     }
 }
 
@@ -169,8 +165,7 @@ pub fn extract_with_main(archive: &Path, parent: Option<&Path>, limits: &Limits,
         }
         files.push(entry.name);
     }
-    let model_description = model_description
-        .ok_or_else(|| ImportError::MissingModelDescription { archive: archive.to_path_buf() })?;
+    let model_description = model_description.ok_or_else(|| ImportError::MissingModelDescription { archive: archive.to_path_buf() })?;
     Ok(Extracted { dir, files, model_description })
 }
 
@@ -251,7 +246,11 @@ fn plan_entries(zip: &mut Zip, archive: &Path, limits: &Limits, main: &str) -> R
             return Err(ImportError::DuplicateEntry { archive: archive.to_path_buf(), entry: raw_name });
         }
         if name == main && entry.size() > limits.max_model_description_bytes {
-            return Err(ImportError::MainEntryTooLarge { archive: archive.to_path_buf(), entry: name, limit: limits.max_model_description_bytes });
+            return Err(ImportError::MainEntryTooLarge {
+                archive: archive.to_path_buf(),
+                entry: name,
+                limit: limits.max_model_description_bytes,
+            });
         }
         declared = declared.saturating_add(entry.size());
         if declared > limits.max_total_bytes {
@@ -299,15 +298,21 @@ impl Inflated<'_> {
         let mut out = fs::OpenOptions::new().write(true).create_new(true).open(target).map_err(io(target))?;
         let mut kept = Vec::new();
         loop {
-            let n = reader
-                .read(&mut self.buf)
-                .map_err(|source| ImportError::BadEntry { archive: archive.to_path_buf(), entry: entry.name.clone(), source })?;
+            let n = reader.read(&mut self.buf).map_err(|source| ImportError::BadEntry {
+                archive: archive.to_path_buf(),
+                entry: entry.name.clone(),
+                source,
+            })?;
             if n == 0 {
                 return Ok(kept);
             }
             self.total += n as u64;
             if self.total > self.limits.max_total_bytes {
-                return Err(ImportError::TooLarge { archive: archive.to_path_buf(), entry: entry.name.clone(), limit: self.limits.max_total_bytes });
+                return Err(ImportError::TooLarge {
+                    archive: archive.to_path_buf(),
+                    entry: entry.name.clone(),
+                    limit: self.limits.max_total_bytes,
+                });
             }
             if keep {
                 if kept.len() as u64 + n as u64 > self.limits.max_model_description_bytes {

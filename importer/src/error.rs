@@ -110,16 +110,11 @@ pub enum FmiError {
         /// The FMU's most recent log messages, oldest first.
         messages: Vec<String>,
     },
-    #[error(
-        "{instance}: fmi2Instantiate returned NULL for model {model:?} with GUID {guid}{}",
-        fmt_messages(messages)
-    )]
+    #[error("{instance}: fmi2Instantiate returned NULL for model {model:?} with GUID {guid}{}", fmt_messages(messages))]
     InstantiateFailed { instance: String, model: String, guid: String, messages: Vec<String> },
     #[error("{instance}: the FMU reported fmi2Fatal earlier; no further calls are made to any of its instances")]
     Fatal { instance: String },
-    #[error(
-        "{fmu}: the FMU declares canBeInstantiatedOnlyOncePerProcess and already has an instance"
-    )]
+    #[error("{fmu}: the FMU declares canBeInstantiatedOnlyOncePerProcess and already has an instance")]
     OnlyOneInstance { fmu: String },
     #[error("{fmu}: no variable named {name:?}{}", suggestion.as_ref().map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default())]
     UnknownVariable { fmu: String, name: String, suggestion: Option<String> },

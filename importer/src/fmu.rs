@@ -48,10 +48,7 @@ pub struct Fmu {
 
 impl std::fmt::Debug for Fmu {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Fmu")
-            .field("model", &self.inner.md.model_name)
-            .field("archive", &self.inner.archive)
-            .finish()
+        f.debug_struct("Fmu").field("model", &self.inner.md.model_name).field("archive", &self.inner.archive).finish()
     }
 }
 
@@ -92,10 +89,7 @@ impl Fmu {
         let extracted = archive::extract(archive, opts.temp_parent.as_deref(), &opts.limits)?;
         let md = ModelDescription::parse_bytes(&extracted.model_description)
             .map_err(|source| ImportError::Schema { archive: archive.to_path_buf(), source })?;
-        let cs = md
-            .co_simulation
-            .as_ref()
-            .ok_or_else(|| ImportError::NotCoSimulation { archive: archive.to_path_buf() })?;
+        let cs = md.co_simulation.as_ref().ok_or_else(|| ImportError::NotCoSimulation { archive: archive.to_path_buf() })?;
         let id = cs.model_identifier.clone();
         let rel = format!("binaries/{PLATFORM}/{id}{LIB_SUFFIX}");
         if id.is_empty() || id.contains(['/', '\\', '\0']) || !extracted.files.contains(&rel) {
@@ -114,9 +108,7 @@ impl Fmu {
             ImportError::WrongPlatform { reason, .. } => ImportError::WrongPlatform { path: inside, reason },
             ImportError::Load { source, .. } => ImportError::Load { path: inside, source },
             ImportError::MissingSymbol { name, source, .. } => ImportError::MissingSymbol { path: inside, name, source },
-            ImportError::Version { function, found, expected, .. } => {
-                ImportError::Version { path: inside, function, found, expected }
-            }
+            ImportError::Version { function, found, expected, .. } => ImportError::Version { path: inside, function, found, expected },
             e => e,
         })?;
 
@@ -128,12 +120,8 @@ impl Fmu {
             for u in &outputs.unknowns {
                 // Indices were range-checked by validation.
                 if let Some(Ok(deps)) = u.dependency_indices() {
-                    output_deps[u.index - 1] = Some(
-                        deps.into_iter()
-                            .map(|d| d - 1)
-                            .filter(|&d| vars[d].causality == Causality::Input)
-                            .collect(),
-                    );
+                    output_deps[u.index - 1] =
+                        Some(deps.into_iter().map(|d| d - 1).filter(|&d| vars[d].causality == Causality::Input).collect());
                 }
             }
         }
@@ -234,11 +222,7 @@ impl Fmu {
                     .filter(|(d, n)| *d <= 2.max(n.len() / 3))
                     .min()
                     .map(|(_, n)| n.clone());
-                Err(FmiError::UnknownVariable {
-                    fmu: self.model_name().to_string(),
-                    name: name.to_string(),
-                    suggestion,
-                })
+                Err(FmiError::UnknownVariable { fmu: self.model_name().to_string(), name: name.to_string(), suggestion })
             }
         }
     }

@@ -209,20 +209,12 @@ impl Instance {
 
     #[inline]
     fn guard(&self) -> Result<(), FmiError> {
-        if self.fmu.inner.fatal.load(Ordering::Relaxed) {
-            Err(FmiError::Fatal { instance: self.name.clone() })
-        } else {
-            Ok(())
-        }
+        if self.fmu.inner.fatal.load(Ordering::Relaxed) { Err(FmiError::Fatal { instance: self.name.clone() }) } else { Ok(()) }
     }
 
     #[inline]
     fn check(&mut self, function: &'static str, raw: c_int) -> Result<fmi2Status, FmiError> {
-        if raw == fmi2Status::fmi2OK as c_int {
-            Ok(fmi2Status::fmi2OK)
-        } else {
-            self.check_slow(function, raw)
-        }
+        if raw == fmi2Status::fmi2OK as c_int { Ok(fmi2Status::fmi2OK) } else { self.check_slow(function, raw) }
     }
 
     #[cold]
@@ -303,11 +295,7 @@ impl Instance {
     }
 
     fn lengths(&self, function: &'static str, count: usize, values: usize) -> Result<(), FmiError> {
-        if count == values {
-            Ok(())
-        } else {
-            Err(FmiError::LengthMismatch { instance: self.name.clone(), function, count, values })
-        }
+        if count == values { Ok(()) } else { Err(FmiError::LengthMismatch { instance: self.name.clone(), function, count, values }) }
     }
 
     pub fn get_reals(&mut self, vrs: &[RealRef], out: &mut [f64]) -> Result<(), FmiError> {
@@ -508,11 +496,7 @@ impl Instance {
     }
 
     fn own(&self, state: &FmuState) -> Result<(), FmiError> {
-        if state.owner == self.id {
-            Ok(())
-        } else {
-            Err(FmiError::ForeignState { instance: self.name.clone() })
-        }
+        if state.owner == self.id { Ok(()) } else { Err(FmiError::ForeignState { instance: self.name.clone() }) }
     }
 
     fn adopt(&mut self, p: fmi2FMUstate) -> FmuState {

@@ -111,8 +111,7 @@ fn check_elf(path: &Path) -> Result<(), ImportError> {
     use std::io::Read;
     let wrong = |reason: String| ImportError::WrongPlatform { path: path.to_path_buf(), reason };
     let mut header = [0u8; 20];
-    let mut f = std::fs::File::open(path)
-        .map_err(|source| ImportError::Io { path: path.to_path_buf(), source })?;
+    let mut f = std::fs::File::open(path).map_err(|source| ImportError::Io { path: path.to_path_buf(), source })?;
     let n = f.read(&mut header).map_err(|source| ImportError::Io { path: path.to_path_buf(), source })?;
     if n < 20 || &header[..4] != b"\x7fELF" {
         return Err(wrong("not an ELF file".into()));
@@ -123,16 +122,8 @@ fn check_elf(path: &Path) -> Result<(), ImportError> {
         return Err(wrong(format!("ELF class {class}, expected {want_class} ({PLATFORM})")));
     }
     let little = header[5] == 1;
-    let machine = if little {
-        u16::from_le_bytes([header[18], header[19]])
-    } else {
-        u16::from_be_bytes([header[18], header[19]])
-    };
-    let e_type = if little {
-        u16::from_le_bytes([header[16], header[17]])
-    } else {
-        u16::from_be_bytes([header[16], header[17]])
-    };
+    let machine = if little { u16::from_le_bytes([header[18], header[19]]) } else { u16::from_be_bytes([header[18], header[19]]) };
+    let e_type = if little { u16::from_le_bytes([header[16], header[17]]) } else { u16::from_be_bytes([header[16], header[17]]) };
     let want_machine: Option<u16> = if cfg!(target_arch = "x86_64") {
         Some(62)
     } else if cfg!(target_arch = "aarch64") {
@@ -153,10 +144,7 @@ fn check_elf(path: &Path) -> Result<(), ImportError> {
             243 => "RISC-V",
             _ => "another architecture",
         };
-        return Err(wrong(format!(
-            "built for {name} (ELF machine {machine}), this harness runs on {}",
-            std::env::consts::ARCH
-        )));
+        return Err(wrong(format!("built for {name} (ELF machine {machine}), this harness runs on {}", std::env::consts::ARCH)));
     }
     if e_type != 3 {
         return Err(wrong(format!("ELF type {e_type} is not a shared object (3)")));
@@ -206,12 +194,7 @@ impl Library {
         };
         let version = read(self.functions.get_version);
         if version != "2.0" {
-            return Err(ImportError::Version {
-                path: self.path.clone(),
-                function: "fmi2GetVersion",
-                found: version,
-                expected: "2.0",
-            });
+            return Err(ImportError::Version { path: self.path.clone(), function: "fmi2GetVersion", found: version, expected: "2.0" });
         }
         let platform = read(self.functions.get_types_platform);
         if platform != "default" {

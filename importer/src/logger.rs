@@ -36,9 +36,7 @@ impl LogSink for StdLogSink {
     fn log(&self, r: &LogRecord<'_>) {
         let level = match r.status {
             Some(fmi2Status::fmi2OK) => log::Level::Info,
-            Some(fmi2Status::fmi2Warning | fmi2Status::fmi2Discard | fmi2Status::fmi2Pending) => {
-                log::Level::Warn
-            }
+            Some(fmi2Status::fmi2Warning | fmi2Status::fmi2Discard | fmi2Status::fmi2Pending) => log::Level::Warn,
             Some(fmi2Status::fmi2Error | fmi2Status::fmi2Fatal) | None => log::Level::Error,
         };
         log::log!(target: "fmu", level, "[{}] {}: {}", r.instance, r.category, r.message);
@@ -62,12 +60,7 @@ pub(crate) struct LogEnv {
 
 impl LogEnv {
     pub(crate) fn new(instance: String, sink: Arc<dyn LogSink>) -> Box<Self> {
-        Box::new(LogEnv {
-            sink_fn: sink_trampoline,
-            instance,
-            sink,
-            recent: Mutex::new(VecDeque::with_capacity(RECENT_MESSAGES)),
-        })
+        Box::new(LogEnv { sink_fn: sink_trampoline, instance, sink, recent: Mutex::new(VecDeque::with_capacity(RECENT_MESSAGES)) })
     }
 
     /// The most recent messages (at most [`RECENT_MESSAGES`]), oldest first.
@@ -87,12 +80,7 @@ impl LogEnv {
     fn record(&self, fmu_instance: &str, status: c_int, category: &str, message: &str) {
         let status = fmi2Status::from_raw(status);
         self.sink.log(&LogRecord { instance: &self.instance, fmu_instance, status, category, message });
-        let line = format!(
-            "{} [{}] {}",
-            status.map(|s| s.name()).unwrap_or("invalid status"),
-            category,
-            message
-        );
+        let line = format!("{} [{}] {}", status.map(|s| s.name()).unwrap_or("invalid status"), category, message);
         let mut q = match self.recent.lock() {
             Ok(q) => q,
             Err(p) => p.into_inner(),

@@ -3,11 +3,10 @@
 //! has as many entries after the refusal as before (none), and nothing is written anywhere
 //! else. One test, so that no other test of this binary creates temporary folders meanwhile.
 
-
 use std::path::{Path, PathBuf};
 
-use test_fmus::*;
 use fmi_importer::{Fmu, LoadOptions};
+use test_fmus::*;
 
 struct Case {
     what: &'static str,
@@ -24,10 +23,8 @@ fn case(what: &'static str, entries: Vec<Entry>, error: &str) -> Case {
 }
 
 fn good(extra: Vec<Entry>) -> Vec<Entry> {
-    let mut v = vec![
-        Entry::new("modelDescription.xml", gain_xml(GUID)),
-        Entry::new("binaries/linux64/Gain.so", std::fs::read(gain_so()).unwrap()),
-    ];
+    let mut v =
+        vec![Entry::new("modelDescription.xml", gain_xml(GUID)), Entry::new("binaries/linux64/Gain.so", std::fs::read(gain_so()).unwrap())];
     v.extend(extra);
     v
 }
@@ -85,71 +82,184 @@ fn hostile_archives_are_refused_and_leave_nothing_behind() {
 
     let mut cases = vec![
         // Not an archive, or an empty one.
-        Case { raw: Some(Vec::new()), ..case("a zero-byte file", vec![], "not a readable zip archive: invalid Zip archive: Could not find EOCD") },
-        Case { raw: Some(b"this is not a zip file".to_vec()), ..case("text", vec![], "not a readable zip archive: invalid Zip archive: Could not find EOCD") },
-        Case { raw: Some(valid_zip[..valid_zip.len() / 2].to_vec()), ..case("a zip cut in half", vec![], "not a readable zip archive: invalid Zip archive: Could not find EOCD") },
+        Case {
+            raw: Some(Vec::new()),
+            ..case("a zero-byte file", vec![], "not a readable zip archive: invalid Zip archive: Could not find EOCD")
+        },
+        Case {
+            raw: Some(b"this is not a zip file".to_vec()),
+            ..case("text", vec![], "not a readable zip archive: invalid Zip archive: Could not find EOCD")
+        },
+        Case {
+            raw: Some(valid_zip[..valid_zip.len() / 2].to_vec()),
+            ..case("a zip cut in half", vec![], "not a readable zip archive: invalid Zip archive: Could not find EOCD")
+        },
         case("an empty archive (no entries)", vec![], "the archive is empty"),
         case("no modelDescription.xml", vec![lib(&so)], "no modelDescription.xml at the root of the archive"),
-        case("modelDescription.xml only in a subfolder", vec![Entry::new("sub/modelDescription.xml", &xml), lib(&so)], "no modelDescription.xml at the root of the archive"),
-        case("modelDescription.xml as a folder", vec![Entry::new("modelDescription.xml/", ""), lib(&so)], "no modelDescription.xml at the root of the archive"),
+        case(
+            "modelDescription.xml only in a subfolder",
+            vec![Entry::new("sub/modelDescription.xml", &xml), lib(&so)],
+            "no modelDescription.xml at the root of the archive",
+        ),
+        case(
+            "modelDescription.xml as a folder",
+            vec![Entry::new("modelDescription.xml/", ""), lib(&so)],
+            "no modelDescription.xml at the root of the archive",
+        ),
         // Names that leave the folder.
         case("../x", good(vec![Entry::new("../x", "p")]), &refused("../x", "parent-directory component (..)")),
         case("../../evil", good(vec![Entry::new("../../evil", "p")]), &refused("../../evil", "parent-directory component (..)")),
-        case("resources/../../x", good(vec![Entry::new("resources/../../x", "p")]), &refused("resources/../../x", "parent-directory component (..)")),
-        case("absolute /tmp/...", good(vec![Entry::new(outside.to_str().unwrap(), "p")]), &refused(outside.to_str().unwrap(), "absolute path")),
+        case(
+            "resources/../../x",
+            good(vec![Entry::new("resources/../../x", "p")]),
+            &refused("resources/../../x", "parent-directory component (..)"),
+        ),
+        case(
+            "absolute /tmp/...",
+            good(vec![Entry::new(outside.to_str().unwrap(), "p")]),
+            &refused(outside.to_str().unwrap(), "absolute path"),
+        ),
         case("//server/share", good(vec![Entry::new("//server/share/evil", "p")]), &refused("//server/share/evil", "absolute path")),
         case("C:/evil", good(vec![Entry::new("C:/evil", "p")]), &refused("C:/evil", "drive letter")),
         case("C:evil (drive-relative)", good(vec![Entry::new("C:evil", "p")]), &refused("C:evil", "drive letter")),
         case("C:\\Windows\\evil", good(vec![Entry::new("C:\\Windows\\evil", "p")]), &refused("C:\\Windows\\evil", "backslash in the name")),
-        case("\\\\server\\share\\evil (UNC)", good(vec![Entry::new("\\\\server\\share\\evil", "p")]), &refused("\\\\server\\share\\evil", "backslash in the name")),
+        case(
+            "\\\\server\\share\\evil (UNC)",
+            good(vec![Entry::new("\\\\server\\share\\evil", "p")]),
+            &refused("\\\\server\\share\\evil", "backslash in the name"),
+        ),
         case("\\evil", good(vec![Entry::new("\\evil", "p")]), &refused("\\evil", "backslash in the name")),
         case("..\\x", good(vec![Entry::new("..\\x", "p")]), &refused("..\\x", "backslash in the name")),
         case("NUL in a name", good(vec![Entry::new("resources/a\0b", "p")]), &refused("resources/a\0b", "NUL byte in the name")),
         case("NUL then ..", good(vec![Entry::new("a\0/../../evil", "p")]), &refused("a\0/../../evil", "NUL byte in the name")),
-        case("a name that is not UTF-8", good(vec![Entry::new(b"resources/\xff\xfe", "p")]), &refused("resources/\u{fffd}\u{fffd}", "name is not ASCII or UTF-8")),
+        case(
+            "a name that is not UTF-8",
+            good(vec![Entry::new(b"resources/\xff\xfe", "p")]),
+            &refused("resources/\u{fffd}\u{fffd}", "name is not ASCII or UTF-8"),
+        ),
         case("an empty name", good(vec![Entry::new("", "p")]), &refused("", "empty name")),
         case("a name that is only /", good(vec![Entry::new("/", "p")]), &refused("/", "absolute path")),
         case("a name that is only ./", good(vec![Entry::new("./", "")]), &refused("./", "empty path")),
         // Links, special files, duplicates.
-        case("a symbolic link", good(vec![Entry { unix_mode: Some(0o120777), ..Entry::new("resources/link", "/etc/passwd") }]), &refused("resources/link", "symbolic link")),
-        case("the binary as a symbolic link", vec![md(), Entry { unix_mode: Some(0o120777), ..Entry::new("binaries/linux64/Gain.so", "/usr/lib/libc.so.6") }], &refused("binaries/linux64/Gain.so", "symbolic link")),
-        case("a FIFO", good(vec![Entry { unix_mode: Some(0o010644), ..Entry::new("resources/fifo", "") }]), &refused("resources/fifo", "special file (device, FIFO, socket or link)")),
-        case("a block device", good(vec![Entry { unix_mode: Some(0o060644), ..Entry::new("resources/sda", "") }]), &refused("resources/sda", "special file (device, FIFO, socket or link)")),
-        case("a duplicate entry", good(vec![Entry::new("resources/a.txt", "1"), Entry::new("resources/a.txt", "2")]), "entry \"resources/a.txt\" appears more than once"),
-        case("a duplicate after normalization", good(vec![Entry::new("resources/a.txt", "1"), Entry::new("resources/./a.txt", "2")]), "entry \"resources/./a.txt\" appears more than once"),
-        case("a second modelDescription.xml", good(vec![Entry::new("modelDescription.xml", "<x/>")]), "entry \"modelDescription.xml\" appears more than once"),
-        case("a file that is also a folder", good(vec![Entry::new("resources/a", "1"), Entry::new("resources/a/b", "2")]), &refused("resources/a", "a file that is also used as a directory")),
+        case(
+            "a symbolic link",
+            good(vec![Entry { unix_mode: Some(0o120777), ..Entry::new("resources/link", "/etc/passwd") }]),
+            &refused("resources/link", "symbolic link"),
+        ),
+        case(
+            "the binary as a symbolic link",
+            vec![md(), Entry { unix_mode: Some(0o120777), ..Entry::new("binaries/linux64/Gain.so", "/usr/lib/libc.so.6") }],
+            &refused("binaries/linux64/Gain.so", "symbolic link"),
+        ),
+        case(
+            "a FIFO",
+            good(vec![Entry { unix_mode: Some(0o010644), ..Entry::new("resources/fifo", "") }]),
+            &refused("resources/fifo", "special file (device, FIFO, socket or link)"),
+        ),
+        case(
+            "a block device",
+            good(vec![Entry { unix_mode: Some(0o060644), ..Entry::new("resources/sda", "") }]),
+            &refused("resources/sda", "special file (device, FIFO, socket or link)"),
+        ),
+        case(
+            "a duplicate entry",
+            good(vec![Entry::new("resources/a.txt", "1"), Entry::new("resources/a.txt", "2")]),
+            "entry \"resources/a.txt\" appears more than once",
+        ),
+        case(
+            "a duplicate after normalization",
+            good(vec![Entry::new("resources/a.txt", "1"), Entry::new("resources/./a.txt", "2")]),
+            "entry \"resources/./a.txt\" appears more than once",
+        ),
+        case(
+            "a second modelDescription.xml",
+            good(vec![Entry::new("modelDescription.xml", "<x/>")]),
+            "entry \"modelDescription.xml\" appears more than once",
+        ),
+        case(
+            "a file that is also a folder",
+            good(vec![Entry::new("resources/a", "1"), Entry::new("resources/a/b", "2")]),
+            &refused("resources/a", "a file that is also used as a directory"),
+        ),
         // Header lies and unreadable data.
-        case("a local name that differs from the central directory", good(vec![Entry { local_name: Some(b"../../evil".to_vec()), ..Entry::new("resources/ok.txt", "p") }]), &refused("resources/ok.txt", "the local header gives another name than the central directory")),
-        case("a wrong CRC", good(vec![Entry { crc: Some(0x1234_5678), ..Entry::new("resources/a.txt", "payload") }]), "entry \"resources/a.txt\" cannot be extracted: Invalid checksum"),
-        case("an unsupported compression method", good(vec![Entry { method: 14, ..Entry::new("resources/a.lzma", "payload") }]), "entry \"resources/a.lzma\" cannot be extracted: compression method not supported: 14"),
-        case("an encrypted entry", good(vec![Entry { flags: 1, ..Entry::new("resources/secret", "payload") }]), "not a readable zip archive: unsupported Zip archive: Password required to decrypt file"),
-        case("deflate data that is not deflate", good(vec![Entry { method: 8, ..Entry::new("resources/a.txt", "definitely not deflate") }]), "entry \"resources/a.txt\" cannot be extracted: corrupt deflate stream"),
+        case(
+            "a local name that differs from the central directory",
+            good(vec![Entry { local_name: Some(b"../../evil".to_vec()), ..Entry::new("resources/ok.txt", "p") }]),
+            &refused("resources/ok.txt", "the local header gives another name than the central directory"),
+        ),
+        case(
+            "a wrong CRC",
+            good(vec![Entry { crc: Some(0x1234_5678), ..Entry::new("resources/a.txt", "payload") }]),
+            "entry \"resources/a.txt\" cannot be extracted: Invalid checksum",
+        ),
+        case(
+            "an unsupported compression method",
+            good(vec![Entry { method: 14, ..Entry::new("resources/a.lzma", "payload") }]),
+            "entry \"resources/a.lzma\" cannot be extracted: compression method not supported: 14",
+        ),
+        case(
+            "an encrypted entry",
+            good(vec![Entry { flags: 1, ..Entry::new("resources/secret", "payload") }]),
+            "not a readable zip archive: unsupported Zip archive: Password required to decrypt file",
+        ),
+        case(
+            "deflate data that is not deflate",
+            good(vec![Entry { method: 8, ..Entry::new("resources/a.txt", "definitely not deflate") }]),
+            "entry \"resources/a.txt\" cannot be extracted: corrupt deflate stream",
+        ),
         // Sizes.
         Case {
             limits: Some(fmi_importer::Limits { max_total_bytes: 16 << 20, ..Default::default() }),
-            ..case("a zip bomb (64 MiB of zeros in 64 kB)", good(vec![Entry { method: 8, size: Some(big), ..Entry::new("resources/zeros", &zeros) }]),
-                "uncompressed contents exceed the limit of 16777216 bytes (at entry \"resources/zeros\"); a zip bomb or an unreasonably large FMU")
+            ..case(
+                "a zip bomb (64 MiB of zeros in 64 kB)",
+                good(vec![Entry { method: 8, size: Some(big), ..Entry::new("resources/zeros", &zeros) }]),
+                "uncompressed contents exceed the limit of 16777216 bytes (at entry \"resources/zeros\"); a zip bomb or an unreasonably large FMU",
+            )
         },
         Case {
             limits: Some(fmi_importer::Limits { max_total_bytes: 16 << 20, ..Default::default() }),
-            ..case("a zip bomb whose headers claim 1 kB", good(vec![Entry { method: 8, size: Some(1000), crc: Some(0), ..Entry::new("resources/zeros", &zeros) }]),
-                "entry \"resources/zeros\" cannot be extracted: File is larger than its declared uncompressed size")
+            ..case(
+                "a zip bomb whose headers claim 1 kB",
+                good(vec![Entry { method: 8, size: Some(1000), crc: Some(0), ..Entry::new("resources/zeros", &zeros) }]),
+                "entry \"resources/zeros\" cannot be extracted: File is larger than its declared uncompressed size",
+            )
         },
         Case {
             limits: Some(fmi_importer::Limits { max_entries: 2, ..Default::default() }),
             ..case("too many entries", good(vec![Entry::new("resources/a", "1")]), "3 entries, more than the limit of 2")
         },
-        case("a modelDescription.xml over 64 MiB", vec![Entry { method: 8, size: Some(big + 1), ..Entry::new("modelDescription.xml", &huge_deflated) }, lib(&so)],
-            "modelDescription.xml is larger than the limit of 67108864 bytes for it"),
-        case("a modelDescription.xml over 64 MiB whose headers claim 1 kB", vec![Entry { method: 8, size: Some(1000), crc: Some(0), ..Entry::new("modelDescription.xml", &huge_deflated) }, lib(&so)],
-            "entry \"modelDescription.xml\" cannot be extracted: File is larger than its declared uncompressed size"),
+        case(
+            "a modelDescription.xml over 64 MiB",
+            vec![Entry { method: 8, size: Some(big + 1), ..Entry::new("modelDescription.xml", &huge_deflated) }, lib(&so)],
+            "modelDescription.xml is larger than the limit of 67108864 bytes for it",
+        ),
+        case(
+            "a modelDescription.xml over 64 MiB whose headers claim 1 kB",
+            vec![Entry { method: 8, size: Some(1000), crc: Some(0), ..Entry::new("modelDescription.xml", &huge_deflated) }, lib(&so)],
+            "entry \"modelDescription.xml\" cannot be extracted: File is larger than its declared uncompressed size",
+        ),
         // Binaries.
         case("no binary", vec![md()], "no binary for platform linux64: expected binaries/linux64/Gain.so (the archive has no binaries)"),
-        case("only a win64 binary", vec![md(), Entry::new("binaries/win64/Gain.dll", "MZ")], "no binary for platform linux64: expected binaries/linux64/Gain.so (the archive has: binaries/win64/Gain.dll)"),
-        case("a shell script as the binary", vec![md(), lib(b"#!/bin/sh\necho hi\n")], "binaries/linux64/Gain.so: not a shared library for this platform: not an ELF file"),
-        case("a 32-bit ELF", vec![md(), lib(&elf32)], "binaries/linux64/Gain.so: not a shared library for this platform: ELF class 1, expected 2 (linux64)"),
-        case("an ELF executable, not a shared object", vec![md(), lib(&executable)], "binaries/linux64/Gain.so: not a shared library for this platform: ELF type 2 is not a shared object (3)"),
+        case(
+            "only a win64 binary",
+            vec![md(), Entry::new("binaries/win64/Gain.dll", "MZ")],
+            "no binary for platform linux64: expected binaries/linux64/Gain.so (the archive has: binaries/win64/Gain.dll)",
+        ),
+        case(
+            "a shell script as the binary",
+            vec![md(), lib(b"#!/bin/sh\necho hi\n")],
+            "binaries/linux64/Gain.so: not a shared library for this platform: not an ELF file",
+        ),
+        case(
+            "a 32-bit ELF",
+            vec![md(), lib(&elf32)],
+            "binaries/linux64/Gain.so: not a shared library for this platform: ELF class 1, expected 2 (linux64)",
+        ),
+        case(
+            "an ELF executable, not a shared object",
+            vec![md(), lib(&executable)],
+            "binaries/linux64/Gain.so: not a shared library for this platform: ELF type 2 is not a shared object (3)",
+        ),
         case("an empty binary", vec![md(), lib(b"")], "binaries/linux64/Gain.so: not a shared library for this platform: not an ELF file"),
     ];
     if cfg!(target_arch = "x86_64") {

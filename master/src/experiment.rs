@@ -24,8 +24,8 @@ use std::time::Duration;
 use serde::Deserialize;
 use toml::Spanned;
 
-use fmi_importer::{Fmu, ImportError, LoadOptions, Value};
 use crate::{MasterError, RunConfig, StepPlan, System};
+use fmi_importer::{Fmu, ImportError, LoadOptions, Value};
 
 #[derive(Debug, thiserror::Error)]
 #[error("{}{}: {message}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
@@ -114,10 +114,7 @@ fn line_of(text: &str, offset: usize) -> usize {
 /// Finds the line where `key` (bare or quoted) is assigned inside the span (start tables have no
 /// spans per key).
 fn key_line(text: &str, span: std::ops::Range<usize>, key: &str) -> Option<usize> {
-    [key.to_string(), format!("\"{key}\""), format!("'{key}'")]
-        .iter()
-        .filter_map(|k| key_line_of(text, span.clone(), k))
-        .min()
+    [key.to_string(), format!("\"{key}\""), format!("'{key}'")].iter().filter_map(|k| key_line_of(text, span.clone(), k)).min()
 }
 
 fn key_line_of(text: &str, span: std::ops::Range<usize>, key: &str) -> Option<usize> {
@@ -211,7 +208,9 @@ impl Experiment {
         for c in raw.connections {
             let line = Some(line_of(text, c.span().start));
             let s = c.into_inner();
-            let (a, b) = s.split_once("->").ok_or_else(|| err(line, format!("connection {s:?} is not of the form \"unit.output -> unit.input\"")))?;
+            let (a, b) = s
+                .split_once("->")
+                .ok_or_else(|| err(line, format!("connection {s:?} is not of the form \"unit.output -> unit.input\"")))?;
             connections.push((a.trim().to_string(), b.trim().to_string(), line));
         }
         let record = raw.record.into_iter().map(|r| (r.get_ref().clone(), Some(line_of(text, r.span().start)))).collect();
@@ -220,7 +219,8 @@ impl Experiment {
             Some((line, s)) => return Err(err(Some(line), format!("step_time_limit {s} must be a positive number of seconds"))),
             None => None,
         };
-        let name = raw.name.unwrap_or_else(|| file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into()));
+        let name =
+            raw.name.unwrap_or_else(|| file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into()));
         Ok(Experiment {
             file: file.to_path_buf(),
             name,
@@ -266,10 +266,7 @@ impl Experiment {
 
     /// Loads the FMUs this experiment names, each archive once.
     pub fn load_fmus(&self, cache: &mut FmuCache) -> Result<Vec<Fmu>, ExperimentError> {
-        self.fmus
-            .iter()
-            .map(|f| cache.get(&f.path).map_err(|e| self.error(f.line, e)))
-            .collect()
+        self.fmus.iter().map(|f| cache.get(&f.path).map_err(|e| self.error(f.line, e))).collect()
     }
 
     /// Instantiates the FMUs and resolves every name; errors carry the line.

@@ -26,9 +26,7 @@ pub fn atomic_write<E>(path: &Path, fill: impl FnOnce(&mut File) -> Result<(), E
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(std::fs::Permissions::from_mode(0o644));
     }
-    let mut tmp = builder
-        .tempfile_in(dir)
-        .map_err(AtomicError::Io)?;
+    let mut tmp = builder.tempfile_in(dir).map_err(AtomicError::Io)?;
     fill(tmp.as_file_mut()).map_err(AtomicError::Inner)?;
     tmp.as_file_mut().flush().map_err(AtomicError::Io)?;
     tmp.persist(path).map_err(|e| AtomicError::Io(e.error))?;

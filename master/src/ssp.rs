@@ -56,9 +56,9 @@ use std::path::{Path, PathBuf};
 use fmi2_schema::{Causality, VarType};
 use serde::Deserialize;
 
+use crate::StepPlan;
 use crate::experiment::{Experiment, FmuCache, FmuEntry};
 use fmi_importer::{Fmu, Limits};
-use crate::StepPlan;
 
 pub const SSD_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
 pub const SSC_NS: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
@@ -754,7 +754,12 @@ pub fn read_ssp(path: &Path, step: Option<f64>) -> Result<SspExperiment, SspErro
         e => SspError::Import(e),
     })?;
     let text = std::str::from_utf8(&ex.model_description).map_err(|_| invalid(path, "SystemStructure.ssd is not UTF-8"))?;
-    let reader = SsdReader { path, ssd_file: path.join("SystemStructure.ssd"), files: ex.files.iter().map(String::as_str).collect(), dir: ex.dir.path() };
+    let reader = SsdReader {
+        path,
+        ssd_file: path.join("SystemStructure.ssd"),
+        files: ex.files.iter().map(String::as_str).collect(),
+        dir: ex.dir.path(),
+    };
     let doc: SsdDoc =
         quick_xml::de::from_str(text).map_err(|e| invalid(&reader.ssd_file, format!("not a system structure description: {e}")))?;
     reader.check_document(text, &doc)?;

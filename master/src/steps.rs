@@ -117,10 +117,12 @@ mod tests {
     #[test]
     fn a_fixed_plan_ends_exactly_at_the_stop_time() {
         let mut stepper = Stepper::new(&StepPlan::Fixed(0.3), 0.0, 1.0);
-        let points: Vec<f64> = (0..4).scan(0.0, |t, k| {
-            *t = stepper.next(k, *t);
-            Some(*t)
-        }).collect();
+        let points: Vec<f64> = (0..4)
+            .scan(0.0, |t, k| {
+                *t = stepper.next(k, *t);
+                Some(*t)
+            })
+            .collect();
         assert_eq!(points, [0.3, 0.6, 0.8999999999999999, 1.0]);
     }
 }

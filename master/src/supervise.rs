@@ -87,8 +87,8 @@ struct Meta {
 #[cfg(target_os = "linux")]
 mod imp {
     use std::os::fd::RawFd;
-    use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
     use std::sync::Arc;
+    use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
     use super::*;
     use crate::{HangHandler, HangReport};

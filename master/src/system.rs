@@ -31,8 +31,8 @@
 //!
 //! This module builds a [`System`]; [`crate::run`] runs it, phase by phase.
 
-use fmi2_schema::Causality;
 use fmi_importer::*;
+use fmi2_schema::Causality;
 
 use crate::activity::Call;
 use crate::recording::Recording;
@@ -184,15 +184,14 @@ impl System {
     /// Resolves `unit.variable` into (unit index, variable index, handle).
     pub fn resolve(&self, port: &str) -> Result<(usize, usize, VarRef), MasterError> {
         let (unit, var) = port.split_once('.').ok_or_else(|| MasterError::BadPort { port: port.into() })?;
-        let u = self.units.iter().position(|u| u.name == unit).ok_or_else(|| MasterError::UnknownUnit {
-            name: unit.into(),
-            known: self.units.iter().map(|u| u.name.clone()).collect(),
-        })?;
+        let u = self
+            .units
+            .iter()
+            .position(|u| u.name == unit)
+            .ok_or_else(|| MasterError::UnknownUnit { name: unit.into(), known: self.units.iter().map(|u| u.name.clone()).collect() })?;
         let fmu = &self.units[u].fmu;
         let (index, _) = fmu.variable(var).map_err(|e| match e {
-            FmiError::UnknownVariable { name, suggestion, .. } => {
-                FmiError::UnknownVariable { fmu: unit.to_string(), name, suggestion }
-            }
+            FmiError::UnknownVariable { name, suggestion, .. } => FmiError::UnknownVariable { fmu: unit.to_string(), name, suggestion },
             e => e,
         })?;
         Ok((u, index, fmu.var(var)?))
@@ -274,10 +273,11 @@ impl System {
 
     /// Records every output of a unit (`unit.*`).
     pub fn record_outputs(&mut self, unit: &str) -> Result<(), MasterError> {
-        let u = self.units.iter().position(|x| x.name == unit).ok_or_else(|| MasterError::UnknownUnit {
-            name: unit.into(),
-            known: self.units.iter().map(|u| u.name.clone()).collect(),
-        })?;
+        let u = self
+            .units
+            .iter()
+            .position(|x| x.name == unit)
+            .ok_or_else(|| MasterError::UnknownUnit { name: unit.into(), known: self.units.iter().map(|u| u.name.clone()).collect() })?;
         let names: Vec<String> = self.units[u]
             .fmu
             .variables()

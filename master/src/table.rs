@@ -66,27 +66,11 @@ mod tests {
     #[test]
     fn numbers_read_back_to_the_same_bits() {
         let mut buf = ryu::Buffer::new();
-        for v in [
-            0.1,
-            -2.5e-300,
-            1e21,
-            26.0,
-            f64::MIN_POSITIVE,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        ] {
+        for v in [0.1, -2.5e-300, 1e21, 26.0, f64::MIN_POSITIVE, f64::INFINITY, f64::NEG_INFINITY] {
             let text = format_number(&mut buf, v).to_string();
-            assert_eq!(
-                parse_number(&text).unwrap().to_bits(),
-                v.to_bits(),
-                "{text}"
-            );
+            assert_eq!(parse_number(&text).unwrap().to_bits(), v.to_bits(), "{text}");
         }
-        assert!(
-            parse_number(format_number(&mut buf, f64::NAN))
-                .unwrap()
-                .is_nan()
-        );
+        assert!(parse_number(format_number(&mut buf, f64::NAN)).unwrap().is_nan());
         assert!(parse_number("x").is_err());
     }
 }

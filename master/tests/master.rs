@@ -1,13 +1,12 @@
 //! The co-simulation master on hand-made FMUs: ordering by direct feedthrough, algebraic
 //! loops, start values, recording, variable steps, failures and hangs.
 
-
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use test_fmus::*;
-use fmi_importer::{Fmu, Value};
 use cosim_master::{HangReport, MasterError, RunConfig, StepPlan, System};
+use fmi_importer::{Fmu, Value};
+use test_fmus::*;
 
 fn gain() -> (tempfile::TempDir, Fmu) {
     let dir = tempfile::tempdir().unwrap();
@@ -96,7 +95,10 @@ fn bad_connections_and_starts_are_refused_by_name() {
     assert_eq!(msg(sys.connect("ay", "b.u")), "\"ay\" is not of the form unit.variable");
     sys.connect("a.y", "b.u").unwrap();
     assert_eq!(msg(sys.connect("a.x", "b.u")), "b.u is set by two connections (from a.y and from a.x)");
-    assert_eq!(msg(sys.set_start("a.y", Value::Real(1.0))), "a.y: cannot set a variable of causality output (only parameters, inputs and variables with initial exact or approx)");
+    assert_eq!(
+        msg(sys.set_start("a.y", Value::Real(1.0))),
+        "a.y: cannot set a variable of causality output (only parameters, inputs and variables with initial exact or approx)"
+    );
     assert_eq!(msg(sys.set_start("a.mode", Value::Real(1.5))), "a.mode: 1.5 is not a valid Integer value");
     assert_eq!(msg(sys.set_start("a.flag", Value::Integer(1))), "a.flag: 1 is not a valid Boolean value");
     sys.set_start("a.label", Value::String("x".into())).unwrap();
@@ -121,11 +123,8 @@ fn record_every_n_steps_keeps_the_last_point() {
 #[test]
 fn variable_steps_reach_the_stop_time() {
     let (_d, fmu) = gain();
-    for plan in [
-        StepPlan::Jitter { h: 0.01, rel: 0.5, seed: 7 },
-        StepPlan::Schedule(vec![(0.0, 0.01), (0.5, 0.05)]),
-        StepPlan::Fixed(0.3),
-    ] {
+    for plan in [StepPlan::Jitter { h: 0.01, rel: 0.5, seed: 7 }, StepPlan::Schedule(vec![(0.0, 0.01), (0.5, 0.05)]), StepPlan::Fixed(0.3)]
+    {
         let mut sys = chain(&fmu);
         sys.record("a.x").unwrap();
         sys.record("b.y").unwrap();

@@ -2,13 +2,12 @@
 //! (tests/test-fmus/gain_fmu.c: Real, Integer, Boolean and String variables, `y = k u` with
 //! direct feedthrough, `x' = u`).
 
-
 use std::path::{Path, PathBuf};
 
-use test_fmus::*;
 use cosim_master::experiment::{Experiment, FmuCache};
-use cosim_master::{Propagation, Recording};
 use cosim_master::ssp::{read_ssp, ssp_entries, write_ssp};
+use cosim_master::{Propagation, Recording};
+use test_fmus::*;
 
 /// a integrates its constant input (a.x = t); b passes a.x through its gain (b.y = 0.5 a.x,
 /// direct feedthrough); c receives b.y.
@@ -83,10 +82,7 @@ fn an_ssp_round_trip_runs_like_the_experiment_file() {
         v.sort();
         v
     };
-    assert_eq!(
-        starts("a"),
-        [("label".into(), "\"alpha & <beta>\"".into()), ("mode".into(), "0".into()), ("u".into(), "1.0".into())]
-    );
+    assert_eq!(starts("a"), [("label".into(), "\"alpha & <beta>\"".into()), ("mode".into(), "0".into()), ("u".into(), "1.0".into())]);
     assert_eq!(starts("b"), [("flag".to_string(), "true".to_string()), ("k".into(), "0.5".into())]);
     // The FMUs were extracted from the archive, not taken from beside the experiment file.
     assert!(e.fmus.iter().all(|f| f.path.starts_with(read.dir.path())));
@@ -186,10 +182,7 @@ fn unsupported_or_unsafe_archives_are_refused_with_a_reason() {
         ("absent", ssd.replace("source=\"resources/Gain.fmu\"", "source=\"resources/Other.fmu\""), "is not a file in the archive"),
         (
             "transform",
-            ssd.replace(
-                r#"endConnector="u"/>"#,
-                r#"endConnector="u"><ssc:LinearTransformation factor="2" offset="0"/></ssd:Connection>"#,
-            ),
+            ssd.replace(r#"endConnector="u"/>"#, r#"endConnector="u"><ssc:LinearTransformation factor="2" offset="0"/></ssd:Connection>"#),
             "transformations are not supported",
         ),
         ("version", ssd.replace(r#"version="1.0" name="chain""#, r#"version="2.0" name="chain""#), "only 1.0 is supported"),
@@ -208,7 +201,10 @@ fn unsupported_or_unsafe_archives_are_refused_with_a_reason() {
     write_zip(&path, &[("resources/Gain.fmu", &rest[0].1)]);
     assert!(refused(&path).contains("no SystemStructure.ssd"));
     let path = d.join("evil.ssp");
-    write_raw_zip(&path, &[Raw { name: "SystemStructure.ssd", data: ssd.as_bytes(), unix_mode: None }, Raw { name: "../evil", data: b"x", unix_mode: None }]);
+    write_raw_zip(
+        &path,
+        &[Raw { name: "SystemStructure.ssd", data: ssd.as_bytes(), unix_mode: None }, Raw { name: "../evil", data: b"x", unix_mode: None }],
+    );
     assert!(refused(&path).contains("parent-directory"), "{}", refused(&path));
 }
 
@@ -281,10 +277,9 @@ fn archives_with_omsimulator_annotations_are_read_and_take_its_step() {
     assert!(read.has_step);
     assert_eq!(run(&read.experiment, Propagation::Sequential).rows(), 21);
     // OMSimulator before 2.1 wrote SimulationInformation directly inside the annotation.
-    let old_style = oms_only.replace("<oms:Annotations>\n          <oms:SimulationInformation>", "<oms:SimulationInformation>").replace(
-        "</oms:SimulationInformation>\n        </oms:Annotations>",
-        "</oms:SimulationInformation>",
-    );
+    let old_style = oms_only
+        .replace("<oms:Annotations>\n          <oms:SimulationInformation>", "<oms:SimulationInformation>")
+        .replace("</oms:SimulationInformation>\n        </oms:Annotations>", "</oms:SimulationInformation>");
     assert_ne!(old_style, oms_only);
     let read = read_ssp(&archive(s.dir.path(), "old.ssp", &old_style, &rest), None).unwrap();
     assert_eq!(run(&read.experiment, Propagation::Sequential).rows(), 21);

@@ -14,11 +14,11 @@ use std::slice;
 use fmi2_types::fmi2Status::*;
 use fmi2_types::*;
 
+use crate::Model;
 use crate::instance::{CallResult, Fail, Instance, State, allowed, magic_for, refuse};
 use crate::logger::Logger;
 use crate::meta::BaseType;
 use crate::snapshot::Snapshot;
-use crate::Model;
 
 fn status(s: fmi2Status) -> c_int {
     s as c_int
@@ -52,20 +52,13 @@ unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>
 }
 
 /// The frame of every call on an instance.
-unsafe fn call<M: Model>(
-    c: fmi2Component,
-    function: &'static str,
-    states: u8,
-    body: impl FnOnce(&mut Instance<M>) -> CallResult,
-) -> c_int {
+unsafe fn call<M: Model>(c: fmi2Component, function: &'static str, states: u8, body: impl FnOnce(&mut Instance<M>) -> CallResult) -> c_int {
     let Some(instance) = (unsafe { instance::<M>(c) }) else {
         return status(fmi2Error);
     };
     instance.logger.call(function);
     if states & instance.clock.state.bit() == 0 {
-        instance
-            .logger
-            .error(&format!("{function}: not allowed in state {}", instance.clock.state.name()));
+        instance.logger.error(&format!("{function}: not allowed in state {}", instance.clock.state.name()));
         return status(fmi2Error);
     }
     let outcome = catch_unwind(AssertUnwindSafe(|| body(&mut *instance)));
@@ -81,10 +74,9 @@ unsafe fn call<M: Model>(
             status(fmi2Error)
         }
         Err(payload) => {
-            instance.logger.error(&format!(
-                "{function}: {PANIC_MARK}{}); the instance is now in the error state",
-                panic_message(payload.as_ref())
-            ));
+            instance
+                .logger
+                .error(&format!("{function}: {PANIC_MARK}{}); the instance is now in the error state", panic_message(payload.as_ref())));
             instance.clock.state = State::Error;
             status(fmi2Error)
         }
@@ -120,11 +112,7 @@ unsafe fn out<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T, Fail> {
 }
 
 unsafe fn c_str<'a>(ptr: fmi2String) -> Option<&'a str> {
-    if ptr.is_null() {
-        None
-    } else {
-        unsafe { CStr::from_ptr(ptr) }.to_str().ok()
-    }
+    if ptr.is_null() { None } else { unsafe { CStr::from_ptr(ptr) }.to_str().ok() }
 }
 
 fn internal(function: &str, name: &str) -> Fail {
@@ -139,12 +127,7 @@ pub fn get_version() -> *const c_char {
     VERSION.as_ptr() as *const c_char
 }
 
-pub unsafe fn set_debug_logging<M: Model>(
-    c: fmi2Component,
-    on: fmi2Boolean,
-    n: usize,
-    categories: *const fmi2String,
-) -> c_int {
+pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, categories: *const fmi2String) -> c_int {
     unsafe {
         call::<M>(c, "fmi2SetDebugLogging", allowed::ANY, |inst| {
             let raw = array(categories, n, "categories")?;
@@ -175,22 +158,13 @@ pub unsafe fn instantiate<M: Model>(
     }
     let functions = unsafe { *functions };
     let name_c = if name.is_null() { c"?" } else { unsafe { CStr::from_ptr(name) } };
-    let logger = Logger::new(
-        functions.logger,
-        functions.componentEnvironment,
-        name_c,
-        M::LOG_CATEGORIES,
-        logging_on != fmi2False,
-    );
+    let logger = Logger::new(functions.logger, functions.componentEnvironment, name_c, M::LOG_CATEGORIES, logging_on != fmi2False);
     let result = catch_unwind(AssertUnwindSafe(|| -> Result<Box<Instance<M>>, String> {
         if name.is_null() || name_c.to_bytes().is_empty() {
             return Err("fmi2Instantiate: instanceName is NULL or empty".into());
         }
         if kind != fmi2CoSimulation {
-            return Err(format!(
-                "fmi2Instantiate: {} supports only fmi2CoSimulation (fmuType {kind} requested)",
-                M::MODEL_IDENTIFIER
-            ));
+            return Err(format!("fmi2Instantiate: {} supports only fmi2CoSimulation (fmuType {kind} requested)", M::MODEL_IDENTIFIER));
         }
         let guid = unsafe { c_str(guid) };
         if guid != Some(M::GUID) {
@@ -410,26 +384,27 @@ unsafe fn set<M: Model, T: Copy>(
 }
 
 pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const f64) -> c_int {
-    unsafe {
-        set::<M, f64>(c, "fmi2SetReal", BaseType::Real, vr, n, v, |i, var, x| i.check_real(var, x), |m, r, x| {
-            m.set_real(r, x)
-        })
-    }
+    unsafe { set::<M, f64>(c, "fmi2SetReal", BaseType::Real, vr, n, v, |i, var, x| i.check_real(var, x), |m, r, x| m.set_real(r, x)) }
 }
 
 pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const i32) -> c_int {
     unsafe {
-        set::<M, i32>(c, "fmi2SetInteger", BaseType::Integer, vr, n, v, |i, var, x| i.check_integer(var, x), |m, r, x| {
-            m.set_integer(r, x)
-        })
+        set::<M, i32>(c, "fmi2SetInteger", BaseType::Integer, vr, n, v, |i, var, x| i.check_integer(var, x), |m, r, x| m.set_integer(r, x))
     }
 }
 
 pub unsafe fn set_boolean<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const fmi2Boolean) -> c_int {
     unsafe {
-        set::<M, fmi2Boolean>(c, "fmi2SetBoolean", BaseType::Boolean, vr, n, v, |_, _, _| Ok(()), |m, r, x| {
-            m.set_boolean(r, x != fmi2False)
-        })
+        set::<M, fmi2Boolean>(
+            c,
+            "fmi2SetBoolean",
+            BaseType::Boolean,
+            vr,
+            n,
+            v,
+            |_, _, _| Ok(()),
+            |m, r, x| m.set_boolean(r, x != fmi2False),
+        )
     }
 }
 
@@ -627,12 +602,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2F
     }
 }
 
-pub unsafe fn serialize_fmu_state<M: Model>(
-    c: fmi2Component,
-    state: fmi2FMUstate,
-    buffer: *mut fmi2Byte,
-    size: usize,
-) -> c_int {
+pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, buffer: *mut fmi2Byte, size: usize) -> c_int {
     unsafe {
         call::<M>(c, "fmi2SerializeFMUstate", allowed::FMU_STATE, |inst| {
             let bytes = issued(inst, state)?.to_bytes().map_err(|e| Fail::Refused(e.to_string()))?;
@@ -646,12 +616,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     }
 }
 
-pub unsafe fn deserialize_fmu_state<M: Model>(
-    c: fmi2Component,
-    bytes: *const fmi2Byte,
-    size: usize,
-    state: *mut fmi2FMUstate,
-) -> c_int {
+pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, bytes: *const fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> c_int {
     unsafe {
         call::<M>(c, "fmi2DeSerializeFMUstate", allowed::FMU_STATE, |inst| {
             let slot = out(state, "FMUstate")?;
@@ -659,8 +624,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                 return refuse("serializedState is NULL");
             }
             let data = slice::from_raw_parts(bytes as *const u8, size);
-            let snapshot = Snapshot::<M>::from_bytes(data)
-                .map_err(|e| Fail::Refused(format!("serialized state refused: {e}")))?;
+            let snapshot = Snapshot::<M>::from_bytes(data).map_err(|e| Fail::Refused(format!("serialized state refused: {e}")))?;
             if slot.is_null() {
                 let ptr = Box::into_raw(Box::new(snapshot));
                 inst.snapshots.push(ptr);

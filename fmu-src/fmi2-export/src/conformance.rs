@@ -55,11 +55,7 @@ fn other_value(v: &Variable) -> Option<Value> {
         }
         Kind::Integer { start, min, max } => {
             let s = start.unwrap_or(0);
-            [s.checked_add(1), s.checked_sub(1)]
-                .into_iter()
-                .flatten()
-                .find(|x| within(*x, min, max))
-                .map(Value::Integer)
+            [s.checked_add(1), s.checked_sub(1)].into_iter().flatten().find(|x| within(*x, min, max)).map(Value::Integer)
         }
         Kind::Boolean { start } => Some(Value::Boolean(!start.unwrap_or(false))),
         Kind::String { start } => Some(Value::String(format!("{}-changed", start.unwrap_or("")))),
@@ -73,28 +69,19 @@ fn write_is_seen<M: Model>(m: &mut M, v: &Variable) -> Result<(), String> {
     let Some(value) = other_value(v) else {
         return Ok(());
     };
-    let others: Vec<(&Variable, Option<Value>)> = M::VARIABLES
-        .iter()
-        .filter(|o| settable(o.causality) && !std::ptr::eq(*o, v))
-        .map(|o| (o, read(m, o)))
-        .collect();
+    let others: Vec<(&Variable, Option<Value>)> =
+        M::VARIABLES.iter().filter(|o| settable(o.causality) && !std::ptr::eq(*o, v)).map(|o| (o, read(m, o))).collect();
     if !write(m, v, &value) {
         return Err(format!("{id}: \"{}\" cannot be written", v.name));
     }
     let back = read(m, v);
     if back.as_ref() != Some(&value) {
-        return Err(format!(
-            "{id}: \"{}\" reads {back:?} after {value:?} was written",
-            v.name
-        ));
+        return Err(format!("{id}: \"{}\" reads {back:?} after {value:?} was written", v.name));
     }
     for (o, before) in others {
         let after = read(m, o);
         if after != before {
-            return Err(format!(
-                "{id}: writing \"{}\" changed \"{}\" from {before:?} to {after:?}",
-                v.name, o.name
-            ));
+            return Err(format!("{id}: writing \"{}\" changed \"{}\" from {before:?} to {after:?}", v.name, o.name));
         }
     }
     Ok(())
@@ -142,11 +129,7 @@ pub fn defaults_equal_start_values<M: Model>() -> Result<(), String> {
             Kind::String { start } => m.get_string(v.vr).as_deref() == start,
         };
         if !same {
-            return Err(format!(
-                "{}: the Rust default of \"{}\" differs from its start value",
-                M::MODEL_IDENTIFIER,
-                v.name
-            ));
+            return Err(format!("{}: the Rust default of \"{}\" differs from its start value", M::MODEL_IDENTIFIER, v.name));
         }
     }
     Ok(())

@@ -53,37 +53,87 @@ impl ser::Serializer for &mut Walker {
     type SerializeStruct = Self;
     type SerializeStructVariant = Self;
 
-    fn serialize_bool(self, _: bool) -> R { Ok(()) }
-    fn serialize_i8(self, _: i8) -> R { Ok(()) }
-    fn serialize_i16(self, _: i16) -> R { Ok(()) }
-    fn serialize_i32(self, _: i32) -> R { Ok(()) }
-    fn serialize_i64(self, _: i64) -> R { Ok(()) }
-    fn serialize_u8(self, _: u8) -> R { Ok(()) }
-    fn serialize_u16(self, _: u16) -> R { Ok(()) }
-    fn serialize_u32(self, _: u32) -> R { Ok(()) }
-    fn serialize_u64(self, _: u64) -> R { Ok(()) }
-    fn serialize_f32(self, v: f32) -> R { self.number(v as f64) }
-    fn serialize_f64(self, v: f64) -> R { self.number(v) }
-    fn serialize_char(self, _: char) -> R { Ok(()) }
-    fn serialize_str(self, _: &str) -> R { Ok(()) }
-    fn serialize_bytes(self, _: &[u8]) -> R { Ok(()) }
-    fn serialize_none(self) -> R { Ok(()) }
-    fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> R { v.serialize(self) }
-    fn serialize_unit(self) -> R { Ok(()) }
-    fn serialize_unit_struct(self, _: &'static str) -> R { Ok(()) }
-    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> R { Ok(()) }
-    fn serialize_newtype_struct<T: Serialize + ?Sized>(self, _: &'static str, v: &T) -> R { v.serialize(self) }
+    fn serialize_bool(self, _: bool) -> R {
+        Ok(())
+    }
+    fn serialize_i8(self, _: i8) -> R {
+        Ok(())
+    }
+    fn serialize_i16(self, _: i16) -> R {
+        Ok(())
+    }
+    fn serialize_i32(self, _: i32) -> R {
+        Ok(())
+    }
+    fn serialize_i64(self, _: i64) -> R {
+        Ok(())
+    }
+    fn serialize_u8(self, _: u8) -> R {
+        Ok(())
+    }
+    fn serialize_u16(self, _: u16) -> R {
+        Ok(())
+    }
+    fn serialize_u32(self, _: u32) -> R {
+        Ok(())
+    }
+    fn serialize_u64(self, _: u64) -> R {
+        Ok(())
+    }
+    fn serialize_f32(self, v: f32) -> R {
+        self.number(v as f64)
+    }
+    fn serialize_f64(self, v: f64) -> R {
+        self.number(v)
+    }
+    fn serialize_char(self, _: char) -> R {
+        Ok(())
+    }
+    fn serialize_str(self, _: &str) -> R {
+        Ok(())
+    }
+    fn serialize_bytes(self, _: &[u8]) -> R {
+        Ok(())
+    }
+    fn serialize_none(self) -> R {
+        Ok(())
+    }
+    fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> R {
+        v.serialize(self)
+    }
+    fn serialize_unit(self) -> R {
+        Ok(())
+    }
+    fn serialize_unit_struct(self, _: &'static str) -> R {
+        Ok(())
+    }
+    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> R {
+        Ok(())
+    }
+    fn serialize_newtype_struct<T: Serialize + ?Sized>(self, _: &'static str, v: &T) -> R {
+        v.serialize(self)
+    }
     fn serialize_newtype_variant<T: Serialize + ?Sized>(self, _: &'static str, _: u32, _: &'static str, v: &T) -> R {
         v.serialize(self)
     }
-    fn serialize_seq(self, _: Option<usize>) -> Result<Self, NotFinite> { Ok(self) }
-    fn serialize_tuple(self, _: usize) -> Result<Self, NotFinite> { Ok(self) }
-    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self, NotFinite> { Ok(self) }
+    fn serialize_seq(self, _: Option<usize>) -> Result<Self, NotFinite> {
+        Ok(self)
+    }
+    fn serialize_tuple(self, _: usize) -> Result<Self, NotFinite> {
+        Ok(self)
+    }
+    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self, NotFinite> {
+        Ok(self)
+    }
     fn serialize_tuple_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self, NotFinite> {
         Ok(self)
     }
-    fn serialize_map(self, _: Option<usize>) -> Result<Self, NotFinite> { Ok(self) }
-    fn serialize_struct(self, _: &'static str, _: usize) -> Result<Self, NotFinite> { Ok(self) }
+    fn serialize_map(self, _: Option<usize>) -> Result<Self, NotFinite> {
+        Ok(self)
+    }
+    fn serialize_struct(self, _: &'static str, _: usize) -> Result<Self, NotFinite> {
+        Ok(self)
+    }
     fn serialize_struct_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self, NotFinite> {
         Ok(self)
     }
@@ -99,14 +149,25 @@ macro_rules! elements {
         }
     )*};
 }
-elements!(SerializeSeq::serialize_element, SerializeTuple::serialize_element, SerializeTupleStruct::serialize_field, SerializeTupleVariant::serialize_field);
+elements!(
+    SerializeSeq::serialize_element,
+    SerializeTuple::serialize_element,
+    SerializeTupleStruct::serialize_field,
+    SerializeTupleVariant::serialize_field
+);
 
 impl ser::SerializeMap for &mut Walker {
     type Ok = ();
     type Error = NotFinite;
-    fn serialize_key<T: Serialize + ?Sized>(&mut self, k: &T) -> R { k.serialize(&mut **self) }
-    fn serialize_value<T: Serialize + ?Sized>(&mut self, v: &T) -> R { v.serialize(&mut **self) }
-    fn end(self) -> R { Ok(()) }
+    fn serialize_key<T: Serialize + ?Sized>(&mut self, k: &T) -> R {
+        k.serialize(&mut **self)
+    }
+    fn serialize_value<T: Serialize + ?Sized>(&mut self, v: &T) -> R {
+        v.serialize(&mut **self)
+    }
+    fn end(self) -> R {
+        Ok(())
+    }
 }
 
 macro_rules! fields {

@@ -5,10 +5,10 @@ use std::ffi::CString;
 use fmi2_types::fmi2Status;
 use serde::{Deserialize, Serialize};
 
+use crate::Model;
 use crate::logger::Logger;
 use crate::meta::{BaseType, Causality, Kind, VarIndex, Variability, Variable};
 use crate::snapshot::Snapshot;
-use crate::Model;
 
 /// The states of the FMI 2.0 co-simulation state machine (standard, section 4.2.4).
 /// `StepFailed`/`StepCanceled`/`StepPending` never occur: steps are synchronous and a
@@ -175,9 +175,7 @@ impl<M: Model> Instance<M> {
         let state = self.clock.state;
         let ok = match (state, v.causality, v.variability) {
             (_, _, Variability::Constant) => false,
-            (_, Causality::Output | Causality::Local | Causality::CalculatedParameter | Causality::Independent, _) => {
-                false
-            }
+            (_, Causality::Output | Causality::Local | Causality::CalculatedParameter | Causality::Independent, _) => false,
             (State::Instantiated | State::InitializationMode, _, _) => v.has_start(),
             (State::StepComplete, Causality::Input, _) => true,
             (State::StepComplete, Causality::Parameter, Variability::Tunable) => true,

@@ -19,7 +19,7 @@ mod snapshot;
 
 pub use instance::State;
 pub use logger::Logger;
-pub use snapshot::{SnapshotError, FORMAT_VERSION};
+pub use snapshot::{FORMAT_VERSION, SnapshotError};
 
 /// A co-simulation model: its variable table (generated from modelDescription.xml), its
 /// start state and its behaviour. Everything else is the layer's job.
@@ -99,9 +99,9 @@ pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned +
 macro_rules! export_fmu {
     ($model:ty) => {
         const _: () = {
+            use ::fmi2_types::*;
             use ::std::ffi::{c_char, c_int};
             use $crate::api;
-            use ::fmi2_types::*;
             type M = $model;
 
             #[unsafe(no_mangle)]
@@ -113,15 +113,18 @@ macro_rules! export_fmu {
                 api::get_version()
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(
-                c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String,
-            ) -> c_int {
+            pub unsafe extern "C" fn fmi2SetDebugLogging(c: fmi2Component, on: fmi2Boolean, n: usize, cats: *const fmi2String) -> c_int {
                 unsafe { api::set_debug_logging::<M>(c, on, n, cats) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2Instantiate(
-                name: fmi2String, kind: fmi2Type, guid: fmi2String, resources: fmi2String,
-                functions: *const fmi2CallbackFunctions, visible: fmi2Boolean, logging_on: fmi2Boolean,
+                name: fmi2String,
+                kind: fmi2Type,
+                guid: fmi2String,
+                resources: fmi2String,
+                functions: *const fmi2CallbackFunctions,
+                visible: fmi2Boolean,
+                logging_on: fmi2Boolean,
             ) -> fmi2Component {
                 unsafe { api::instantiate::<M>(name, kind, guid, resources, functions, visible, logging_on) }
             }
@@ -131,8 +134,12 @@ macro_rules! export_fmu {
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetupExperiment(
-                c: fmi2Component, tol_defined: fmi2Boolean, tol: fmi2Real, start: fmi2Real,
-                stop_defined: fmi2Boolean, stop: fmi2Real,
+                c: fmi2Component,
+                tol_defined: fmi2Boolean,
+                tol: fmi2Real,
+                start: fmi2Real,
+                stop_defined: fmi2Boolean,
+                stop: fmi2Real,
             ) -> c_int {
                 unsafe { api::setup_experiment::<M>(c, tol_defined, tol, start, stop_defined, stop) }
             }
@@ -153,50 +160,59 @@ macro_rules! export_fmu {
                 unsafe { api::reset::<M>(c) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetReal(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Real,
-            ) -> c_int {
+            pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Real) -> c_int {
                 unsafe { api::get_real::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetInteger(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Integer,
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Integer,
             ) -> c_int {
                 unsafe { api::get_integer::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetBoolean(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Boolean,
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Boolean,
             ) -> c_int {
                 unsafe { api::get_boolean::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetString(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2String,
-            ) -> c_int {
+            pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2String) -> c_int {
                 unsafe { api::get_string::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetReal(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Real,
-            ) -> c_int {
+            pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Real) -> c_int {
                 unsafe { api::set_real::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetInteger(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Integer,
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Integer,
             ) -> c_int {
                 unsafe { api::set_integer::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetBoolean(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Boolean,
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Boolean,
             ) -> c_int {
                 unsafe { api::set_boolean::<M>(c, vr, n, v) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetString(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2String,
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2String,
             ) -> c_int {
                 unsafe { api::set_string::<M>(c, vr, n, v) }
             }
@@ -213,51 +229,63 @@ macro_rules! export_fmu {
                 unsafe { api::free_fmu_state::<M>(c, s) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-                c: fmi2Component, s: fmi2FMUstate, size: *mut usize,
-            ) -> c_int {
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, s: fmi2FMUstate, size: *mut usize) -> c_int {
                 unsafe { api::serialized_fmu_state_size::<M>(c, s, size) }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(
-                c: fmi2Component, s: fmi2FMUstate, bytes: *mut fmi2Byte, size: usize,
-            ) -> c_int {
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, s: fmi2FMUstate, bytes: *mut fmi2Byte, size: usize) -> c_int {
                 unsafe { api::serialize_fmu_state::<M>(c, s, bytes, size) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-                c: fmi2Component, bytes: *const fmi2Byte, size: usize, s: *mut fmi2FMUstate,
+                c: fmi2Component,
+                bytes: *const fmi2Byte,
+                size: usize,
+                s: *mut fmi2FMUstate,
             ) -> c_int {
                 unsafe { api::deserialize_fmu_state::<M>(c, bytes, size, s) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
-                c: fmi2Component, unknowns: *const fmi2ValueReference, nu: usize,
-                knowns: *const fmi2ValueReference, nk: usize, dv_known: *const fmi2Real, dv_unknown: *mut fmi2Real,
+                c: fmi2Component,
+                unknowns: *const fmi2ValueReference,
+                nu: usize,
+                knowns: *const fmi2ValueReference,
+                nk: usize,
+                dv_known: *const fmi2Real,
+                dv_unknown: *mut fmi2Real,
             ) -> c_int {
                 unsafe { api::unsupported::<M>(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"") }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, order: *const fmi2Integer, v: *const fmi2Real,
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                order: *const fmi2Integer,
+                v: *const fmi2Real,
             ) -> c_int {
                 unsafe { api::unsupported::<M>(c, "fmi2SetRealInputDerivatives", "canInterpolateInputs=\"false\"") }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-                c: fmi2Component, vr: *const fmi2ValueReference, n: usize, order: *const fmi2Integer, v: *mut fmi2Real,
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                order: *const fmi2Integer,
+                v: *mut fmi2Real,
             ) -> c_int {
                 unsafe { api::unsupported::<M>(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder=\"0\"") }
             }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DoStep(
-                c: fmi2Component, t: fmi2Real, h: fmi2Real, no_prior: fmi2Boolean,
-            ) -> c_int {
+            pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, t: fmi2Real, h: fmi2Real, no_prior: fmi2Boolean) -> c_int {
                 unsafe { api::do_step::<M>(c, t, h, no_prior) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> c_int {
-                unsafe { api::unsupported::<M>(c, "fmi2CancelStep", "canRunAsynchronuously=\"false\": fmi2DoStep never returns fmi2Pending") }
+                unsafe {
+                    api::unsupported::<M>(c, "fmi2CancelStep", "canRunAsynchronuously=\"false\": fmi2DoStep never returns fmi2Pending")
+                }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut c_int) -> c_int {

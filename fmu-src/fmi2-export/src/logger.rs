@@ -69,10 +69,7 @@ impl Logger {
             match self.categories.iter().position(|c| c == name) {
                 Some(i) => mask |= 1 << i,
                 None => {
-                    return Err(format!(
-                        "unknown log category \"{name}\" (known: {})",
-                        self.categories.join(", ")
-                    ));
+                    return Err(format!("unknown log category \"{name}\" (known: {})", self.categories.join(", ")));
                 }
             }
         }
@@ -106,14 +103,7 @@ impl Logger {
         // NUL-terminated and live until the call returns. The message is passed as a `%s`
         // argument so that a '%' in it is never read as a format directive.
         unsafe {
-            callback(
-                self.env,
-                self.name.as_ptr(),
-                status as i32,
-                category.as_ptr(),
-                format.as_ptr() as *const c_char,
-                message.as_ptr(),
-            );
+            callback(self.env, self.name.as_ptr(), status as i32, category.as_ptr(), format.as_ptr() as *const c_char, message.as_ptr());
         }
     }
 

@@ -14,8 +14,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::instance::{magic_for, Clock};
 use crate::Model;
+use crate::instance::{Clock, magic_for};
 
 pub const FORMAT_VERSION: u16 = 1;
 const MAGIC: &[u8; 8] = b"FMI2STAT";
@@ -113,8 +113,8 @@ impl<M: Model> Snapshot<M> {
         if crc != crc32fast::hash(&bytes[..body_end]) {
             return Err(SnapshotError::Checksum);
         }
-        let (snapshot, rest): (Self, &[u8]) = postcard::take_from_bytes(&bytes[HEADER..body_end])
-            .map_err(|e| SnapshotError::Decode(e.to_string()))?;
+        let (snapshot, rest): (Self, &[u8]) =
+            postcard::take_from_bytes(&bytes[HEADER..body_end]).map_err(|e| SnapshotError::Decode(e.to_string()))?;
         if !rest.is_empty() {
             return Err(SnapshotError::Decode(format!("{} trailing bytes", rest.len())));
         }

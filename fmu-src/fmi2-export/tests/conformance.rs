@@ -21,44 +21,28 @@ const VARS: &[Variable] = &[
         vr: 0,
         causality: Causality::Parameter,
         variability: Variability::Fixed,
-        kind: Kind::Real {
-            start: Some(1.0),
-            min: Some(0.0),
-            max: Some(1.0),
-        },
+        kind: Kind::Real { start: Some(1.0), min: Some(0.0), max: Some(1.0) },
     },
     Variable {
         name: "b",
         vr: 1,
         causality: Causality::Parameter,
         variability: Variability::Fixed,
-        kind: Kind::Real {
-            start: Some(2.0),
-            min: None,
-            max: None,
-        },
+        kind: Kind::Real { start: Some(2.0), min: None, max: None },
     },
     Variable {
         name: "y",
         vr: 2,
         causality: Causality::Output,
         variability: Variability::Continuous,
-        kind: Kind::Real {
-            start: None,
-            min: None,
-            max: None,
-        },
+        kind: Kind::Real { start: None, min: None, max: None },
     },
     Variable {
         name: "n",
         vr: 0,
         causality: Causality::Parameter,
         variability: Variability::Fixed,
-        kind: Kind::Integer {
-            start: Some(3),
-            min: Some(3),
-            max: Some(4),
-        },
+        kind: Kind::Integer { start: Some(3), min: Some(3), max: Some(4) },
     },
 ];
 
@@ -70,11 +54,7 @@ impl<const FAULT: u8> Model for Pair<FAULT> {
     const STATE_VERSION: u16 = 1;
 
     fn new() -> Self {
-        Pair {
-            a: 1.0,
-            b: 2.0,
-            n: 3,
-        }
+        Pair { a: 1.0, b: 2.0, n: 3 }
     }
     fn get_real(&mut self, vr: u32) -> Option<f64> {
         match vr {
@@ -116,17 +96,11 @@ fn a_model_that_handles_its_table_passes() {
 #[test]
 fn a_setter_that_drops_the_value_is_caught() {
     let e = every_variable_is_handled::<Pair<1>>().unwrap_err();
-    assert_eq!(
-        e,
-        "Pair: \"a\" reads Some(Real(1.0)) after Real(0.0) was written"
-    );
+    assert_eq!(e, "Pair: \"a\" reads Some(Real(1.0)) after Real(0.0) was written");
 }
 
 #[test]
 fn a_setter_that_writes_another_variable_is_caught() {
     let e = every_variable_is_handled::<Pair<2>>().unwrap_err();
-    assert_eq!(
-        e,
-        "Pair: \"b\" reads Some(Real(2.0)) after Real(3.0) was written"
-    );
+    assert_eq!(e, "Pair: \"b\" reads Some(Real(2.0)) after Real(3.0) was written");
 }

@@ -5,7 +5,7 @@ use std::ffi::{CStr, c_char, c_int, c_void};
 use std::sync::Mutex;
 
 use fmi2_export::meta::{Causality, Kind, Variability, Variable};
-use fmi2_export::{api, Logger, Model};
+use fmi2_export::{Logger, Model, api};
 use fmi2_types::fmi2Status::*;
 use fmi2_types::*;
 use serde::{Deserialize, Serialize};
@@ -21,11 +21,41 @@ struct Toy {
 }
 
 const VARS: &[Variable] = &[
-    Variable { name: "u", vr: 0, causality: Causality::Input, variability: Variability::Continuous, kind: Kind::Real { start: Some(0.0), min: None, max: None } },
-    Variable { name: "y", vr: 1, causality: Causality::Output, variability: Variability::Continuous, kind: Kind::Real { start: None, min: None, max: None } },
-    Variable { name: "k", vr: 2, causality: Causality::Parameter, variability: Variability::Fixed, kind: Kind::Real { start: Some(2.0), min: Some(0.0), max: None } },
-    Variable { name: "n", vr: 0, causality: Causality::Parameter, variability: Variability::Fixed, kind: Kind::Integer { start: Some(3), min: Some(0), max: Some(20) } },
-    Variable { name: "flag", vr: 0, causality: Causality::Input, variability: Variability::Discrete, kind: Kind::Boolean { start: Some(false) } },
+    Variable {
+        name: "u",
+        vr: 0,
+        causality: Causality::Input,
+        variability: Variability::Continuous,
+        kind: Kind::Real { start: Some(0.0), min: None, max: None },
+    },
+    Variable {
+        name: "y",
+        vr: 1,
+        causality: Causality::Output,
+        variability: Variability::Continuous,
+        kind: Kind::Real { start: None, min: None, max: None },
+    },
+    Variable {
+        name: "k",
+        vr: 2,
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        kind: Kind::Real { start: Some(2.0), min: Some(0.0), max: None },
+    },
+    Variable {
+        name: "n",
+        vr: 0,
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        kind: Kind::Integer { start: Some(3), min: Some(0), max: Some(20) },
+    },
+    Variable {
+        name: "flag",
+        vr: 0,
+        causality: Causality::Input,
+        variability: Variability::Discrete,
+        kind: Kind::Boolean { start: Some(false) },
+    },
 ];
 
 impl Model for Toy {
@@ -120,7 +150,9 @@ impl Fixture {
         Fixture { log, functions }
     }
     fn instantiate(&self, guid: &CStr) -> fmi2Component {
-        unsafe { api::instantiate::<Toy>(c"toy".as_ptr(), fmi2CoSimulation, guid.as_ptr(), c"file:///tmp".as_ptr(), &*self.functions, 0, 0) }
+        unsafe {
+            api::instantiate::<Toy>(c"toy".as_ptr(), fmi2CoSimulation, guid.as_ptr(), c"file:///tmp".as_ptr(), &*self.functions, 0, 0)
+        }
     }
     fn last_error(&self) -> String {
         let log = self.log.0.lock().unwrap();
@@ -153,10 +185,14 @@ fn guid_mismatch_and_wrong_type_are_refused_with_a_message() {
     let f = Fixture::new();
     assert!(f.instantiate(c"{other}").is_null());
     assert!(f.last_error().contains("GUID mismatch"), "{}", f.last_error());
-    let c = unsafe { api::instantiate::<Toy>(c"toy".as_ptr(), fmi2ModelExchange, c"{toy-guid}".as_ptr(), std::ptr::null(), &*f.functions, 0, 0) };
+    let c = unsafe {
+        api::instantiate::<Toy>(c"toy".as_ptr(), fmi2ModelExchange, c"{toy-guid}".as_ptr(), std::ptr::null(), &*f.functions, 0, 0)
+    };
     assert!(c.is_null());
     assert!(f.last_error().contains("fmi2CoSimulation"));
-    let c = unsafe { api::instantiate::<Toy>(c"toy".as_ptr(), fmi2CoSimulation, c"{toy-guid}".as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0) };
+    let c = unsafe {
+        api::instantiate::<Toy>(c"toy".as_ptr(), fmi2CoSimulation, c"{toy-guid}".as_ptr(), std::ptr::null(), std::ptr::null(), 0, 0)
+    };
     assert!(c.is_null());
 }
 

@@ -30,8 +30,7 @@ fn variability(v: Variability) -> &'static str {
 
 fn is_identifier(name: &str) -> bool {
     let mut chars = name.chars();
-    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
-        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_') && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 fn opt_f64(v: Option<f64>) -> String {
@@ -57,12 +56,7 @@ pub fn rust_source(md: &ModelDescription) -> Result<String, String> {
     writeln!(w, "// Generated from modelDescription.xml by fmi2-schema; do not edit.").unwrap();
     writeln!(w, "pub const MODEL_IDENTIFIER: &str = {:?};", cs.model_identifier).unwrap();
     writeln!(w, "pub const GUID: &str = {:?};", md.guid).unwrap();
-    let cats: Vec<String> = md
-        .log_categories
-        .iter()
-        .flat_map(|l| &l.categories)
-        .map(|c| format!("{:?}", c.name))
-        .collect();
+    let cats: Vec<String> = md.log_categories.iter().flat_map(|l| &l.categories).map(|c| format!("{:?}", c.name)).collect();
     writeln!(w, "pub const LOG_CATEGORIES: &[&str] = &[{}];", cats.join(", ")).unwrap();
     writeln!(w, "#[allow(non_upper_case_globals, dead_code)]\npub mod vr {{").unwrap();
     for v in &md.model_variables.variables {
@@ -75,19 +69,9 @@ pub fn rust_source(md: &ModelDescription) -> Result<String, String> {
     writeln!(w, "pub static VARIABLES: &[::fmi2_export::meta::Variable] = &[").unwrap();
     for v in &md.model_variables.variables {
         let kind = if let Some(r) = &v.real {
-            format!(
-                "Real {{ start: {}, min: {}, max: {} }}",
-                opt_f64(r.start),
-                opt_f64(r.min),
-                opt_f64(r.max)
-            )
+            format!("Real {{ start: {}, min: {}, max: {} }}", opt_f64(r.start), opt_f64(r.min), opt_f64(r.max))
         } else if let Some(i) = v.integer.as_ref().or(v.enumeration.as_ref()) {
-            format!(
-                "Integer {{ start: {}, min: {}, max: {} }}",
-                opt_i32(i.start),
-                opt_i32(i.min),
-                opt_i32(i.max)
-            )
+            format!("Integer {{ start: {}, min: {}, max: {} }}", opt_i32(i.start), opt_i32(i.min), opt_i32(i.max))
         } else if let Some(b) = &v.boolean {
             format!("Boolean {{ start: {:?} }}", b.start)
         } else if let Some(s) = &v.string {

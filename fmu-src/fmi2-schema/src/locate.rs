@@ -194,7 +194,8 @@ fn check_element(e: &BytesStart<'_>, name: &str, label: &str, parent: Option<&st
     }
     for (key, check) in checks {
         if let Some(v) = attr(e, key) {
-            check(&v).map_err(|problem| at(line, label, SchemaError::Attribute { attribute: key.to_string(), value: v.clone(), problem }))?;
+            check(&v)
+                .map_err(|problem| at(line, label, SchemaError::Attribute { attribute: key.to_string(), value: v.clone(), problem }))?;
         }
     }
     Ok(())
@@ -364,7 +365,11 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
                         if let Some(item) = list_of(&p.name)
                             && name != item
                         {
-                            return Err(at(line, &label, SchemaError::Invalid(format!("<{}> may contain only <{item}> elements", p.label))));
+                            return Err(at(
+                                line,
+                                &label,
+                                SchemaError::Invalid(format!("<{}> may contain only <{item}> elements", p.label)),
+                            ));
                         }
                         if let Some(single) = single_children(&p.name).iter().find(|s| **s == name) {
                             if p.seen.contains(single) {
@@ -472,11 +477,9 @@ pub(crate) fn place(err: SchemaError, pos: &Positions) -> SchemaError {
         SchemaError::DuplicateValueReference { second, .. } => {
             var_line(second, 0).map(|l| (l, format!("ScalarVariable name=\"{second}\"")))
         }
-        SchemaError::Structure { list, index, .. } => pos
-            .unknowns
-            .iter()
-            .find(|(l, i, _)| l == list && i == index)
-            .map(|(_, _, line)| (*line, format!("{list}/Unknown"))),
+        SchemaError::Structure { list, index, .. } => {
+            pos.unknowns.iter().find(|(l, i, _)| l == list && i == index).map(|(_, _, line)| (*line, format!("{list}/Unknown")))
+        }
         _ => None,
     };
     match located {

@@ -317,10 +317,6 @@ pub struct Unknown {
 impl Unknown {
     /// The parsed dependency indices; `None` when the attribute is absent.
     pub fn dependency_indices(&self) -> Option<Result<Vec<usize>, String>> {
-        self.dependencies.as_ref().map(|d| {
-            d.split_whitespace()
-                .map(|t| t.parse::<usize>().map_err(|_| t.to_string()))
-                .collect()
-        })
+        self.dependencies.as_ref().map(|d| d.split_whitespace().map(|t| t.parse::<usize>().map_err(|_| t.to_string())).collect())
     }
 }

@@ -58,13 +58,7 @@ impl ModelDescription {
             if !names.insert(v.name.as_str()) {
                 return Err(SchemaError::DuplicateName(v.name.clone()));
             }
-            let types = [
-                v.real.is_some(),
-                v.integer.is_some(),
-                v.boolean.is_some(),
-                v.string.is_some(),
-                v.enumeration.is_some(),
-            ];
+            let types = [v.real.is_some(), v.integer.is_some(), v.boolean.is_some(), v.string.is_some(), v.enumeration.is_some()];
             match types.iter().filter(|t| **t).count() {
                 1 => {}
                 0 => return Err(bad("no type element (Real, Integer, Boolean, String or Enumeration)".into())),
@@ -89,11 +83,7 @@ impl ModelDescription {
             let needs_start = matches!(v.causality, Causality::Input | Causality::Parameter)
                 || matches!(v.effective_initial(), Some(Initial::Exact | Initial::Approx));
             if needs_start && v.start().is_none() {
-                return Err(bad(format!(
-                    "causality {:?} with initial {:?} requires a start value",
-                    v.causality,
-                    v.effective_initial()
-                )));
+                return Err(bad(format!("causality {:?} with initial {:?} requires a start value", v.causality, v.effective_initial())));
             }
             if v.initial == Some(Initial::Calculated) && v.start().is_some() {
                 return Err(bad("initial=\"calculated\" must not have a start value".into()));

@@ -71,5 +71,7 @@ fn consistency_errors_get_the_line_of_their_element() {
 fn a_document_that_is_not_a_model_description_is_refused() {
     assert!(err("").to_string().contains("no root element"));
     assert!(err("<a/>").to_string().contains("the root element must be fmiModelDescription"));
-    assert!(err("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\"/><x/>").to_string().contains("more than one root element"));
+    assert!(
+        err("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\"/><x/>").to_string().contains("more than one root element")
+    );
 }

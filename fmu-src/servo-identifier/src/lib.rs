@@ -140,14 +140,7 @@ impl Model for ServoIdentifier {
     const STATE_VERSION: u16 = 2;
 
     fn new() -> Self {
-        ServoIdentifier {
-            params: IdentifierParams::default(),
-            start_time: 0.0,
-            x: 0.0,
-            xd_in: [0.0; 3],
-            adapt: true,
-            ident: None,
-        }
+        ServoIdentifier { params: IdentifierParams::default(), start_time: 0.0, x: 0.0, xd_in: [0.0; 3], adapt: true, ident: None }
     }
 
     fn get_real(&mut self, vr: u32) -> Option<f64> {

@@ -31,16 +31,7 @@ pub struct ExcitationWindow {
 impl ExcitationWindow {
     pub fn new(window: f64, dim: usize) -> Self {
         assert!(dim == 3 || dim == 4);
-        ExcitationWindow {
-            window,
-            dim,
-            entries: Vec::new(),
-            head: 0,
-            len: 0,
-            covered: 0.0,
-            sum: Matrix4::zeros(),
-            pushes_since_rebuild: 0,
-        }
+        ExcitationWindow { window, dim, entries: Vec::new(), head: 0, len: 0, covered: 0.0, sum: Matrix4::zeros(), pushes_since_rebuild: 0 }
     }
 
     /// Entries needed for a window at step size `h` (with a margin for rounding).
@@ -54,10 +45,7 @@ impl ExcitationWindow {
         if self.len < self.entries.len() || self.needed(h) <= MAX_ENTRIES as f64 {
             Ok(())
         } else {
-            Err(format!(
-                "excitation window pe_window = {} at step {h} needs more than {MAX_ENTRIES} entries",
-                self.window
-            ))
+            Err(format!("excitation window pe_window = {} at step {h} needs more than {MAX_ENTRIES} entries", self.window))
         }
     }
 
@@ -141,7 +129,6 @@ impl ExcitationWindow {
         }
     }
 }
-
 
 impl ExcitationWindow {
     /// The ring buffer's indices and sizes are consistent with a window of `window` seconds

@@ -90,10 +90,7 @@ impl SecondOrderFilter {
 
 impl Discretization {
     fn free(&self, xi: [f64; 2]) -> [f64; 2] {
-        [
-            self.phi[0][0] * xi[0] + self.phi[0][1] * xi[1],
-            self.phi[1][0] * xi[0] + self.phi[1][1] * xi[1],
-        ]
+        [self.phi[0][0] * xi[0] + self.phi[0][1] * xi[1], self.phi[1][0] * xi[0] + self.phi[1][1] * xi[1]]
     }
 
     /// Advance over the step with the input held at `r`.
@@ -105,10 +102,7 @@ impl Discretization {
     /// Advance over the step with the input linear from `r_start` to `r_end`.
     pub fn step_foh(&self, xi: [f64; 2], r_start: f64, r_end: f64) -> [f64; 2] {
         let f = self.free(xi);
-        [
-            f[0] + self.foh_start[0] * r_start + self.foh_end[0] * r_end,
-            f[1] + self.foh_start[1] * r_start + self.foh_end[1] * r_end,
-        ]
+        [f[0] + self.foh_start[0] * r_start + self.foh_end[0] * r_end, f[1] + self.foh_start[1] * r_start + self.foh_end[1] * r_end]
     }
 }
 
@@ -143,7 +137,6 @@ impl CachedFilter {
         self.slots[index].as_ref().expect("slot just filled")
     }
 }
-
 
 impl CachedFilter {
     /// A restored cache must hold exactly what `get` would compute: each cached

@@ -362,12 +362,7 @@ impl Identifier {
         // Initial estimates, projected like every later one.
         let theta0 = [params.gamma1_0, params.gamma2_0, params.b_0.max(params.b_min), params.d_0];
         let active = [true, true, true, params.bias];
-        let gains = [
-            params.gamma_gamma1,
-            params.gamma_gamma2,
-            params.gamma_b,
-            if params.bias { params.gamma_d } else { 0.0 },
-        ];
+        let gains = [params.gamma_gamma1, params.gamma_gamma2, params.gamma_b, if params.bias { params.gamma_d } else { 0.0 }];
         let rls = Rls::new(theta0, params.ls_p0, params.ls_lambda, active);
         let steps = RandomSteps::new(params.ref_seed, params.ref_power, params.ref_ts);
         let mut ident = Identifier {
@@ -562,10 +557,7 @@ impl Identifier {
         let u_command = match theta_bar {
             // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
             // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.
-            Some(tb) => {
-                (tb[0] * x.sin() + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x))
-                    / tb[2]
-            }
+            Some(tb) => (tb[0] * x.sin() + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x)) / tb[2],
             None => p.kp * (r.xd - x) - p.kd * v,
         };
 

@@ -187,7 +187,6 @@ impl Plant {
     }
 }
 
-
 impl Plant {
     /// A restored plant is one `Plant::new` could have made and stepped: valid parameters
     /// and the coefficients derived from them. (Finiteness of every number is checked
@@ -257,8 +256,7 @@ mod tests {
     fn holds_the_pendulum_where_torque_balances_gravity() {
         // b u = gamma1 sin x at x = asin(3 * 2 / 26): the plant stays at rest.
         let x_eq = (6.0f64 / 26.0).asin();
-        let mut p = Plant::new(PlantParams { x0: x_eq, counts_per_rev: 0, dac_bits: 0, ..Default::default() })
-            .unwrap();
+        let mut p = Plant::new(PlantParams { x0: x_eq, counts_per_rev: 0, dac_bits: 0, ..Default::default() }).unwrap();
         p.set_u(2.0);
         for _ in 0..1000 {
             p.step(1e-3).unwrap();

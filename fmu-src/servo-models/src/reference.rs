@@ -60,7 +60,6 @@ impl RandomSteps {
     }
 }
 
-
 impl RandomSteps {
     /// Same hold time and amplitude as a fresh generator for the same parameters.
     /// Same hold time and amplitude as a fresh generator for the same parameters, and an

@@ -53,9 +53,7 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     let ratio = h / max_substep;
     // Finite and positive inputs: the ratio is positive, possibly infinite, never NaN.
     if ratio > MAX_SUBSTEPS {
-        return Err(format!(
-            "step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"
-        ));
+        return Err(format!("step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"));
     }
     let nearest = ratio.round();
     let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
@@ -119,16 +117,7 @@ impl StagePoly {
     fn new(gs: f64, gc: f64, b0: f64, tau_pow: &[f64; 6]) -> Self {
         // -g1 sin(x + δ) = gs (1 - δ²/2 + δ⁴/24) + gc (δ - δ³/6 + δ⁵/120), gs = -g1 sin x,
         // gc = -g1 cos x, δ = τ w.
-        StagePoly {
-            b: [
-                b0,
-                gc * tau_pow[1],
-                -gs * tau_pow[2],
-                -gc * tau_pow[3],
-                gs * tau_pow[4],
-                gc * tau_pow[5],
-            ],
-        }
+        StagePoly { b: [b0, gc * tau_pow[1], -gs * tau_pow[2], -gc * tau_pow[3], gs * tau_pow[4], gc * tau_pow[5]] }
     }
 
     /// Estrin's scheme: three multiplications deep after `w`, since the stages of RK4 form a
@@ -176,11 +165,7 @@ fn sign_branchless(v: f64) -> f64 {
 /// and shortens the chain of dependent operations from one stage to the next; the results agree
 /// with the classical evaluation to a few units in the last place.
 pub fn integrate(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
-    if c.coulomb == 0.0 {
-        integrate_with::<false>(c, state, u, d, h, n)
-    } else {
-        integrate_with::<true>(c, state, u, d, h, n)
-    }
+    if c.coulomb == 0.0 { integrate_with::<false>(c, state, u, d, h, n) } else { integrate_with::<true>(c, state, u, d, h, n) }
 }
 
 #[inline(always)]
@@ -363,12 +348,9 @@ mod tests {
     fn integrate_agrees_with_sin_at_every_stage() {
         let c = ServoCoefficients { gamma1: 26.0, gamma2: 10.0, b: 3.0, coulomb: 0.7 };
         // Slow and fast motion (offsets beyond the series' range too), many substeps (refreshes).
-        for &(state, u, h, n) in &[
-            ([0.1, 0.5], 2.0, 1e-3, 10u64),
-            ([-2.0, 30.0], -5.0, 1e-3, 10),
-            ([1.0, 400.0], 5.0, 1e-3, 1),
-            ([0.4, -3.0], 1.0, 1e-2, 1000),
-        ] {
+        for &(state, u, h, n) in
+            &[([0.1, 0.5], 2.0, 1e-3, 10u64), ([-2.0, 30.0], -5.0, 1e-3, 10), ([1.0, 400.0], 5.0, 1e-3, 1), ([0.4, -3.0], 1.0, 1e-2, 1000)]
+        {
             let mut a = state;
             let mut b = state;
             for _ in 0..1000 {

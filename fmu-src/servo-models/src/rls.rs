@@ -51,7 +51,6 @@ impl Rls {
     }
 }
 
-
 impl Rls {
     /// Same forgetting factor and active set as `fresh`, and an inactive parameter's row
     /// and column of P exactly zero (the invariant that keeps P from winding up).

@@ -203,9 +203,7 @@ fn tracking_controller_with_each_estimate() {
         };
         let (all, settled) = (rms_from(10.0), rms_from(10.5));
         let saturated = r.trace.iter().filter(|(t, o)| *t >= 10.0 && o.u.abs() > 5.0).count();
-        println!(
-            "track = {track}: RMS e over 10-30 s {all:.3e} rad, over 10.5-30 s {settled:.3e} rad, {saturated} saturated samples"
-        );
+        println!("track = {track}: RMS e over 10-30 s {all:.3e} rad, over 10.5-30 s {settled:.3e} rad, {saturated} saturated samples");
         // Mode switch, frozen estimates.
         let before = r.trace.iter().rev().find(|(t, _)| *t < 10.0 - 1e-6).unwrap().1;
         let after = r.trace.iter().find(|(t, _)| *t >= 10.0 - 1e-9).unwrap();

@@ -8,11 +8,7 @@ use servo_models::{ClosedLoop, Identifier, IdentifierOutputs, IdentifierParams, 
 
 fn bits(o: &IdentifierOutputs) -> Vec<u64> {
     let v = serde_json::to_value(o).unwrap();
-    v.as_object()
-        .unwrap()
-        .values()
-        .map(|x| if let Some(b) = x.as_bool() { b as u64 } else { x.as_f64().unwrap().to_bits() })
-        .collect()
+    v.as_object().unwrap().values().map(|x| if let Some(b) = x.as_bool() { b as u64 } else { x.as_f64().unwrap().to_bits() }).collect()
 }
 
 fn loop_for(seconds: f64) -> ClosedLoop {
@@ -103,10 +99,13 @@ fn step_without_reading_outputs_computes_them() {
         plant.step(1e-3).unwrap();
         ident.step(1e-3).unwrap();
     }
-    assert_eq!(bits(read.sample()), bits({
-        ident.set_x(plant.x_measured());
-        ident.outputs()
-    }));
+    assert_eq!(
+        bits(read.sample()),
+        bits({
+            ident.set_x(plant.x_measured());
+            ident.outputs()
+        })
+    );
 }
 
 #[test]

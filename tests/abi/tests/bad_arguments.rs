@@ -121,14 +121,7 @@ fn a_null_component_is_an_error_for_every_function() {
 
 /// Outputs that summarize an instance's state, to show a refused call changed nothing.
 fn fingerprint(r: &Raw<'_>) -> Vec<u64> {
-    r.fmu
-        .md
-        .model_variables
-        .variables
-        .iter()
-        .filter(|v| v.real.is_some())
-        .map(|v| r.get(&v.name).to_bits())
-        .collect()
+    r.fmu.md.model_variables.variables.iter().filter(|v| v.real.is_some()).map(|v| r.get(&v.name).to_bits()).collect()
 }
 
 #[test]

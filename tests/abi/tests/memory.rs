@@ -23,9 +23,7 @@ fn cycle(fmu: &Fmu, leak: bool) {
     }
     let buf = r.serialize_state();
     let mut copy: fmi2FMUstate = std::ptr::null_mut();
-    let status = unsafe {
-        (fmu.api.fmi2DeSerializeFMUstate)(r.c, buf.as_ptr() as *const c_char, buf.len(), &mut copy)
-    };
+    let status = unsafe { (fmu.api.fmi2DeSerializeFMUstate)(r.c, buf.as_ptr() as *const c_char, buf.len(), &mut copy) };
     assert_eq!(status, OK);
     if leak {
         r.forget();
@@ -50,18 +48,12 @@ fn ten_thousand_instantiate_free_cycles_do_not_grow_memory() {
         let fmu = Fmu::load(name);
         let heap = growth(&fmu, 10_000, false);
         println!("{name}: heap in use {heap:+} bytes over 10000 cycles");
-        assert_eq!(
-            heap, 0,
-            "{name}: the heap grew by {heap} bytes over 10000 cycles"
-        );
+        assert_eq!(heap, 0, "{name}: the heap grew by {heap} bytes over 10000 cycles");
         // Control: instances that are not freed show in the same measurement, at least the
         // serialized state each keeps.
         let state_size = Raw::initialized(&fmu).serialize_state().len() as i64;
         let leaked = growth(&fmu, 100, true);
-        assert!(
-            leaked >= 100 * state_size,
-            "{name}: 100 instances left unfreed grew the heap by only {leaked} bytes"
-        );
+        assert!(leaked >= 100 * state_size, "{name}: 100 instances left unfreed grew the heap by only {leaked} bytes");
     }
     assert_documented("docs/reliability.md", "heap in use +0 bytes");
 }

@@ -131,21 +131,42 @@ fn expected(function: &str, s: S) -> (Expect, Option<S>) {
         "fmi2SetDebugLogging" => legal(any, Ok),
         "fmi2SetupExperiment" => legal(s == Instantiated, Ok),
         "fmi2EnterInitializationMode" => {
-            if s == Instantiated { (Ok, Some(InitializationMode)) } else { (Refused, Some(s)) }
+            if s == Instantiated {
+                (Ok, Some(InitializationMode))
+            } else {
+                (Refused, Some(s))
+            }
         }
         "fmi2ExitInitializationMode" => {
-            if s == InitializationMode { (Ok, Some(StepComplete)) } else { (Refused, Some(s)) }
+            if s == InitializationMode {
+                (Ok, Some(StepComplete))
+            } else {
+                (Refused, Some(s))
+            }
         }
-        "fmi2Terminate" => if s == StepComplete { (Ok, Some(Terminated)) } else { (Refused, Some(s)) },
+        "fmi2Terminate" => {
+            if s == StepComplete {
+                (Ok, Some(Terminated))
+            } else {
+                (Refused, Some(s))
+            }
+        }
         "fmi2Reset" => (Ok, Some(Instantiated)),
         "fmi2FreeInstance" => (Ok, None),
         "fmi2GetReal" | "fmi2GetInteger" | "fmi2GetBoolean" | "fmi2GetString" => legal(get, Ok),
         "fmi2SetReal" | "fmi2SetInteger" | "fmi2SetBoolean" | "fmi2SetString" => legal(set, Ok),
-        "fmi2GetFMUstate" | "fmi2SetFMUstate" | "fmi2FreeFMUstate" | "fmi2SerializedFMUstateSize"
-        | "fmi2SerializeFMUstate" | "fmi2DeSerializeFMUstate" => legal(any, Ok),
+        "fmi2GetFMUstate"
+        | "fmi2SetFMUstate"
+        | "fmi2FreeFMUstate"
+        | "fmi2SerializedFMUstateSize"
+        | "fmi2SerializeFMUstate"
+        | "fmi2DeSerializeFMUstate" => legal(any, Ok),
         // Declared unsupported in the modelDescription: refused in every state.
-        "fmi2GetDirectionalDerivative" | "fmi2SetRealInputDerivatives" | "fmi2GetRealOutputDerivatives"
-        | "fmi2CancelStep" | "fmi2GetIntegerStatus" => (Refused, Some(s)),
+        "fmi2GetDirectionalDerivative"
+        | "fmi2SetRealInputDerivatives"
+        | "fmi2GetRealOutputDerivatives"
+        | "fmi2CancelStep"
+        | "fmi2GetIntegerStatus" => (Refused, Some(s)),
         "fmi2DoStep" => legal(s == StepComplete, Ok),
         "fmi2GetStatus" | "fmi2GetStringStatus" => legal(status, Discard),
         "fmi2GetRealStatus" | "fmi2GetBooleanStatus" => legal(status, Ok),
@@ -185,8 +206,7 @@ fn call(r: &Raw<'_>, function: &str, serialized: &[c_char]) -> c_int {
                 None => (a.fmi2SetBoolean)(c, null_vr, 0, &boolean),
             },
             "fmi2SetString" => (a.fmi2SetString)(c, null_vr, 0, &string),
-            "fmi2GetFMUstate" | "fmi2SetFMUstate" | "fmi2FreeFMUstate" | "fmi2SerializedFMUstateSize"
-            | "fmi2SerializeFMUstate" => {
+            "fmi2GetFMUstate" | "fmi2SetFMUstate" | "fmi2FreeFMUstate" | "fmi2SerializedFMUstateSize" | "fmi2SerializeFMUstate" => {
                 let mut state: fmi2FMUstate = std::ptr::null_mut();
                 let got = (a.fmi2GetFMUstate)(c, &mut state);
                 if function == "fmi2GetFMUstate" || got != OK {
@@ -214,9 +234,7 @@ fn call(r: &Raw<'_>, function: &str, serialized: &[c_char]) -> c_int {
                 }
                 status
             }
-            "fmi2GetDirectionalDerivative" => {
-                (a.fmi2GetDirectionalDerivative)(c, &out_vr, 1, &in_vr, 1, &1.0, &mut real)
-            }
+            "fmi2GetDirectionalDerivative" => (a.fmi2GetDirectionalDerivative)(c, &out_vr, 1, &in_vr, 1, &1.0, &mut real),
             "fmi2SetRealInputDerivatives" => (a.fmi2SetRealInputDerivatives)(c, &in_vr, 1, &1, &0.0),
             "fmi2GetRealOutputDerivatives" => (a.fmi2GetRealOutputDerivatives)(c, &out_vr, 1, &1, &mut real),
             "fmi2DoStep" => {
@@ -253,9 +271,7 @@ fn matrix(name: &'static str) -> usize {
         assert_eq!(probe(&r), state, "{name}: {state:?} reached");
         cells += 3;
 
-        for function in FUNCTION_NAMES.iter().filter(|f| {
-            !matches!(**f, "fmi2GetTypesPlatform" | "fmi2GetVersion" | "fmi2Instantiate")
-        }) {
+        for function in FUNCTION_NAMES.iter().filter(|f| !matches!(**f, "fmi2GetTypesPlatform" | "fmi2GetVersion" | "fmi2Instantiate")) {
             let r = reach(&fmu, state);
             r.callbacks.log.clear();
             let (expect, next) = expected(function, state);

@@ -11,11 +11,11 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use cosim_master::experiment::{Experiment, FmuCache};
+use cosim_master::{Propagation, Recording, StepPlan};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common, Instance};
 use fmi::traits::FmiImport;
-use cosim_master::experiment::{Experiment, FmuCache};
-use cosim_master::{Propagation, Recording, StepPlan};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()

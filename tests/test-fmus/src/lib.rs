@@ -123,8 +123,7 @@ pub struct Raw<'a> {
 /// Writes a stored (uncompressed) zip archive exactly as given: duplicate names, `..`,
 /// absolute paths and symlinks included.
 pub fn write_raw_zip(path: &Path, entries: &[Raw<'_>]) {
-    let entries: Vec<Entry> =
-        entries.iter().map(|e| Entry { unix_mode: e.unix_mode, ..Entry::new(e.name, e.data) }).collect();
+    let entries: Vec<Entry> = entries.iter().map(|e| Entry { unix_mode: e.unix_mode, ..Entry::new(e.name, e.data) }).collect();
     write_zip_entries(path, &entries);
 }
 
