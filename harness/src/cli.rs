@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::Path;
 
 use cosim_master::experiment::Experiment;
-use fmi2_schema::{Causality, StartValue, Variability};
+use fmi2_schema::{Causality, StartValue};
 
 use fmi_importer::Fmu;
 
@@ -51,27 +51,6 @@ pub fn package(out: &Path, build: bool) -> Result<(), CliError> {
     Ok(())
 }
 
-fn causality(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-        Causality::Independent => "independent",
-    }
-}
-
-fn variability(v: Variability) -> &'static str {
-    match v {
-        Variability::Constant => "constant",
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
-}
-
 /// The text `info` prints.
 pub fn info_text(fmu: &Fmu) -> String {
     let binary = format!(
@@ -100,6 +79,7 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
         let _ = writeln!(w, "  generationTool:   {g}");
     }
     let _ = writeln!(w, "  binary:           {binary}");
+    let _ = writeln!(w, "  documentation:    {}", crate::info_units::documentation_line(archive));
     let caps = [
         ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
         ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
@@ -133,7 +113,7 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
     }
     let vars = &md.model_variables.variables;
     let _ = writeln!(w, "\n  {} variables:", vars.len());
-    let rows: Vec<[String; 7]> = vars
+    let rows: Vec<[String; 9]> = vars
         .iter()
         .map(|v| {
             let start = match v.start() {
@@ -147,14 +127,16 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
                 v.name.clone(),
                 v.value_reference.to_string(),
                 v.var_type().map(|t| t.name()).unwrap_or("?").to_string(),
-                causality(v.causality).to_string(),
-                variability(v.variability).to_string(),
+                v.causality.name().to_string(),
+                v.variability.name().to_string(),
                 start,
                 v.unit().unwrap_or("").to_string(),
+                crate::info_units::display_unit_cell(md, v),
+                v.description.clone().unwrap_or_default(),
             ]
         })
         .collect();
-    let head = ["name", "vr", "type", "causality", "variability", "start", "unit"];
+    let head = ["name", "vr", "type", "causality", "variability", "start", "unit", "shown in", "description"];
     let mut widths = head.map(str::len);
     for r in &rows {
         for (i, c) in r.iter().enumerate() {
@@ -194,6 +176,8 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
             }
         }
     }
+    s.push_str(&crate::info_units::units_section(md));
+    let w = &mut s;
     let _ = writeln!(w, "\n  direct feedthrough (ModelStructure):");
     if feed.is_empty() {
         let _ = writeln!(w, "    none");

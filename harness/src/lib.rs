@@ -11,6 +11,7 @@ pub mod bench;
 pub mod cli;
 pub mod error;
 pub mod experiments;
+pub mod info_units;
 pub mod package;
 pub mod paper;
 pub mod plot;

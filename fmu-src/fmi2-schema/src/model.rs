@@ -17,6 +17,8 @@ pub struct ModelDescription {
     pub co_simulation: Option<CoSimulation>,
     #[serde(rename = "ModelExchange", default)]
     pub model_exchange: Option<ModelExchange>,
+    #[serde(rename = "UnitDefinitions", default)]
+    pub unit_definitions: Option<UnitDefinitions>,
     #[serde(rename = "LogCategories", default)]
     pub log_categories: Option<LogCategories>,
     #[serde(rename = "DefaultExperiment", default)]
@@ -57,6 +59,110 @@ pub struct CoSimulation {
 pub struct ModelExchange {
     #[serde(rename = "@modelIdentifier")]
     pub model_identifier: String,
+}
+
+/// `UnitDefinitions`: the units variables refer to by name, each with its SI base-unit
+/// exponents and the display units a tool may show values in.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct UnitDefinitions {
+    #[serde(rename = "Unit", default)]
+    pub units: Vec<Unit>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Unit {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "BaseUnit", default)]
+    pub base_unit: Option<BaseUnit>,
+    #[serde(rename = "DisplayUnit", default)]
+    pub display_units: Vec<DisplayUnit>,
+}
+
+/// `value in SI base units = factor * value + offset`, the base unit being
+/// `kg^kg m^m s^s A^A K^K mol^mol cd^cd rad^rad`.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct BaseUnit {
+    #[serde(rename = "@kg", default)]
+    pub kg: i32,
+    #[serde(rename = "@m", default)]
+    pub m: i32,
+    #[serde(rename = "@s", default)]
+    pub s: i32,
+    #[serde(rename = "@A", default)]
+    pub a: i32,
+    #[serde(rename = "@K", default)]
+    pub k: i32,
+    #[serde(rename = "@mol", default)]
+    pub mol: i32,
+    #[serde(rename = "@cd", default)]
+    pub cd: i32,
+    #[serde(rename = "@rad", default)]
+    pub rad: i32,
+    #[serde(rename = "@factor", default = "one")]
+    pub factor: f64,
+    #[serde(rename = "@offset", default)]
+    pub offset: f64,
+}
+
+impl BaseUnit {
+    /// The exponents with their symbols, in the standard's order.
+    pub fn exponents(&self) -> [(&'static str, i32); 8] {
+        [("kg", self.kg), ("m", self.m), ("s", self.s), ("A", self.a), ("K", self.k), ("mol", self.mol), ("cd", self.cd), ("rad", self.rad)]
+    }
+}
+
+/// `kg m2 s-3 A-1`, the notation of unit names such as `rad/s2`; a factor and an offset
+/// other than 1 and 0 are written around it (`1000 m`, `K + 273.15`).
+impl std::fmt::Display for BaseUnit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let terms: Vec<String> = self
+            .exponents()
+            .iter()
+            .filter(|(_, e)| *e != 0)
+            .map(|(sym, e)| if *e == 1 { sym.to_string() } else { format!("{sym}{e}") })
+            .collect();
+        if self.factor != 1.0 {
+            write!(f, "{} ", self.factor)?;
+        }
+        f.write_str(&if terms.is_empty() { "1".to_string() } else { terms.join(" ") })?;
+        if self.offset != 0.0 {
+            write!(f, " + {}", self.offset)?;
+        }
+        Ok(())
+    }
+}
+
+/// `value in the display unit = factor * value in the unit + offset`.
+#[derive(Debug, Clone, Deserialize)]
+pub struct DisplayUnit {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "@factor", default = "one")]
+    pub factor: f64,
+    #[serde(rename = "@offset", default)]
+    pub offset: f64,
+}
+
+impl DisplayUnit {
+    /// A value in the unit, converted to this display unit.
+    pub fn convert(&self, value: f64) -> f64 {
+        self.factor * value + self.offset
+    }
+
+    /// How this display unit relates to its unit, in words: `1 rad = 57.29577951308232 deg`
+    /// (or, with an offset, `deg = 57.3 * rad + 10`).
+    pub fn relation(&self, unit: &str) -> String {
+        if self.offset == 0.0 {
+            format!("1 {unit} = {} {}", self.factor, self.name)
+        } else {
+            format!("{} = {} * {unit} + {}", self.name, self.factor, self.offset)
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -110,6 +216,33 @@ pub enum Variability {
     Tunable,
     Discrete,
     Continuous,
+}
+
+impl Causality {
+    /// The attribute value, as the model description spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        }
+    }
+}
+
+impl Variability {
+    /// The attribute value, as the model description spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Deserialize)]
@@ -181,6 +314,9 @@ pub struct RealAttributes {
     pub declared_type: Option<String>,
     #[serde(rename = "@unit", default)]
     pub unit: Option<String>,
+    /// The unit a tool should show the value in by default; a `DisplayUnit` of `unit`.
+    #[serde(rename = "@displayUnit", default)]
+    pub display_unit: Option<String>,
     #[serde(rename = "@min", default)]
     pub min: Option<f64>,
     #[serde(rename = "@max", default)]
@@ -283,6 +419,10 @@ impl ScalarVariable {
     }
     pub fn unit(&self) -> Option<&str> {
         self.real.as_ref().and_then(|r| r.unit.as_deref())
+    }
+    /// The `displayUnit` attribute (Real variables only).
+    pub fn display_unit(&self) -> Option<&str> {
+        self.real.as_ref().and_then(|r| r.display_unit.as_deref())
     }
 }
 
