@@ -62,12 +62,21 @@ pub fn info_text(fmu: &Fmu) -> String {
 
 /// The text of `info` from the model description alone; `binary` says what became of the binary.
 pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str) -> String {
-    use std::fmt::Write;
     let Some(cs) = md.co_simulation.as_ref() else {
         return format!("{} has no CoSimulation element\n", archive.display());
     };
     let mut s = String::new();
-    let w = &mut s;
+    describe_unit(&mut s, md, cs, archive, binary);
+    describe_capabilities(&mut s, md, cs);
+    describe_variables(&mut s, md);
+    s.push_str(&crate::info_units::units_section(md));
+    describe_feedthrough(&mut s, md);
+    s
+}
+
+/// Name, archive, identifiers, binary and documentation.
+fn describe_unit(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_schema::CoSimulation, archive: &Path, binary: &str) {
+    use std::fmt::Write;
     let _ = writeln!(w, "{} (FMI {}, co-simulation)", md.model_name, md.fmi_version);
     let _ = writeln!(w, "  archive:          {}", archive.display());
     let _ = writeln!(w, "  modelIdentifier:  {}", cs.model_identifier);
@@ -80,6 +89,11 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
     }
     let _ = writeln!(w, "  binary:           {binary}");
     let _ = writeln!(w, "  documentation:    {}", crate::info_units::documentation_line(archive));
+}
+
+/// The capability flags, the default experiment and the log categories.
+fn describe_capabilities(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_schema::CoSimulation) {
+    use std::fmt::Write;
     let caps = [
         ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
         ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
@@ -111,6 +125,11 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
         let names: Vec<&str> = c.categories.iter().map(|c| c.name.as_str()).collect();
         let _ = writeln!(w, "  log categories:   {}", names.join(", "));
     }
+}
+
+/// The table of variables, one row each, columns as wide as their widest cell.
+fn describe_variables(w: &mut String, md: &fmi2_schema::ModelDescription) {
+    use std::fmt::Write;
     let vars = &md.model_variables.variables;
     let _ = writeln!(w, "\n  {} variables:", vars.len());
     let rows: Vec<[String; 9]> = vars
@@ -159,6 +178,12 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
         let cells: Vec<&str> = r.iter().map(String::as_str).collect();
         line(w, &cells);
     }
+}
+
+/// The inputs each output depends on directly, as ModelStructure declares them.
+fn describe_feedthrough(w: &mut String, md: &fmi2_schema::ModelDescription) {
+    use std::fmt::Write;
+    let vars = &md.model_variables.variables;
     let mut feed = Vec::new();
     for (i, v) in vars.iter().enumerate() {
         if v.causality == Causality::Output {
@@ -176,8 +201,6 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
             }
         }
     }
-    s.push_str(&crate::info_units::units_section(md));
-    let w = &mut s;
     let _ = writeln!(w, "\n  direct feedthrough (ModelStructure):");
     if feed.is_empty() {
         let _ = writeln!(w, "    none");
@@ -185,7 +208,6 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
     for f in feed {
         let _ = writeln!(w, "    {f}");
     }
-    s
 }
 
 /// Prints what an FMU declares. When its binary cannot be loaded, the model description is
