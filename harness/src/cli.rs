@@ -94,17 +94,7 @@ fn describe_unit(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_s
 /// The capability flags, the default experiment and the log categories.
 fn describe_capabilities(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_schema::CoSimulation) {
     use std::fmt::Write;
-    let caps = [
-        ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
-        ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
-        ("canSerializeFMUstate", cs.can_serialize_fmu_state),
-        ("canInterpolateInputs", cs.can_interpolate_inputs),
-        ("providesDirectionalDerivative", cs.provides_directional_derivative),
-        ("canRunAsynchronuously", cs.can_run_asynchronuously),
-        ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
-        ("canNotUseMemoryManagementFunctions", cs.can_not_use_memory_management_functions),
-        ("needsExecutionTool", cs.needs_execution_tool),
-    ];
+    let caps = cs.capability_flags();
     let yes: Vec<&str> = caps.iter().filter(|c| c.1).map(|c| c.0).collect();
     let no: Vec<&str> = caps.iter().filter(|c| !c.1).map(|c| c.0).collect();
     let _ = writeln!(w, "  capabilities:     {}", if yes.is_empty() { "none".into() } else { yes.join(", ") });

@@ -330,18 +330,7 @@ fn summary_table(md: &ModelDescription) -> String {
 }
 
 fn capabilities(cs: &CoSimulation) -> Vec<&'static str> {
-    let flags = [
-        ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
-        ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
-        ("canSerializeFMUstate", cs.can_serialize_fmu_state),
-        ("canInterpolateInputs", cs.can_interpolate_inputs),
-        ("providesDirectionalDerivative", cs.provides_directional_derivative),
-        ("canRunAsynchronuously", cs.can_run_asynchronuously),
-        ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
-        ("canNotUseMemoryManagementFunctions", cs.can_not_use_memory_management_functions),
-        ("needsExecutionTool", cs.needs_execution_tool),
-    ];
-    flags.iter().filter(|f| f.1).map(|f| f.0).collect()
+    cs.capability_flags().iter().filter(|f| f.1).map(|f| f.0).collect()
 }
 
 fn dependencies_table(md: &ModelDescription) -> String {

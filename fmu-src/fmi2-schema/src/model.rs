@@ -55,6 +55,24 @@ pub struct CoSimulation {
     pub provides_directional_derivative: bool,
 }
 
+impl CoSimulation {
+    /// Every boolean capability flag by its attribute name, in the order `info` and the
+    /// documentation page list them.
+    pub fn capability_flags(&self) -> [(&'static str, bool); 9] {
+        [
+            ("canHandleVariableCommunicationStepSize", self.can_handle_variable_communication_step_size),
+            ("canGetAndSetFMUstate", self.can_get_and_set_fmu_state),
+            ("canSerializeFMUstate", self.can_serialize_fmu_state),
+            ("canInterpolateInputs", self.can_interpolate_inputs),
+            ("providesDirectionalDerivative", self.provides_directional_derivative),
+            ("canRunAsynchronuously", self.can_run_asynchronuously),
+            ("canBeInstantiatedOnlyOncePerProcess", self.can_be_instantiated_only_once_per_process),
+            ("canNotUseMemoryManagementFunctions", self.can_not_use_memory_management_functions),
+            ("needsExecutionTool", self.needs_execution_tool),
+        ]
+    }
+}
+
 #[derive(Debug, Clone, Deserialize)]
 pub struct ModelExchange {
     #[serde(rename = "@modelIdentifier")]
