@@ -44,9 +44,10 @@ use serde::Serialize;
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
 use crate::bench_latency::{self, Latency, StepLatency};
-use crate::cli::CliError;
-use crate::import::{Fmu, InstanceOptions, LogRecord, LogSink, Value};
-use crate::master::{Recording, RunConfig, StepPlan, System};
+use crate::error::CliError;
+use crate::stats;
+use cosim_master::{Recording, RunConfig, StepPlan, System};
+use fmi_importer::{Fmu, InstanceOptions, LogRecord, LogSink, Value};
 
 /// The columns the identify experiment records (harness/experiments/identify.toml).
 pub const IDENTIFY_RECORD: [&str; 15] = [
@@ -231,18 +232,10 @@ pub struct MinSamples {
 }
 
 fn min_of(xs: &[f64]) -> f64 {
-    xs.iter().copied().fold(f64::INFINITY, f64::min)
+    stats::min(xs.iter().copied())
 }
 
-pub fn median(xs: &[f64]) -> f64 {
-    if xs.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
-}
+pub use crate::stats::median;
 
 /// The master's communication points for a fixed step: `t_k = start + k h`, the last one
 /// clamped to the stop time (see `master::Stepper`). Returns the step sizes.
@@ -476,7 +469,12 @@ fn run_fmpy(python: &Path, dist: &Path, duration: f64, h: f64, repeats: usize) -
 
 /// Runs the fmpy path if a Python with fmpy is found; stores its samples in `s` and returns
 /// (the interpreter, a note on why it was not measured or what was unusual).
-fn measure_fmpy(opts: &BenchOptions, hs: &[f64], s: &mut Samples, progress: &mut impl FnMut(&str)) -> Result<(Option<String>, Option<String>), CliError> {
+fn measure_fmpy(
+    opts: &BenchOptions,
+    hs: &[f64],
+    s: &mut Samples,
+    progress: &mut impl FnMut(&str),
+) -> Result<(Option<String>, Option<String>), CliError> {
     let py = match find_python(&opts.fmpy) {
         Ok(py) => py,
         Err(e) => return Ok((None, Some(e))),
@@ -526,7 +524,12 @@ fn trivial_latency(gain: &Fmu, h: f64, steps: u64, samples: Vec<f64>) -> Result<
 /// The interleaved repeats of the direct, harness and trivial-master runs: (samples, wall
 /// seconds of each recorded run from instantiation, trivial-master samples, all final states
 /// bit-identical).
-fn interleaved_repeats(opts: &BenchOptions, fmus: (&Fmu, &Fmu, Option<&Fmu>), hs: &[f64], progress: &mut impl FnMut(&str)) -> Result<(Samples, Vec<f64>, Vec<f64>, bool), CliError> {
+fn interleaved_repeats(
+    opts: &BenchOptions,
+    fmus: (&Fmu, &Fmu, Option<&Fmu>),
+    hs: &[f64],
+    progress: &mut impl FnMut(&str),
+) -> Result<(Samples, Vec<f64>, Vec<f64>, bool), CliError> {
     let (plant, ident, gain) = fmus;
     let repeats = opts.repeats.max(1);
     let per = |s: f64| s * 1e9 / hs.len() as f64;
@@ -693,14 +696,8 @@ pub fn report_text(r: &BenchReport) -> String {
         ("harness, 15 cols recorded", Some(r.harness_recorded_ns_per_step), &r.samples.harness_recorded),
     ];
     for (name, ns, samples) in rows {
-        let _ = writeln!(
-            s,
-            "{:<28} {:>12} {:>16} {:>14}",
-            name,
-            fmt_opt(ns, 0),
-            fmt_opt(ns.map(|x| x / r.step_s * 1e-6), 3),
-            spread(samples)
-        );
+        let _ =
+            writeln!(s, "{:<28} {:>12} {:>16} {:>14}", name, fmt_opt(ns, 0), fmt_opt(ns.map(|x| x / r.step_s * 1e-6), 3), spread(samples));
     }
     let _ = writeln!(
         s,

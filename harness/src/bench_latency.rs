@@ -4,7 +4,7 @@
 //!   whole communication step over a long run (a million steps by default), as a real-time
 //!   host would see it: median, p99, p99.9, p99.99 and maximum;
 //! - **master overhead**: the master stepping two trivial FMUs (the `Gain` model of the
-//!   harness's C test FMU, compiled with the system C compiler), so that what the master itself
+//!   project's C test FMU, compiled with the system C compiler), so that what the master itself
 //!   costs per communication step is visible apart from the models' work.
 //!
 //! The latency loop makes, per communication step, the calls the master makes for a system of
@@ -12,7 +12,7 @@
 //! experiment's shape: the plant's `x` has no direct feedthrough, the identifier's `u` has):
 //! `fmi2GetReal` on `a`, `fmi2SetReal` on `b`, `fmi2GetReal` on `b`, `fmi2SetReal` on `a`, then
 //! `fmi2DoStep` on `a` and on `b`, over the master's time grid `t_k = k h`. It is written out
-//! here, with a clock read between the calls, rather than timed inside [`crate::master::System`],
+//! here, with a clock read between the calls, rather than timed inside [`cosim_master::System`],
 //! whose mean cost per step the other figures give. Every sample goes into a buffer allocated
 //! and written once before the loop, so the loop itself neither allocates nor faults in pages.
 
@@ -23,9 +23,10 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::cli::CliError;
-use crate::import::{Fmu, Instance, RealRef, StepStatus};
-use crate::master::{RunConfig, StepPlan, System};
+use cosim_master::{RunConfig, StepPlan, System};
+use fmi_importer::{Fmu, Instance, RealRef, StepStatus};
+
+use crate::error::CliError;
 
 /// Percentiles of a latency distribution, nanoseconds (nearest rank).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
@@ -144,9 +145,9 @@ const GAIN_XML: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 </fmiModelDescription>
 "#;
 
-/// The C source of the trivial FMU: the harness's test FMU.
+/// The C source of the trivial FMU: the project's test FMU (tests/test-fmus).
 pub fn gain_source() -> PathBuf {
-    crate::package::workspace_root().join("harness").join("tests").join("fixtures").join("gain_fmu.c")
+    crate::package::workspace_root().join("tests").join("test-fmus").join("gain_fmu.c")
 }
 
 fn other(what: &str, path: &Path, e: impl std::fmt::Display) -> CliError {
@@ -172,10 +173,8 @@ pub fn build_gain_fmu(dir: &Path) -> Result<PathBuf, CliError> {
     let file = std::fs::File::create(&archive).map_err(|e| other("cannot create", &archive, e))?;
     let mut zip = zip::ZipWriter::new(file);
     let opts = zip::write::SimpleFileOptions::default();
-    let entries = [
-        ("modelDescription.xml".to_string(), GAIN_XML.as_bytes()),
-        (format!("binaries/{}/Gain.so", crate::import::PLATFORM), &lib[..]),
-    ];
+    let entries =
+        [("modelDescription.xml".to_string(), GAIN_XML.as_bytes()), (format!("binaries/{}/Gain.so", fmi_importer::PLATFORM), &lib[..])];
     for (name, bytes) in entries {
         zip.start_file(name, opts).map_err(|e| other("cannot write", &archive, e))?;
         zip.write_all(bytes).map_err(|e| other("cannot write", &archive, e))?;

@@ -7,7 +7,7 @@ use std::process::Command;
 
 use fmi2_schema::ModelDescription;
 
-use crate::fsutil::{self, atomic_write};
+use cosim_master::fsutil::{self, atomic_write};
 
 /// The FMUs this project builds: (model identifier, cargo package).
 pub const FMUS: [(&str, &str); 2] = [("ServoIdentifier", "servo-identifier"), ("ServoPlant", "servo-plant")];
@@ -49,7 +49,7 @@ pub enum PackageError {
         source: zip::result::ZipError,
     },
     #[error("the packaged FMU does not load: {0}")]
-    Verify(#[from] crate::import::ImportError),
+    Verify(#[from] fmi_importer::ImportError),
 }
 
 /// The workspace root, from this crate's manifest directory at compile time.
@@ -109,8 +109,7 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
     };
     let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
     let xml = fs::read(&xml_path).map_err(io(&xml_path))?;
-    let md = ModelDescription::parse_bytes(&xml)
-        .map_err(|source| PackageError::Schema { path: xml_path.clone(), source })?;
+    let md = ModelDescription::parse_bytes(&xml).map_err(|source| PackageError::Schema { path: xml_path.clone(), source })?;
     let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone()).unwrap_or_default();
     if id != name {
         return Err(PackageError::Identifier { path: xml_path, found: id, expected: name.into() });
@@ -134,10 +133,8 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
         zip.start_file("modelDescription.xml", opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
         zip.write_all(&xml).map_err(io(&target))?;
         zip.add_directory("binaries/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
-        zip.add_directory(format!("binaries/{}/", crate::import::PLATFORM), opts.unix_permissions(0o755))
-            .map_err(zip_err(&target))?;
-        zip.start_file(format!("binaries/{}/{name}.so", crate::import::PLATFORM), opts.unix_permissions(0o755))
-            .map_err(zip_err(&target))?;
+        zip.add_directory(format!("binaries/{}/", fmi_importer::PLATFORM), opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
+        zip.start_file(format!("binaries/{}/{name}.so", fmi_importer::PLATFORM), opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
         zip.write_all(&lib).map_err(io(&target))?;
         zip.add_directory("documentation/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
         zip.start_file(DOCUMENTATION_ENTRY, opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
@@ -162,7 +159,7 @@ pub fn package(out: &Path, build: bool, quiet: bool) -> Result<Vec<PathBuf>, Pac
     let mut written = Vec::new();
     for (name, _) in FMUS {
         let path = package_one(&root, name, out)?;
-        crate::import::Fmu::load(&path)?;
+        fmi_importer::Fmu::load(&path)?;
         written.push(path);
     }
     Ok(written)

@@ -14,9 +14,9 @@ mod common;
 use std::ffi::{c_char, c_void};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use fmi_importer::Fmu;
 use harness::bench::{self, direct_loop};
 use harness::bench_latency;
-use harness::import::Fmu;
 
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 

@@ -232,7 +232,8 @@ fn check_element(e: &BytesStart<'_>, name: &str, label: &str, parent: Option<&st
     }
     for (key, check) in checks {
         if let Some(v) = attr(e, key) {
-            check(&v).map_err(|problem| at(line, label, SchemaError::Attribute { attribute: key.to_string(), value: v.clone(), problem }))?;
+            check(&v)
+                .map_err(|problem| at(line, label, SchemaError::Attribute { attribute: key.to_string(), value: v.clone(), problem }))?;
         }
     }
     Ok(())
@@ -402,7 +403,11 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
                         if let Some(item) = list_of(&p.name)
                             && name != item
                         {
-                            return Err(at(line, &label, SchemaError::Invalid(format!("<{}> may contain only <{item}> elements", p.label))));
+                            return Err(at(
+                                line,
+                                &label,
+                                SchemaError::Invalid(format!("<{}> may contain only <{item}> elements", p.label)),
+                            ));
                         }
                         if p.name == "Unit" {
                             check_unit_child(p, &name).map_err(|m| at(line, &label, SchemaError::Invalid(m)))?;
@@ -519,11 +524,9 @@ pub(crate) fn place(err: SchemaError, pos: &Positions) -> SchemaError {
         }
         SchemaError::DuplicateUnit(name) => unit_line(name, 1).map(|l| (l, format!("Unit name=\"{name}\""))),
         SchemaError::Unit { name, .. } => unit_line(name, 0).map(|l| (l, format!("Unit name=\"{name}\""))),
-        SchemaError::Structure { list, index, .. } => pos
-            .unknowns
-            .iter()
-            .find(|(l, i, _)| l == list && i == index)
-            .map(|(_, _, line)| (*line, format!("{list}/Unknown"))),
+        SchemaError::Structure { list, index, .. } => {
+            pos.unknowns.iter().find(|(l, i, _)| l == list && i == index).map(|(_, _, line)| (*line, format!("{list}/Unknown")))
+        }
         _ => None,
     };
     match located {

@@ -62,13 +62,7 @@ impl ModelDescription {
             if !names.insert(v.name.as_str()) {
                 return Err(SchemaError::DuplicateName(v.name.clone()));
             }
-            let types = [
-                v.real.is_some(),
-                v.integer.is_some(),
-                v.boolean.is_some(),
-                v.string.is_some(),
-                v.enumeration.is_some(),
-            ];
+            let types = [v.real.is_some(), v.integer.is_some(), v.boolean.is_some(), v.string.is_some(), v.enumeration.is_some()];
             match types.iter().filter(|t| **t).count() {
                 1 => {}
                 0 => return Err(bad("no type element (Real, Integer, Boolean, String or Enumeration)".into())),
@@ -93,11 +87,7 @@ impl ModelDescription {
             let needs_start = matches!(v.causality, Causality::Input | Causality::Parameter)
                 || matches!(v.effective_initial(), Some(Initial::Exact | Initial::Approx));
             if needs_start && v.start().is_none() {
-                return Err(bad(format!(
-                    "causality {:?} with initial {:?} requires a start value",
-                    v.causality,
-                    v.effective_initial()
-                )));
+                return Err(bad(format!("causality {:?} with initial {:?} requires a start value", v.causality, v.effective_initial())));
             }
             if v.initial == Some(Initial::Calculated) && v.start().is_some() {
                 return Err(bad("initial=\"calculated\" must not have a start value".into()));
@@ -206,9 +196,7 @@ impl ModelDescription {
             if !definition.display_units.iter().any(|d| d.name == shown) {
                 let known: Vec<&str> = definition.display_units.iter().map(|d| d.name.as_str()).collect();
                 let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
-                return Err(bad(format!(
-                    "displayUnit \"{shown}\" is not a DisplayUnit of unit \"{unit}\" (its display units: {known})"
-                )));
+                return Err(bad(format!("displayUnit \"{shown}\" is not a DisplayUnit of unit \"{unit}\" (its display units: {known})")));
             }
         }
         Ok(())

@@ -30,46 +30,19 @@ struct Scenario {
 }
 
 const SCENARIOS: [Scenario; 4] = [
-    Scenario {
-        name: "identify",
-        d: 0.0,
-        coulomb: 0.0,
-        ref_power: 0.00225,
-    },
-    Scenario {
-        name: "d = 0.5",
-        d: 0.5,
-        coulomb: 0.0,
-        ref_power: 0.00225,
-    },
-    Scenario {
-        name: "coulomb 0.5",
-        d: 0.0,
-        coulomb: 0.5,
-        ref_power: 0.00225,
-    },
-    Scenario {
-        name: "fast: 10x the reference's amplitude",
-        d: 0.0,
-        coulomb: 0.0,
-        ref_power: 0.225,
-    },
+    Scenario { name: "identify", d: 0.0, coulomb: 0.0, ref_power: 0.00225 },
+    Scenario { name: "d = 0.5", d: 0.5, coulomb: 0.0, ref_power: 0.00225 },
+    Scenario { name: "coulomb 0.5", d: 0.0, coulomb: 0.5, ref_power: 0.00225 },
+    Scenario { name: "fast: 10x the reference's amplitude", d: 0.0, coulomb: 0.0, ref_power: 0.225 },
 ];
 
 fn plant_params(s: &Scenario, max_substep: f64) -> PlantParams {
-    PlantParams {
-        coulomb: s.coulomb,
-        max_substep,
-        ..Default::default()
-    }
+    PlantParams { coulomb: s.coulomb, max_substep, ..Default::default() }
 }
 
 /// The applied voltages of the 60 s closed-loop run (after the DAC), one per step.
 fn record_voltages(s: &Scenario) -> Vec<f64> {
-    let ident = IdentifierParams {
-        ref_power: s.ref_power,
-        ..Default::default()
-    };
+    let ident = IdentifierParams { ref_power: s.ref_power, ..Default::default() };
     let mut cl = ClosedLoop::new(plant_params(s, 1e-4), ident).unwrap();
     cl.d = s.d;
     (0..STEPS)
@@ -83,11 +56,7 @@ fn record_voltages(s: &Scenario) -> Vec<f64> {
 /// Open-loop replay: the true `[x, v]` after every step. `u_applied` is already quantized, so
 /// the replay's DAC is off.
 fn replay(s: &Scenario, voltages: &[f64], max_substep: f64) -> Vec<[f64; 2]> {
-    let mut p = Plant::new(PlantParams {
-        dac_bits: 0,
-        ..plant_params(s, max_substep)
-    })
-    .unwrap();
+    let mut p = Plant::new(PlantParams { dac_bits: 0, ..plant_params(s, max_substep) }).unwrap();
     p.set_d(s.d);
     voltages
         .iter()
@@ -117,9 +86,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn accuracy_table() {
-    println!(
-        "| scenario | max_substep | max |x - x_ref| (rad) | max |v - v_ref| (rad/s) | max |v| |"
-    );
+    println!("| scenario | max_substep | max |x - x_ref| (rad) | max |v - v_ref| (rad/s) | max |v| |");
     println!("|---|---|---|---|---|");
     for s in &SCENARIOS {
         let voltages = record_voltages(s);
@@ -140,55 +107,30 @@ fn accuracy_table() {
 fn cost_table(s: &Scenario, repeats: usize) {
     let voltages = record_voltages(s);
     let c = plant_params(s, 1e-4).coefficients();
-    let counts: Vec<u64> = CANDIDATES
-        .iter()
-        .map(|&m| rk4::substep_count(H, m).unwrap())
-        .collect();
+    let counts: Vec<u64> = CANDIDATES.iter().map(|&m| rk4::substep_count(H, m).unwrap()).collect();
     let mut samples = vec![Vec::new(); counts.len()];
     for _ in 0..repeats {
         for (i, &n) in counts.iter().enumerate() {
             samples[i].push(integrate_ns(&c, s.d, &voltages, n));
         }
     }
-    println!(
-        "\n{}: `rk4::integrate` from rest over the run's voltages",
-        s.name
-    );
-    println!(
-        "\n| max_substep | substeps per 1 ms | ns per step (median of {repeats}; min - max) |"
-    );
+    println!("\n{}: `rk4::integrate` from rest over the run's voltages", s.name);
+    println!("\n| max_substep | substeps per 1 ms | ns per step (median of {repeats}; min - max) |");
     println!("|---|---|---|");
     for ((m, n), v) in CANDIDATES.iter().zip(&counts).zip(samples) {
-        let (lo, hi) = (
-            v.iter().cloned().fold(f64::MAX, f64::min),
-            v.iter().cloned().fold(0.0, f64::max),
-        );
+        let (lo, hi) = (v.iter().cloned().fold(f64::MAX, f64::min), v.iter().cloned().fold(0.0, f64::max));
         println!("| {m:e} | {n} | {:.1} ({lo:.1} - {hi:.1}) |", median(v));
     }
 }
 
 /// The 60 s closed loop of the identification run with `max_substep` on both sides.
 fn closed_loop(max_substep: f64) {
-    let ident = IdentifierParams {
-        max_substep,
-        ..Default::default()
-    };
-    let mut cl = ClosedLoop::new(
-        PlantParams {
-            max_substep,
-            ..Default::default()
-        },
-        ident,
-    )
-    .unwrap();
+    let ident = IdentifierParams { max_substep, ..Default::default() };
+    let mut cl = ClosedLoop::new(PlantParams { max_substep, ..Default::default() }, ident).unwrap();
     for _ in 0..STEPS {
         cl.step(H).unwrap();
     }
-    println!(
-        "x_true at 60 s: {:e}, gamma1_hat {}",
-        cl.plant.x_true(),
-        cl.ident.theta_hat()[0]
-    );
+    println!("x_true at 60 s: {:e}, gamma1_hat {}", cl.plant.x_true(), cl.ident.theta_hat()[0]);
 }
 
 fn main() {

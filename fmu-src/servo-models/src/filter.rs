@@ -1,13 +1,13 @@
 //! Exact discretization of the second-order LTI filters the identifier uses.
 //!
 //! Every filter here has the form `y'' + a1 y' + a0 y = g r`, state `xi = [y, y']`:
-//! the velocity filter (`g = a0`, velocity = `y'`, DESIGN.md sec. 1) and the least-squares
+//! the velocity filter (`g = a0`, velocity = `y'`, docs/design.md section 1) and the least-squares
 //! regressor filter `F(s) = 1/(s^2 + l1 s + l2)` (`g = 1`).
 //!
 //! Over one communication step of length `h` the input is either held (zero-order hold, exact
 //! for the DAC output, which really is piecewise constant) or interpolated linearly between the
 //! samples at both ends (first-order hold, used for the measured position and `sin x`, which are
-//! smooth between samples). DESIGN.md sec. 2: holding `x` constant instead biases LS by ~1.5 %.
+//! smooth between samples). docs/design.md section 2: holding `x` constant instead biases LS by ~1.5 %.
 //!
 //! Both input terms come from one matrix exponential of the augmented system
 //! `d/dt [xi, r, r'] = [[A, B, 0], [0, 0, 1], [0, 0, 0]] [xi, r, r']` (Van Loan's construction):
@@ -44,7 +44,7 @@ pub struct Discretization {
 }
 
 impl SecondOrderFilter {
-    /// Velocity filter of DESIGN.md sec. 1: unit DC gain, velocity = `y'`.
+    /// Velocity filter of docs/design.md section 1: unit DC gain, velocity = `y'`.
     pub fn velocity(a1: f64, a0: f64) -> Self {
         SecondOrderFilter { a1, a0, gain: a0 }
     }
@@ -90,10 +90,7 @@ impl SecondOrderFilter {
 
 impl Discretization {
     fn free(&self, xi: [f64; 2]) -> [f64; 2] {
-        [
-            self.phi[0][0] * xi[0] + self.phi[0][1] * xi[1],
-            self.phi[1][0] * xi[0] + self.phi[1][1] * xi[1],
-        ]
+        [self.phi[0][0] * xi[0] + self.phi[0][1] * xi[1], self.phi[1][0] * xi[0] + self.phi[1][1] * xi[1]]
     }
 
     /// Advance over the step with the input held at `r`.
@@ -105,10 +102,7 @@ impl Discretization {
     /// Advance over the step with the input linear from `r_start` to `r_end`.
     pub fn step_foh(&self, xi: [f64; 2], r_start: f64, r_end: f64) -> [f64; 2] {
         let f = self.free(xi);
-        [
-            f[0] + self.foh_start[0] * r_start + self.foh_end[0] * r_end,
-            f[1] + self.foh_start[1] * r_start + self.foh_end[1] * r_end,
-        ]
+        [f[0] + self.foh_start[0] * r_start + self.foh_end[0] * r_end, f[1] + self.foh_start[1] * r_start + self.foh_end[1] * r_end]
     }
 }
 
@@ -143,7 +137,6 @@ impl CachedFilter {
         self.slots[index].as_ref().expect("slot just filled")
     }
 }
-
 
 impl CachedFilter {
     /// A restored cache must hold exactly what `get` would compute: each cached

@@ -2,7 +2,7 @@
 //! its own PD loop, the proposed (passivity-based) estimator, recursive least squares on
 //! filtered signals, the tracking controller, the reference generator and the excitation monitor.
 //!
-//! # Sampling (DESIGN.md sec. 2)
+//! # Sampling (docs/design.md section 2)
 //! The controller samples at every communication point `t_k`. Its output `u_k` depends on the
 //! measured `x_k` of the same instant, and the filters are advanced over `[t_{k-1}, t_k]` with a
 //! first-order hold of `x`, which needs `x_k`. So the work of instant `t_k` is done when the
@@ -14,10 +14,10 @@
 //!
 //! # Why the holds and the model-side DAC matter (measured on the default experiment)
 //! - Filtering `x` and `sin x` with a zero-order hold instead of the first-order hold biases
-//!   LS by about 1.5 % in `gamma1` and `b` (DESIGN.md sec. 2 says the same); with FOH the
+//!   LS by about 1.5 % in `gamma1` and `b` (docs/design.md section 2); with FOH the
 //!   residual is 3e-5 with ideal sensing.
 //! - Leaving the model's `ue` unsaturated and unquantized biases the proposed estimates by
-//!   5-6 % (DESIGN.md: 6-8 %).
+//!   5-6 % (docs/design.md section 2).
 //! - With ideal sensing the proposed estimator converges to the truth to round-off; its
 //!   residual wander in the default run (about +-2 % in `gamma1`) comes from the encoder's
 //!   quantization reaching `s` through the velocity filter.
@@ -91,7 +91,7 @@ impl Default for IdentifierParams {
             filter_a1: 1100.0,
             filter_a0: 300000.0,
             mu: 0.5,
-            // Converging gains in SI units (DESIGN.md sec. 3); the paper's 500, 15000, 10000
+            // Converging gains in SI units (docs/design.md section 3.2); the paper's 500, 15000, 10000
             // diverge here.
             gamma_gamma1: 17000.0,
             gamma_gamma2: 280.0,
@@ -362,12 +362,7 @@ impl Identifier {
         // Initial estimates, projected like every later one.
         let theta0 = [params.gamma1_0, params.gamma2_0, params.b_0.max(params.b_min), params.d_0];
         let active = [true, true, true, params.bias];
-        let gains = [
-            params.gamma_gamma1,
-            params.gamma_gamma2,
-            params.gamma_b,
-            if params.bias { params.gamma_d } else { 0.0 },
-        ];
+        let gains = [params.gamma_gamma1, params.gamma_gamma2, params.gamma_b, if params.bias { params.gamma_d } else { 0.0 }];
         let rls = Rls::new(theta0, params.ls_p0, params.ls_lambda, active);
         let steps = RandomSteps::new(params.ref_seed, params.ref_power, params.ref_ts);
         let mut ident = Identifier {
@@ -523,7 +518,7 @@ impl Identifier {
             let fd = *self.regressor_filter.get(last.h);
             let l = &last.filters;
             FilterStates {
-                // FOH: v_k depends directly on x_k, by design (DESIGN.md sec. 2).
+                // FOH: v_k depends directly on x_k, by design (docs/design.md section 2).
                 velocity_x: vd.step_foh(l.velocity_x, last.x, x),
                 velocity_xe: vd.step_foh(l.velocity_xe, last.xe, self.model[0]),
                 ls_x: fd.step_foh(l.ls_x, last.x, x),
@@ -562,14 +557,11 @@ impl Identifier {
         let u_command = match theta_bar {
             // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
             // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.
-            Some(tb) => {
-                (tb[0] * x.sin() + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x))
-                    / tb[2]
-            }
+            Some(tb) => (tb[0] * x.sin() + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x)) / tb[2],
             None => p.kp * (r.xd - x) - p.kd * v,
         };
 
-        // The model's loop, saturated and quantized exactly like the plant's (DESIGN.md sec. 2).
+        // The model's loop, saturated and quantized exactly like the plant's (docs/design.md section 2).
         let [xe, xe_dot] = self.model;
         let ue_command = quantize::dac(p.kp * (r.xd - xe) - p.kd * ve, p.u_max, p.dac_bits);
         let commands = Commands { u: u_command, ue: ue_command };
@@ -642,7 +634,7 @@ impl Identifier {
         let c = ServoCoefficients { gamma1: th[0], gamma2: th[1], b: th[2], coulomb: 0.0 };
         let model = rk4::integrate(&c, self.model, smp.ue, th[3], h, n);
 
-        // Proposed estimator, eq. 5: theta' = -Gamma phi s (DESIGN.md sec. 1 proves this sign;
+        // Proposed estimator, eq. 5: theta' = -Gamma phi s (docs/design.md section 1 proves this sign;
         // the other one diverges), with b kept >= b_min by projection.
         let mut theta = th;
         if self.adapt && !smp.tracking {
@@ -726,10 +718,10 @@ impl Identifier {
         if self.theta_hat[2] < self.params.b_min || self.rls.theta[2] < self.params.b_min {
             return Err("b estimate below the projection floor".into());
         }
-        if let Some(bar) = self.theta_bar.or(self.sample.theta_bar) {
-            if bar[2] <= 0.0 {
-                return Err("frozen b estimate is not positive".into());
-            }
+        if let Some(bar) = self.theta_bar.or(self.sample.theta_bar)
+            && bar[2] <= 0.0
+        {
+            return Err("frozen b estimate is not positive".into());
         }
         Ok(())
     }

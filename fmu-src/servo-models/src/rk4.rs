@@ -53,9 +53,7 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     let ratio = h / max_substep;
     // Finite and positive inputs: the ratio is positive, possibly infinite, never NaN.
     if ratio > MAX_SUBSTEPS {
-        return Err(format!(
-            "step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"
-        ));
+        return Err(format!("step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"));
     }
     let nearest = ratio.round();
     let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
@@ -201,11 +199,7 @@ fn sign_branchless(v: f64) -> f64 {
 /// and shortens the chain of dependent operations from one stage to the next; the results agree
 /// with the classical evaluation to a few units in the last place.
 pub fn integrate(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
-    if c.coulomb == 0.0 {
-        integrate_with::<false>(c, state, u, d, h, n)
-    } else {
-        integrate_with::<true>(c, state, u, d, h, n)
-    }
+    if c.coulomb == 0.0 { integrate_with::<false>(c, state, u, d, h, n) } else { integrate_with::<true>(c, state, u, d, h, n) }
 }
 
 #[inline(always)]
@@ -358,6 +352,8 @@ mod tests {
     }
 
     #[test]
+    // 3.14159 is a point near pi on purpose, not an approximation of it.
+    #[allow(clippy::approx_constant)]
     fn angle_addition_series_is_exact_to_rounding() {
         for k in -2000..=2000 {
             let d = k as f64 * (SERIES_MAX_DELTA / 2000.0);
