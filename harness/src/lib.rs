@@ -10,6 +10,7 @@ pub mod master;
 pub mod package;
 pub mod paper;
 pub mod plot;
+pub mod slurm;
 pub mod ssp;
 pub mod supervise;
 pub mod sweep;

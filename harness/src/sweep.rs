@@ -58,6 +58,7 @@ use crate::cli::CliError;
 use crate::experiment::{Experiment, FmuCache};
 use crate::import::Fmu;
 use crate::master::Recording;
+use crate::slurm::{self, ShardChoice};
 
 /// The identify experiment, the default of a sweep.
 pub const IDENTIFY_TOML: &str = include_str!("../experiments/identify.toml");
@@ -537,8 +538,15 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
         throughput: n as f64 / wall,
         merged_from: vec![],
     };
-    write_outputs(&opts.out, &meta, &rows)
+    // The folder appears whole: a task killed or re-queued while writing leaves no half shard.
+    crate::fsutil::replace_dir(&opts.out, &OUTPUT_FILES, |dir| write_outputs(dir, &meta, &rows)).map_err(|e| match e {
+        crate::fsutil::AtomicError::Io(e) => err(e),
+        crate::fsutil::AtomicError::Inner(e) => e,
+    })
 }
+
+/// The files of a sweep's folder (an existing `--out` holding anything else is not replaced).
+pub const OUTPUT_FILES: [&str; 5] = ["runs.csv", "summary.json", "summary.md", "sweep.png", "sweep.json"];
 
 /// User + system CPU time of this process so far, from /proc/self/stat (Linux; clock ticks
 /// of 1/100 s, the kernel's USER_HZ).
@@ -913,30 +921,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepR
             rows.push(r);
         }
     }
-    let missing: Vec<u64> = (0..runs).filter(|&i| !seen[i as usize]).collect();
+    let ranges = runs_where(&seen, true);
+    let missing = runs_where(&seen, false);
     if !missing.is_empty() && !allow_partial {
-        let shown: Vec<String> = missing.iter().take(10).map(u64::to_string).collect();
-        return Err(err(format!(
-            "{} of {runs} runs are missing (e.g. {}); pass --allow-partial to merge anyway",
-            missing.len(),
-            shown.join(", ")
-        )));
+        return Err(err(format!("{}; pass --allow-partial to merge anyway", describe_missing(&metas, &missing, runs))));
     }
     rows.sort_by_key(|r| r.index);
-    // Ranges actually present.
-    let mut ranges = Vec::new();
-    let mut i = 0u64;
-    while i < runs {
-        if seen[i as usize] {
-            let s = i;
-            while i < runs && seen[i as usize] {
-                i += 1;
-            }
-            ranges.push((s, i));
-        } else {
-            i += 1;
-        }
-    }
     let wall: f64 = metas.iter().map(|m| m.wall_s).sum();
     let meta = SweepMeta {
         spec: first.spec.clone(),
@@ -952,6 +942,44 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepR
     write_outputs(out, &meta, &rows)
 }
 
+/// The `[start, end)` ranges of the run indices whose `seen` is `value`.
+fn runs_where(seen: &[bool], value: bool) -> Vec<(u64, u64)> {
+    let mut ranges: Vec<(u64, u64)> = Vec::new();
+    for (i, _) in seen.iter().enumerate().filter(|(_, s)| **s == value) {
+        match ranges.last_mut() {
+            Some(last) if last.1 == i as u64 => last.1 += 1,
+            _ => ranges.push((i as u64, i as u64 + 1)),
+        }
+    }
+    ranges
+}
+
+/// Which runs are missing: as shards "i of n" when every folder is a shard of the same `n`
+/// and the missing runs are exactly the absent shards' (the usual case of a failed job array
+/// task), else as run ranges.
+fn describe_missing(metas: &[SweepMeta], missing: &[(u64, u64)], runs: u64) -> String {
+    let span = |&(a, b): &(u64, u64)| if b == a + 1 { format!("{a}") } else { format!("{a}-{}", b - 1) };
+    let listed = |r: &[(u64, u64)]| r.iter().map(span).collect::<Vec<_>>().join(", ");
+    let count: u64 = missing.iter().map(|(a, b)| b - a).sum();
+    let as_runs = format!("{count} of {runs} runs are missing (runs {})", listed(missing));
+    let Some(n) = metas.first().and_then(|m| m.shard).map(|s| s.count) else { return as_runs };
+    if !metas.iter().all(|m| m.shard.is_some_and(|s| s.count == n)) {
+        return as_runs;
+    }
+    let absent: Vec<u64> = (1..=n).filter(|&i| !metas.iter().any(|m| m.shard.is_some_and(|s| s.index == i))).collect();
+    let absent_runs = runs_where(
+        &(0..runs).map(|r| !absent.iter().any(|&i| Shard { index: i, count: n }.range(runs).contains(&r))).collect::<Vec<_>>(),
+        false,
+    );
+    if absent.is_empty() || absent_runs != missing {
+        return as_runs;
+    }
+    let which = absent.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+    let noun = if absent.len() == 1 { "shard" } else { "shards" };
+    let verb = if absent.len() == 1 { "is" } else { "are" };
+    format!("{noun} {which} of {n} {verb} missing (runs {}: {count} of {runs} runs)", listed(missing))
+}
+
 /// `servo-harness sweep` options.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SweepArgs {
@@ -963,12 +991,15 @@ pub struct SweepArgs {
     /// Number of runs in the whole sweep (all shards together).
     #[arg(long, default_value_t = 100)]
     pub runs: u64,
-    /// Worker threads (default: available cores).
+    /// Worker threads (default: SLURM_CPUS_PER_TASK when set, else available cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Run only the i-th of n disjoint slices of the runs (1 <= i <= n), e.g. from a job array.
-    #[arg(long, value_name = "i/n")]
-    pub shard: Option<Shard>,
+    /// Run only the i-th of n disjoint slices of the runs (1 <= i <= n). `auto`: the slice of
+    /// this Slurm job array task (SLURM_ARRAY_TASK_ID, _COUNT, _MIN, _MAX; the default inside
+    /// an array task); `auto/N`: of N shards, the task id being the shard number (for
+    /// resubmitting some tasks, e.g. sbatch --array=2,3). See harness/src/slurm.rs.
+    #[arg(long, value_name = "i/n|auto|auto/N")]
+    pub shard: Option<ShardChoice>,
     #[arg(long, default_value = "results/sweep")]
     pub out: PathBuf,
     /// Where the FMUs are packaged (for the built-in identify experiment).
@@ -1020,12 +1051,22 @@ pub fn main(args: &SweepArgs) -> Result<(), CliError> {
         ),
         None => (DEFAULT_SPEC.to_string(), PathBuf::from(".")),
     };
+    let shard = slurm::resolve_shard(args.shard, args.runs, slurm::process_env).map_err(err)?;
+    let threads = match args.threads {
+        Some(t) => Some(t),
+        None => slurm::threads_from_env(slurm::process_env).map_err(err)?,
+    };
+    if let Some(s) = shard.as_ref().filter(|s| s.from_array.is_some()) {
+        let r = s.shard.range(args.runs);
+        let from = s.from_array.as_deref().unwrap_or_default();
+        println!("sweep: shard {} of {} (runs {}-{} of {}) for {from}", s.shard.index, s.shard.count, r.start, r.end - 1, args.runs);
+    }
     let opts = SweepOptions {
         spec_text,
         spec_base,
         runs: args.runs,
-        threads: args.threads,
-        shard: args.shard,
+        threads,
+        shard: shard.map(|s| s.shard),
         out: args.out.clone(),
         dist: args.dist.clone(),
         build: !args.no_build,
