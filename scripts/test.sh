@@ -21,7 +21,9 @@ ROOT=$PWD
 #   binutils      nm, for the exported-symbol test of the FMU binaries
 #   libtbb12      ecospy's native library (the SSP master of tests/test_ssp.py)
 #   libclang-dev  bindgen, for the fmi crate of tests/rust-fmi
-APT_PACKAGES=(binutils libtbb12 libclang-dev)
+#   slurm-wlm     slurmctld, slurmd and the clients, for the job-array tests (tests/test_slurm.py)
+#   munge         munged, the authentication those daemons use
+APT_PACKAGES=(binutils libtbb12 libclang-dev slurm-wlm munge)
 
 PYTHON=${PYTHON:-python3}
 VENV=$ROOT/.venv

@@ -64,7 +64,7 @@ def single(fmu_dir, tmp_path_factory) -> Path:
 
 def submit(cluster: SlurmCluster, fmu_dir: Path, out: Path, *args: str) -> subprocess.CompletedProcess:
     argv = [SUBMIT, "--tasks", TASKS, "--runs", RUNS, "--out", out, "--harness", harness_bin(), "--dist", fmu_dir,
-            "--wait", "--timeout", WAIT_LIMIT, *args, "--", *SWEEP_OPTIONS]
+            "--wait", "--timeout", WAIT_LIMIT, "--poll", 1, *args, "--", *SWEEP_OPTIONS]
     return run(cluster, [str(a) for a in argv])
 
 

@@ -64,30 +64,27 @@ pub fn replace_dir<T, E>(
     replaceable: &[&str],
     fill: impl FnOnce(&Path) -> Result<T, E>,
 ) -> Result<T, AtomicError<E>> {
-    let with_path = |p: &Path, e: std::io::Error| AtomicError::Io(std::io::Error::new(e.kind(), format!("{}: {e}", p.display())));
-    let refuse = |why: String| AtomicError::Io(std::io::Error::new(std::io::ErrorKind::AlreadyExists, why));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).ok_or_else(|| {
-        AtomicError::Io(std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("{}: not a folder name", path.display())))
-    })?;
+    let name = path.file_name().ok_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{}: not a folder name", path.display()),
+        )
+    });
+    let name = name
+        .map_err(AtomicError::Io)?
+        .to_string_lossy()
+        .into_owned();
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     std::fs::create_dir_all(dir).map_err(|e| with_path(dir, e))?;
-    let exists = match std::fs::symlink_metadata(path) {
-        Ok(m) if m.is_dir() => true,
-        Ok(_) => return Err(refuse(format!("{} exists and is not a folder; not replacing it", path.display()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
-        Err(e) => return Err(with_path(path, e)),
-    };
-    if exists {
-        if let Some(entry) = foreign_entry(path, replaceable).map_err(|e| with_path(path, e))? {
-            return Err(refuse(format!("{} holds {entry:?}, which this command does not write; not replacing the folder", path.display())));
-        }
-    }
+    let exists = check_replaceable(path, replaceable).map_err(AtomicError::Io)?;
     let temp_dir = |tag: &str| {
         let prefix = format!(".{name}.{tag}");
-        tempfile::Builder::new().prefix(&prefix).suffix(".tmp").tempdir_in(dir).map_err(|e| with_path(dir, e))
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        builder.tempdir_in(dir).map_err(|e| with_path(dir, e))
     };
     let fresh = temp_dir("")?;
     let value = fill(fresh.path()).map_err(AtomicError::Inner)?;
@@ -95,11 +92,16 @@ pub fn replace_dir<T, E>(
     {
         use std::os::unix::fs::PermissionsExt;
         // A temporary folder is private (0700); the result is as readable as any folder.
-        std::fs::set_permissions(fresh.path(), std::fs::Permissions::from_mode(0o755)).map_err(|e| with_path(fresh.path(), e))?;
+        let mode = std::fs::Permissions::from_mode(0o755);
+        std::fs::set_permissions(fresh.path(), mode).map_err(|e| with_path(fresh.path(), e))?;
     }
     // The old folder goes onto an empty folder of its own (rename may replace an empty one),
-    // which then removes it when dropped.
-    let aside = if exists { Some(temp_dir("old.")?) } else { None };
+    // which removes it when dropped.
+    let aside = if exists {
+        Some(temp_dir("old.")?)
+    } else {
+        None
+    };
     if let Some(a) = &aside {
         std::fs::rename(path, a.path()).map_err(|e| with_path(path, e))?;
     }
@@ -114,17 +116,39 @@ pub fn replace_dir<T, E>(
     Ok(value)
 }
 
-/// The first entry of `dir` that is neither a file named in `replaceable` nor a leftover
-/// temporary file (`.*.tmp`).
-fn foreign_entry(dir: &Path, replaceable: &[&str]) -> std::io::Result<Option<String>> {
-    for entry in std::fs::read_dir(dir)? {
-        let entry = entry?;
+fn with_path<E>(path: &Path, e: std::io::Error) -> AtomicError<E> {
+    AtomicError::Io(std::io::Error::new(
+        e.kind(),
+        format!("{}: {e}", path.display()),
+    ))
+}
+
+/// Whether `path` exists as a folder that [`replace_dir`] may replace; an error if it exists
+/// and may not.
+fn check_replaceable(path: &Path, replaceable: &[&str]) -> std::io::Result<bool> {
+    let refuse = |why: String| Err(std::io::Error::new(std::io::ErrorKind::AlreadyExists, why));
+    let context =
+        |e: std::io::Error| std::io::Error::new(e.kind(), format!("{}: {e}", path.display()));
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => {
+            return refuse(format!(
+                "{} exists and is not a folder; not replacing it",
+                path.display()
+            ));
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(e) => return Err(context(e)),
+    }
+    for entry in std::fs::read_dir(path).map_err(context)? {
+        let entry = entry.map_err(context)?;
         let name = entry.file_name().to_string_lossy().into_owned();
-        let is_file = entry.file_type()?.is_file();
         let leftover = name.starts_with('.') && name.ends_with(".tmp");
-        if !(is_file && (replaceable.contains(&name.as_str()) || leftover)) {
-            return Ok(Some(name));
+        let ours = replaceable.contains(&name.as_str()) || leftover;
+        if !(ours && entry.file_type().map_err(context)?.is_file()) {
+            let what = "which this command does not write; not replacing the folder";
+            return refuse(format!("{} holds {name:?}, {what}", path.display()));
         }
     }
-    Ok(None)
+    Ok(true)
 }

@@ -74,13 +74,21 @@ pub enum ArrayEnvError {
         "{var}={value} is not a shard of --shard auto/{count}: the task ids must be the \
          shard numbers 1 .. {count}"
     )]
-    NotAShard { var: &'static str, value: u64, count: u64 },
+    NotAShard {
+        var: &'static str,
+        value: u64,
+        count: u64,
+    },
     #[error(
         "{given} asks for {shards} shards of --runs {runs}: more shards than runs would \
          leave {} of them without a run",
         shards - runs
     )]
-    MoreShardsThanRuns { given: String, shards: u64, runs: u64 },
+    MoreShardsThanRuns {
+        given: String,
+        shards: u64,
+        runs: u64,
+    },
     #[error("{CPUS_PER_TASK}={0:?} is not a positive whole number")]
     BadCpus(String),
 }
@@ -93,7 +101,10 @@ pub struct ResolvedShard {
     pub from_array: Option<String>,
 }
 
-fn number(var: &'static str, env: &impl Fn(&str) -> Option<String>) -> Result<Option<u64>, ArrayEnvError> {
+fn number(
+    var: &'static str,
+    env: &impl Fn(&str) -> Option<String>,
+) -> Result<Option<u64>, ArrayEnvError> {
     match env(var) {
         None => Ok(None),
         Some(value) => value
@@ -104,7 +115,10 @@ fn number(var: &'static str, env: &impl Fn(&str) -> Option<String>) -> Result<Op
     }
 }
 
-fn required(var: &'static str, env: &impl Fn(&str) -> Option<String>) -> Result<u64, ArrayEnvError> {
+fn required(
+    var: &'static str,
+    env: &impl Fn(&str) -> Option<String>,
+) -> Result<u64, ArrayEnvError> {
     number(var, env)?.ok_or(ArrayEnvError::Missing(var))
 }
 
@@ -121,7 +135,11 @@ pub fn resolve_shard(
         None => return Ok(None),
     };
     let (shard, from_array, given) = match choice {
-        ShardChoice::Slice(shard) => (shard, None, format!("--shard {}/{}", shard.index, shard.count)),
+        ShardChoice::Slice(shard) => (
+            shard,
+            None,
+            format!("--shard {}/{}", shard.index, shard.count),
+        ),
         ShardChoice::Auto { count } => {
             let id = number(TASK_ID, &env)?.ok_or(ArrayEnvError::NotInArray)?;
             let (shard, given) = match count {
@@ -132,13 +150,20 @@ pub fn resolve_shard(
         }
     };
     if shard.count > runs {
-        return Err(ArrayEnvError::MoreShardsThanRuns { given, shards: shard.count, runs });
+        return Err(ArrayEnvError::MoreShardsThanRuns {
+            given,
+            shards: shard.count,
+            runs,
+        });
     }
     Ok(Some(ResolvedShard { shard, from_array }))
 }
 
 /// `--shard auto`: the array is the sweep.
-fn whole_array(id: u64, env: &impl Fn(&str) -> Option<String>) -> Result<(Shard, String), ArrayEnvError> {
+fn whole_array(
+    id: u64,
+    env: &impl Fn(&str) -> Option<String>,
+) -> Result<(Shard, String), ArrayEnvError> {
     let count = required(TASK_COUNT, env)?;
     let min = required(TASK_MIN, env)?;
     let max = required(TASK_MAX, env)?;
@@ -148,7 +173,13 @@ fn whole_array(id: u64, env: &impl Fn(&str) -> Option<String>) -> Result<(Shard,
     if max.checked_sub(min).and_then(|span| span.checked_add(1)) != Some(count) {
         return Err(ArrayEnvError::NotContiguous { count, min, max });
     }
-    Ok((Shard { index: id - min + 1, count }, format!("{TASK_COUNT}={count}")))
+    Ok((
+        Shard {
+            index: id - min + 1,
+            count,
+        },
+        format!("{TASK_COUNT}={count}"),
+    ))
 }
 
 /// `--shard auto/N`: task id = shard number; every task of the array checks the whole array.
@@ -171,7 +202,9 @@ fn numbered_by_shard(
 }
 
 /// The thread count `SLURM_CPUS_PER_TASK` asks for, if it is set.
-pub fn threads_from_env(env: impl Fn(&str) -> Option<String>) -> Result<Option<usize>, ArrayEnvError> {
+pub fn threads_from_env(
+    env: impl Fn(&str) -> Option<String>,
+) -> Result<Option<usize>, ArrayEnvError> {
     match env(CPUS_PER_TASK) {
         None => Ok(None),
         Some(v) => match v.trim().parse::<usize>() {
@@ -191,7 +224,11 @@ mod tests {
     use super::*;
 
     fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
-        move |name| vars.iter().find(|(n, _)| *n == name).map(|(_, v)| v.to_string())
+        move |name| {
+            vars.iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, v)| v.to_string())
+        }
     }
 
     /// The four variables of task `id` of `sbatch --array=min-max`.
@@ -204,14 +241,25 @@ mod tests {
         ]
     }
 
-    fn resolve(choice: &str, runs: u64, vars: &[(&str, String)]) -> Result<Option<ResolvedShard>, String> {
+    fn resolve(
+        choice: &str,
+        runs: u64,
+        vars: &[(&str, String)],
+    ) -> Result<Option<ResolvedShard>, String> {
         let table: Vec<(&str, &str)> = vars.iter().map(|(n, v)| (*n, v.as_str())).collect();
-        let choice = if choice.is_empty() { None } else { Some(choice.parse().unwrap()) };
+        let choice = if choice.is_empty() {
+            None
+        } else {
+            Some(choice.parse().unwrap())
+        };
         resolve_shard(choice, runs, env(&table)).map_err(|e| e.to_string())
     }
 
     fn shard(index: u64, count: u64, id: u64) -> Option<ResolvedShard> {
-        Some(ResolvedShard { shard: Shard { index, count }, from_array: Some(format!("SLURM_ARRAY_TASK_ID={id}")) })
+        Some(ResolvedShard {
+            shard: Shard { index, count },
+            from_array: Some(format!("SLURM_ARRAY_TASK_ID={id}")),
+        })
     }
 
     #[test]
@@ -220,7 +268,10 @@ mod tests {
         assert_eq!(resolve("auto", 100, &array(4, 1, 4)), Ok(shard(4, 4, 4)));
         // Arrays numbered from 0 (or any A-B) run shards 1 .. n all the same.
         assert_eq!(resolve("auto", 100, &array(0, 0, 3)), Ok(shard(1, 4, 0)));
-        assert_eq!(resolve("auto", 100, &array(12, 10, 13)), Ok(shard(3, 4, 12)));
+        assert_eq!(
+            resolve("auto", 100, &array(12, 10, 13)),
+            Ok(shard(3, 4, 12))
+        );
         // As many tasks as runs is fine: one run each.
         assert_eq!(resolve("auto", 4, &array(2, 1, 4)), Ok(shard(2, 4, 2)));
     }
@@ -230,7 +281,10 @@ mod tests {
         assert_eq!(resolve("", 100, &array(3, 1, 4)), Ok(shard(3, 4, 3)));
         assert_eq!(resolve("", 100, &[]), Ok(None));
         // An explicit slice wins over the array (and is not checked against it).
-        let explicit = Some(ResolvedShard { shard: Shard { index: 1, count: 1 }, from_array: None });
+        let explicit = Some(ResolvedShard {
+            shard: Shard { index: 1, count: 1 },
+            from_array: None,
+        });
         assert_eq!(resolve("1/1", 100, &array(3, 1, 4)), Ok(explicit));
     }
 
@@ -238,7 +292,12 @@ mod tests {
     fn auto_n_takes_the_task_id_as_the_shard_number() {
         // A resubmission of shards 2 and 3 of 4: sbatch --array=2,3 sets COUNT=2, MIN=2, MAX=3.
         let resubmitted = |id: u64| {
-            vec![(TASK_ID, id.to_string()), (TASK_COUNT, "2".into()), (TASK_MIN, "2".into()), (TASK_MAX, "3".into())]
+            vec![
+                (TASK_ID, id.to_string()),
+                (TASK_COUNT, "2".into()),
+                (TASK_MIN, "2".into()),
+                (TASK_MAX, "3".into()),
+            ]
         };
         assert_eq!(resolve("auto/4", 100, &resubmitted(2)), Ok(shard(2, 4, 2)));
         assert_eq!(resolve("auto/4", 100, &resubmitted(3)), Ok(shard(3, 4, 3)));
@@ -246,13 +305,17 @@ mod tests {
         // of 2 (which is why scripts/slurm/submit.sh always gives auto/N).
         assert_eq!(resolve("auto", 100, &resubmitted(3)), Ok(shard(2, 2, 3)));
         // Only the task id is needed.
-        assert_eq!(resolve("auto/4", 100, &[(TASK_ID, "4".into())]), Ok(shard(4, 4, 4)));
+        assert_eq!(
+            resolve("auto/4", 100, &[(TASK_ID, "4".into())]),
+            Ok(shard(4, 4, 4))
+        );
     }
 
     #[test]
     fn inconsistent_variables_are_refused_with_their_names() {
         let e = |choice: &str, runs: u64, vars: &[(&str, &str)]| {
-            let owned: Vec<(&str, String)> = vars.iter().map(|(n, v)| (*n, v.to_string())).collect();
+            let owned: Vec<(&str, String)> =
+                vars.iter().map(|(n, v)| (*n, v.to_string())).collect();
             resolve(choice, runs, &owned).unwrap_err()
         };
         assert_eq!(
@@ -261,17 +324,40 @@ mod tests {
              (submit it with sbatch --array, or give --shard i/n)"
         );
         assert_eq!(
-            e("auto", 100, &[(TASK_ID, "2"), (TASK_MIN, "1"), (TASK_MAX, "4")]),
+            e(
+                "auto",
+                100,
+                &[(TASK_ID, "2"), (TASK_MIN, "1"), (TASK_MAX, "4")]
+            ),
             "--shard auto: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not"
         );
         assert_eq!(
-            e("auto", 100, &[(TASK_ID, "2"), (TASK_COUNT, "4"), (TASK_MAX, "4")]),
+            e(
+                "auto",
+                100,
+                &[(TASK_ID, "2"), (TASK_COUNT, "4"), (TASK_MAX, "4")]
+            ),
             "--shard auto: SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_MIN is not"
         );
-        assert_eq!(e("auto", 100, &[(TASK_ID, "two")]), "SLURM_ARRAY_TASK_ID=\"two\" is not a whole number");
-        assert_eq!(e("auto", 100, &[(TASK_ID, "-1")]), "SLURM_ARRAY_TASK_ID=\"-1\" is not a whole number");
         assert_eq!(
-            e("auto", 100, &[(TASK_ID, "2"), (TASK_COUNT, "4"), (TASK_MIN, "1"), (TASK_MAX, "4x")]),
+            e("auto", 100, &[(TASK_ID, "two")]),
+            "SLURM_ARRAY_TASK_ID=\"two\" is not a whole number"
+        );
+        assert_eq!(
+            e("auto", 100, &[(TASK_ID, "-1")]),
+            "SLURM_ARRAY_TASK_ID=\"-1\" is not a whole number"
+        );
+        assert_eq!(
+            e(
+                "auto",
+                100,
+                &[
+                    (TASK_ID, "2"),
+                    (TASK_COUNT, "4"),
+                    (TASK_MIN, "1"),
+                    (TASK_MAX, "4x")
+                ]
+            ),
             "SLURM_ARRAY_TASK_MAX=\"4x\" is not a whole number"
         );
     }
@@ -279,7 +365,12 @@ mod tests {
     #[test]
     fn a_task_outside_the_array_is_refused() {
         let vars = |id: &str, count: &str, min: &str, max: &str| {
-            vec![(TASK_ID, id.to_string()), (TASK_COUNT, count.into()), (TASK_MIN, min.into()), (TASK_MAX, max.into())]
+            vec![
+                (TASK_ID, id.to_string()),
+                (TASK_COUNT, count.into()),
+                (TASK_MIN, min.into()),
+                (TASK_MAX, max.into()),
+            ]
         };
         assert_eq!(
             resolve("auto", 100, &vars("5", "4", "1", "4")),
@@ -293,20 +384,40 @@ mod tests {
         let gapped = "SLURM_ARRAY_TASK_COUNT=2 tasks do not fill SLURM_ARRAY_TASK_MIN=1 .. SLURM_ARRAY_TASK_MAX=3: \
                       --shard auto needs the whole sweep as one contiguous array (--array=1-N); for some \
                       shards of a sweep, number the tasks by shard and give --shard auto/N";
-        assert_eq!(resolve("auto", 100, &vars("3", "2", "1", "3")), Err(gapped.into()));
+        assert_eq!(
+            resolve("auto", 100, &vars("3", "2", "1", "3")),
+            Err(gapped.into())
+        );
         assert_eq!(
             resolve("auto", 100, &vars("1", "3", "4", "1")),
             Err("SLURM_ARRAY_TASK_ID=1 is outside the array SLURM_ARRAY_TASK_MIN=4 .. SLURM_ARRAY_TASK_MAX=1".into())
         );
         // auto/N: the task ids must be shard numbers, checked on the whole array by every task.
         let not_a_shard = |var: &str, value: u64| {
-            Err(format!("{var}={value} is not a shard of --shard auto/4: the task ids must be the shard numbers 1 .. 4"))
+            Err(format!(
+                "{var}={value} is not a shard of --shard auto/4: the task ids must be the shard numbers 1 .. 4"
+            ))
         };
-        assert_eq!(resolve("auto/4", 100, &vars("5", "1", "5", "5")), not_a_shard(TASK_MAX, 5));
-        assert_eq!(resolve("auto/4", 100, &vars("2", "4", "2", "5")), not_a_shard(TASK_MAX, 5));
-        assert_eq!(resolve("auto/4", 100, &vars("1", "4", "0", "3")), not_a_shard(TASK_MIN, 0));
-        assert_eq!(resolve("auto/4", 100, &[(TASK_ID, "0".into())]), not_a_shard(TASK_ID, 0));
-        assert_eq!(resolve("auto/4", 100, &[(TASK_ID, "7".into())]), not_a_shard(TASK_ID, 7));
+        assert_eq!(
+            resolve("auto/4", 100, &vars("5", "1", "5", "5")),
+            not_a_shard(TASK_MAX, 5)
+        );
+        assert_eq!(
+            resolve("auto/4", 100, &vars("2", "4", "2", "5")),
+            not_a_shard(TASK_MAX, 5)
+        );
+        assert_eq!(
+            resolve("auto/4", 100, &vars("1", "4", "0", "3")),
+            not_a_shard(TASK_MIN, 0)
+        );
+        assert_eq!(
+            resolve("auto/4", 100, &[(TASK_ID, "0".into())]),
+            not_a_shard(TASK_ID, 0)
+        );
+        assert_eq!(
+            resolve("auto/4", 100, &[(TASK_ID, "7".into())]),
+            not_a_shard(TASK_ID, 7)
+        );
     }
 
     #[test]
@@ -329,11 +440,20 @@ mod tests {
     fn shard_options_parse() {
         assert_eq!("auto".parse(), Ok(ShardChoice::Auto { count: None }));
         assert_eq!("auto/16".parse(), Ok(ShardChoice::Auto { count: Some(16) }));
-        assert_eq!("3/8".parse(), Ok(ShardChoice::Slice(Shard { index: 3, count: 8 })));
+        assert_eq!(
+            "3/8".parse(),
+            Ok(ShardChoice::Slice(Shard { index: 3, count: 8 }))
+        );
         let err = |s: &str| s.parse::<ShardChoice>().unwrap_err();
-        assert_eq!(err("auto/0"), "--shard \"auto/0\": a sweep needs at least one shard");
+        assert_eq!(
+            err("auto/0"),
+            "--shard \"auto/0\": a sweep needs at least one shard"
+        );
         assert_eq!(err("auto/x"), "--shard \"auto/x\": \"x\" is not a number");
-        assert_eq!(err("automatic"), "--shard \"automatic\": expected auto, auto/N or i/n");
+        assert_eq!(
+            err("automatic"),
+            "--shard \"automatic\": expected auto, auto/N or i/n"
+        );
         assert_eq!(err("3/2"), "--shard \"3/2\": need 1 <= i <= n");
     }
 
@@ -341,8 +461,18 @@ mod tests {
     fn threads_come_from_cpus_per_task() {
         assert_eq!(threads_from_env(env(&[])), Ok(None));
         assert_eq!(threads_from_env(env(&[(CPUS_PER_TASK, "6")])), Ok(Some(6)));
-        let bad = |v: &str| threads_from_env(env(&[(CPUS_PER_TASK, v)])).unwrap_err().to_string();
-        assert_eq!(bad("0"), "SLURM_CPUS_PER_TASK=\"0\" is not a positive whole number");
-        assert_eq!(bad("2(x3)"), "SLURM_CPUS_PER_TASK=\"2(x3)\" is not a positive whole number");
+        let bad = |v: &str| {
+            threads_from_env(env(&[(CPUS_PER_TASK, v)]))
+                .unwrap_err()
+                .to_string()
+        };
+        assert_eq!(
+            bad("0"),
+            "SLURM_CPUS_PER_TASK=\"0\" is not a positive whole number"
+        );
+        assert_eq!(
+            bad("2(x3)"),
+            "SLURM_CPUS_PER_TASK=\"2(x3)\" is not a positive whole number"
+        );
     }
 }

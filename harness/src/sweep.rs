@@ -449,6 +449,13 @@ pub struct SweepMeta {
     /// Runs per second of wall time.
     pub throughput: f64,
     pub merged_from: Vec<String>,
+    /// Seconds before the runs: reading the specification and loading the FMUs (a sweep), or
+    /// reading the shards (a merge). Every task of a job array pays it once.
+    #[serde(default)]
+    pub setup_s: Option<f64>,
+    /// Seconds writing runs.csv, summary.json, summary.md and sweep.png (the summary included).
+    #[serde(default)]
+    pub write_s: Option<f64>,
 }
 
 /// Options of [`sweep`].
@@ -492,6 +499,7 @@ fn load(spec: &Spec, exp: &mut Experiment, dist: &Path, build: bool) -> Result<V
 
 /// Runs a sweep (or one shard of it) and writes its folder.
 pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
+    let setup = Instant::now();
     let (mut spec, mut exp) = Spec::parse(&opts.spec_text, &opts.spec_base)?;
     if let Some(stop) = opts.stop {
         if !(stop.is_finite() && stop > exp.start) {
@@ -500,6 +508,7 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
         spec.stop = stop;
     }
     let fmus = load(&spec, &mut exp, &opts.dist, opts.build)?;
+    let setup_s = setup.elapsed().as_secs_f64();
     let range = opts.shard.map(|s| s.range(opts.runs)).unwrap_or(0..opts.runs);
     let threads = opts.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(err)?;
@@ -537,6 +546,8 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
         cpu_s: cpu,
         throughput: n as f64 / wall,
         merged_from: vec![],
+        setup_s: Some(setup_s),
+        write_s: None,
     };
     // The folder appears whole: a task killed or re-queued while writing leaves no half shard.
     crate::fsutil::replace_dir(&opts.out, &OUTPUT_FILES, |dir| write_outputs(dir, &meta, &rows)).map_err(|e| match e {
@@ -568,6 +579,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
 /// Writes `runs.csv`, `summary.json`, `summary.md`, `sweep.png` and `sweep.json`; returns
 /// what was written.
 fn write_outputs(out: &Path, meta: &SweepMeta, rows: &[RunRow]) -> Result<SweepResult, CliError> {
+    let started = Instant::now();
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     // The summary is computed from the rows as `runs.csv` holds them (read back), so that a
     // merge, which only has the files, gets the same numbers bit for bit.
@@ -583,10 +595,11 @@ fn write_outputs(out: &Path, meta: &SweepMeta, rows: &[RunRow]) -> Result<SweepR
     crate::fsutil::write_with(&p, |w| w.write_all(md.as_bytes())).map_err(io_err(&p))?;
     let p = out.join("sweep.png");
     plot_errors(&p, &meta.spec, &rows)?;
-    let m = serde_json::to_string_pretty(meta).map_err(err)? + "\n";
+    let meta = SweepMeta { write_s: Some(started.elapsed().as_secs_f64()), ..meta.clone() };
+    let m = serde_json::to_string_pretty(&meta).map_err(err)? + "\n";
     let p = out.join("sweep.json");
     crate::fsutil::write_with(&p, |w| w.write_all(m.as_bytes())).map_err(io_err(&p))?;
-    Ok(SweepResult { meta: meta.clone(), rows, summary })
+    Ok(SweepResult { meta, rows, summary })
 }
 
 use std::io::Write as _;
@@ -884,6 +897,7 @@ fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError
 
 /// Joins shard folders into `out`; the summary equals the one a single run would write.
 pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepResult, CliError> {
+    let setup = Instant::now();
     if dirs.is_empty() {
         return Err(err("merge: no shard folders given"));
     }
@@ -938,6 +952,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepR
         cpu_s: metas.iter().map(|m| m.cpu_s).sum(),
         throughput: rows.len() as f64 / wall,
         merged_from: dirs.iter().map(|d| d.display().to_string()).collect(),
+        setup_s: Some(setup.elapsed().as_secs_f64()),
+        write_s: None,
     };
     write_outputs(out, &meta, &rows)
 }
@@ -958,26 +974,48 @@ fn runs_where(seen: &[bool], value: bool) -> Vec<(u64, u64)> {
 /// and the missing runs are exactly the absent shards' (the usual case of a failed job array
 /// task), else as run ranges.
 fn describe_missing(metas: &[SweepMeta], missing: &[(u64, u64)], runs: u64) -> String {
-    let span = |&(a, b): &(u64, u64)| if b == a + 1 { format!("{a}") } else { format!("{a}-{}", b - 1) };
+    let span = |&(a, b): &(u64, u64)| {
+        if b == a + 1 {
+            format!("{a}")
+        } else {
+            format!("{a}-{}", b - 1)
+        }
+    };
     let listed = |r: &[(u64, u64)]| r.iter().map(span).collect::<Vec<_>>().join(", ");
     let count: u64 = missing.iter().map(|(a, b)| b - a).sum();
-    let as_runs = format!("{count} of {runs} runs are missing (runs {})", listed(missing));
-    let Some(n) = metas.first().and_then(|m| m.shard).map(|s| s.count) else { return as_runs };
+    let as_runs = format!(
+        "{count} of {runs} runs are missing (runs {})",
+        listed(missing)
+    );
+    let Some(n) = metas.first().and_then(|m| m.shard).map(|s| s.count) else {
+        return as_runs;
+    };
     if !metas.iter().all(|m| m.shard.is_some_and(|s| s.count == n)) {
         return as_runs;
     }
-    let absent: Vec<u64> = (1..=n).filter(|&i| !metas.iter().any(|m| m.shard.is_some_and(|s| s.index == i))).collect();
-    let absent_runs = runs_where(
-        &(0..runs).map(|r| !absent.iter().any(|&i| Shard { index: i, count: n }.range(runs).contains(&r))).collect::<Vec<_>>(),
-        false,
-    );
-    if absent.is_empty() || absent_runs != missing {
+    let absent: Vec<u64> = (1..=n)
+        .filter(|&i| !metas.iter().any(|m| m.shard.is_some_and(|s| s.index == i)))
+        .collect();
+    let mut in_absent = vec![false; runs as usize];
+    for &index in &absent {
+        for r in (Shard { index, count: n }).range(runs) {
+            in_absent[r as usize] = true;
+        }
+    }
+    if absent.is_empty() || runs_where(&in_absent, true) != missing {
         return as_runs;
     }
-    let which = absent.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+    let which = absent
+        .iter()
+        .map(u64::to_string)
+        .collect::<Vec<_>>()
+        .join(", ");
     let noun = if absent.len() == 1 { "shard" } else { "shards" };
     let verb = if absent.len() == 1 { "is" } else { "are" };
-    format!("{noun} {which} of {n} {verb} missing (runs {}: {count} of {runs} runs)", listed(missing))
+    format!(
+        "{noun} {which} of {n} {verb} missing (runs {}: {count} of {runs} runs)",
+        listed(missing)
+    )
 }
 
 /// `servo-harness sweep` options.

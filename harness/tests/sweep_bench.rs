@@ -164,6 +164,68 @@ fn merge_refuses_overlaps_gaps_and_other_sweeps() {
 }
 
 #[test]
+fn merge_names_the_missing_shards() {
+    let Some((_keep, dist)) = fmus() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let d = |name: &str| tmp.path().join(name);
+    let runs = 8;
+    for (name, index, count) in [("q1", 1, 4), ("q2", 2, 4), ("q4", 4, 4), ("h1", 1, 2)] {
+        sweep::sweep(&opts(&dist, &d(name), runs, 1, Some(Shard { index, count }))).unwrap();
+    }
+    let refusal = |dirs: &[&str]| {
+        let dirs: Vec<PathBuf> = dirs.iter().map(|n| d(n)).collect();
+        sweep::merge(&dirs, &d("m"), false).err().expect("a gap is refused").to_string()
+    };
+    assert_eq!(refusal(&["q4", "q1"]), "shards 2, 3 of 4 are missing (runs 2-5: 4 of 8 runs); pass --allow-partial to merge anyway");
+    assert_eq!(refusal(&["q1", "q2", "q4"]), "shard 3 of 4 is missing (runs 4-5: 2 of 8 runs); pass --allow-partial to merge anyway");
+    // Shards of different counts: the runs are named instead.
+    assert_eq!(refusal(&["h1", "q4"]), "2 of 8 runs are missing (runs 4-5); pass --allow-partial to merge anyway");
+    assert!(!d("m").exists());
+}
+
+/// A sweep's folder appears whole: written beside its place and renamed there.
+#[test]
+fn the_output_folder_is_replaced_whole_or_not_at_all() {
+    let Some((_keep, dist)) = fmus() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("shard-2");
+    let o = opts(&dist, &out, 4, 1, Some(Shard { index: 2, count: 2 }));
+    sweep::sweep(&o).unwrap();
+    let first = read(&out.join("runs.csv"));
+    // A leftover temporary file of an older writer does not stop the replacement.
+    std::fs::write(out.join(".runs.csv.x1y2.tmp"), "half").unwrap();
+    sweep::sweep(&o).unwrap();
+    assert_eq!(read(&out.join("runs.csv")), first);
+    let mut names: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    names.sort();
+    assert_eq!(names, ["runs.csv", "summary.json", "summary.md", "sweep.json", "sweep.png"]);
+
+    // A folder holding something a sweep does not write is left alone.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let e = sweep::sweep(&o).err().expect("refused").to_string();
+    assert_eq!(e, format!("{} holds \"notes.txt\", which this command does not write; not replacing the folder", out.display()));
+    assert_eq!(read(&out.join("notes.txt")), "mine");
+    assert_eq!(read(&out.join("runs.csv")), first);
+    // So is a file where the folder would go.
+    let file = tmp.path().join("shard-3");
+    std::fs::write(&file, "x").unwrap();
+    let e = sweep::sweep(&opts(&dist, &file, 4, 1, None)).err().expect("refused").to_string();
+    assert_eq!(e, format!("{} exists and is not a folder; not replacing it", file.display()));
+
+    // A writer that fails half-way leaves the old folder as it was and nothing beside it.
+    std::fs::remove_file(out.join("notes.txt")).unwrap();
+    let failed: Result<(), _> = harness::fsutil::replace_dir(&out, &sweep::OUTPUT_FILES, |dir| {
+        std::fs::write(dir.join("runs.csv"), "half a shard").unwrap();
+        Err("interrupted")
+    });
+    assert!(matches!(failed, Err(harness::fsutil::AtomicError::Inner("interrupted"))));
+    assert_eq!(read(&out.join("runs.csv")), first);
+    let mut beside: Vec<String> = std::fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    beside.sort();
+    assert_eq!(beside, ["shard-2", "shard-3"]);
+}
+
+#[test]
 fn bad_specifications_are_refused() {
     let base = PathBuf::from(".");
     for (spec, expect) in [
@@ -252,8 +314,17 @@ fn the_commands_run_from_the_command_line() {
     let Some((_keep, dist)) = fmus() else { return };
     let exe = env!("CARGO_BIN_EXE_servo-harness");
     let tmp = tempfile::tempdir().unwrap();
+    // Inside a Slurm job array, sweep would take its shard from the job's variables.
+    let command = |args: &[&str]| {
+        let mut c = std::process::Command::new(exe);
+        c.args(args);
+        for var in ["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT", "SLURM_ARRAY_TASK_MIN", "SLURM_ARRAY_TASK_MAX", "SLURM_CPUS_PER_TASK"] {
+            c.env_remove(var);
+        }
+        c
+    };
     let run = |args: &[&str]| {
-        let out = std::process::Command::new(exe).args(args).output().unwrap();
+        let out = command(args).output().unwrap();
         assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
         String::from_utf8_lossy(&out.stdout).into_owned()
     };
@@ -279,6 +350,28 @@ fn the_commands_run_from_the_command_line() {
     let merged = run(&["merge", &p("s2"), &p("s1"), "--out", &p("merged")]);
     assert!(merged.contains("5 runs"), "{merged}");
     assert_eq!(read(&tmp.path().join("merged/summary.json")), read(&tmp.path().join("all/summary.json")));
-    let bad = std::process::Command::new(exe).args(["sweep", "--shard", "3/2"]).output().unwrap();
+    let bad = command(&["sweep", "--shard", "3/2"]).output().unwrap();
     assert!(!bad.status.success());
+
+    // In a job array task without --shard: the task's slice, on SLURM_CPUS_PER_TASK threads.
+    let array_task = |id: &str, count: &str, out: &str| {
+        let mut c = command(&["sweep", "--no-build", "--dist", d, "--runs", "5", "--stop", "0.2", "--quiet", "--out", out]);
+        c.envs([("SLURM_ARRAY_TASK_ID", id), ("SLURM_ARRAY_TASK_COUNT", count), ("SLURM_ARRAY_TASK_MIN", "1")]);
+        c.envs([("SLURM_ARRAY_TASK_MAX", count), ("SLURM_CPUS_PER_TASK", "1")]);
+        c.output().unwrap()
+    };
+    let task = array_task("2", "2", &p("task2"));
+    assert!(task.status.success(), "{}", String::from_utf8_lossy(&task.stderr));
+    assert!(String::from_utf8_lossy(&task.stdout).contains("sweep: shard 2 of 2 (runs 2-4 of 5) for SLURM_ARRAY_TASK_ID=2"));
+    let meta: serde_json::Value = serde_json::from_str(&read(&tmp.path().join("task2/sweep.json"))).unwrap();
+    assert_eq!(meta["shard"], serde_json::json!({"index": 2, "count": 2}));
+    assert_eq!(meta["threads"], 1);
+    assert_eq!(read(&tmp.path().join("task2/runs.csv")), read(&tmp.path().join("s2/runs.csv")));
+    let refused = array_task("3", "2", &p("task3"));
+    assert!(!refused.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&refused.stderr),
+        "error: SLURM_ARRAY_TASK_ID=3 is outside the array SLURM_ARRAY_TASK_MIN=1 .. SLURM_ARRAY_TASK_MAX=2\n"
+    );
+    assert!(!tmp.path().join("task3").exists());
 }

@@ -2,8 +2,8 @@
 # Runs `servo-harness sweep` on a Slurm cluster: a job array of K tasks, each one shard of the
 # sweep, and a merge job that starts when every task has succeeded.
 #
-#   scripts/slurm/submit.sh --tasks K --runs N --out DIR [--wait [--timeout S]] [--only LIST]
-#                           [--cpus C] [--harness PATH] [--dist DIR] [-- SWEEP OPTIONS]
+#   scripts/slurm/submit.sh --tasks K --runs N --out DIR [--wait [--timeout S] [--poll S]]
+#                           [--only LIST] [--cpus C] [--harness PATH] [--dist DIR] [-- SWEEP OPTIONS]
 #
 #   --tasks K      shards of the sweep (1 <= K <= N), one array task each
 #   --runs N       runs of the whole sweep
@@ -11,7 +11,8 @@
 #                  result (runs.csv, summary.json, summary.md, sweep.png, sweep.json) in DIR
 #   --wait         return when the jobs have ended: 0 when DIR holds the merged result, 1 when
 #                  a task or the merge failed (naming them, with the command that resubmits
-#                  them), 124 after --timeout S seconds
+#                  them), 124 after --timeout S seconds; asks squeue every --poll S seconds
+#                  (default 5)
 #   --only LIST    resubmit only these tasks of an earlier submission to the same DIR
 #                  (e.g. 3 or 2,5-7), and a new merge of all of DIR/shards after them
 #   --cpus C       CPUs per task (default 1); the sweep runs on C threads (SLURM_CPUS_PER_TASK)
@@ -32,13 +33,13 @@ die() {
     exit 2
 }
 
-tasks='' runs='' out='' only='' cpus=1 wait=0 timeout=0
+tasks='' runs='' out='' only='' cpus=1 wait=0 timeout=0 poll=5
 harness=$ROOT/target/release/servo-harness
 dist=$ROOT/dist
 sweep_opts=()
 while (( $# )); do
     case $1 in
-    --tasks | --runs | --out | --only | --cpus | --timeout | --harness | --dist)
+    --tasks | --runs | --out | --only | --cpus | --timeout | --poll | --harness | --dist)
         (( $# >= 2 )) || die "$1 needs a value"
         case $1 in
         --tasks) tasks=$2 ;;
@@ -47,6 +48,7 @@ while (( $# )); do
         --only) only=$2 ;;
         --cpus) cpus=$2 ;;
         --timeout) timeout=$2 ;;
+        --poll) poll=$2 ;;
         --harness) harness=$2 ;;
         --dist) dist=$2 ;;
         esac
@@ -65,6 +67,7 @@ positive "$runs" || die "--runs must be a positive whole number (got '${runs}')"
 (( 10#$tasks <= 10#$runs )) || die "--tasks $tasks is more than --runs $runs: some tasks would have no run"
 positive "$cpus" || die "--cpus must be a positive whole number (got '${cpus}')"
 [[ $timeout =~ ^[0-9]+$ ]] || die "--timeout must be whole seconds (got '${timeout}')"
+positive "$poll" || die "--poll must be a positive whole number of seconds (got '${poll}')"
 [[ -n $out ]] || die "--out DIR is required"
 for opt in "${sweep_opts[@]}"; do
     case $opt in
@@ -147,7 +150,7 @@ while :; do
         echo "error: the jobs are still running after ${timeout} s (array job $array_job, merge job $merge_job)" >&2
         exit 124
     fi
-    sleep 2
+    sleep "$poll"
 done
 
 if [[ $merge_state == COMPLETED && -s $out/runs.csv && -s $out/summary.json && -s $out/sweep.json ]]; then
@@ -172,7 +175,7 @@ fi
 if (( ${#failed[@]} )); then
     list=$(IFS=,; echo "${failed[*]}")
     resubmit=("$0" --only "$list" --tasks "$tasks" --runs "$runs" --out "$out" --cpus "$cpus"
-        --harness "$harness" --dist "$dist" --wait)
+        --harness "$harness" --dist "$dist" --wait --poll "$poll")
     (( timeout )) && resubmit+=(--timeout "$timeout")
     (( ${#sweep_opts[@]} )) && resubmit+=(-- "${sweep_opts[@]}")
     printf -v command '%q ' "${resubmit[@]}"
