@@ -34,11 +34,15 @@ OUTPUTS = ("runs.csv", "summary.json", "summary.md")
 
 @pytest.fixture(scope="module")
 def cluster():
+    started = time.monotonic()
     try:
-        started = time.monotonic()
         c = SlurmCluster.start()
     except ClusterError as e:
-        pytest.fail(f"this machine cannot run the test's Slurm cluster: {e}", pytrace=False)
+        why = str(e)
+    else:
+        why = None
+    if why is not None:
+        pytest.fail(f"this machine cannot run the test's Slurm cluster: {why}", pytrace=False)
     report.record("Slurm: munged, slurmctld, slurmd up (node idle) [s]", time.monotonic() - started)
     yield c
     c.stop()
