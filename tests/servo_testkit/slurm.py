@@ -20,6 +20,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -227,3 +228,24 @@ PartitionName=test Nodes={self.node} Default=YES MaxTime=INFINITE State=UP
                 proc.kill()
                 proc.wait()
         shutil.rmtree(self.root, ignore_errors=True)
+
+
+def main() -> None:
+    """`python -m servo_testkit.slurm` (from tests/): brings the cluster up for use by hand,
+    prints the SLURM_CONF to export, and stops it on Ctrl-C or SIGTERM."""
+    try:
+        cluster = SlurmCluster.start()
+    except ClusterError as e:
+        raise SystemExit(f"error: {e}")
+    print(f"export SLURM_CONF={cluster.env['SLURM_CONF']}", flush=True)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    try:
+        signal.pause()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        cluster.stop()
+
+
+if __name__ == "__main__":
+    main()
