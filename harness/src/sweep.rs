@@ -319,10 +319,10 @@ fn truth_of(exp: &Experiment, plant: Option<&Fmu>, values: &[(String, toml::Valu
         return value_f64(v);
     }
     let (unit, var) = port.split_once('.').unwrap_or(("", port));
-    if let Some(f) = exp.fmus.iter().find(|f| f.name == unit) {
-        if let Some((_, v, _)) = f.starts.iter().find(|s| s.0 == var) {
-            return value_f64(v);
-        }
+    if let Some(f) = exp.fmus.iter().find(|f| f.name == unit)
+        && let Some((_, v, _)) = f.starts.iter().find(|s| s.0 == var)
+    {
+        return value_f64(v);
     }
     plant
         .and_then(|f| f.variables().iter().find(|v| v.name == var).and_then(|v| v.start()))
@@ -685,9 +685,9 @@ fn read_rows(path: &Path, spec: &Spec) -> Result<Vec<RunRow>, CliError> {
         let values = (0..na).map(|i| f(2 + i)).collect::<Result<Vec<_>, _>>()?;
         let ok = rec.get(2 + na) == Some("ok");
         let mut estimates = [[0.0; NP]; 2];
-        for m in 0..2 {
-            for p in 0..NP {
-                estimates[m][p] = f(3 + na + NP * m + p)?;
+        for (m, method) in estimates.iter_mut().enumerate() {
+            for (p, e) in method.iter_mut().enumerate() {
+                *e = f(3 + na + NP * m + p)?;
             }
         }
         let mut truth = [0.0; NP];
