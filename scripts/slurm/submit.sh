@@ -106,11 +106,11 @@ array_job=$(sbatch --parsable --job-name=servo-sweep --array="$array" --cpus-per
     --output="$out/logs/task-%A_%a.out" "$BATCH" task "$harness" "$dist" "$out" "$runs" "$tasks" \
     "${sweep_opts[@]}")
 array_job=${array_job%%;*}
+echo "array job $array_job: tasks $array of $tasks (--runs $runs), shards in $out/shards, logs in $out/logs"
 merge_job=$(sbatch --parsable --job-name=servo-merge --dependency="afterok:$array_job" \
     --kill-on-invalid-dep=yes --cpus-per-task=1 --output="$out/logs/merge-%j.out" \
     "$BATCH" merge "$harness" "$out")
 merge_job=${merge_job%%;*}
-echo "array job $array_job: tasks $array of $tasks (--runs $runs), shards in $out/shards, logs in $out/logs"
 echo "merge job $merge_job: after every task of job $array_job succeeded, writes $out"
 (( wait )) || exit 0
 
@@ -154,7 +154,7 @@ while :; do
 done
 
 if [[ $merge_state == COMPLETED && -s $out/runs.csv && -s $out/summary.json && -s $out/sweep.json ]]; then
-    tail -n 1 "$out/logs/merge-$merge_job.out"
+    tail -n 1 "$out/logs/merge-$merge_job.out" 2>/dev/null || true
     echo "merged result in $out (runs.csv, summary.json, summary.md, sweep.png, sweep.json)"
     exit 0
 fi
