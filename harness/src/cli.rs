@@ -3,28 +3,13 @@
 use std::io::Write;
 use std::path::Path;
 
-use fmi2_schema::{Causality, StartValue, Variability};
+use cosim_master::experiment::Experiment;
+use fmi2_schema::{Causality, StartValue};
 
-use crate::import::Fmu;
+use fmi_importer::Fmu;
 
-/// Any error a command reports; each message is complete on its own.
-#[derive(Debug, thiserror::Error)]
-pub enum CliError {
-    #[error(transparent)]
-    Package(#[from] crate::package::PackageError),
-    #[error(transparent)]
-    Import(#[from] crate::import::ImportError),
-    #[error(transparent)]
-    Fmi(#[from] crate::import::FmiError),
-    #[error(transparent)]
-    Experiment(#[from] crate::experiment::ExperimentError),
-    #[error(transparent)]
-    Master(#[from] crate::master::MasterError),
-    #[error(transparent)]
-    Ssp(#[from] crate::ssp::SspError),
-    #[error("{0}")]
-    Other(String),
-}
+use crate::error::CliError;
+use crate::progress::progress_bar;
 
 struct StderrLogger {
     level: log::LevelFilter,
@@ -66,27 +51,6 @@ pub fn package(out: &Path, build: bool) -> Result<(), CliError> {
     Ok(())
 }
 
-fn causality(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-        Causality::Independent => "independent",
-    }
-}
-
-fn variability(v: Variability) -> &'static str {
-    match v {
-        Variability::Constant => "constant",
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
-}
-
 /// The text `info` prints.
 pub fn info_text(fmu: &Fmu) -> String {
     let binary = format!(
@@ -98,12 +62,21 @@ pub fn info_text(fmu: &Fmu) -> String {
 
 /// The text of `info` from the model description alone; `binary` says what became of the binary.
 pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str) -> String {
-    use std::fmt::Write;
     let Some(cs) = md.co_simulation.as_ref() else {
         return format!("{} has no CoSimulation element\n", archive.display());
     };
     let mut s = String::new();
-    let w = &mut s;
+    describe_unit(&mut s, md, cs, archive, binary);
+    describe_capabilities(&mut s, md, cs);
+    describe_variables(&mut s, md);
+    s.push_str(&crate::info_units::units_section(md));
+    describe_feedthrough(&mut s, md);
+    s
+}
+
+/// Name, archive, identifiers, binary and documentation.
+fn describe_unit(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_schema::CoSimulation, archive: &Path, binary: &str) {
+    use std::fmt::Write;
     let _ = writeln!(w, "{} (FMI {}, co-simulation)", md.model_name, md.fmi_version);
     let _ = writeln!(w, "  archive:          {}", archive.display());
     let _ = writeln!(w, "  modelIdentifier:  {}", cs.model_identifier);
@@ -115,17 +88,13 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
         let _ = writeln!(w, "  generationTool:   {g}");
     }
     let _ = writeln!(w, "  binary:           {binary}");
-    let caps = [
-        ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
-        ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
-        ("canSerializeFMUstate", cs.can_serialize_fmu_state),
-        ("canInterpolateInputs", cs.can_interpolate_inputs),
-        ("providesDirectionalDerivative", cs.provides_directional_derivative),
-        ("canRunAsynchronuously", cs.can_run_asynchronuously),
-        ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
-        ("canNotUseMemoryManagementFunctions", cs.can_not_use_memory_management_functions),
-        ("needsExecutionTool", cs.needs_execution_tool),
-    ];
+    let _ = writeln!(w, "  documentation:    {}", crate::info_units::documentation_line(archive));
+}
+
+/// The capability flags, the default experiment and the log categories.
+fn describe_capabilities(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_schema::CoSimulation) {
+    use std::fmt::Write;
+    let caps = cs.capability_flags();
     let yes: Vec<&str> = caps.iter().filter(|c| c.1).map(|c| c.0).collect();
     let no: Vec<&str> = caps.iter().filter(|c| !c.1).map(|c| c.0).collect();
     let _ = writeln!(w, "  capabilities:     {}", if yes.is_empty() { "none".into() } else { yes.join(", ") });
@@ -146,9 +115,14 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
         let names: Vec<&str> = c.categories.iter().map(|c| c.name.as_str()).collect();
         let _ = writeln!(w, "  log categories:   {}", names.join(", "));
     }
+}
+
+/// The table of variables, one row each, columns as wide as their widest cell.
+fn describe_variables(w: &mut String, md: &fmi2_schema::ModelDescription) {
+    use std::fmt::Write;
     let vars = &md.model_variables.variables;
     let _ = writeln!(w, "\n  {} variables:", vars.len());
-    let rows: Vec<[String; 7]> = vars
+    let rows: Vec<[String; 9]> = vars
         .iter()
         .map(|v| {
             let start = match v.start() {
@@ -162,14 +136,16 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
                 v.name.clone(),
                 v.value_reference.to_string(),
                 v.var_type().map(|t| t.name()).unwrap_or("?").to_string(),
-                causality(v.causality).to_string(),
-                variability(v.variability).to_string(),
+                v.causality.name().to_string(),
+                v.variability.name().to_string(),
                 start,
                 v.unit().unwrap_or("").to_string(),
+                crate::info_units::display_unit_cell(md, v),
+                v.description.clone().unwrap_or_default(),
             ]
         })
         .collect();
-    let head = ["name", "vr", "type", "causality", "variability", "start", "unit"];
+    let head = ["name", "vr", "type", "causality", "variability", "start", "unit", "shown in", "description"];
     let mut widths = head.map(str::len);
     for r in &rows {
         for (i, c) in r.iter().enumerate() {
@@ -192,6 +168,12 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
         let cells: Vec<&str> = r.iter().map(String::as_str).collect();
         line(w, &cells);
     }
+}
+
+/// The inputs each output depends on directly, as ModelStructure declares them.
+fn describe_feedthrough(w: &mut String, md: &fmi2_schema::ModelDescription) {
+    use std::fmt::Write;
+    let vars = &md.model_variables.variables;
     let mut feed = Vec::new();
     for (i, v) in vars.iter().enumerate() {
         if v.causality == Causality::Output {
@@ -216,36 +198,24 @@ pub fn describe(md: &fmi2_schema::ModelDescription, archive: &Path, binary: &str
     for f in feed {
         let _ = writeln!(w, "    {f}");
     }
-    s
 }
 
 /// Prints what an FMU declares. When its binary cannot be loaded, the model description is
 /// still shown, with the reason, and the command fails.
 pub fn info(path: &Path) -> Result<(), CliError> {
-    use crate::import::ImportError as E;
+    use fmi_importer::ImportError as E;
     match Fmu::load(path) {
         Ok(fmu) => {
             print!("{}", info_text(&fmu));
             Ok(())
         }
         Err(e @ (E::NoBinary { .. } | E::WrongPlatform { .. } | E::Load { .. } | E::MissingSymbol { .. } | E::Version { .. })) => {
-            let md = crate::import::Fmu::inspect(path, &Default::default())?;
+            let md = fmi_importer::Fmu::inspect(path, &Default::default())?;
             print!("{}", describe(&md, path, &format!("NOT LOADABLE: {e}")));
             Err(e.into())
         }
         Err(e) => Err(e.into()),
     }
-}
-
-pub fn progress_bar(len: u64, prefix: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{prefix:>18} [{bar:30}] {percent:>3}% {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(prefix.to_string());
-    bar
 }
 
 /// Options of `run` beyond the experiment file.
@@ -262,12 +232,12 @@ pub struct RunOptions {
     #[arg(long, default_value = "sequential", value_parser = parse_propagation)]
     pub propagation: Propagation,
     /// Run the FMUs in this process, not in a supervised child process: an FMU that
-    /// crashes then takes the harness with it, unreported (see harness/README.md).
+    /// crashes then takes the harness with it, unreported (see master/README.md).
     #[arg(long)]
     pub in_process: bool,
 }
 
-pub use crate::master::Propagation;
+pub use cosim_master::Propagation;
 
 /// Parses a `--propagation` value.
 pub fn parse_propagation(s: &str) -> Result<Propagation, String> {
@@ -287,12 +257,15 @@ pub fn ssp(experiments: &[std::path::PathBuf], out: &Path, dist: &Path, fmus: &[
         overrides.push(("ident".to_string(), dist.join("ServoIdentifier.fmu")));
     }
     for spec in fmus {
-        let (name, path) = spec
-            .split_once('=')
-            .ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
+        let (name, path) = spec.split_once('=').ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
         overrides.push((name.to_string(), std::path::PathBuf::from(path)));
     }
-    for p in crate::ssp::write_experiments(experiments, out, &overrides)? {
+    let exps = if experiments.is_empty() {
+        crate::experiments::parse_all(&crate::experiments::SSP_DEFAULT)?
+    } else {
+        experiments.iter().map(|f| Experiment::from_file(f)).collect::<Result<_, _>>()?
+    };
+    for p in cosim_master::ssp::write_experiments(exps, out, &overrides)? {
         let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
         println!("wrote {} ({} kB)", p.display(), size / 1024);
     }
@@ -307,8 +280,8 @@ pub fn run(experiment: &Path, out: Option<&Path>, fmus: &[String]) -> Result<(),
 /// `run FILE` with options; `FILE` is an experiment file or an SSP archive (`.ssp`).
 pub fn run_with(experiment: &Path, out: Option<&Path>, fmus: &[String], opts: &RunOptions) -> Result<(), CliError> {
     // In `run`'s supervised worker process, the run is published to the supervisor
-    // (crate::supervise), and the end says whether the worker reported by itself.
-    let worker = crate::supervise::Worker::from_env();
+    // (cosim_master::supervise), and the end says whether the worker reported by itself.
+    let worker = cosim_master::supervise::Worker::from_env();
     let result = run_body(experiment, out, fmus, opts, worker.as_ref());
     if let Some(w) = &worker {
         w.finish(result.is_ok());
@@ -321,23 +294,21 @@ fn run_body(
     out: Option<&Path>,
     fmus: &[String],
     opts: &RunOptions,
-    worker: Option<&crate::supervise::Worker>,
+    worker: Option<&cosim_master::supervise::Worker>,
 ) -> Result<(), CliError> {
-    use crate::experiment::{Experiment, FmuCache};
+    use cosim_master::experiment::FmuCache;
     // The SSP's extraction folder lives until the FMUs are loaded (they are extracted again).
-    let (mut exp, _ssp_dir) = if crate::ssp::is_ssp(experiment) {
-        let s = crate::ssp::read_ssp(experiment, opts.step)?;
+    let (mut exp, _ssp_dir) = if cosim_master::ssp::is_ssp(experiment) {
+        let s = cosim_master::ssp::read_ssp(experiment, opts.step)?;
         (s.experiment, Some(s.dir))
     } else {
         (Experiment::from_file(experiment)?, None)
     };
     if let Some(h) = opts.step {
-        exp.step = crate::master::StepPlan::Fixed(h);
+        exp.step = cosim_master::StepPlan::Fixed(h);
     }
     for spec in fmus {
-        let (name, path) = spec
-            .split_once('=')
-            .ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
+        let (name, path) = spec.split_once('=').ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
         exp.set_fmu_path(name, path.into())?;
     }
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(&exp.name));
@@ -366,8 +337,7 @@ fn run_body(
         Ok(rec) => rec,
         Err(e) => {
             let partial = match &e {
-                crate::master::MasterError::Failed { partial, .. }
-                | crate::master::MasterError::Discarded { partial, .. } => Some(partial),
+                cosim_master::MasterError::Failed { partial, .. } | cosim_master::MasterError::Discarded { partial, .. } => Some(partial),
                 _ => None,
             };
             if let Some(p) = partial {
@@ -380,10 +350,11 @@ fn run_body(
         }
     };
     rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
-    let steps = ((exp.stop - exp.start) / match &exp.step {
-        crate::master::StepPlan::Fixed(h) | crate::master::StepPlan::Jitter { h, .. } => *h,
-        crate::master::StepPlan::Schedule(s) => s[0].1,
-    })
+    let steps = ((exp.stop - exp.start)
+        / match &exp.step {
+            cosim_master::StepPlan::Fixed(h) | cosim_master::StepPlan::Jitter { h, .. } => *h,
+            cosim_master::StepPlan::Schedule(s) => s[0].1,
+        })
     .round();
     println!(
         "{}: {} s simulated in {:.1} ms wall ({} rows, about {:.0} steps), wrote {}",

@@ -53,15 +53,15 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use servo_models::rng::SplitMix64;
 
-use crate::cli::CliError;
-use crate::experiment::{Experiment, FmuCache};
-use crate::import::Fmu;
-use crate::master::Recording;
+use crate::error::CliError;
 use crate::slurm::{self, ShardChoice};
-
-/// The identify experiment, the default of a sweep.
-pub const IDENTIFY_TOML: &str = include_str!("../experiments/identify.toml");
+use crate::stats;
+use cosim_master::Recording;
+use cosim_master::experiment::{Experiment, FmuCache};
+use cosim_master::table;
+use fmi_importer::Fmu;
 
 /// The built-in specification.
 pub const DEFAULT_SPEC: &str = r#"
@@ -163,7 +163,7 @@ impl Spec {
     pub fn parse(text: &str, base: &Path) -> Result<(Spec, Experiment), CliError> {
         let raw: SpecToml = toml::from_str(text).map_err(|e| err(format!("sweep specification: {e}")))?;
         let (exp_text, exp_path) = if raw.experiment == "identify" {
-            (IDENTIFY_TOML.to_string(), crate::package::workspace_root().join("harness/experiments/identify.toml"))
+            (crate::experiments::IDENTIFY.1.to_string(), crate::experiments::path(crate::experiments::IDENTIFY.0))
         } else {
             let p = base.join(&raw.experiment);
             let t = std::fs::read_to_string(&p).map_err(|e| err(format!("{}: {e}", p.display())))?;
@@ -236,16 +236,16 @@ impl Spec {
     pub fn run_values(&self, index: u64) -> (usize, Vec<(String, toml::Value)>) {
         let c = (index % self.condition_count() as u64) as usize;
         let mut values = self.condition(c);
-        let mut rng = SplitMix64::new(self.seed, index);
+        let mut rng = run_rng(self.seed, index);
         for (name, d) in &self.random {
             let v = match d {
-                Draw::Uniform([a, b]) => toml::Value::Float(a + (b - a) * rng.unit()),
-                Draw::LogUniform([a, b]) => toml::Value::Float((a.ln() + (b.ln() - a.ln()) * rng.unit()).exp()),
+                Draw::Uniform([a, b]) => toml::Value::Float(a + (b - a) * rng.next_f64()),
+                Draw::LogUniform([a, b]) => toml::Value::Float((a.ln() + (b.ln() - a.ln()) * rng.next_f64()).exp()),
                 Draw::Int([a, b]) => {
                     let span = (b - a) as u64 + 1;
-                    toml::Value::Integer(a + (rng.next() % span) as i64)
+                    toml::Value::Integer(a + (rng.next_u64() % span) as i64)
                 }
-                Draw::Choice(options) => options[(rng.next() % options.len() as u64) as usize].clone(),
+                Draw::Choice(options) => options[(rng.next_u64() % options.len() as u64) as usize].clone(),
             };
             values.push((name.clone(), v));
         }
@@ -258,26 +258,12 @@ impl Spec {
     }
 }
 
-/// splitmix64, seeded from the sweep seed and the run index (documented, reproducible).
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn new(seed: u64, index: u64) -> Self {
-        let mut s = SplitMix64(seed ^ 0x5EED_5EED_5EED_5EED);
-        let a = s.next();
-        SplitMix64(a ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03))
-    }
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
+/// The generator of run `index`: the models' SplitMix64 (documented in
+/// `servo_models::rng`), seeded from the sweep seed and the run index, so every run draws its
+/// own reproducible stream whatever the thread or shard that runs it.
+pub fn run_rng(seed: u64, index: u64) -> SplitMix64 {
+    let mixed_seed = SplitMix64::new(seed ^ 0x5EED_5EED_5EED_5EED).next_u64();
+    SplitMix64::new(mixed_seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03))
 }
 
 fn value_f64(v: &toml::Value) -> f64 {
@@ -336,32 +322,22 @@ fn truth_of(exp: &Experiment, plant: Option<&Fmu>, values: &[(String, toml::Valu
 
 /// The columns a run records: the estimates of both methods.
 fn estimate_ports() -> Vec<String> {
-    METHODS
-        .iter()
-        .flat_map(|(_, suffix)| PARAMETERS.iter().map(move |(p, _)| format!("ident.{p}{suffix}")))
-        .collect()
+    METHODS.iter().flat_map(|(_, suffix)| PARAMETERS.iter().map(move |(p, _)| format!("ident.{p}{suffix}"))).collect()
 }
 
 /// Means of the estimate columns over `t >= stop - tail`.
 fn tail_means(rec: &Recording, stop: f64, tail: f64) -> Result<[[f64; NP]; 2], String> {
-    let from = stop - tail;
-    let mut sums = [[0.0; NP]; 2];
-    let mut n = 0usize;
-    let cols: Vec<usize> = estimate_ports().iter().map(|p| rec.index(p).ok_or(format!("{p} not recorded"))).collect::<Result<_, _>>()?;
-    for i in 0..rec.rows() {
-        let row = rec.row(i);
-        if row[0] < from - 1e-9 * stop.abs().max(1.0) {
-            continue;
-        }
-        for (k, &c) in cols.iter().enumerate() {
-            sums[k / NP][k % NP] += row[c];
-        }
-        n += 1;
-    }
-    if n == 0 {
+    let from = stop - tail - 1e-9 * stop.abs().max(1.0);
+    let time = rec.time();
+    if !time.iter().any(|t| *t >= from) {
         return Err("no recorded point in the tail".into());
     }
-    Ok(sums.map(|m| m.map(|s| s / n as f64)))
+    let mut means = [[0.0; NP]; 2];
+    for (k, port) in estimate_ports().iter().enumerate() {
+        let column = rec.column(port).ok_or(format!("{port} not recorded"))?;
+        means[k / NP][k % NP] = stats::mean(stats::window(&time, &column, from, f64::INFINITY));
+    }
+    Ok(means)
 }
 
 /// Runs one index of the sweep.
@@ -550,9 +526,9 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
         write_s: None,
     };
     // The folder appears whole: a task killed or re-queued while writing leaves no half shard.
-    crate::fsutil::replace_dir(&opts.out, &OUTPUT_FILES, |dir| write_outputs(dir, &meta, &rows)).map_err(|e| match e {
-        crate::fsutil::AtomicError::Io(e) => err(e),
-        crate::fsutil::AtomicError::Inner(e) => e,
+    cosim_master::fsutil::replace_dir(&opts.out, &OUTPUT_FILES, |dir| write_outputs(dir, &meta, &rows)).map_err(|e| match e {
+        cosim_master::fsutil::AtomicError::Io(e) => err(e),
+        cosim_master::fsutil::AtomicError::Inner(e) => e,
     })
 }
 
@@ -589,16 +565,16 @@ fn write_outputs(out: &Path, meta: &SweepMeta, rows: &[RunRow]) -> Result<SweepR
     let summary = summarize(&meta.spec, meta.runs, &rows);
     let json = serde_json::to_string_pretty(&summary).map_err(err)? + "\n";
     let p = out.join("summary.json");
-    crate::fsutil::write_with(&p, |w| w.write_all(json.as_bytes())).map_err(io_err(&p))?;
+    cosim_master::fsutil::write_with(&p, |w| w.write_all(json.as_bytes())).map_err(io_err(&p))?;
     let md = summary_markdown(&meta.spec, &summary);
     let p = out.join("summary.md");
-    crate::fsutil::write_with(&p, |w| w.write_all(md.as_bytes())).map_err(io_err(&p))?;
+    cosim_master::fsutil::write_with(&p, |w| w.write_all(md.as_bytes())).map_err(io_err(&p))?;
     let p = out.join("sweep.png");
     plot_errors(&p, &meta.spec, &rows)?;
     let meta = SweepMeta { write_s: Some(started.elapsed().as_secs_f64()), ..meta.clone() };
     let m = serde_json::to_string_pretty(&meta).map_err(err)? + "\n";
     let p = out.join("sweep.json");
-    crate::fsutil::write_with(&p, |w| w.write_all(m.as_bytes())).map_err(io_err(&p))?;
+    cosim_master::fsutil::write_with(&p, |w| w.write_all(m.as_bytes())).map_err(io_err(&p))?;
     Ok(SweepResult { meta, rows, summary })
 }
 
@@ -625,38 +601,20 @@ fn csv_header(spec: &Spec) -> Vec<String> {
     h
 }
 
-fn fmt_f64(v: f64) -> String {
-    if v.is_nan() {
-        "NaN".into()
-    } else if v.is_infinite() {
-        if v > 0.0 { "inf".into() } else { "-inf".into() }
-    } else {
-        format!("{v:?}")
-    }
-}
-
-fn parse_f64(s: &str) -> Result<f64, String> {
-    match s {
-        "NaN" => Ok(f64::NAN),
-        "inf" => Ok(f64::INFINITY),
-        "-inf" => Ok(f64::NEG_INFINITY),
-        _ => s.parse().map_err(|_| format!("{s:?} is not a number")),
-    }
-}
-
 fn write_rows(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError> {
-    crate::fsutil::write_with(path, |w| {
-        let mut csv = csv::WriterBuilder::new().from_writer(w);
-        csv.write_record(csv_header(spec))?;
+    table::write_csv(path, csv_header(spec), |w| {
+        let mut csv = csv::WriterBuilder::new().has_headers(false).from_writer(w);
+        let mut buf = ryu::Buffer::new();
+        let mut number = |v: f64| table::format_number(&mut buf, v).to_string();
         for r in rows {
             let mut rec: Vec<String> = vec![r.index.to_string(), r.condition.to_string()];
-            rec.extend(r.values.iter().map(|v| fmt_f64(*v)));
+            rec.extend(r.values.iter().map(|v| number(*v)));
             rec.push(if r.ok { "ok".into() } else { "failed".into() });
-            rec.extend(r.estimates.iter().flatten().map(|v| fmt_f64(*v)));
-            rec.extend(r.truth.iter().map(|v| fmt_f64(*v)));
+            rec.extend(r.estimates.iter().flatten().map(|v| number(*v)));
+            rec.extend(r.truth.iter().map(|v| number(*v)));
             for m in 0..2 {
                 for p in 0..NP {
-                    rec.push(fmt_f64(r.rel_error(m, p)));
+                    rec.push(number(r.rel_error(m, p)));
                 }
             }
             rec.push(r.message.clone());
@@ -679,15 +637,15 @@ fn read_rows(path: &Path, spec: &Spec) -> Result<Vec<RunRow>, CliError> {
     let mut rows = Vec::new();
     for rec in rd.records() {
         let rec = rec.map_err(|e| bad(e.to_string()))?;
-        let f = |i: usize| parse_f64(rec.get(i).unwrap_or("")).map_err(&bad);
+        let f = |i: usize| table::parse_number(rec.get(i).unwrap_or("")).map_err(&bad);
         let index: u64 = rec.get(0).unwrap_or("").parse().map_err(|_| bad("bad run index".into()))?;
         let condition: usize = rec.get(1).unwrap_or("").parse().map_err(|_| bad("bad condition".into()))?;
         let values = (0..na).map(|i| f(2 + i)).collect::<Result<Vec<_>, _>>()?;
         let ok = rec.get(2 + na) == Some("ok");
         let mut estimates = [[0.0; NP]; 2];
         for (m, method) in estimates.iter_mut().enumerate() {
-            for (p, e) in method.iter_mut().enumerate() {
-                *e = f(3 + na + NP * m + p)?;
+            for (p, estimate) in method.iter_mut().enumerate() {
+                *estimate = f(3 + na + NP * m + p)?;
             }
         }
         let mut truth = [0.0; NP];
@@ -739,11 +697,9 @@ pub struct Summary {
 }
 
 fn stat(rows: &[&RunRow], m: usize, p: usize) -> Stat {
-    let n = rows.len() as f64;
     let est: Vec<f64> = rows.iter().map(|r| r.estimates[m][p]).collect();
     let rel: Vec<f64> = rows.iter().map(|r| r.rel_error(m, p)).collect();
-    let mean = est.iter().sum::<f64>() / n;
-    let var = est.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
+    let mean = stats::mean(est.iter().copied());
     let (mut worst, mut worst_run) = (-1.0, 0);
     for (r, e) in rows.iter().zip(&rel) {
         if e.abs() > worst {
@@ -751,15 +707,13 @@ fn stat(rows: &[&RunRow], m: usize, p: usize) -> Stat {
             worst_run = r.index;
         }
     }
-    let rmin = rel.iter().copied().fold(f64::INFINITY, f64::min);
-    let rmax = rel.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     Stat {
         mean,
-        std: var.sqrt(),
-        min: est.iter().copied().fold(f64::INFINITY, f64::min),
-        max: est.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        bias: rel.iter().sum::<f64>() / n,
-        spread: rmax - rmin,
+        std: stats::std_about(&est, mean),
+        min: stats::min(est.iter().copied()),
+        max: stats::max(est.iter().copied()),
+        bias: stats::mean(rel.iter().copied()),
+        spread: stats::range(rel.iter().copied()),
         worst,
         worst_run,
     }
@@ -789,14 +743,7 @@ pub fn summarize(spec: &Spec, runs: u64, rows: &[RunRow]) -> Summary {
             methods,
         });
     }
-    Summary {
-        experiment: spec.experiment.clone(),
-        runs,
-        completed: rows.len(),
-        stop: spec.stop,
-        tail: spec.tail,
-        conditions,
-    }
+    Summary { experiment: spec.experiment.clone(), runs, completed: rows.len(), stop: spec.stop, tail: spec.tail, conditions }
 }
 
 fn summary_markdown(spec: &Spec, s: &Summary) -> String {
@@ -863,7 +810,8 @@ fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError
         let mut lines = Vec::new();
         for c in 0..spec.condition_count() {
             for (m, (mname, _)) in METHODS.iter().enumerate() {
-                let mut e: Vec<f64> = rows.iter().filter(|r| r.ok && r.condition == c).map(|r| error_scale(p) * r.rel_error(m, p)).collect();
+                let mut e: Vec<f64> =
+                    rows.iter().filter(|r| r.ok && r.condition == c).map(|r| error_scale(p) * r.rel_error(m, p)).collect();
                 if e.is_empty() {
                     continue;
                 }
@@ -911,11 +859,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepR
     let first = &metas[0];
     for (m, d) in metas.iter().zip(dirs).skip(1) {
         if m.spec != first.spec || m.runs != first.runs {
-            return Err(err(format!(
-                "{} is from another sweep than {} (specification or --runs differ)",
-                d.display(),
-                dirs[0].display()
-            )));
+            return Err(err(format!("{} is from another sweep than {} (specification or --runs differ)", d.display(), dirs[0].display())));
         }
     }
     let runs = first.runs;
@@ -975,27 +919,18 @@ fn runs_where(seen: &[bool], value: bool) -> Vec<(u64, u64)> {
 /// task), else as run ranges.
 fn describe_missing(metas: &[SweepMeta], missing: &[(u64, u64)], runs: u64) -> String {
     let span = |&(a, b): &(u64, u64)| {
-        if b == a + 1 {
-            format!("{a}")
-        } else {
-            format!("{a}-{}", b - 1)
-        }
+        if b == a + 1 { format!("{a}") } else { format!("{a}-{}", b - 1) }
     };
     let listed = |r: &[(u64, u64)]| r.iter().map(span).collect::<Vec<_>>().join(", ");
     let count: u64 = missing.iter().map(|(a, b)| b - a).sum();
-    let as_runs = format!(
-        "{count} of {runs} runs are missing (runs {})",
-        listed(missing)
-    );
+    let as_runs = format!("{count} of {runs} runs are missing (runs {})", listed(missing));
     let Some(n) = metas.first().and_then(|m| m.shard).map(|s| s.count) else {
         return as_runs;
     };
     if !metas.iter().all(|m| m.shard.is_some_and(|s| s.count == n)) {
         return as_runs;
     }
-    let absent: Vec<u64> = (1..=n)
-        .filter(|&i| !metas.iter().any(|m| m.shard.is_some_and(|s| s.index == i)))
-        .collect();
+    let absent: Vec<u64> = (1..=n).filter(|&i| !metas.iter().any(|m| m.shard.is_some_and(|s| s.index == i))).collect();
     let mut in_absent = vec![false; runs as usize];
     for &index in &absent {
         for r in (Shard { index, count: n }).range(runs) {
@@ -1005,17 +940,10 @@ fn describe_missing(metas: &[SweepMeta], missing: &[(u64, u64)], runs: u64) -> S
     if absent.is_empty() || runs_where(&in_absent, true) != missing {
         return as_runs;
     }
-    let which = absent
-        .iter()
-        .map(u64::to_string)
-        .collect::<Vec<_>>()
-        .join(", ");
+    let which = absent.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
     let noun = if absent.len() == 1 { "shard" } else { "shards" };
     let verb = if absent.len() == 1 { "is" } else { "are" };
-    format!(
-        "{noun} {which} of {n} {verb} missing (runs {}: {count} of {runs} runs)",
-        listed(missing)
-    )
+    format!("{noun} {which} of {n} {verb} missing (runs {}: {count} of {runs} runs)", listed(missing))
 }
 
 /// `servo-harness sweep` options.
@@ -1083,10 +1011,7 @@ fn print_done(what: &str, out: &Path, r: &SweepResult) {
 
 pub fn main(args: &SweepArgs) -> Result<(), CliError> {
     let (spec_text, spec_base) = match &args.spec {
-        Some(p) => (
-            std::fs::read_to_string(p).map_err(io_err(p))?,
-            p.parent().map(Path::to_path_buf).unwrap_or_default(),
-        ),
+        Some(p) => (std::fs::read_to_string(p).map_err(io_err(p))?, p.parent().map(Path::to_path_buf).unwrap_or_default()),
         None => (DEFAULT_SPEC.to_string(), PathBuf::from(".")),
     };
     let shard = slurm::resolve_shard(args.shard, args.runs, slurm::process_env).map_err(err)?;
@@ -1120,4 +1045,24 @@ pub fn merge_main(args: &MergeArgs) -> Result<(), CliError> {
     let r = merge(&args.dirs, &args.out, args.allow_partial)?;
     print_done("merge", &args.out, &r);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::run_rng;
+
+    /// The streams the sweep drew before it used the models' generator (its own copy of
+    /// SplitMix64, seeded the same way): runs keep their random values.
+    #[test]
+    fn run_streams_are_unchanged() {
+        let expected: [(u64, u64, [u64; 3]); 3] = [
+            (1, 0, [16650443260919947373, 5048237209390883352, 12719272036584424889]),
+            (1, 7, [9598250853687982600, 2864719213613953854, 7082680630785288237]),
+            (42, 123456, [14530685102496335210, 6256253297444803853, 7198754347119658442]),
+        ];
+        for (seed, index, stream) in expected {
+            let mut rng = run_rng(seed, index);
+            assert_eq!(stream.map(|_| rng.next_u64()), stream, "seed {seed}, run {index}");
+        }
+    }
 }

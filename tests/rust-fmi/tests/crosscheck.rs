@@ -1,35 +1,43 @@
 //! The fmi crate (rust-fmi, an FMI 2.0 importer this project did not write) loads
 //! dist/ServoPlant.fmu and dist/ServoIdentifier.fmu and runs the identification experiment
 //! (harness/experiments/identify.toml, 60 s at 1 ms) with the harness's calling sequence
-//! (harness/src/master.rs, module notes): the trajectories must be bit-identical to the
+//! (master/src/system.rs, module notes): the trajectories must be bit-identical to the
 //! harness's, for each connection propagation of the master.
 //!
-//! Run after `servo-harness package` (scripts/test.sh packages before the Rust tests);
-//! `SERVO_FMU_DIR` points at other copies of the two FMUs.
+//! The FMUs are built from the current source and packaged once per run into the target
+//! directory (what `servo-harness package` does), so the check never runs a stale build;
+//! `SERVO_FMU_DIR` points at other copies of the two FMUs instead.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use cosim_master::experiment::{Experiment, FmuCache};
+use cosim_master::{Propagation, Recording, StepPlan};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common, Instance};
 use fmi::traits::FmiImport;
-use harness::experiment::{Experiment, FmuCache};
-use harness::master::{Propagation, Recording, StepPlan};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
 }
 
 fn fmu_dir() -> PathBuf {
+    static FRESH: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     match std::env::var_os("SERVO_FMU_DIR") {
         Some(d) => PathBuf::from(d),
-        None => root().join("dist"),
+        None => FRESH
+            .get_or_init(|| {
+                let dist = harness::package::release_dir(&root()).join("test-fmus").join("rust-fmi");
+                harness::package::package(&dist, true, true).unwrap_or_else(|e| panic!("building and packaging the FMUs failed: {e}"));
+                dist
+            })
+            .clone(),
     }
 }
 
 fn fmu(name: &str) -> PathBuf {
     let p = fmu_dir().join(format!("{name}.fmu"));
-    assert!(p.is_file(), "{} is missing: run `cargo run --release -p harness -- package`", p.display());
+    assert!(p.is_file(), "{} is missing (SERVO_FMU_DIR names a folder without it)", p.display());
     p
 }
 

@@ -16,6 +16,9 @@ pub struct Run {
     /// (time, outputs) every `record_every` steps.
     pub trace: Vec<(f64, IdentifierOutputs)>,
     pub max_abs_eps: f64,
+    /// Communication points where the model's position `xe` and the plant's `x_true`
+    /// differ in any bit.
+    pub points_off: usize,
     pub seconds: f64,
     pub error: Option<String>,
 }
@@ -55,12 +58,14 @@ pub fn run(
     let mut n_mean = 0usize;
     let mut trace = Vec::new();
     let mut max_abs_eps = 0.0f64;
+    let mut points_off = 0usize;
     let mut k = 0usize;
     let mut error = None;
     loop {
         let t = cl.time();
         let o = *cl.sample();
         max_abs_eps = max_abs_eps.max((cl.plant.x_true() - o.xe).abs());
+        points_off += usize::from(cl.plant.x_true().to_bits() != o.xe.to_bits());
         if t >= duration - mean_window - 1e-9 {
             for i in 0..4 {
                 ls_sum[i] += ls(&o)[i];
@@ -89,6 +94,7 @@ pub fn run(
         proposed_mean: pr_sum.map(|s| s / n),
         trace,
         max_abs_eps,
+        points_off,
         seconds: start.elapsed().as_secs_f64(),
         error,
     }
@@ -132,4 +138,13 @@ pub fn spread(r: &Run, from: f64) -> ([f64; 3], [f64; 3]) {
     }
     let s = |j: usize| [0, 1, 2].map(|i| (hi[j][i] - lo[j][i]) / TRUTH[i]);
     (s(0), s(1))
+}
+
+/// Fails unless the repository's README (read with line breaks as spaces) contains `text`:
+/// a figure the calling test measured.
+pub fn assert_readme_says(text: &str) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md");
+    let readme = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let flat = |t: &str| t.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(flat(&readme).contains(&flat(text)), "README.md does not say {text:?}, which this test measured: update it");
 }

@@ -1,0 +1,339 @@
+//! A co-simulation master for N FMUs.
+//!
+//! Units are FMU instances with names; connections join an output of one unit to an input of
+//! another by name (`"ident.u" -> "plant.u"`); start values and parameters are set by name.
+//! All names are resolved once, when the system is built; the stepping loop works on typed
+//! value references and preallocated buffers only.
+//!
+//! # Calling sequence (what a loop that must reproduce these results has to do)
+//!
+//! 1. `fmi2Instantiate` every unit, in the order they were added;
+//! 2. `fmi2SetupExperiment(tolerance, start, stop)` on every unit;
+//! 3. the start values, in the order given;
+//! 4. `fmi2EnterInitializationMode`, then `fmi2ExitInitializationMode`, unit by unit;
+//! 5. at every communication point `t_k` (including `t_0` and the final one):
+//!    propagate the connections in dependency order (get the output, set the input), then
+//!    record; then, unless `t_k` is the stop time, `fmi2DoStep(t_k, h_k, fmi2True)` on every
+//!    unit in the order they were added;
+//! 6. `fmi2Terminate` on every unit, then free.
+//!
+//! Time grid of a fixed step `h`: `t_k = start + k * h` (computed from `k`, not accumulated),
+//! except that a point at or past the stop time, or within `1e-9 h` of it, is the stop time
+//! itself; `h_k = t_{k+1} - t_k`.
+//!
+//! Dependency order: a connection whose source output depends directly (ModelStructure
+//! `Outputs` dependencies; none declared means all inputs) on an input that another connection
+//! sets is propagated after that connection. For the servo loop this is `plant.x -> ident.x`
+//! before `ident.u -> plant.u`: set x, read u, set the plant's u, then step both. A cycle of
+//! direct dependencies is an algebraic loop and is refused. (That is the default,
+//! [`Propagation::Sequential`]; the Jacobi modes reproduce SSP masters that read every output
+//! before setting any input, see [`Propagation`].)
+//!
+//! This module builds a [`System`]; [`crate::run`] runs it, phase by phase.
+
+use fmi_importer::*;
+use fmi2_schema::Causality;
+
+use crate::activity::Call;
+use crate::recording::Recording;
+use crate::run::Propagation;
+
+#[derive(Debug, thiserror::Error)]
+pub enum MasterError {
+    #[error("{0}")]
+    Fmi(#[from] FmiError),
+    #[error("no unit named {name:?} (units: {})", known.join(", "))]
+    UnknownUnit { name: String, known: Vec<String> },
+    #[error("{port:?} is not of the form unit.variable")]
+    BadPort { port: String },
+    #[error("a unit named {0:?} already exists")]
+    DuplicateUnit(String),
+    #[error("{port}: causality is {found}, a connection needs {expected} here")]
+    WrongCausality { port: String, expected: &'static str, found: String },
+    #[error("{from} -> {to}: cannot connect {from_type} to {to_type}")]
+    TypeMismatch { from: String, to: String, from_type: &'static str, to_type: &'static str },
+    #[error("{0}: String connections are not supported")]
+    StringConnection(String),
+    #[error("{input} is set by two connections (from {first} and from {second})")]
+    InputConnectedTwice { input: String, first: String, second: String },
+    #[error("{port}: cannot set a variable of causality {causality} (only parameters, inputs and variables with initial exact or approx)")]
+    NotSettable { port: String, causality: String },
+    #[error("{port}: {value} is not a valid {expected} value")]
+    BadValue { port: String, value: String, expected: &'static str },
+    #[error("{port}: a String variable cannot be recorded (only Real, Integer and Boolean)")]
+    NotRecordable { port: String },
+    #[error("algebraic loop of direct feedthrough: {}", cycle.join(" -> "))]
+    AlgebraicLoop { cycle: Vec<String> },
+    #[error("{unit}: variable communication step sizes are needed, but the FMU does not declare canHandleVariableCommunicationStepSize")]
+    VariableStepUnsupported { unit: String },
+    #[error("invalid time grid: {0}")]
+    BadTimes(String),
+    #[error("{source} ({rows} rows were recorded before the failure)")]
+    Failed {
+        #[source]
+        source: FmiError,
+        rows: usize,
+        partial: Box<Recording>,
+    },
+    #[error("{unit}: fmi2DoStep discarded the step from t = {time} by {h}{} ({rows} rows were recorded before)", last_successful.map(|t| format!("; last successful time {t}")).unwrap_or_default())]
+    Discarded { unit: String, time: f64, h: f64, last_successful: Option<f64>, rows: usize, partial: Box<Recording> },
+}
+
+pub(crate) enum LinkKind {
+    Real(RealRef, RealRef),
+    Integer(IntegerRef, IntegerRef),
+    Boolean(BooleanRef, BooleanRef),
+}
+
+impl LinkKind {
+    pub(crate) fn get_call(&self) -> Call {
+        match self {
+            LinkKind::Real(..) => Call::GetReal,
+            LinkKind::Integer(..) => Call::GetInteger,
+            LinkKind::Boolean(..) => Call::GetBoolean,
+        }
+    }
+    pub(crate) fn set_call(&self) -> Call {
+        match self {
+            LinkKind::Real(..) => Call::SetReal,
+            LinkKind::Integer(..) => Call::SetInteger,
+            LinkKind::Boolean(..) => Call::SetBoolean,
+        }
+    }
+}
+
+pub(crate) struct Link {
+    pub(crate) from_unit: usize,
+    pub(crate) to_unit: usize,
+    pub(crate) kind: LinkKind,
+    from_index: usize,
+    to_index: usize,
+    label: String,
+}
+
+pub(crate) struct Unit {
+    pub(crate) name: String,
+    pub(crate) fmu: Fmu,
+    pub(crate) inst: Instance,
+}
+
+pub(crate) struct Start {
+    pub(crate) unit: usize,
+    pub(crate) var: VarRef,
+    pub(crate) value: Value,
+}
+
+pub(crate) struct Probe {
+    pub(crate) unit: usize,
+    pub(crate) var: VarRef,
+}
+
+/// Units, connections, start values and recorded variables, ready to run.
+#[derive(Default)]
+pub struct System {
+    pub(crate) units: Vec<Unit>,
+    pub(crate) links: Vec<Link>,
+    pub(crate) starts: Vec<Start>,
+    pub(crate) probes: Vec<Probe>,
+    pub(crate) names: Vec<String>,
+    pub(crate) propagation: Propagation,
+}
+
+fn causality_name(c: Causality) -> String {
+    format!("{c:?}").to_lowercase()
+}
+
+impl System {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Instantiates `fmu` as a unit named `name`.
+    pub fn add_unit(&mut self, name: &str, fmu: &Fmu) -> Result<usize, MasterError> {
+        self.add_unit_with(name, fmu, &InstanceOptions::default())
+    }
+
+    pub fn add_unit_with(&mut self, name: &str, fmu: &Fmu, opts: &InstanceOptions) -> Result<usize, MasterError> {
+        if self.units.iter().any(|u| u.name == name) {
+            return Err(MasterError::DuplicateUnit(name.into()));
+        }
+        let inst = fmu.instantiate_with(name, opts)?;
+        self.units.push(Unit { name: name.to_string(), fmu: fmu.clone(), inst });
+        Ok(self.units.len() - 1)
+    }
+
+    /// How connections are propagated at each communication point (default: sequentially).
+    pub fn set_propagation(&mut self, propagation: Propagation) {
+        self.propagation = propagation;
+    }
+
+    pub fn unit_names(&self) -> Vec<&str> {
+        self.units.iter().map(|u| u.name.as_str()).collect()
+    }
+
+    /// The recorded columns (without `time`), in order.
+    pub fn recorded_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Direct access to a unit's instance (for example to set something unusual).
+    pub fn instance_mut(&mut self, unit: &str) -> Option<&mut Instance> {
+        self.units.iter_mut().find(|u| u.name == unit).map(|u| &mut u.inst)
+    }
+
+    /// Resolves `unit.variable` into (unit index, variable index, handle).
+    pub fn resolve(&self, port: &str) -> Result<(usize, usize, VarRef), MasterError> {
+        let (unit, var) = port.split_once('.').ok_or_else(|| MasterError::BadPort { port: port.into() })?;
+        let u = self
+            .units
+            .iter()
+            .position(|u| u.name == unit)
+            .ok_or_else(|| MasterError::UnknownUnit { name: unit.into(), known: self.units.iter().map(|u| u.name.clone()).collect() })?;
+        let fmu = &self.units[u].fmu;
+        let (index, _) = fmu.variable(var).map_err(|e| match e {
+            FmiError::UnknownVariable { name, suggestion, .. } => FmiError::UnknownVariable { fmu: unit.to_string(), name, suggestion },
+            e => e,
+        })?;
+        Ok((u, index, fmu.var(var)?))
+    }
+
+    fn causality(&self, unit: usize, index: usize) -> Causality {
+        self.units[unit].fmu.variables()[index].causality
+    }
+
+    /// Connects an output to an input: `connect("ident.u", "plant.u")`.
+    pub fn connect(&mut self, from: &str, to: &str) -> Result<(), MasterError> {
+        let (fu, fi, fv) = self.resolve(from)?;
+        let (tu, ti, tv) = self.resolve(to)?;
+        let fc = self.causality(fu, fi);
+        if fc != Causality::Output {
+            return Err(MasterError::WrongCausality { port: from.into(), expected: "output", found: causality_name(fc) });
+        }
+        let tc = self.causality(tu, ti);
+        if tc != Causality::Input {
+            return Err(MasterError::WrongCausality { port: to.into(), expected: "input", found: causality_name(tc) });
+        }
+        let kind = match (fv, tv) {
+            (VarRef::Real(a), VarRef::Real(b)) => LinkKind::Real(a, b),
+            (VarRef::Integer(a), VarRef::Integer(b)) => LinkKind::Integer(a, b),
+            (VarRef::Boolean(a), VarRef::Boolean(b)) => LinkKind::Boolean(a, b),
+            (VarRef::String(_), VarRef::String(_)) => return Err(MasterError::StringConnection(format!("{from} -> {to}"))),
+            _ => {
+                return Err(MasterError::TypeMismatch {
+                    from: from.into(),
+                    to: to.into(),
+                    from_type: fv.type_name(),
+                    to_type: tv.type_name(),
+                });
+            }
+        };
+        if let Some(other) = self.links.iter().find(|l| l.to_unit == tu && l.to_index == ti) {
+            return Err(MasterError::InputConnectedTwice {
+                input: to.into(),
+                first: other.label.split(" -> ").next().unwrap_or("").into(),
+                second: from.into(),
+            });
+        }
+        self.links.push(Link { from_unit: fu, to_unit: tu, kind, from_index: fi, to_index: ti, label: format!("{from} -> {to}") });
+        Ok(())
+    }
+
+    /// Sets a start value or parameter before initialization.
+    pub fn set_start(&mut self, port: &str, value: Value) -> Result<(), MasterError> {
+        let (u, i, var) = self.resolve(port)?;
+        let sv = &self.units[u].fmu.variables()[i];
+        let settable = matches!(sv.causality, Causality::Parameter | Causality::Input)
+            || matches!(sv.effective_initial(), Some(fmi2_schema::Initial::Exact | fmi2_schema::Initial::Approx));
+        if !settable || sv.variability == fmi2_schema::Variability::Constant {
+            return Err(MasterError::NotSettable { port: port.into(), causality: causality_name(sv.causality) });
+        }
+        let bad = |expected| MasterError::BadValue { port: port.into(), value: value.to_string(), expected };
+        let value = match (var, &value) {
+            (VarRef::Real(_), Value::Real(x)) => Value::Real(*x),
+            (VarRef::Real(_), Value::Integer(i)) => Value::Real(*i as f64),
+            (VarRef::Integer(_), Value::Integer(i)) => Value::Integer(*i),
+            (VarRef::Boolean(_), Value::Boolean(b)) => Value::Boolean(*b),
+            (VarRef::String(_), Value::String(s)) => Value::String(s.clone()),
+            (v, _) => return Err(bad(v.type_name())),
+        };
+        self.starts.push(Start { unit: u, var, value });
+        Ok(())
+    }
+
+    /// Records a variable (any causality) at every recorded communication point.
+    pub fn record(&mut self, port: &str) -> Result<(), MasterError> {
+        let (u, _, var) = self.resolve(port)?;
+        if let VarRef::String(_) = var {
+            return Err(MasterError::NotRecordable { port: port.into() });
+        }
+        self.probes.push(Probe { unit: u, var });
+        self.names.push(port.to_string());
+        Ok(())
+    }
+
+    /// Records every output of a unit (`unit.*`).
+    pub fn record_outputs(&mut self, unit: &str) -> Result<(), MasterError> {
+        let u = self
+            .units
+            .iter()
+            .position(|x| x.name == unit)
+            .ok_or_else(|| MasterError::UnknownUnit { name: unit.into(), known: self.units.iter().map(|u| u.name.clone()).collect() })?;
+        let names: Vec<String> = self.units[u]
+            .fmu
+            .variables()
+            .iter()
+            .filter(|v| v.causality == Causality::Output && v.var_type() != Some(fmi2_schema::VarType::String))
+            .map(|v| format!("{unit}.{}", v.name))
+            .collect();
+        for n in names {
+            self.record(&n)?;
+        }
+        Ok(())
+    }
+
+    /// The connections in the order they are propagated, as `from -> to` labels.
+    pub fn propagation_order(&self) -> Result<Vec<String>, MasterError> {
+        Ok(self.order()?.into_iter().map(|i| self.links[i].label.clone()).collect())
+    }
+
+    /// Topological order of the links: link `a` before link `b` when `b`'s source output
+    /// depends directly on the input that `a` sets. Ties keep the order of declaration.
+    pub(crate) fn order(&self) -> Result<Vec<usize>, MasterError> {
+        let n = self.links.len();
+        let mut preds: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (b, lb) in self.links.iter().enumerate() {
+            let fmu = &self.units[lb.from_unit].fmu;
+            for (a, la) in self.links.iter().enumerate() {
+                if la.to_unit == lb.from_unit && fmu.depends_on(lb.from_index, la.to_index) {
+                    preds[b].push(a);
+                }
+            }
+        }
+        let mut done = vec![false; n];
+        let mut order = Vec::with_capacity(n);
+        while order.len() < n {
+            let next = (0..n).find(|&i| !done[i] && preds[i].iter().all(|&p| done[p]));
+            match next {
+                Some(i) => {
+                    done[i] = true;
+                    order.push(i);
+                }
+                None => {
+                    // Walk predecessors among the remaining links until one repeats.
+                    let mut path = vec![(0..n).find(|&i| !done[i]).expect("remaining")];
+                    loop {
+                        let last = *path.last().expect("non-empty");
+                        let p = preds[last].iter().copied().find(|&p| !done[p]).expect("blocked link has a pending predecessor");
+                        if let Some(pos) = path.iter().position(|&x| x == p) {
+                            let mut cycle: Vec<String> = path[pos..].iter().rev().map(|&i| self.links[i].label.clone()).collect();
+                            cycle.push(cycle[0].clone());
+                            return Err(MasterError::AlgebraicLoop { cycle });
+                        }
+                        path.push(p);
+                    }
+                }
+            }
+        }
+        Ok(order)
+    }
+}
