@@ -8,13 +8,13 @@ use std::slice;
 use fmi2_types::fmi2Status::*;
 use fmi2_types::*;
 
+use crate::Model;
 use crate::instance::{CallResult, Fail, Instance, State, allowed, magic_for, refuse};
-use crate::logger::Logger;
+use crate::logger::{Logger, Sink};
 use crate::meta::BaseType;
 use crate::snapshot::Snapshot;
-use crate::Model;
 
-fn status(s: fmi2Status) -> c_int {
+pub(crate) fn status(s: fmi2Status) -> c_int {
     s as c_int
 }
 
@@ -22,7 +22,7 @@ fn status(s: fmi2Status) -> c_int {
 /// Tests search the log for it to see a panic that the boundary turned into `fmi2Error`.
 pub const PANIC_MARK: &str = "internal error (panic: ";
 
-fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     if let Some(s) = payload.downcast_ref::<&str>() {
         (*s).to_string()
     } else if let Some(s) = payload.downcast_ref::<String>() {
@@ -37,7 +37,7 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 /// SAFETY: `c` is null or a pointer the importer received from `fmi2Instantiate` of this
 /// library (anything else is undefined behaviour in FMI; the magic check catches the
 /// common mistakes, such as passing another FMU's instance).
-unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
+pub(crate) unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
     if c.is_null() || (c as usize) % std::mem::align_of::<Instance<M>>() != 0 {
         return None;
     }
@@ -46,7 +46,7 @@ unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>
 }
 
 /// The frame of every call on an instance.
-unsafe fn call<M: Model>(
+pub(crate) unsafe fn call<M: Model>(
     c: fmi2Component,
     function: &'static str,
     states: u8,
@@ -57,9 +57,7 @@ unsafe fn call<M: Model>(
     };
     instance.logger.call(function);
     if states & instance.clock.state.bit() == 0 {
-        instance
-            .logger
-            .error(&format!("{function}: not allowed in state {}", instance.clock.state.name()));
+        instance.logger.error(&format!("{function}: not allowed in state {}", instance.clock.state.name()));
         return status(fmi2Error);
     }
     let outcome = catch_unwind(AssertUnwindSafe(|| body(&mut *instance)));
@@ -86,7 +84,7 @@ unsafe fn call<M: Model>(
 }
 
 /// Borrows `n` elements from a C array, refusing null unless `n == 0`.
-unsafe fn array<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], Fail> {
+pub(crate) unsafe fn array<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], Fail> {
     if n == 0 {
         return Ok(&[]);
     }
@@ -96,7 +94,7 @@ unsafe fn array<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], F
     Ok(unsafe { slice::from_raw_parts(ptr, n) })
 }
 
-unsafe fn array_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], Fail> {
+pub(crate) unsafe fn array_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], Fail> {
     if n == 0 {
         return Ok(&mut []);
     }
@@ -106,22 +104,18 @@ unsafe fn array_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut 
     Ok(unsafe { slice::from_raw_parts_mut(ptr, n) })
 }
 
-unsafe fn out<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T, Fail> {
+pub(crate) unsafe fn out<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T, Fail> {
     if ptr.is_null() {
         return refuse(format!("{what} is NULL"));
     }
     Ok(unsafe { &mut *ptr })
 }
 
-unsafe fn c_str<'a>(ptr: fmi2String) -> Option<&'a str> {
-    if ptr.is_null() {
-        None
-    } else {
-        unsafe { CStr::from_ptr(ptr) }.to_str().ok()
-    }
+pub(crate) unsafe fn c_str<'a>(ptr: fmi2String) -> Option<&'a str> {
+    if ptr.is_null() { None } else { unsafe { CStr::from_ptr(ptr) }.to_str().ok() }
 }
 
-fn internal(function: &str, name: &str) -> Fail {
+pub(crate) fn internal(function: &str, name: &str) -> Fail {
     Fail::Failed(format!("internal error: the model does not handle \"{name}\" in {function}"))
 }
 
@@ -139,8 +133,19 @@ pub unsafe fn set_debug_logging<M: Model>(
     n: usize,
     categories: *const fmi2String,
 ) -> c_int {
+    unsafe { set_debug_logging_as::<M>(c, "fmi2SetDebugLogging", on != fmi2False, n, categories) }
+}
+
+/// `fmi2SetDebugLogging` and `fmi3SetDebugLogging` (the category strings have one C type).
+pub(crate) unsafe fn set_debug_logging_as<M: Model>(
+    c: fmi2Component,
+    function: &'static str,
+    on: bool,
+    n: usize,
+    categories: *const fmi2String,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2SetDebugLogging", allowed::ANY, |inst| {
+        call::<M>(c, function, allowed::ANY, |inst| {
             let raw = array(categories, n, "categories")?;
             let mut names = Vec::with_capacity(n);
             for (i, &p) in raw.iter().enumerate() {
@@ -149,7 +154,7 @@ pub unsafe fn set_debug_logging<M: Model>(
                     None => return refuse(format!("category {i} is NULL or not UTF-8")),
                 }
             }
-            inst.logger.set_debug_logging(on != fmi2False, &names).map_err(Fail::Refused)?;
+            inst.logger.set_debug_logging(on, &names).map_err(Fail::Refused)?;
             Ok(fmi2OK)
         })
     }
@@ -168,41 +173,67 @@ pub unsafe fn instantiate<M: Model>(
         return std::ptr::null_mut();
     }
     let functions = unsafe { *functions };
-    let name_c = if name.is_null() { c"?" } else { unsafe { CStr::from_ptr(name) } };
-    let logger = Logger::new(
-        functions.logger,
-        functions.componentEnvironment,
-        name_c,
-        M::LOG_CATEGORIES,
-        logging_on != fmi2False,
-    );
-    let result = catch_unwind(AssertUnwindSafe(|| -> Result<Box<Instance<M>>, String> {
-        if name.is_null() || name_c.to_bytes().is_empty() {
-            return Err("fmi2Instantiate: instanceName is NULL or empty".into());
-        }
+    let name_c = unsafe { instance_name(name) };
+    let sink = Sink::Fmi2(functions.logger, functions.componentEnvironment);
+    let logger = Logger::with_sink(sink, name_c, M::LOG_CATEGORIES, logging_on != fmi2False);
+    instantiate_checked::<M>(logger, "fmi2Instantiate", |logger| {
+        unsafe { check_name_and_token::<M>("fmi2Instantiate", name, "GUID", guid) }?;
         if kind != fmi2CoSimulation {
             return Err(format!(
                 "fmi2Instantiate: {} supports only fmi2CoSimulation (fmuType {kind} requested)",
                 M::MODEL_IDENTIFIER
             ));
         }
-        let guid = unsafe { c_str(guid) };
-        if guid != Some(M::GUID) {
-            return Err(format!(
-                "fmi2Instantiate: GUID mismatch: this binary is {} but {} was given (a modelDescription.xml of another build?)",
-                M::GUID,
-                guid.map_or("NULL".to_string(), |g| format!("\"{g}\""))
-            ));
-        }
-        let instance = Instance::<M>::new(logger.clone())?;
         match unsafe { c_str(resources) } {
             Some(uri) if uri.starts_with("file:") => {}
-            Some(uri) => instance.logger.warning(&format!(
+            Some(uri) => logger.warning(&format!(
                 "fmi2Instantiate: fmuResourceLocation \"{uri}\" is not a file URI; this FMU needs no resources, so it is ignored"
             )),
             None => {}
         }
-        instance.logger.call("fmi2Instantiate");
+        Ok(())
+    })
+}
+
+/// The instance name for the logger: `"?"` when the importer passed NULL (refused later by
+/// [`check_name_and_token`], with the message going out under that name).
+pub(crate) unsafe fn instance_name<'a>(name: fmi2String) -> &'a CStr {
+    if name.is_null() { c"?" } else { unsafe { CStr::from_ptr(name) } }
+}
+
+/// The checks both standards make on instantiation: a non-empty instance name, and the
+/// GUID (FMI 2.0) or instantiation token (FMI 3.0, the same string) of this build.
+pub(crate) unsafe fn check_name_and_token<M: Model>(
+    function: &str,
+    name: fmi2String,
+    token_name: &str,
+    token: fmi2String,
+) -> Result<(), String> {
+    if name.is_null() || unsafe { CStr::from_ptr(name) }.to_bytes().is_empty() {
+        return Err(format!("{function}: instanceName is NULL or empty"));
+    }
+    let token = unsafe { c_str(token) };
+    if token != Some(M::GUID) {
+        return Err(format!(
+            "{function}: {token_name} mismatch: this binary is {} but {} was given (a modelDescription.xml of another build?)",
+            M::GUID,
+            token.map_or("NULL".to_string(), |g| format!("\"{g}\""))
+        ));
+    }
+    Ok(())
+}
+
+/// Runs the version's `checks`, then makes the instance, all inside `catch_unwind`; any
+/// refusal or panic is logged through `logger` and gives NULL.
+pub(crate) fn instantiate_checked<M: Model>(
+    logger: Logger,
+    function: &str,
+    checks: impl FnOnce(&Logger) -> Result<(), String>,
+) -> fmi2Component {
+    let result = catch_unwind(AssertUnwindSafe(|| -> Result<Box<Instance<M>>, String> {
+        checks(&logger)?;
+        let instance = Instance::<M>::new(logger.clone())?;
+        instance.logger.call(function);
         Ok(Box::new(instance))
     }));
     match result {
@@ -212,15 +243,21 @@ pub unsafe fn instantiate<M: Model>(
             std::ptr::null_mut()
         }
         Err(payload) => {
-            logger.error(&format!("fmi2Instantiate: {PANIC_MARK}{})", panic_message(payload.as_ref())));
+            logger.error(&format!("{function}: {PANIC_MARK}{})", panic_message(payload.as_ref())));
             std::ptr::null_mut()
         }
     }
 }
 
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
-    let Some(instance) = (unsafe { instance::<M>(c) }) else { return };
-    instance.logger.call("fmi2FreeInstance");
+    unsafe { free_instance_as::<M>("fmi2FreeInstance", c) }
+}
+
+pub(crate) unsafe fn free_instance_as<M: Model>(function: &'static str, c: fmi2Component) {
+    let Some(instance) = (unsafe { instance::<M>(c) }) else {
+        return;
+    };
+    instance.logger.call(function);
     // SAFETY: the pointer came from Box::into_raw in instantiate; Drop clears the magic
     // first thing after this, so a double free of a still-mapped block is caught.
     let boxed = unsafe { Box::from_raw(instance as *mut Instance<M>) };
@@ -237,39 +274,50 @@ pub unsafe fn setup_experiment<M: Model>(
 ) -> c_int {
     unsafe {
         call::<M>(c, "fmi2SetupExperiment", allowed::INSTANTIATED, |inst| {
-            if !start.is_finite() {
-                return refuse(format!("startTime {start} is not finite"));
-            }
-            let stop_time = if stop_defined != fmi2False {
-                if !stop.is_finite() || stop < start {
-                    return refuse(format!("stopTime {stop} is not finite or before startTime {start}"));
-                }
-                Some(stop)
-            } else {
-                None
-            };
-            inst.clock.start_time = start;
-            inst.clock.time = start;
-            inst.clock.stop_time = stop_time;
+            set_experiment(inst, start, (stop_defined != fmi2False).then_some(stop))?;
             Ok(fmi2OK)
         })
     }
+}
+
+/// The experiment's start and stop time (`fmi2SetupExperiment`; in FMI 3.0 part of
+/// `fmi3EnterInitializationMode`).
+pub(crate) fn set_experiment<M: Model>(inst: &mut Instance<M>, start: f64, stop: Option<f64>) -> Result<(), Fail> {
+    if !start.is_finite() {
+        return refuse(format!("startTime {start} is not finite"));
+    }
+    if let Some(stop) = stop {
+        if !stop.is_finite() || stop < start {
+            return refuse(format!("stopTime {stop} is not finite or before startTime {start}"));
+        }
+    }
+    inst.clock.start_time = start;
+    inst.clock.time = start;
+    inst.clock.stop_time = stop;
+    Ok(())
+}
+
+/// Hands the start time to the model and enters initialization mode.
+pub(crate) fn enter_initialization<M: Model>(inst: &mut Instance<M>) -> CallResult {
+    let start = inst.clock.start_time;
+    inst.model.enter_initialization(start, &inst.logger).map_err(Fail::Refused)?;
+    inst.clock.state = State::InitializationMode;
+    Ok(fmi2OK)
 }
 
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2EnterInitializationMode", allowed::INSTANTIATED, |inst| {
-            let start = inst.clock.start_time;
-            inst.model.enter_initialization(start, &inst.logger).map_err(Fail::Refused)?;
-            inst.clock.state = State::InitializationMode;
-            Ok(fmi2OK)
-        })
+        call::<M>(c, "fmi2EnterInitializationMode", allowed::INSTANTIATED, enter_initialization)
     }
 }
 
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> c_int {
+    unsafe { exit_initialization_mode_as::<M>("fmi2ExitInitializationMode", c) }
+}
+
+pub(crate) unsafe fn exit_initialization_mode_as<M: Model>(function: &'static str, c: fmi2Component) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2ExitInitializationMode", allowed::INIT, |inst| {
+        call::<M>(c, function, allowed::INIT, |inst| {
             inst.model.exit_initialization(&inst.logger).map_err(Fail::Refused)?;
             inst.clock.state = State::StepComplete;
             Ok(fmi2OK)
@@ -278,8 +326,12 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> c_int {
 }
 
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> c_int {
+    unsafe { terminate_as::<M>("fmi2Terminate", c) }
+}
+
+pub(crate) unsafe fn terminate_as<M: Model>(function: &'static str, c: fmi2Component) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2Terminate", allowed::TERMINATE, |inst| {
+        call::<M>(c, function, allowed::TERMINATE, |inst| {
             inst.clock.state = State::Terminated;
             Ok(fmi2OK)
         })
@@ -287,8 +339,12 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> c_int {
 }
 
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> c_int {
+    unsafe { reset_as::<M>("fmi2Reset", c) }
+}
+
+pub(crate) unsafe fn reset_as<M: Model>(function: &'static str, c: fmi2Component) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2Reset", allowed::ANY, |inst| {
+        call::<M>(c, function, allowed::ANY, |inst| {
             inst.reset().map_err(Fail::Failed)?;
             Ok(fmi2OK)
         })
@@ -296,7 +352,7 @@ pub unsafe fn reset<M: Model>(c: fmi2Component) -> c_int {
 }
 
 /// The shared body of the four getters.
-unsafe fn get<M: Model, T>(
+pub(crate) unsafe fn get<M: Model, T>(
     c: fmi2Component,
     function: &'static str,
     ty: BaseType,
@@ -321,15 +377,25 @@ unsafe fn get<M: Model, T>(
 /// As [`get`], but every value reference is checked first and the model answers the batch
 /// ([`Model::get_reals`]): the call a master makes at every step.
 pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *mut f64) -> c_int {
+    unsafe { get_real_as::<M>("fmi2GetReal", c, vr, n, v) }
+}
+
+pub(crate) unsafe fn get_real_as<M: Model>(
+    function: &'static str,
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    v: *mut f64,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2GetReal", allowed::GET, |inst| {
+        call::<M>(c, function, allowed::GET, |inst| {
             let refs = array(vr, n, "vr")?;
             let values = array_mut(v, n, "value")?;
             for &r in refs {
                 inst.variable(BaseType::Real, r)?;
             }
             inst.model.get_reals(refs, values).map_err(|i| match inst.variable(BaseType::Real, refs[i]) {
-                Ok(var) => internal("fmi2GetReal", var.name),
+                Ok(var) => internal(function, var.name),
                 Err(e) => e,
             })?;
             Ok(fmi2OK)
@@ -350,14 +416,24 @@ pub unsafe fn get_boolean<M: Model>(c: fmi2Component, vr: *const u32, n: usize, 
 }
 
 pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *mut fmi2String) -> c_int {
+    unsafe { get_string_as::<M>("fmi2GetString", c, vr, n, v) }
+}
+
+pub(crate) unsafe fn get_string_as<M: Model>(
+    function: &'static str,
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    v: *mut fmi2String,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2GetString", allowed::GET, |inst| {
+        call::<M>(c, function, allowed::GET, |inst| {
             let refs = array(vr, n, "vr")?;
             let values = array_mut(v, n, "value")?;
             let mut strings = Vec::with_capacity(n);
             for &r in refs {
                 let var = inst.variable(BaseType::String, r)?;
-                let s = inst.model.get_string(r).ok_or_else(|| internal("fmi2GetString", var.name))?;
+                let s = inst.model.get_string(r).ok_or_else(|| internal(function, var.name))?;
                 strings.push(CString::new(s.replace('\0', " ")).expect("no NUL"));
             }
             // The pointers stay valid until the next fmi2GetString on this instance.
@@ -372,7 +448,7 @@ pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v
 
 /// The shared body of the setters: every value is checked before any is applied, so a
 /// refused call changes nothing.
-unsafe fn set<M: Model, T: Copy>(
+pub(crate) unsafe fn set<M: Model, T: Copy>(
     c: fmi2Component,
     function: &'static str,
     ty: BaseType,
@@ -403,31 +479,62 @@ unsafe fn set<M: Model, T: Copy>(
 
 pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const f64) -> c_int {
     unsafe {
-        set::<M, f64>(c, "fmi2SetReal", BaseType::Real, vr, n, v, |i, var, x| i.check_real(var, x), |m, r, x| {
-            m.set_real(r, x)
-        })
+        set::<M, f64>(
+            c,
+            "fmi2SetReal",
+            BaseType::Real,
+            vr,
+            n,
+            v,
+            |i, var, x| i.check_real(var, x),
+            |m, r, x| m.set_real(r, x),
+        )
     }
 }
 
 pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const i32) -> c_int {
     unsafe {
-        set::<M, i32>(c, "fmi2SetInteger", BaseType::Integer, vr, n, v, |i, var, x| i.check_integer(var, x), |m, r, x| {
-            m.set_integer(r, x)
-        })
+        set::<M, i32>(
+            c,
+            "fmi2SetInteger",
+            BaseType::Integer,
+            vr,
+            n,
+            v,
+            |i, var, x| i.check_integer(var, x),
+            |m, r, x| m.set_integer(r, x),
+        )
     }
 }
 
 pub unsafe fn set_boolean<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const fmi2Boolean) -> c_int {
     unsafe {
-        set::<M, fmi2Boolean>(c, "fmi2SetBoolean", BaseType::Boolean, vr, n, v, |_, _, _| Ok(()), |m, r, x| {
-            m.set_boolean(r, x != fmi2False)
-        })
+        set::<M, fmi2Boolean>(
+            c,
+            "fmi2SetBoolean",
+            BaseType::Boolean,
+            vr,
+            n,
+            v,
+            |_, _, _| Ok(()),
+            |m, r, x| m.set_boolean(r, x != fmi2False),
+        )
     }
 }
 
 pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const fmi2String) -> c_int {
+    unsafe { set_string_as::<M>("fmi2SetString", c, vr, n, v) }
+}
+
+pub(crate) unsafe fn set_string_as<M: Model>(
+    function: &'static str,
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    v: *const fmi2String,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2SetString", allowed::SET, |inst| {
+        call::<M>(c, function, allowed::SET, |inst| {
             let refs = array(vr, n, "vr")?;
             let values = array(v, n, "value")?;
             let mut texts = Vec::with_capacity(n);
@@ -436,12 +543,14 @@ pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v
                 inst.check_settable(var)?;
                 match c_str(p) {
                     Some(s) => texts.push(s),
-                    None => return refuse(format!("value for \"{}\" is NULL or not UTF-8", var.name)),
+                    None => {
+                        return refuse(format!("value for \"{}\" is NULL or not UTF-8", var.name));
+                    }
                 }
             }
             for (&r, s) in refs.iter().zip(texts) {
                 if !inst.model.set_string(r, s) {
-                    return Err(internal("fmi2SetString", inst.variable(BaseType::String, r)?.name));
+                    return Err(internal(function, inst.variable(BaseType::String, r)?.name));
                 }
             }
             Ok(fmi2OK)
@@ -450,28 +559,29 @@ pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v
 }
 
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: fmi2Real, h: fmi2Real, _no_prior: fmi2Boolean) -> c_int {
-    unsafe {
-        call::<M>(c, "fmi2DoStep", allowed::STEP, |inst| {
-            if !h.is_finite() || h <= 0.0 {
-                return refuse(format!("communicationStepSize {h} must be finite and > 0"));
-            }
-            let now = inst.clock.time;
-            // Tolerate the round-off of a master that accumulates t += h.
-            let tolerance = 1e-9 * now.abs().max(1.0);
-            if !t.is_finite() || (t - now).abs() > tolerance {
-                return refuse(format!("currentCommunicationPoint {t} differs from the FMU's time {now}"));
-            }
-            if let Some(stop) = inst.clock.stop_time {
-                if t + h > stop + 1e-9 * stop.abs().max(1.0) {
-                    return refuse(format!("step to {} passes the stopTime {stop}", t + h));
-                }
-            }
-            inst.model.check_step(h).map_err(Fail::Refused)?;
-            inst.model.do_step(t, h, &inst.logger).map_err(Fail::Failed)?;
-            inst.clock.time = t + h;
-            Ok(fmi2OK)
-        })
+    unsafe { call::<M>(c, "fmi2DoStep", allowed::STEP, |inst| step(inst, t, h)) }
+}
+
+/// One communication step from `t` to `t + h`, after checking both against the clock.
+pub(crate) fn step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> CallResult {
+    if !h.is_finite() || h <= 0.0 {
+        return refuse(format!("communicationStepSize {h} must be finite and > 0"));
     }
+    let now = inst.clock.time;
+    // Tolerate the round-off of a master that accumulates t += h.
+    let tolerance = 1e-9 * now.abs().max(1.0);
+    if !t.is_finite() || (t - now).abs() > tolerance {
+        return refuse(format!("currentCommunicationPoint {t} differs from the FMU's time {now}"));
+    }
+    if let Some(stop) = inst.clock.stop_time {
+        if t + h > stop + 1e-9 * stop.abs().max(1.0) {
+            return refuse(format!("step to {} passes the stopTime {stop}", t + h));
+        }
+    }
+    inst.model.check_step(h).map_err(Fail::Refused)?;
+    inst.model.do_step(t, h, &inst.logger).map_err(Fail::Failed)?;
+    inst.clock.time = t + h;
+    Ok(fmi2OK)
 }
 
 pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &'static str, why: &str) -> c_int {
@@ -563,8 +673,16 @@ fn issued<'a, M: Model>(inst: &Instance<M>, state: fmi2FMUstate) -> Result<&'a m
 }
 
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> c_int {
+    unsafe { get_fmu_state_as::<M>("fmi2GetFMUstate", c, state) }
+}
+
+pub(crate) unsafe fn get_fmu_state_as<M: Model>(
+    function: &'static str,
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2GetFMUstate", allowed::FMU_STATE, |inst| {
+        call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let slot = out(state, "FMUstate")?;
             let snapshot = snapshot_of(inst);
             if slot.is_null() {
@@ -581,8 +699,16 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 }
 
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> c_int {
+    unsafe { set_fmu_state_as::<M>("fmi2SetFMUstate", c, state) }
+}
+
+pub(crate) unsafe fn set_fmu_state_as<M: Model>(
+    function: &'static str,
+    c: fmi2Component,
+    state: fmi2FMUstate,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2SetFMUstate", allowed::FMU_STATE, |inst| {
+        call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let snapshot = issued(inst, state)?.clone();
             inst.clock = snapshot.clock;
             inst.model = snapshot.model;
@@ -592,8 +718,16 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
 }
 
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> c_int {
+    unsafe { free_fmu_state_as::<M>("fmi2FreeFMUstate", c, state) }
+}
+
+pub(crate) unsafe fn free_fmu_state_as<M: Model>(
+    function: &'static str,
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2FreeFMUstate", allowed::FMU_STATE, |inst| {
+        call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let slot = out(state, "FMUstate")?;
             if slot.is_null() {
                 return Ok(fmi2OK);
@@ -609,8 +743,17 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
 }
 
 pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> c_int {
+    unsafe { serialized_fmu_state_size_as::<M>("fmi2SerializedFMUstateSize", c, state, size) }
+}
+
+pub(crate) unsafe fn serialized_fmu_state_size_as<M: Model>(
+    function: &'static str,
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2SerializedFMUstateSize", allowed::FMU_STATE, |inst| {
+        call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let size = out(size, "size")?;
             let bytes = issued(inst, state)?.to_bytes().map_err(|e| Fail::Refused(e.to_string()))?;
             *size = bytes.len();
@@ -625,8 +768,19 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     buffer: *mut fmi2Byte,
     size: usize,
 ) -> c_int {
+    unsafe { serialize_fmu_state_as::<M>("fmi2SerializeFMUstate", c, state, buffer, size) }
+}
+
+pub(crate) unsafe fn serialize_fmu_state_as<M: Model>(
+    function: &'static str,
+
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    buffer: *mut fmi2Byte,
+    size: usize,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2SerializeFMUstate", allowed::FMU_STATE, |inst| {
+        call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let bytes = issued(inst, state)?.to_bytes().map_err(|e| Fail::Refused(e.to_string()))?;
             if size < bytes.len() {
                 return refuse(format!("buffer of {size} bytes is too small for {} bytes", bytes.len()));
@@ -644,15 +798,26 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> c_int {
+    unsafe { deserialize_fmu_state_as::<M>("fmi2DeSerializeFMUstate", c, bytes, size, state) }
+}
+
+pub(crate) unsafe fn deserialize_fmu_state_as<M: Model>(
+    function: &'static str,
+
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> c_int {
     unsafe {
-        call::<M>(c, "fmi2DeSerializeFMUstate", allowed::FMU_STATE, |inst| {
+        call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let slot = out(state, "FMUstate")?;
             if bytes.is_null() {
                 return refuse("serializedState is NULL");
             }
             let data = slice::from_raw_parts(bytes as *const u8, size);
-            let snapshot = Snapshot::<M>::from_bytes(data)
-                .map_err(|e| Fail::Refused(format!("serialized state refused: {e}")))?;
+            let snapshot =
+                Snapshot::<M>::from_bytes(data).map_err(|e| Fail::Refused(format!("serialized state refused: {e}")))?;
             if slot.is_null() {
                 let ptr = Box::into_raw(Box::new(snapshot));
                 inst.snapshots.push(ptr);

@@ -10,6 +10,8 @@
 //! requires of importers).
 
 pub mod api;
+pub mod api3;
+mod export3;
 pub mod conformance;
 pub mod finite;
 mod instance;

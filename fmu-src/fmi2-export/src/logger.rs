@@ -1,16 +1,28 @@
 //! The importer's logger callback, with the categories of the modelDescription.
+//!
+//! FMI 2.0 and FMI 3.0 differ only in the callback's signature ([`Sink`]); categories,
+//! masks and the rule that errors and warnings always go out are one.
 
 use std::ffi::{CStr, CString, c_char};
 
 use fmi2_types::*;
+use fmi3_types::{fmi3InstanceEnvironment, fmi3LogMessageCallback, fmi3Status};
+
+/// The importer's callback, in the signature of the standard the instance was made by.
+#[derive(Clone, Copy)]
+pub enum Sink {
+    /// `fmi2CallbackLogger(env, instanceName, status, category, format, ...)`.
+    Fmi2(fmi2CallbackLogger, fmi2ComponentEnvironment),
+    /// `fmi3LogMessageCallback(env, status, category, message)`.
+    Fmi3(fmi3LogMessageCallback, fmi3InstanceEnvironment),
+}
 
 /// What a category mask means when logging is switched on without naming categories.
 const ALL: u64 = u64::MAX;
 
 #[derive(Clone)]
 pub struct Logger {
-    callback: fmi2CallbackLogger,
-    env: fmi2ComponentEnvironment,
+    sink: Sink,
     name: CString,
     categories: &'static [&'static str],
     enabled: u64,
@@ -30,6 +42,7 @@ pub const CATEGORY_ERROR: &str = "logStatusError";
 pub const CATEGORY_CALLS: &str = "logCalls";
 
 impl Logger {
+    /// A logger of an FMI 2.0 instance.
     pub fn new(
         callback: fmi2CallbackLogger,
         env: fmi2ComponentEnvironment,
@@ -37,10 +50,13 @@ impl Logger {
         categories: &'static [&'static str],
         logging_on: bool,
     ) -> Self {
+        Self::with_sink(Sink::Fmi2(callback, env), name, categories, logging_on)
+    }
+
+    pub fn with_sink(sink: Sink, name: &CStr, categories: &'static [&'static str], logging_on: bool) -> Self {
         let calls_bit = categories.iter().position(|c| *c == CATEGORY_CALLS).map_or(0, |i| 1 << i);
         Logger {
-            callback,
-            env,
+            sink,
             name: name.to_owned(),
             categories,
             // `loggingOn` alone asks for the messages a user wants to see (warnings, errors,
@@ -69,10 +85,7 @@ impl Logger {
             match self.categories.iter().position(|c| c == name) {
                 Some(i) => mask |= 1 << i,
                 None => {
-                    return Err(format!(
-                        "unknown log category \"{name}\" (known: {})",
-                        self.categories.join(", ")
-                    ));
+                    return Err(format!("unknown log category \"{name}\" (known: {})", self.categories.join(", ")));
                 }
             }
         }
@@ -98,16 +111,25 @@ impl Logger {
         if !always && !self.is_enabled(category) {
             return;
         }
-        let Some(callback) = self.callback else { return };
         let category = CString::new(category).unwrap_or_default();
         let message = CString::new(message.replace('\0', " ")).unwrap_or_default();
+        let (callback, env) = match self.sink {
+            Sink::Fmi2(Some(callback), env) => (callback, env),
+            Sink::Fmi3(Some(callback), env) => {
+                // SAFETY: as below; the fmi3 statuses OK..Fatal have the fmi2 numbers.
+                let status = fmi3_status(status);
+                unsafe { callback(env, status, category.as_ptr(), message.as_ptr()) };
+                return;
+            }
+            _ => return,
+        };
         let format = c"%s";
         // SAFETY: the importer gave us this callback for this instance; all strings are
         // NUL-terminated and live until the call returns. The message is passed as a `%s`
         // argument so that a '%' in it is never read as a format directive.
         unsafe {
             callback(
-                self.env,
+                env,
                 self.name.as_ptr(),
                 status as i32,
                 category.as_ptr(),
@@ -141,5 +163,15 @@ impl Logger {
         if self.enabled & self.calls_bit != 0 {
             self.log(fmi2Status::fmi2OK, CATEGORY_CALLS, function);
         }
+    }
+}
+
+fn fmi3_status(status: fmi2Status) -> fmi3Status {
+    match status {
+        fmi2Status::fmi2OK => fmi3Status::fmi3OK,
+        fmi2Status::fmi2Warning => fmi3Status::fmi3Warning,
+        fmi2Status::fmi2Discard => fmi3Status::fmi3Discard,
+        fmi2Status::fmi2Error | fmi2Status::fmi2Pending => fmi3Status::fmi3Error,
+        fmi2Status::fmi2Fatal => fmi3Status::fmi3Fatal,
     }
 }

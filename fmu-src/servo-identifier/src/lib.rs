@@ -295,6 +295,7 @@ impl Model for ServoIdentifier {
 }
 
 fmi2_export::export_fmu!(ServoIdentifier);
+fmi2_export::export_fmu3!(ServoIdentifier);
 
 #[cfg(test)]
 mod tests {

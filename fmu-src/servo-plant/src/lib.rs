@@ -168,6 +168,7 @@ impl Model for ServoPlant {
 }
 
 fmi2_export::export_fmu!(ServoPlant);
+fmi2_export::export_fmu3!(ServoPlant);
 
 #[cfg(test)]
 mod tests {

@@ -1,0 +1,402 @@
+//! [`export_fmu3!`]: the FMI 3.0 co-simulation ABI of a [`crate::Model`], beside the FMI 2.0
+//! one of [`crate::export_fmu!`]. Both may be used in one `cdylib`: the `fmi2*` and
+//! `fmi3*` names do not clash, and the two share every line of behaviour in the layer.
+
+/// Generates the 75 `#[no_mangle] extern "C"` FMI 3.0 functions (fmi3Functions.h) for a
+/// [`crate::Model`] type: co-simulation implemented, the Model Exchange, Scheduled
+/// Execution, event mode, clock, configuration and derivative functions refused with
+/// `fmi3Error` and a log message. Call it once, in the `cdylib` crate of the FMU.
+#[macro_export]
+macro_rules! export_fmu3 {
+    ($model:ty) => {
+        const _: () = {
+            use ::std::ffi::{c_char, c_int};
+            use $crate::api3;
+            use ::fmi3_types::*;
+            type M = $model;
+
+            #[unsafe(no_mangle)]
+            pub extern "C" fn fmi3GetVersion() -> *const c_char {
+                api3::get_version()
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetDebugLogging(
+                c: fmi3Instance, on: fmi3Boolean, n: usize, cats: *const fmi3String,
+            ) -> c_int {
+                unsafe { api3::set_debug_logging::<M>(c, on, n, cats) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3InstantiateModelExchange(
+                name: fmi3String, token: fmi3String, resources: fmi3String, visible: fmi3Boolean,
+                logging_on: fmi3Boolean, env: fmi3InstanceEnvironment, log: fmi3LogMessageCallback,
+            ) -> fmi3Instance {
+                unsafe { api3::instantiate_refused::<M>("fmi3InstantiateModelExchange", "ModelExchange", name, env, log) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
+                name: fmi3String, token: fmi3String, resources: fmi3String, visible: fmi3Boolean,
+                logging_on: fmi3Boolean, event_mode_used: fmi3Boolean, early_return_allowed: fmi3Boolean,
+                required: *const fmi3ValueReference, n_required: usize, env: fmi3InstanceEnvironment,
+                log: fmi3LogMessageCallback, intermediate: fmi3IntermediateUpdateCallback,
+            ) -> fmi3Instance {
+                unsafe {
+                    api3::instantiate_co_simulation::<M>(
+                        name, token, resources, visible, logging_on, event_mode_used, early_return_allowed,
+                        required, n_required, env, log, intermediate,
+                    )
+                }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
+                name: fmi3String, token: fmi3String, resources: fmi3String, visible: fmi3Boolean,
+                logging_on: fmi3Boolean, env: fmi3InstanceEnvironment, log: fmi3LogMessageCallback,
+                clock_update: fmi3ClockUpdateCallback, lock: fmi3LockPreemptionCallback,
+                unlock: fmi3UnlockPreemptionCallback,
+            ) -> fmi3Instance {
+                unsafe { api3::instantiate_refused::<M>("fmi3InstantiateScheduledExecution", "ScheduledExecution", name, env, log) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3FreeInstance(c: fmi3Instance) {
+                unsafe { api3::free_instance::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3EnterInitializationMode(
+                c: fmi3Instance, tol_defined: fmi3Boolean, tol: fmi3Float64, start: fmi3Float64,
+                stop_defined: fmi3Boolean, stop: fmi3Float64,
+            ) -> c_int {
+                unsafe { api3::enter_initialization_mode::<M>(c, tol_defined, tol, start, stop_defined, stop) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3ExitInitializationMode(c: fmi3Instance) -> c_int {
+                unsafe { api3::exit_initialization_mode::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3Terminate(c: fmi3Instance) -> c_int {
+                unsafe { api3::terminate::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3Reset(c: fmi3Instance) -> c_int {
+                unsafe { api3::reset::<M>(c) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetFloat64(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Float64, nv: usize,
+            ) -> c_int {
+                unsafe { api3::get_float64::<M>(c, vr, n, v, nv) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetFloat64(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Float64, nv: usize,
+            ) -> c_int {
+                unsafe { api3::set_float64::<M>(c, vr, n, v, nv) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetInt32(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Int32, nv: usize,
+            ) -> c_int {
+                unsafe { api3::get_int32::<M>(c, vr, n, v, nv) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetInt32(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Int32, nv: usize,
+            ) -> c_int {
+                unsafe { api3::set_int32::<M>(c, vr, n, v, nv) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetBoolean(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Boolean, nv: usize,
+            ) -> c_int {
+                unsafe { api3::get_boolean::<M>(c, vr, n, v, nv) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetBoolean(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Boolean, nv: usize,
+            ) -> c_int {
+                unsafe { api3::set_boolean::<M>(c, vr, n, v, nv) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetString(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3String, nv: usize,
+            ) -> c_int {
+                unsafe { api3::get_string::<M>(c, vr, n, v, nv) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetString(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3String, nv: usize,
+            ) -> c_int {
+                unsafe { api3::set_string::<M>(c, vr, n, v, nv) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetFloat32(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Float32, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetFloat32", "Float32", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetFloat32(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Float32, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetFloat32", "Float32", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetInt8(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Int8, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetInt8", "Int8", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetInt8(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Int8, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetInt8", "Int8", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetUInt8(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3UInt8, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetUInt8", "UInt8", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetUInt8(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3UInt8, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetUInt8", "UInt8", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetInt16(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Int16, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetInt16", "Int16", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetInt16(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Int16, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetInt16", "Int16", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetUInt16(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3UInt16, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetUInt16", "UInt16", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetUInt16(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3UInt16, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetUInt16", "UInt16", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetUInt32(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3UInt32, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetUInt32", "UInt32", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetUInt32(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3UInt32, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetUInt32", "UInt32", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetInt64(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Int64, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetInt64", "Int64", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetInt64(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Int64, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetInt64", "Int64", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetUInt64(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3UInt64, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetUInt64", "UInt64", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetUInt64(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3UInt64, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetUInt64", "UInt64", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetBinary(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, sizes: *mut usize, v: *mut fmi3Binary, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetBinary", "Binary", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetBinary(
+                c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, sizes: *const usize, v: *const fmi3Binary, nv: usize,
+            ) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetBinary", "Binary", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetClock(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Clock) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3GetClock", "Clock", false, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetClock(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Clock) -> c_int {
+                unsafe { api3::no_variables::<M>(c, "fmi3SetClock", "Clock", true, vr, n) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetFMUState(c: fmi3Instance, s: *mut fmi3FMUState) -> c_int {
+                unsafe { api3::get_fmu_state::<M>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetFMUState(c: fmi3Instance, s: fmi3FMUState) -> c_int {
+                unsafe { api3::set_fmu_state::<M>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3FreeFMUState(c: fmi3Instance, s: *mut fmi3FMUState) -> c_int {
+                unsafe { api3::free_fmu_state::<M>(c, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SerializedFMUStateSize(c: fmi3Instance, s: fmi3FMUState, size: *mut usize) -> c_int {
+                unsafe { api3::serialized_fmu_state_size::<M>(c, s, size) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SerializeFMUState(
+                c: fmi3Instance, s: fmi3FMUState, bytes: *mut fmi3Byte, size: usize,
+            ) -> c_int {
+                unsafe { api3::serialize_fmu_state::<M>(c, s, bytes, size) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3DeserializeFMUState(
+                c: fmi3Instance, bytes: *const fmi3Byte, size: usize, s: *mut fmi3FMUState,
+            ) -> c_int {
+                unsafe { api3::deserialize_fmu_state::<M>(c, bytes, size, s) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3DoStep(
+                c: fmi3Instance, t: fmi3Float64, h: fmi3Float64, no_prior: fmi3Boolean,
+                event: *mut fmi3Boolean, terminate: *mut fmi3Boolean, early: *mut fmi3Boolean, last: *mut fmi3Float64,
+            ) -> c_int {
+                unsafe { api3::do_step::<M>(c, t, h, no_prior, event, terminate, early, last) }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3EnterEventMode(c: fmi3Instance) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3EnterEventMode", "hasEventMode is not declared") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(c: fmi3Instance, vr: fmi3ValueReference, n: *mut usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetNumberOfVariableDependencies", "the dependencies are in modelDescription.xml only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetVariableDependencies(c: fmi3Instance, dependent: fmi3ValueReference, ei_dep: *mut usize, independents: *mut fmi3ValueReference, ei_ind: *mut usize, kinds: *mut fmi3DependencyKind, n: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetVariableDependencies", "the dependencies are in modelDescription.xml only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(c: fmi3Instance, unknowns: *const fmi3ValueReference, nu: usize, knowns: *const fmi3ValueReference, nk: usize, seed: *const fmi3Float64, ns: usize, sensitivity: *mut fmi3Float64, nsens: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetDirectionalDerivative", "providesDirectionalDerivatives is not declared") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetAdjointDerivative(c: fmi3Instance, unknowns: *const fmi3ValueReference, nu: usize, knowns: *const fmi3ValueReference, nk: usize, seed: *const fmi3Float64, ns: usize, sensitivity: *mut fmi3Float64, nsens: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetAdjointDerivative", "providesAdjointDerivatives is not declared") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3EnterConfigurationMode(c: fmi3Instance) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3EnterConfigurationMode", "the model has no structural parameters") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3ExitConfigurationMode(c: fmi3Instance) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3ExitConfigurationMode", "the model has no structural parameters") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetIntervalDecimal(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, intervals: *mut fmi3Float64, qualifiers: *mut fmi3IntervalQualifier) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetIntervalDecimal", "the model has no clocks") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetIntervalFraction(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, counters: *mut fmi3UInt64, resolutions: *mut fmi3UInt64, qualifiers: *mut fmi3IntervalQualifier) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetIntervalFraction", "the model has no clocks") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetShiftDecimal(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, shifts: *mut fmi3Float64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetShiftDecimal", "the model has no clocks") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetShiftFraction(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, counters: *mut fmi3UInt64, resolutions: *mut fmi3UInt64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetShiftFraction", "the model has no clocks") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetIntervalDecimal(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, intervals: *const fmi3Float64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3SetIntervalDecimal", "the model has no clocks") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetIntervalFraction(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, counters: *const fmi3UInt64, resolutions: *const fmi3UInt64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3SetIntervalFraction", "the model has no clocks") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetShiftDecimal(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, shifts: *const fmi3Float64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3SetShiftDecimal", "the model has no clocks") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetShiftFraction(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, counters: *const fmi3UInt64, resolutions: *const fmi3UInt64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3SetShiftFraction", "the model has no clocks") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(c: fmi3Instance) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3EvaluateDiscreteStates", "hasEventMode is not declared") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3UpdateDiscreteStates(c: fmi3Instance, a: *mut fmi3Boolean, b: *mut fmi3Boolean, d: *mut fmi3Boolean, e: *mut fmi3Boolean, f: *mut fmi3Boolean, t: *mut fmi3Float64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3UpdateDiscreteStates", "hasEventMode is not declared") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3EnterContinuousTimeMode", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3CompletedIntegratorStep(c: fmi3Instance, no_prior: fmi3Boolean, enter: *mut fmi3Boolean, term: *mut fmi3Boolean) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3CompletedIntegratorStep", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, t: fmi3Float64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3SetTime", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const fmi3Float64, n: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3SetContinuousStates", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: *mut fmi3Float64, n: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetContinuousStateDerivatives", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, z: *mut fmi3Float64, n: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetEventIndicators", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut fmi3Float64, n: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetContinuousStates", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *mut fmi3Float64, n: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetNominalsOfContinuousStates", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, n: *mut usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetNumberOfEventIndicators", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: fmi3Instance, n: *mut usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetNumberOfContinuousStates", "a Model Exchange function; the FMU is co-simulation only") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3EnterStepMode", "Step Mode is entered from Event Mode only, and hasEventMode is not declared") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3GetOutputDerivatives(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, orders: *const fmi3Int32, v: *mut fmi3Float64, nv: usize) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0") }
+            }
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn fmi3ActivateModelPartition(c: fmi3Instance, clock: fmi3ValueReference, t: fmi3Float64) -> c_int {
+                unsafe { api3::unsupported::<M>(c, "fmi3ActivateModelPartition", "a Scheduled Execution function; the FMU is co-simulation only") }
+            }
+        };
+    };
+}
