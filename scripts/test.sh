@@ -84,7 +84,7 @@ elapsed "build" "$t"
 section "3/6 package the FMUs into dist/"
 t=$SECONDS
 cargo run --release --locked -p harness -- package
-for fmu in dist/ServoPlant.fmu dist/ServoIdentifier.fmu; do
+for fmu in dist/ServoPlant.fmu dist/ServoIdentifier.fmu dist/fmi3/ServoPlant.fmu dist/fmi3/ServoIdentifier.fmu; do
     if [[ ! -s $fmu ]]; then
         echo "error: servo-harness package did not write $fmu" >&2
         exit 1

@@ -61,7 +61,12 @@ pub fn package(out: &Path, build: bool) -> Result<(), CliError> {
     let written = crate::package::package(out, build, false)?;
     for p in written {
         let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
-        println!("wrote {} ({} kB, loads and resolves all 34 functions)", p.display(), size / 1024);
+        let checked = if p.parent().is_some_and(|d| d.ends_with("fmi3")) {
+            "FMI 3.0, exports all 75 fmi3 functions"
+        } else {
+            "FMI 2.0, loads and resolves all 34 functions"
+        };
+        println!("wrote {} ({} kB, {checked})", p.display(), size / 1024);
     }
     Ok(())
 }

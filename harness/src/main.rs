@@ -17,7 +17,8 @@ struct Args {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Build both FMUs and write DIR/ServoIdentifier.fmu and DIR/ServoPlant.fmu.
+    /// Build both FMUs and write DIR/ServoIdentifier.fmu and DIR/ServoPlant.fmu (FMI 2.0), and
+    /// DIR/fmi3/ServoIdentifier.fmu and DIR/fmi3/ServoPlant.fmu (FMI 3.0).
     Package {
         #[arg(long, default_value = "dist")]
         out: PathBuf,

@@ -34,6 +34,8 @@ pub enum PackageError {
         #[source]
         source: fmi2_schema::SchemaError,
     },
+    #[error("{}: cannot derive the FMI 3.0 modelDescription: {message}", path.display())]
+    Fmi3 { path: PathBuf, message: String },
     #[error("{}: modelIdentifier is {found:?}, expected {expected:?}", path.display())]
     Identifier { path: PathBuf, found: String, expected: String },
     #[error("{}: {source}", path.display())]
@@ -83,12 +85,45 @@ pub fn build_fmus(root: &Path, quiet: bool) -> Result<(), PackageError> {
     Ok(())
 }
 
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PackageError {
+    let path = path.to_path_buf();
+    move |source| PackageError::Io { path, source }
+}
+
 /// Writes `<out>/<name>.fmu` from `<root>/modelDescription/<name>.xml` and the built library.
 pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| PackageError::Io { path, source }
-    };
+    let (_, xml, lib) = sources(root, name)?;
+    write_fmu(out, name, &xml, &lib)
+}
+
+/// Writes `<out>/<name>.fmu` as an FMI 3.0 FMU: the same library (which exports the `fmi3*`
+/// functions beside the `fmi2*` ones) with the FMI 3.0 modelDescription.xml derived from
+/// `<root>/modelDescription/<name>.xml`.
+pub fn package_one_fmi3(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
+    let (md, _, lib) = sources(root, name)?;
+    let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
+    let xml = fmi2_schema::fmi3::model_description(&md)
+        .map_err(|message| PackageError::Fmi3 { path: xml_path, message })?;
+    check_fmi3_exports(&release_dir(root).join(format!("lib{name}.so")))?;
+    write_fmu(out, name, xml.as_bytes(), &lib)
+}
+
+/// Every function of fmi3Functions.h resolves in the library (the FMI 3.0 importer of the
+/// harness is not there yet; this is the part of "loads" that does not need one).
+fn check_fmi3_exports(lib_path: &Path) -> Result<(), PackageError> {
+    let fail = |message: String| PackageError::Fmi3 { path: lib_path.to_path_buf(), message };
+    // SAFETY: the library is this project's own build; loading it runs no initialisers
+    // beyond Rust's, and no resolved symbol is called.
+    let lib = unsafe { libloading::Library::new(lib_path) }.map_err(|e| fail(e.to_string()))?;
+    for name in fmi3_types::FUNCTIONS {
+        // SAFETY: only the address is looked up.
+        unsafe { lib.get::<*const ()>(name.as_bytes()) }.map_err(|e| fail(format!("{name}: {e}")))?;
+    }
+    Ok(())
+}
+
+/// The parsed and checked modelDescription of `name`, its bytes, and the built library.
+fn sources(root: &Path, name: &str) -> Result<(ModelDescription, Vec<u8>, Vec<u8>), PackageError> {
     let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
     let xml = fs::read(&xml_path).map_err(io(&xml_path))?;
     let md = ModelDescription::parse_bytes(&xml)
@@ -99,7 +134,11 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
     }
     let lib_path = release_dir(root).join(format!("lib{name}.so"));
     let lib = fs::read(&lib_path).map_err(io(&lib_path))?;
+    Ok((md, xml, lib))
+}
 
+/// Writes `<out>/<name>.fmu` (atomically) from a modelDescription and a library.
+fn write_fmu(out: &Path, name: &str, xml: &[u8], lib: &[u8]) -> Result<PathBuf, PackageError> {
     fs::create_dir_all(out).map_err(io(out))?;
     let target = out.join(format!("{name}.fmu"));
     let zip_err = |path: &Path| {
@@ -113,13 +152,13 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
             .compression_method(zip::CompressionMethod::Deflated)
             .last_modified_time(zip::DateTime::default());
         zip.start_file("modelDescription.xml", opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
-        zip.write_all(&xml).map_err(io(&target))?;
+        zip.write_all(xml).map_err(io(&target))?;
         zip.add_directory("binaries/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
         zip.add_directory(format!("binaries/{}/", crate::import::PLATFORM), opts.unix_permissions(0o755))
             .map_err(zip_err(&target))?;
         zip.start_file(format!("binaries/{}/{name}.so", crate::import::PLATFORM), opts.unix_permissions(0o755))
             .map_err(zip_err(&target))?;
-        zip.write_all(&lib).map_err(io(&target))?;
+        zip.write_all(lib).map_err(io(&target))?;
         let file = zip.finish().map_err(zip_err(&target))?;
         file.sync_all().map_err(io(&target))?;
         Ok(())
@@ -131,7 +170,8 @@ pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, Packa
     Ok(target)
 }
 
-/// Builds (unless `build` is false), packages both FMUs into `out` and checks that each loads.
+/// Builds (unless `build` is false), packages both FMUs into `out` and checks that each loads;
+/// writes their FMI 3.0 versions into `out/fmi3`.
 pub fn package(out: &Path, build: bool, quiet: bool) -> Result<Vec<PathBuf>, PackageError> {
     let root = workspace_root();
     if build {
@@ -142,6 +182,7 @@ pub fn package(out: &Path, build: bool, quiet: bool) -> Result<Vec<PathBuf>, Pac
         let path = package_one(&root, name, out)?;
         crate::import::Fmu::load(&path)?;
         written.push(path);
+        written.push(package_one_fmi3(&root, name, &out.join("fmi3"))?);
     }
     Ok(written)
 }

@@ -391,16 +391,26 @@ pub(crate) unsafe fn get_real_as<M: Model>(
         call::<M>(c, function, allowed::GET, |inst| {
             let refs = array(vr, n, "vr")?;
             let values = array_mut(v, n, "value")?;
-            for &r in refs {
-                inst.variable(BaseType::Real, r)?;
-            }
-            inst.model.get_reals(refs, values).map_err(|i| match inst.variable(BaseType::Real, refs[i]) {
-                Ok(var) => internal(function, var.name),
-                Err(e) => e,
-            })?;
-            Ok(fmi2OK)
+            read_reals(inst, function, refs, values)
         })
     }
+}
+
+/// Checks every value reference, then lets the model answer the batch.
+pub(crate) fn read_reals<M: Model>(
+    inst: &mut Instance<M>,
+    function: &'static str,
+    refs: &[u32],
+    values: &mut [f64],
+) -> CallResult {
+    for &r in refs {
+        inst.variable(BaseType::Real, r)?;
+    }
+    inst.model.get_reals(refs, values).map_err(|i| match inst.variable(BaseType::Real, refs[i]) {
+        Ok(var) => internal(function, var.name),
+        Err(e) => e,
+    })?;
+    Ok(fmi2OK)
 }
 
 pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *mut i32) -> c_int {

@@ -18,7 +18,8 @@ use fmi2_types::fmi2Status::*;
 use fmi3_types::*;
 
 use crate::Model;
-use crate::api::{self, array, c_str, call, out};
+use crate::api::{self, array, array_mut, c_str, call, out};
+use crate::meta::TIME_VALUE_REFERENCE;
 use crate::instance::{allowed, refuse};
 use crate::logger::{Logger, Sink};
 use crate::meta::BaseType;
@@ -135,9 +136,19 @@ pub unsafe fn reset<M: Model>(c: fmi3Instance) -> c_int {
     unsafe { api::reset_as::<M>("fmi3Reset", c) }
 }
 
+/// A refusal decided before the shared body runs (the FMI 3.0 value count, the variable
+/// `time`): `None` lets the body run; else the call frame logs `reason` and refuses.
+unsafe fn refused_before<M: Model>(
+    c: fmi3Instance,
+    function: &'static str,
+    states: u8,
+    reason: Option<String>,
+) -> Option<c_int> {
+    reason.map(|reason| unsafe { call::<M>(c, function, states, |_| refuse(reason)) })
+}
+
 /// FMI 3.0 getters and setters announce the number of values besides the number of value
-/// references; every variable of these FMUs is a scalar, so the two must agree. `None`
-/// when they do; else the status of the refused call.
+/// references; every variable of these FMUs is a scalar, so the two must agree.
 unsafe fn count_refused<M: Model>(
     c: fmi3Instance,
     function: &'static str,
@@ -145,16 +156,38 @@ unsafe fn count_refused<M: Model>(
     n: usize,
     n_values: usize,
 ) -> Option<c_int> {
-    (n != n_values).then(|| unsafe {
-        call::<M>(c, function, states, |_| {
-            refuse(format!("nValues = {n_values}, but the {n} value references name {n} scalar values"))
-        })
-    })
+    let reason = (n != n_values)
+        .then(|| format!("nValues = {n_values}, but the {n} value references name {n} scalar values"));
+    unsafe { refused_before::<M>(c, function, states, reason) }
 }
 
+/// The value references, when the pointer is usable (a NULL one is refused by the body).
+unsafe fn refs_or_empty<'a>(vr: *const u32, n: usize) -> &'a [u32] {
+    unsafe { array(vr, n, "valueReferences") }.unwrap_or(&[])
+}
+
+/// `fmi3GetFloat64`: the model's variables, and `time` (FMI 3.0's independent variable)
+/// from the instance's clock.
 pub unsafe fn get_float64<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> c_int {
     const F: &str = "fmi3GetFloat64";
-    unsafe { count_refused::<M>(c, F, allowed::GET, n, nv).unwrap_or_else(|| api::get_real_as::<M>(F, c, vr, n, v)) }
+    unsafe {
+        count_refused::<M>(c, F, allowed::GET, n, nv).unwrap_or_else(|| {
+            call::<M>(c, F, allowed::GET, |inst| {
+                let refs = array(vr, n, "valueReferences")?;
+                let values = array_mut(v, n, "values")?;
+                if !refs.contains(&TIME_VALUE_REFERENCE) {
+                    return api::read_reals(inst, F, refs, values);
+                }
+                for (&r, slot) in refs.iter().zip(values.iter_mut()) {
+                    match r {
+                        TIME_VALUE_REFERENCE => *slot = inst.clock.time,
+                        _ => _ = api::read_reals(inst, F, &[r], std::slice::from_mut(slot))?,
+                    }
+                }
+                Ok(fmi2OK)
+            })
+        })
+    }
 }
 
 pub unsafe fn get_int32<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *mut i32, nv: usize) -> c_int {
@@ -182,7 +215,11 @@ pub unsafe fn get_string<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v:
 pub unsafe fn set_float64<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *const f64, nv: usize) -> c_int {
     const F: &str = "fmi3SetFloat64";
     unsafe {
-        count_refused::<M>(c, F, allowed::SET, n, nv).unwrap_or_else(|| {
+        let time = refs_or_empty(vr, n)
+            .contains(&TIME_VALUE_REFERENCE)
+            .then(|| "the independent variable \"time\" cannot be set".to_string());
+        let refused = count_refused::<M>(c, F, allowed::SET, n, nv);
+        refused.or_else(|| refused_before::<M>(c, F, allowed::SET, time)).unwrap_or_else(|| {
             api::set::<M, f64>(c, F, BaseType::Real, vr, n, v, |i, var, x| i.check_real(var, x), |m, r, x| {
                 m.set_real(r, x)
             })

@@ -6,6 +6,7 @@
 //! ignored, as the standard allows tools to add them.
 
 pub mod build;
+pub mod fmi3;
 mod codegen;
 mod locate;
 mod model;

@@ -13,10 +13,18 @@ pub struct ModelDescription {
     pub description: Option<String>,
     #[serde(rename = "@generationTool", default)]
     pub generation_tool: Option<String>,
+    #[serde(rename = "@author", default)]
+    pub author: Option<String>,
+    #[serde(rename = "@version", default)]
+    pub version: Option<String>,
+    #[serde(rename = "@variableNamingConvention", default)]
+    pub variable_naming_convention: Option<String>,
     #[serde(rename = "CoSimulation", default)]
     pub co_simulation: Option<CoSimulation>,
     #[serde(rename = "ModelExchange", default)]
     pub model_exchange: Option<ModelExchange>,
+    #[serde(rename = "UnitDefinitions", default)]
+    pub unit_definitions: Option<UnitDefinitions>,
     #[serde(rename = "LogCategories", default)]
     pub log_categories: Option<LogCategories>,
     #[serde(rename = "DefaultExperiment", default)]
@@ -57,6 +65,46 @@ pub struct CoSimulation {
 pub struct ModelExchange {
     #[serde(rename = "@modelIdentifier")]
     pub model_identifier: String,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct UnitDefinitions {
+    #[serde(rename = "Unit", default)]
+    pub units: Vec<Unit>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Unit {
+    #[serde(rename = "@name")]
+    pub name: String,
+    #[serde(rename = "BaseUnit", default)]
+    pub base_unit: Option<BaseUnit>,
+}
+
+/// The exponents of the SI base units (and `rad`), with `factor` and `offset`: the same
+/// element in FMI 2.0 and FMI 3.0.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+pub struct BaseUnit {
+    #[serde(rename = "@kg", default)]
+    pub kg: Option<i32>,
+    #[serde(rename = "@m", default)]
+    pub m: Option<i32>,
+    #[serde(rename = "@s", default)]
+    pub s: Option<i32>,
+    #[serde(rename = "@A", default)]
+    pub a: Option<i32>,
+    #[serde(rename = "@K", default)]
+    pub k: Option<i32>,
+    #[serde(rename = "@mol", default)]
+    pub mol: Option<i32>,
+    #[serde(rename = "@cd", default)]
+    pub cd: Option<i32>,
+    #[serde(rename = "@rad", default)]
+    pub rad: Option<i32>,
+    #[serde(rename = "@factor", default)]
+    pub factor: Option<f64>,
+    #[serde(rename = "@offset", default)]
+    pub offset: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

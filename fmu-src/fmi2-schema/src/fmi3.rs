@@ -1,0 +1,250 @@
+//! The FMI 3.0 `modelDescription.xml` of an FMU, derived from its FMI 2.0 one, so that the
+//! FMI 2.0 file stays the one source of truth for the variables of both versions.
+//!
+//! The translation is one to one: `Real` becomes `Float64`, `Integer` becomes `Int32`,
+//! `Boolean` stays; names, value references, causalities, variabilities, `initial`, start
+//! values, min/max, units, log categories and the default experiment are copied; the
+//! `ModelStructure`'s 1-based indices become value references. FMI 3.0 adds what it
+//! requires: the independent variable `time` (value reference [`TIME_VALUE_REFERENCE`],
+//! which the FMI 2.0 file must leave free) and the `CoSimulation` capability flags of
+//! FMI 3.0.
+
+use std::fmt::Write;
+
+use quick_xml::escape::escape;
+
+use crate::model::*;
+
+/// The value reference of the FMI 3.0 independent variable `time` (FMI 2.0 has none).
+/// The export layer answers it from the instance's clock, under the same number.
+pub const TIME_VALUE_REFERENCE: u32 = 999;
+
+/// A `name="value"` attribute, escaped; nothing for `None`.
+fn attr(name: &str, value: Option<impl ToString>) -> String {
+    value.map_or(String::new(), |v| format!(" {name}=\"{}\"", escape(&v.to_string())))
+}
+
+/// A number as XML Schema `double` text that reads back to the same `f64`.
+fn real(x: f64) -> String {
+    format!("{x:?}")
+}
+
+fn causality(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculatedParameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+        Causality::Independent => "independent",
+    }
+}
+
+fn variability(v: Variability) -> &'static str {
+    match v {
+        Variability::Constant => "constant",
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
+    }
+}
+
+fn initial(i: Initial) -> &'static str {
+    match i {
+        Initial::Exact => "exact",
+        Initial::Approx => "approx",
+        Initial::Calculated => "calculated",
+    }
+}
+
+/// The FMI 3.0 document for `md` (an FMI 2.0 co-simulation description).
+pub fn model_description(md: &ModelDescription) -> Result<String, String> {
+    let cs = md.co_simulation.as_ref().ok_or("no CoSimulation element")?;
+    if md.model_variables.variables.iter().any(|v| v.value_reference == TIME_VALUE_REFERENCE) {
+        return Err(format!("value reference {TIME_VALUE_REFERENCE} is kept for the FMI 3.0 variable \"time\""));
+    }
+    let mut w = String::new();
+    writeln!(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>").unwrap();
+    writeln!(
+        w,
+        "<fmiModelDescription fmiVersion=\"3.0\"{}{}{}{}{}{}{}>",
+        attr("modelName", Some(&md.model_name)),
+        attr("instantiationToken", Some(&md.guid)),
+        attr("description", md.description.as_ref()),
+        attr("author", md.author.as_ref()),
+        attr("version", md.version.as_ref()),
+        attr("generationTool", Some("servo-id-fmu (derived from the FMI 2.0 modelDescription.xml)")),
+        attr("variableNamingConvention", md.variable_naming_convention.as_ref()),
+    )
+    .unwrap();
+    co_simulation(&mut w, cs);
+    unit_definitions(&mut w, md.unit_definitions.as_ref());
+    log_categories(&mut w, md.log_categories.as_ref());
+    if let Some(d) = &md.default_experiment {
+        writeln!(
+            w,
+            "  <DefaultExperiment{}{}{}{}/>",
+            attr("startTime", d.start_time.map(real)),
+            attr("stopTime", d.stop_time.map(real)),
+            attr("tolerance", d.tolerance.map(real)),
+            attr("stepSize", d.step_size.map(real)),
+        )
+        .unwrap();
+    }
+    model_variables(&mut w, md)?;
+    model_structure(&mut w, md)?;
+    writeln!(w, "</fmiModelDescription>").unwrap();
+    Ok(w)
+}
+
+/// FMI 3.0's co-simulation flags: FMI 2.0's where both have them, and `false` for the
+/// features FMI 3.0 added (event mode, intermediate update, early return), which the
+/// export layer refuses.
+fn co_simulation(w: &mut String, cs: &CoSimulation) {
+    let flag = |b: bool| if b { "true" } else { "false" };
+    writeln!(
+        w,
+        "  <CoSimulation{} needsExecutionTool=\"{}\" canBeInstantiatedOnlyOncePerProcess=\"{}\" \
+         canGetAndSetFMUState=\"{}\" canSerializeFMUState=\"{}\" providesDirectionalDerivatives=\"{}\" \
+         providesAdjointDerivatives=\"false\" providesPerElementDependencies=\"false\" \
+         maxOutputDerivativeOrder=\"{}\" providesIntermediateUpdate=\"false\" mightReturnEarlyFromDoStep=\"false\" \
+         canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\" providesEvaluateDiscreteStates=\"false\" \
+         canHandleVariableCommunicationStepSize=\"{}\"/>",
+        attr("modelIdentifier", Some(&cs.model_identifier)),
+        flag(cs.needs_execution_tool),
+        flag(cs.can_be_instantiated_only_once_per_process),
+        flag(cs.can_get_and_set_fmu_state),
+        flag(cs.can_serialize_fmu_state),
+        flag(cs.provides_directional_derivative),
+        cs.max_output_derivative_order,
+        flag(cs.can_handle_variable_communication_step_size),
+    )
+    .unwrap();
+}
+
+fn unit_definitions(w: &mut String, units: Option<&UnitDefinitions>) {
+    let Some(units) = units.filter(|u| !u.units.is_empty()) else { return };
+    writeln!(w, "  <UnitDefinitions>").unwrap();
+    for u in &units.units {
+        let base = u.base_unit.as_ref().map_or(String::new(), |b| {
+            format!(
+                "<BaseUnit{}{}{}{}{}{}{}{}{}{}/>",
+                attr("kg", b.kg),
+                attr("m", b.m),
+                attr("s", b.s),
+                attr("A", b.a),
+                attr("K", b.k),
+                attr("mol", b.mol),
+                attr("cd", b.cd),
+                attr("rad", b.rad),
+                attr("factor", b.factor.map(real)),
+                attr("offset", b.offset.map(real)),
+            )
+        });
+        writeln!(w, "    <Unit{}>{base}</Unit>", attr("name", Some(&u.name))).unwrap();
+    }
+    writeln!(w, "  </UnitDefinitions>").unwrap();
+}
+
+fn log_categories(w: &mut String, categories: Option<&LogCategories>) {
+    let Some(categories) = categories.filter(|c| !c.categories.is_empty()) else { return };
+    writeln!(w, "  <LogCategories>").unwrap();
+    for c in &categories.categories {
+        // The descriptions name the statuses ("fmi2Warning"), whose FMI 3.0 names differ only in the digit.
+        let description = c.description.as_ref().map(|d| d.replace("fmi2", "fmi3"));
+        writeln!(w, "    <Category{}{}/>", attr("name", Some(&c.name)), attr("description", description)).unwrap();
+    }
+    writeln!(w, "  </LogCategories>").unwrap();
+}
+
+fn model_variables(w: &mut String, md: &ModelDescription) -> Result<(), String> {
+    writeln!(w, "  <ModelVariables>").unwrap();
+    writeln!(
+        w,
+        "    <Float64 name=\"time\" valueReference=\"{TIME_VALUE_REFERENCE}\" causality=\"independent\" \
+         variability=\"continuous\" description=\"Simulation time\"/>"
+    )
+    .unwrap();
+    for v in &md.model_variables.variables {
+        writeln!(w, "    {}", variable(v)?).unwrap();
+    }
+    writeln!(w, "  </ModelVariables>").unwrap();
+    Ok(())
+}
+
+/// One FMI 3.0 variable element: the FMI 2.0 type's attributes move onto it.
+fn variable(v: &ScalarVariable) -> Result<String, String> {
+    let common = format!(
+        "{}{}{}{}{}{}",
+        attr("name", Some(&v.name)),
+        attr("valueReference", Some(v.value_reference)),
+        attr("description", v.description.as_ref()),
+        attr("causality", Some(causality(v.causality))),
+        attr("variability", Some(variability(v.variability))),
+        attr("initial", v.initial.map(initial)),
+    );
+    if let Some(r) = &v.real {
+        if r.declared_type.is_some() || r.derivative.is_some() {
+            return Err(format!("variable {:?}: declaredType and derivative are not translated to FMI 3.0", v.name));
+        }
+        let typed = format!(
+            "{}{}{}{}",
+            attr("unit", r.unit.as_ref()),
+            attr("min", r.min.map(real)),
+            attr("max", r.max.map(real)),
+            attr("start", r.start.map(real)),
+        );
+        return Ok(format!("<Float64{common}{typed}/>"));
+    }
+    if let Some(i) = &v.integer {
+        let typed = format!("{}{}{}", attr("min", i.min), attr("max", i.max), attr("start", i.start));
+        return Ok(format!("<Int32{common}{typed}/>"));
+    }
+    if let Some(b) = &v.boolean {
+        return Ok(format!("<Boolean{common}{}/>", attr("start", b.start)));
+    }
+    if let Some(s) = &v.string {
+        let start = s.start.as_ref().map_or(String::new(), |s| format!("<Start{}/>", attr("value", Some(s))));
+        return Ok(format!("<String{common}>{start}</String>"));
+    }
+    Err(format!("variable {:?}: its type has no FMI 3.0 translation here", v.name))
+}
+
+/// The value reference of the variable at 1-based `index`.
+fn vr_at(md: &ModelDescription, index: usize) -> Result<u32, String> {
+    index
+        .checked_sub(1)
+        .and_then(|i| md.model_variables.variables.get(i))
+        .map(|v| v.value_reference)
+        .ok_or_else(|| format!("ModelStructure index {index} is not a variable"))
+}
+
+fn unknowns(w: &mut String, md: &ModelDescription, element: &str, list: Option<&UnknownList>) -> Result<(), String> {
+    for u in list.map_or(&[][..], |l| &l.unknowns) {
+        let dependencies = match u.dependency_indices() {
+            None => String::new(),
+            Some(Err(token)) => return Err(format!("dependency {token:?} is not an index")),
+            Some(Ok(indices)) => {
+                let vrs: Result<Vec<String>, String> =
+                    indices.into_iter().map(|i| vr_at(md, i).map(|vr| vr.to_string())).collect();
+                attr("dependencies", Some(vrs?.join(" ")))
+            }
+        };
+        let kinds = attr("dependenciesKind", u.dependencies_kind.as_ref());
+        writeln!(w, "    <{element} valueReference=\"{}\"{dependencies}{kinds}/>", vr_at(md, u.index)?).unwrap();
+    }
+    Ok(())
+}
+
+fn model_structure(w: &mut String, md: &ModelDescription) -> Result<(), String> {
+    let s = &md.model_structure;
+    if s.derivatives.as_ref().is_some_and(|d| !d.unknowns.is_empty()) {
+        return Err("Derivatives are not translated (co-simulation only)".into());
+    }
+    writeln!(w, "  <ModelStructure>").unwrap();
+    unknowns(w, md, "Output", s.outputs.as_ref())?;
+    unknowns(w, md, "InitialUnknown", s.initial_unknowns.as_ref())?;
+    writeln!(w, "  </ModelStructure>").unwrap();
+    Ok(())
+}

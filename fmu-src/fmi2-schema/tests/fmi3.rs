@@ -1,0 +1,35 @@
+//! The FMI 3.0 description derived from each FMI 2.0 one: what the translation must keep.
+
+use fmi2_schema::{ModelDescription, fmi3};
+
+fn derived(name: &str) -> (ModelDescription, String) {
+    let path = format!("{}/../../modelDescription/{name}.xml", env!("CARGO_MANIFEST_DIR"));
+    let md = ModelDescription::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let xml = fmi3::model_description(&md).unwrap();
+    (md, xml)
+}
+
+#[test]
+fn every_variable_keeps_its_attributes() {
+    for name in ["ServoPlant", "ServoIdentifier"] {
+        let (md, xml) = derived(name);
+        if let Ok(dir) = std::env::var("FMI3_XML_DUMP") {
+            std::fs::write(format!("{dir}/{name}.xml"), &xml).unwrap();
+        }
+        assert!(xml.contains(&format!("instantiationToken=\"{}\"", md.guid)), "{name}");
+        for v in &md.model_variables.variables {
+            let key = format!("name=\"{}\" valueReference=\"{}\"", v.name, v.value_reference);
+            let line = xml.lines().find(|l| l.contains(&key)).unwrap_or_else(|| panic!("{name}: {key} missing"));
+            if let Some(unit) = v.unit() {
+                assert!(line.contains(&format!("unit=\"{unit}\"")), "{name}: {line}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_variable_on_the_time_value_reference_is_refused() {
+    let (mut md, _) = derived("ServoPlant");
+    md.model_variables.variables[0].value_reference = fmi3::TIME_VALUE_REFERENCE;
+    assert!(fmi3::model_description(&md).unwrap_err().contains("kept for the FMI 3.0 variable"));
+}
