@@ -93,8 +93,12 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PackageError {
 /// Writes `<out>/<name>.fmu` from `<root>/modelDescription/<name>.xml` and the built library.
 pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
     let (_, xml, lib) = sources(root, name)?;
-    write_fmu(out, name, &xml, &lib)
+    write_fmu(out, name, &xml, crate::import::PLATFORM, &lib)
 }
+
+/// The platform folder of FMI 3.0 binaries (the FMI 3.0 platform tuple `x86_64-linux`,
+/// where FMI 2.0 says `linux64`).
+pub const FMI3_PLATFORM: &str = "x86_64-linux";
 
 /// Writes `<out>/<name>.fmu` as an FMI 3.0 FMU: the same library (which exports the `fmi3*`
 /// functions beside the `fmi2*` ones) with the FMI 3.0 modelDescription.xml derived from
@@ -105,7 +109,7 @@ pub fn package_one_fmi3(root: &Path, name: &str, out: &Path) -> Result<PathBuf, 
     let xml = fmi2_schema::fmi3::model_description(&md)
         .map_err(|message| PackageError::Fmi3 { path: xml_path, message })?;
     check_fmi3_exports(&release_dir(root).join(format!("lib{name}.so")))?;
-    write_fmu(out, name, xml.as_bytes(), &lib)
+    write_fmu(out, name, xml.as_bytes(), FMI3_PLATFORM, &lib)
 }
 
 /// Every function of fmi3Functions.h resolves in the library (the FMI 3.0 importer of the
@@ -138,7 +142,7 @@ fn sources(root: &Path, name: &str) -> Result<(ModelDescription, Vec<u8>, Vec<u8
 }
 
 /// Writes `<out>/<name>.fmu` (atomically) from a modelDescription and a library.
-fn write_fmu(out: &Path, name: &str, xml: &[u8], lib: &[u8]) -> Result<PathBuf, PackageError> {
+fn write_fmu(out: &Path, name: &str, xml: &[u8], platform: &str, lib: &[u8]) -> Result<PathBuf, PackageError> {
     fs::create_dir_all(out).map_err(io(out))?;
     let target = out.join(format!("{name}.fmu"));
     let zip_err = |path: &Path| {
@@ -154,9 +158,9 @@ fn write_fmu(out: &Path, name: &str, xml: &[u8], lib: &[u8]) -> Result<PathBuf, 
         zip.start_file("modelDescription.xml", opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
         zip.write_all(xml).map_err(io(&target))?;
         zip.add_directory("binaries/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
-        zip.add_directory(format!("binaries/{}/", crate::import::PLATFORM), opts.unix_permissions(0o755))
+        zip.add_directory(format!("binaries/{}/", platform), opts.unix_permissions(0o755))
             .map_err(zip_err(&target))?;
-        zip.start_file(format!("binaries/{}/{name}.so", crate::import::PLATFORM), opts.unix_permissions(0o755))
+        zip.start_file(format!("binaries/{}/{name}.so", platform), opts.unix_permissions(0o755))
             .map_err(zip_err(&target))?;
         zip.write_all(lib).map_err(io(&target))?;
         let file = zip.finish().map_err(zip_err(&target))?;

@@ -24,9 +24,10 @@ fn attr(name: &str, value: Option<impl ToString>) -> String {
     value.map_or(String::new(), |v| format!(" {name}=\"{}\"", escape(&v.to_string())))
 }
 
-/// A number as XML Schema `double` text that reads back to the same `f64`.
+/// A number as XML Schema `double` text that reads back to the same `f64` (Rust's
+/// shortest round-trip digits, and `0` rather than `0.0`, as the FMI 2.0 files write it).
 fn real(x: f64) -> String {
-    format!("{x:?}")
+    format!("{x}")
 }
 
 fn causality(c: Causality) -> &'static str {

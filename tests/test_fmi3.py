@@ -1,0 +1,251 @@
+"""The FMI 3.0 archives (dist/fmi3/) under fmpy's FMI 3.0 code: validation, a description
+that agrees with the FMI 2.0 one, the README's closed loop with fmi3 calls (within 0.3 % of
+the truth at 60 s, and bit-identical to the same loop over the FMI 2.0 archives), FMU states
+that continue bit for bit, and calls fmpy refuses to let through when the FMU says fmi3Error."""
+
+from __future__ import annotations
+
+import math
+import shutil
+from ctypes import byref, c_bool, c_double, c_size_t, c_uint32
+
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave, fmi3FMUState
+from fmpy.validation import validate_fmu
+from servo_testkit import paths, report
+
+ERROR = 3
+H, N = 1e-3, 60_000
+TRUTH = {"gamma1": 26.0, "gamma2": 10.0, "b": 3.0}
+ESTIMATES = {"gamma1_hat": "gamma1", "gamma2_hat": "gamma2", "b_hat": "b",
+             "gamma1_ls": "gamma1", "gamma2_ls": "gamma2", "b_ls": "b"}
+
+
+def archive(version: int, name: str):
+    folder = paths.fmu_dir() / "fmi3" if version == 3 else paths.fmu_dir()
+    path = folder / f"{name}.fmu"
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run `servo-harness package` first")
+    return path
+
+
+class Loaded:
+    """One FMU of either version, instantiated, with its value references by name."""
+
+    def __init__(self, version: int, name: str, messages: list):
+        path = archive(version, name)
+        md = read_model_description(str(path))
+        self.unzipdir = extract(str(path))
+        self.version = version
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        cls = FMU3Slave if version == 3 else FMU2Slave
+        self.fmu = cls(guid=md.guid, unzipDirectory=self.unzipdir,
+                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        if version == 3:
+            self.fmu.instantiate(logMessage=lambda env, status, cat, msg: messages.append((status, msg.decode())))
+        else:
+            self.fmu.instantiate()
+
+    def start(self):
+        if self.version == 3:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        else:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def get(self, names):
+        vrs = [self.vr[n] for n in names]
+        return self.fmu.getFloat64(vrs) if self.version == 3 else self.fmu.getReal(vrs)
+
+    def set(self, name, value):
+        if self.version == 3:
+            self.fmu.setFloat64([self.vr[name]], [value])
+        else:
+            self.fmu.setReal([self.vr[name]], [value])
+
+    def step(self, t):
+        self.fmu.doStep(t, H)
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+
+def closed_loop(version: int, steps: int = N):
+    """The README's loop: read x, set it, read u, set it, step both; every value recorded."""
+    messages: list = []
+    plant, ident = Loaded(version, "ServoPlant", messages), Loaded(version, "ServoIdentifier", messages)
+    plant.start()
+    ident.start()
+    trajectory = []
+    for k in range(steps + 1):
+        x, = plant.get(["x"])
+        ident.set("x", x)
+        u, = ident.get(["u"])
+        plant.set("u", u)
+        trajectory.append((x, u))
+        if k == steps:
+            break
+        plant.step(k * H)
+        ident.step(k * H)
+    final = dict(zip(ESTIMATES, ident.get(list(ESTIMATES))))
+    plant.close()
+    ident.close()
+    return trajectory, final, messages
+
+
+@pytest.fixture(scope="module")
+def loops():
+    return {version: closed_loop(version) for version in (2, 3)}
+
+
+@pytest.mark.parametrize("name", paths.FMU_NAMES)
+def test_fmpy_validates_the_fmi3_archive(name):
+    problems = validate_fmu(str(archive(3, name)))
+    assert problems == [], problems
+
+
+def variables(version: int, name: str):
+    md = read_model_description(str(archive(version, name)))
+    return md, {v.name: v for v in md.modelVariables}
+
+
+TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+#: fmpy keeps start, min and max as the file's text: compared as the numbers they denote.
+PARSE = {"Real": float, "Float64": float, "Integer": int, "Int32": int,
+         "Boolean": lambda s: s.lower() == "true", "String": str}
+
+
+def attribute(v, name):
+    value = getattr(v, name)
+    return PARSE[v.type](value) if name in ("start", "min", "max") and value is not None else value
+
+
+@pytest.mark.parametrize("name", paths.FMU_NAMES)
+def test_the_two_descriptions_agree(name):
+    """fmpy reads both files; every FMI 2.0 variable is in FMI 3.0 with the same value
+    reference, causality, variability, initial, start, min, max and unit (FMI 3.0 adds only
+    `time`), and the unit definitions, instantiation token, log categories, default
+    experiment and output dependencies are the same."""
+    md2, v2 = variables(2, name)
+    md3, v3 = variables(3, name)
+    assert md3.fmiVersion == "3.0" and md3.instantiationToken == md2.guid
+    assert set(v3) - set(v2) == {"time"} and v3["time"].causality == "independent"
+    for n, a in v2.items():
+        b = v3[n]
+        for attr in ("valueReference", "causality", "variability", "initial", "start", "min", "max", "unit"):
+            assert attribute(a, attr) == attribute(b, attr), f"{name}.{n}: {attr} {attribute(a, attr)!r} != {attribute(b, attr)!r}"
+        assert TYPES[a.type] == b.type, f"{name}.{n}: {a.type} became {b.type}"
+    units = lambda md: {u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.A, u.baseUnit.rad)
+                        for u in md.unitDefinitions}
+    assert units(md2) == units(md3) and len(units(md2)) > 0
+    assert [c.name for c in md2.logCategories] == [c.name for c in md3.logCategories]
+    e2, e3 = md2.defaultExperiment, md3.defaultExperiment
+    experiment = lambda e: tuple(float(x) for x in (e.startTime, e.stopTime, e.stepSize))
+    assert experiment(e2) == experiment(e3)
+    deps = lambda md: {o.variable.name: sorted(d.name for d in o.dependencies) for o in md.outputs}
+    assert deps(md2) == deps(md3) and len(deps(md2)) > 0
+    # fmpy reads FMI 3.0's canGetAndSetFMUState into its FMI 2.0 spelling.
+    assert md3.coSimulation.canGetAndSetFMUstate and md3.coSimulation.canSerializeFMUstate
+
+
+def test_fmi3_loop_identifies_the_servo_within_0_3_percent(loops):
+    _, final, messages = loops[3]
+    bad = {}
+    for name, p in ESTIMATES.items():
+        error = (final[name] - TRUTH[p]) / TRUTH[p]
+        report.record(f"fmpy FMI 3.0 loop: {name} at 60 s (relative error)", f"{final[name]:.6g} ({error:+.3%})")
+        if not (math.isfinite(error) and abs(error) <= 0.003):
+            bad[name] = f"{final[name]:.6g} ({error:+.3%})"
+    assert not bad, f"estimates off by more than 0.3 % at 60 s: {bad}"
+    assert not [m for m in messages if m[0] >= ERROR], messages
+
+
+def test_fmi3_and_fmi2_loops_are_bit_identical(loops):
+    trajectory2, final2, _ = loops[2]
+    trajectory3, final3, _ = loops[3]
+    assert len(trajectory3) == N + 1
+    first = next((k for k, (a, b) in enumerate(zip(trajectory2, trajectory3)) if a != b), None)
+    assert first is None, f"step {first}: FMI 2.0 (x, u) = {trajectory2[first]}, FMI 3.0 {trajectory3[first]}"
+    assert final2 == final3
+    # Guards against a loop that exchanged nothing: the servo moved and the voltage varied.
+    xs, us = [t[0] for t in trajectory3], [t[1] for t in trajectory3]
+    assert max(xs) - min(xs) > 0.1 and max(us) - min(us) > 1.0
+
+
+def test_fmu_state_and_its_bytes_continue_bit_for_bit():
+    """Run 2 s, save the identifier's state (live and serialized), run 1 s more; restore each
+    and run the same second again: both continuations equal the first, bit for bit."""
+    messages: list = []
+    ident = Loaded(3, "ServoIdentifier", messages)
+    ident.start()
+
+    def run(k0, k1):
+        out = []
+        for k in range(k0, k1):
+            ident.set("x", 0.1 * math.sin(k * H))
+            out.append(tuple(ident.get(["u", "gamma1_hat", "b_ls"])))
+            ident.step(k * H)
+        return out
+
+    run(0, 2000)
+    state = ident.fmu.getFMUState()
+    blob = ident.fmu.serializeFMUState(state)
+    first = run(2000, 3000)
+    ident.fmu.setFMUState(state)
+    assert run(2000, 3000) == first
+    restored = ident.fmu.deserializeFMUState(blob)
+    ident.fmu.setFMUState(restored)
+    assert ident.fmu.getFloat64([ident.vr["time"]]) == [2000 * H]
+    assert run(2000, 3000) == first
+    ident.fmu.freeFMUState(state)
+    ident.fmu.freeFMUState(restored)
+    ident.close()
+    assert not [m for m in messages if m[0] >= ERROR], messages
+
+
+def refused(call) -> bool:
+    try:
+        call()
+    except FMICallException as e:
+        return e.status == ERROR
+    return False
+
+
+def test_bad_calls_are_refused_and_the_instance_lives_on():
+    messages: list = []
+    plant = Loaded(3, "ServoPlant", messages)
+    fmu, vr = plant.fmu, plant.vr
+    assert refused(lambda: fmu.doStep(0.0, H)), "doStep before initialization"
+    fmu.enterInitializationMode(startTime=0.0)
+    assert refused(lambda: fmu.setFloat64([vr["gamma1"]], [float("nan")]))
+    assert refused(lambda: fmu.setFloat64([vr["u_max"]], [-1.0])), "below min"
+    assert refused(lambda: fmu.getFloat64([12345]))
+    assert refused(lambda: fmu.getInt8([vr["seed"]])), "an Int32 read as Int8"
+    fmu.exitInitializationMode()
+    assert refused(lambda: fmu.doStep(0.0, 0.0))
+    assert refused(lambda: fmu.doStep(0.0, float("nan")))
+    assert refused(lambda: fmu.doStep(0.5, H)), "wrong communication point"
+    assert refused(lambda: fmu.setFloat64([vr["gamma1"]], [1.0])), "a fixed parameter in step mode"
+    assert refused(lambda: fmu.setFloat64([vr["time"]], [1.0]))
+    values = (c_double * 2)()
+    assert refused(lambda: fmu.fmi3GetFloat64(fmu.component, (c_uint32 * 1)(vr["x"]), 1, values, 2)), "nValues"
+    assert refused(lambda: fmu.enterEventMode())
+    assert refused(lambda: fmu.enterConfigurationMode())
+    assert refused(lambda: fmu.fmi3GetNumberOfContinuousStates(fmu.component, byref(c_size_t())))
+    corrupt = bytearray(fmu.serializeFMUState(fmu.getFMUState()))
+    corrupt[len(corrupt) // 2] ^= 0xFF
+    assert refused(lambda: fmu.deserializeFMUState(bytes(corrupt), fmi3FMUState()))
+    flag = c_bool()
+    assert refused(lambda: fmu.fmi3DoStep(fmu.component, 0.0, H, 1, None, byref(flag), byref(flag), byref(c_double())))
+    # Still alive and exact: the refused calls changed nothing.
+    fmu.setFloat64([vr["u"]], [1.0])
+    fmu.doStep(0.0, H)
+    assert fmu.getFloat64([vr["time"]]) == [H]
+    plant.close()
+    assert len([m for m in messages if m[0] == ERROR]) >= 15, messages
