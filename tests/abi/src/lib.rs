@@ -8,6 +8,8 @@ use std::sync::Mutex;
 
 pub use fmi2_types::*;
 
+pub mod fmi3;
+
 unsafe extern "C" {
     fn abi_logger(env: *mut c_void, instance: fmi2String, status: c_int, category: fmi2String, format: fmi2String, ...);
 }
