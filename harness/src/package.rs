@@ -36,6 +36,12 @@ pub enum PackageError {
     },
     #[error("{}: cannot derive the FMI 3.0 modelDescription: {message}", path.display())]
     Fmi3 { path: PathBuf, message: String },
+    #[error("{}: {source}", path.display())]
+    Docs {
+        path: PathBuf,
+        #[source]
+        source: fmi2_schema::docs_page::DocsError,
+    },
     #[error("{}: modelIdentifier is {found:?}, expected {expected:?}", path.display())]
     Identifier { path: PathBuf, found: String, expected: String },
     #[error("{}: {source}", path.display())]
@@ -90,10 +96,22 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PackageError {
     move |source| PackageError::Io { path, source }
 }
 
-/// Writes `<out>/<name>.fmu` from `<root>/modelDescription/<name>.xml` and the built library.
+/// Where an FMU's documentation page goes in the archive (FMI 2.0, section 2.3).
+pub const DOCUMENTATION_ENTRY: &str = "documentation/index.html";
+
+/// The FMU's `documentation/index.html`: the text of `<root>/modelDescription/<name>.md` with
+/// the tables generated from the model description, so the page lists what the FMU declares.
+pub fn documentation_page(root: &Path, name: &str, md: &ModelDescription) -> Result<String, PackageError> {
+    let path = root.join("modelDescription").join(format!("{name}.md"));
+    let prose = fs::read_to_string(&path).map_err(|source| PackageError::Io { path: path.clone(), source })?;
+    fmi2_schema::docs_page::render(md, &prose).map_err(|source| PackageError::Docs { path, source })
+}
+
+/// Writes `<out>/<name>.fmu` from `<root>/modelDescription/<name>.xml`, its documentation
+/// text `<name>.md` and the built library.
 pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
-    let (_, xml, lib) = sources(root, name)?;
-    write_fmu(out, name, &xml, crate::import::PLATFORM, &lib)
+    let (_, xml, page, lib) = sources(root, name)?;
+    write_fmu(out, name, &xml, &page, crate::import::PLATFORM, &lib)
 }
 
 /// The platform folder of FMI 3.0 binaries (the FMI 3.0 platform tuple `x86_64-linux`,
@@ -104,12 +122,12 @@ pub const FMI3_PLATFORM: &str = "x86_64-linux";
 /// functions beside the `fmi2*` ones) with the FMI 3.0 modelDescription.xml derived from
 /// `<root>/modelDescription/<name>.xml`.
 pub fn package_one_fmi3(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
-    let (md, _, lib) = sources(root, name)?;
+    let (md, _, page, lib) = sources(root, name)?;
     let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
     let xml = fmi2_schema::fmi3::model_description(&md)
         .map_err(|message| PackageError::Fmi3 { path: xml_path, message })?;
     check_fmi3_exports(&release_dir(root).join(format!("lib{name}.so")))?;
-    write_fmu(out, name, xml.as_bytes(), FMI3_PLATFORM, &lib)
+    write_fmu(out, name, xml.as_bytes(), &page, FMI3_PLATFORM, &lib)
 }
 
 /// Every function of fmi3Functions.h resolves in the library (the FMI 3.0 importer of the
@@ -126,8 +144,9 @@ fn check_fmi3_exports(lib_path: &Path) -> Result<(), PackageError> {
     Ok(())
 }
 
-/// The parsed and checked modelDescription of `name`, its bytes, and the built library.
-fn sources(root: &Path, name: &str) -> Result<(ModelDescription, Vec<u8>, Vec<u8>), PackageError> {
+/// The parsed and checked modelDescription of `name`, its bytes, its documentation page,
+/// and the built library.
+fn sources(root: &Path, name: &str) -> Result<(ModelDescription, Vec<u8>, String, Vec<u8>), PackageError> {
     let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
     let xml = fs::read(&xml_path).map_err(io(&xml_path))?;
     let md = ModelDescription::parse_bytes(&xml)
@@ -136,13 +155,15 @@ fn sources(root: &Path, name: &str) -> Result<(ModelDescription, Vec<u8>, Vec<u8
     if id != name {
         return Err(PackageError::Identifier { path: xml_path, found: id, expected: name.into() });
     }
+    let page = documentation_page(root, name, &md)?;
     let lib_path = release_dir(root).join(format!("lib{name}.so"));
     let lib = fs::read(&lib_path).map_err(io(&lib_path))?;
-    Ok((md, xml, lib))
+    Ok((md, xml, page, lib))
 }
 
-/// Writes `<out>/<name>.fmu` (atomically) from a modelDescription and a library.
-fn write_fmu(out: &Path, name: &str, xml: &[u8], platform: &str, lib: &[u8]) -> Result<PathBuf, PackageError> {
+/// Writes `<out>/<name>.fmu` (atomically) from a modelDescription, a documentation page and
+/// a library.
+fn write_fmu(out: &Path, name: &str, xml: &[u8], page: &str, platform: &str, lib: &[u8]) -> Result<PathBuf, PackageError> {
     fs::create_dir_all(out).map_err(io(out))?;
     let target = out.join(format!("{name}.fmu"));
     let zip_err = |path: &Path| {
@@ -163,6 +184,9 @@ fn write_fmu(out: &Path, name: &str, xml: &[u8], platform: &str, lib: &[u8]) -> 
         zip.start_file(format!("binaries/{}/{name}.so", platform), opts.unix_permissions(0o755))
             .map_err(zip_err(&target))?;
         zip.write_all(lib).map_err(io(&target))?;
+        zip.add_directory("documentation/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
+        zip.start_file(DOCUMENTATION_ENTRY, opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
+        zip.write_all(page.as_bytes()).map_err(io(&target))?;
         let file = zip.finish().map_err(zip_err(&target))?;
         file.sync_all().map_err(io(&target))?;
         Ok(())

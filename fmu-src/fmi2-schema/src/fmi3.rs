@@ -124,26 +124,24 @@ fn co_simulation(w: &mut String, cs: &CoSimulation) {
     .unwrap();
 }
 
+/// FMI 3.0's `UnitDefinitions` are FMI 2.0's: the same `Unit`, `BaseUnit` and `DisplayUnit`
+/// elements and attributes (exponents of 0, a factor of 1 and an offset of 0 left out, as
+/// the defaults they are).
 fn unit_definitions(w: &mut String, units: Option<&UnitDefinitions>) {
     let Some(units) = units.filter(|u| !u.units.is_empty()) else { return };
+    let scale = |factor: f64, offset: f64| {
+        format!("{}{}", attr("factor", (factor != 1.0).then(|| real(factor))), attr("offset", (offset != 0.0).then(|| real(offset))))
+    };
     writeln!(w, "  <UnitDefinitions>").unwrap();
     for u in &units.units {
-        let base = u.base_unit.as_ref().map_or(String::new(), |b| {
-            format!(
-                "<BaseUnit{}{}{}{}{}{}{}{}{}{}/>",
-                attr("kg", b.kg),
-                attr("m", b.m),
-                attr("s", b.s),
-                attr("A", b.a),
-                attr("K", b.k),
-                attr("mol", b.mol),
-                attr("cd", b.cd),
-                attr("rad", b.rad),
-                attr("factor", b.factor.map(real)),
-                attr("offset", b.offset.map(real)),
-            )
+        let mut inner = u.base_unit.as_ref().map_or(String::new(), |b| {
+            let exponents: String = b.exponents().iter().map(|(sym, e)| attr(sym, (*e != 0).then_some(*e))).collect();
+            format!("<BaseUnit{exponents}{}/>", scale(b.factor, b.offset))
         });
-        writeln!(w, "    <Unit{}>{base}</Unit>", attr("name", Some(&u.name))).unwrap();
+        for d in &u.display_units {
+            write!(inner, "<DisplayUnit{}{}/>", attr("name", Some(&d.name)), scale(d.factor, d.offset)).unwrap();
+        }
+        writeln!(w, "    <Unit{}>{inner}</Unit>", attr("name", Some(&u.name))).unwrap();
     }
     writeln!(w, "  </UnitDefinitions>").unwrap();
 }
