@@ -27,7 +27,7 @@ from servo_testkit.cosim import PLANT_TRUTH
 EXAMPLES = paths.TESTS_DIR / "examples"
 MARKER = "<!-- fmpy examples: tests/examples -->"
 README = paths.REPO_ROOT / "README.md"
-SNIPPETS = ("fmpy_simulate.py", "fmpy_loop.py")
+SNIPPETS = ("fmpy_simulate.py", "fmpy_loop.py", "fmpy_loop3.py")
 
 
 @pytest.fixture(scope="module")
@@ -88,6 +88,17 @@ def test_closed_loop_example(runs, order):
     """The README's loop, as the README runs it (in a folder whose dist/ holds the FMUs), in
     both orders of the exchange: within 0.3 % of the plant, as the README says."""
     for name, value in runs.fmpy_loop(*order).items():
+        truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
+        assert abs(value - truth) <= 0.003 * truth, f"{name} = {value}, plant {truth}"
+
+
+def test_fmi3_closed_loop_example(workdir):
+    """The README's FMI 3.0 loop over dist/fmi3/: the same printed estimates as the FMI 2.0
+    loop over dist/, within 0.3 % of the plant."""
+    parse = lambda out: {p[0]: float(p[1]) for p in (line.split() for line in out.splitlines()) if len(p) == 2}
+    fmi3, fmi2 = parse(run_example("fmpy_loop3.py", workdir)), parse(run_example("fmpy_loop.py", workdir))
+    assert len(fmi3) == 6 and fmi3 == fmi2, (fmi3, fmi2)
+    for name, value in fmi3.items():
         truth = PLANT_TRUTH[name.rsplit("_", 1)[0]]
         assert abs(value - truth) <= 0.003 * truth, f"{name} = {value}, plant {truth}"
 

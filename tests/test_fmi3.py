@@ -249,3 +249,12 @@ def test_bad_calls_are_refused_and_the_instance_lives_on():
     assert fmu.getFloat64([vr["time"]]) == [H]
     plant.close()
     assert len([m for m in messages if m[0] == ERROR]) >= 15, messages
+
+
+def test_simulate_fmu_gives_the_fmi2_result():
+    """fmpy's own master (simulate_fmu) over each version of the plant: the same samples."""
+    from fmpy import simulate_fmu
+    runs = [simulate_fmu(str(archive(v, "ServoPlant")), start_values={"x0": 0.5}, output=["x", "x_true"],
+                         output_interval=H, stop_time=5.0) for v in (2, 3)]
+    assert len(runs[1]) == 5001 and runs[1]["x_true"][0] == 0.5
+    assert (runs[0]["x_true"] == runs[1]["x_true"]).all() and (runs[0]["x"] == runs[1]["x"]).all()
