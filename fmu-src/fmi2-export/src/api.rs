@@ -1,5 +1,13 @@
 //! The generic bodies of the exported functions. Each checks its pointers and the state
 //! machine, runs inside `catch_unwind`, and reports every refusal through the logger.
+//!
+//! # Safety
+//!
+//! The contract of every function here is FMI 2.0's: a component is NULL or came from
+//! `fmi2Instantiate` of this library; arrays are NULL or hold the announced number of
+//! elements; strings are NULL or NUL-terminated. NULL and foreign components, NULL arrays
+//! and NULL out-arguments are refused rather than dereferenced.
+#![allow(clippy::missing_safety_doc)]
 
 use std::ffi::{CStr, CString, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -38,7 +46,7 @@ pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 /// library (anything else is undefined behaviour in FMI; the magic check catches the
 /// common mistakes, such as passing another FMU's instance).
 pub(crate) unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
-    if c.is_null() || (c as usize) % std::mem::align_of::<Instance<M>>() != 0 {
+    if c.is_null() || !(c as usize).is_multiple_of(std::mem::align_of::<Instance<M>>()) {
         return None;
     }
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
@@ -286,10 +294,10 @@ pub(crate) fn set_experiment<M: Model>(inst: &mut Instance<M>, start: f64, stop:
     if !start.is_finite() {
         return refuse(format!("startTime {start} is not finite"));
     }
-    if let Some(stop) = stop {
-        if !stop.is_finite() || stop < start {
-            return refuse(format!("stopTime {stop} is not finite or before startTime {start}"));
-        }
+    if let Some(stop) = stop
+        && (!stop.is_finite() || stop < start)
+    {
+        return refuse(format!("stopTime {stop} is not finite or before startTime {start}"));
     }
     inst.clock.start_time = start;
     inst.clock.time = start;
@@ -306,9 +314,7 @@ pub(crate) fn enter_initialization<M: Model>(inst: &mut Instance<M>) -> CallResu
 }
 
 pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> c_int {
-    unsafe {
-        call::<M>(c, "fmi2EnterInitializationMode", allowed::INSTANTIATED, enter_initialization)
-    }
+    unsafe { call::<M>(c, "fmi2EnterInitializationMode", allowed::INSTANTIATED, enter_initialization) }
 }
 
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> c_int {
@@ -458,6 +464,7 @@ pub(crate) unsafe fn get_string_as<M: Model>(
 
 /// The shared body of the setters: every value is checked before any is applied, so a
 /// refused call changes nothing.
+#[allow(clippy::too_many_arguments)] // the C arguments, plus the type's check and write
 pub(crate) unsafe fn set<M: Model, T: Copy>(
     c: fmi2Component,
     function: &'static str,
@@ -583,10 +590,10 @@ pub(crate) fn step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> CallResu
     if !t.is_finite() || (t - now).abs() > tolerance {
         return refuse(format!("currentCommunicationPoint {t} differs from the FMU's time {now}"));
     }
-    if let Some(stop) = inst.clock.stop_time {
-        if t + h > stop + 1e-9 * stop.abs().max(1.0) {
-            return refuse(format!("step to {} passes the stopTime {stop}", t + h));
-        }
+    if let Some(stop) = inst.clock.stop_time
+        && t + h > stop + 1e-9 * stop.abs().max(1.0)
+    {
+        return refuse(format!("step to {} passes the stopTime {stop}", t + h));
     }
     inst.model.check_step(h).map_err(Fail::Refused)?;
     inst.model.do_step(t, h, &inst.logger).map_err(Fail::Failed)?;

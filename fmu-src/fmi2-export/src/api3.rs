@@ -11,6 +11,14 @@
 //!
 //! The statuses `fmi3OK` .. `fmi3Fatal` have the numbers of `fmi2OK` .. `fmi2Fatal`, so the
 //! shared call frame's `c_int` is returned as it is.
+//!
+//! # Safety
+//!
+//! The contract of every function here is FMI 3.0's: an instance is NULL or came from
+//! `fmi3InstantiateCoSimulation` of this library; arrays are NULL or hold the announced
+//! number of elements; strings are NULL or NUL-terminated. NULL and foreign instances,
+//! NULL arrays and NULL out-arguments are refused rather than dereferenced.
+#![allow(clippy::missing_safety_doc)]
 
 use std::ffi::{CStr, c_char, c_int};
 
@@ -19,10 +27,10 @@ use fmi3_types::*;
 
 use crate::Model;
 use crate::api::{self, array, array_mut, c_str, call, out};
-use crate::meta::TIME_VALUE_REFERENCE;
 use crate::instance::{allowed, refuse};
 use crate::logger::{Logger, Sink};
 use crate::meta::BaseType;
+use crate::meta::TIME_VALUE_REFERENCE;
 
 pub fn get_version() -> *const c_char {
     VERSION.as_ptr() as *const c_char
@@ -60,7 +68,10 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
     api::instantiate_checked::<M>(logger, FUNCTION, |logger| {
         unsafe { api::check_name_and_token::<M>(FUNCTION, name, "instantiationToken", token) }?;
         if event_mode_used != fmi3False {
-            return Err(format!("{FUNCTION}: eventModeUsed = true, but {} declares no hasEventMode", M::MODEL_IDENTIFIER));
+            return Err(format!(
+                "{FUNCTION}: eventModeUsed = true, but {} declares no hasEventMode",
+                M::MODEL_IDENTIFIER
+            ));
         }
         if n_required_intermediate > 0 {
             return Err(format!(
@@ -68,12 +79,12 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
                 M::MODEL_IDENTIFIER
             ));
         }
-        if let Some(path) = unsafe { c_str(resource_path) } {
-            if !std::path::Path::new(path).is_absolute() {
-                logger.warning(&format!(
-                    "{FUNCTION}: resourcePath \"{path}\" is not an absolute path; this FMU needs no resources, so it is ignored"
-                ));
-            }
+        if let Some(path) = unsafe { c_str(resource_path) }
+            && !std::path::Path::new(path).is_absolute()
+        {
+            logger.warning(&format!(
+                "{FUNCTION}: resourcePath \"{path}\" is not an absolute path; this FMU needs no resources, so it is ignored"
+            ));
         }
         Ok(())
     })
@@ -156,8 +167,8 @@ unsafe fn count_refused<M: Model>(
     n: usize,
     n_values: usize,
 ) -> Option<c_int> {
-    let reason = (n != n_values)
-        .then(|| format!("nValues = {n_values}, but the {n} value references name {n} scalar values"));
+    let reason =
+        (n != n_values).then(|| format!("nValues = {n_values}, but the {n} value references name {n} scalar values"));
     unsafe { refused_before::<M>(c, function, states, reason) }
 }
 
@@ -198,7 +209,13 @@ pub unsafe fn get_int32<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: 
     }
 }
 
-pub unsafe fn get_boolean<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *mut fmi3Boolean, nv: usize) -> c_int {
+pub unsafe fn get_boolean<M: Model>(
+    c: fmi3Instance,
+    vr: *const u32,
+    n: usize,
+    v: *mut fmi3Boolean,
+    nv: usize,
+) -> c_int {
     const F: &str = "fmi3GetBoolean";
     unsafe {
         count_refused::<M>(c, F, allowed::GET, n, nv).unwrap_or_else(|| {
@@ -220,9 +237,16 @@ pub unsafe fn set_float64<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v
             .then(|| "the independent variable \"time\" cannot be set".to_string());
         let refused = count_refused::<M>(c, F, allowed::SET, n, nv);
         refused.or_else(|| refused_before::<M>(c, F, allowed::SET, time)).unwrap_or_else(|| {
-            api::set::<M, f64>(c, F, BaseType::Real, vr, n, v, |i, var, x| i.check_real(var, x), |m, r, x| {
-                m.set_real(r, x)
-            })
+            api::set::<M, f64>(
+                c,
+                F,
+                BaseType::Real,
+                vr,
+                n,
+                v,
+                |i, var, x| i.check_real(var, x),
+                |m, r, x| m.set_real(r, x),
+            )
         })
     }
 }
@@ -231,9 +255,16 @@ pub unsafe fn set_int32<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: 
     const F: &str = "fmi3SetInt32";
     unsafe {
         count_refused::<M>(c, F, allowed::SET, n, nv).unwrap_or_else(|| {
-            api::set::<M, i32>(c, F, BaseType::Integer, vr, n, v, |i, var, x| i.check_integer(var, x), |m, r, x| {
-                m.set_integer(r, x)
-            })
+            api::set::<M, i32>(
+                c,
+                F,
+                BaseType::Integer,
+                vr,
+                n,
+                v,
+                |i, var, x| i.check_integer(var, x),
+                |m, r, x| m.set_integer(r, x),
+            )
         })
     }
 }
@@ -248,9 +279,16 @@ pub unsafe fn set_boolean<M: Model>(
     const F: &str = "fmi3SetBoolean";
     unsafe {
         count_refused::<M>(c, F, allowed::SET, n, nv).unwrap_or_else(|| {
-            api::set::<M, fmi3Boolean>(c, F, BaseType::Boolean, vr, n, v, |_, _, _| Ok(()), |m, r, x| {
-                m.set_boolean(r, x != fmi3False)
-            })
+            api::set::<M, fmi3Boolean>(
+                c,
+                F,
+                BaseType::Boolean,
+                vr,
+                n,
+                v,
+                |_, _, _| Ok(()),
+                |m, r, x| m.set_boolean(r, x != fmi3False),
+            )
         })
     }
 }
@@ -341,7 +379,12 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi3Instance, state: fmi3FM
     unsafe { api::serialized_fmu_state_size_as::<M>("fmi3SerializedFMUStateSize", c, state, size) }
 }
 
-pub unsafe fn serialize_fmu_state<M: Model>(c: fmi3Instance, state: fmi3FMUState, bytes: *mut u8, size: usize) -> c_int {
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: fmi3Instance,
+    state: fmi3FMUState,
+    bytes: *mut u8,
+    size: usize,
+) -> c_int {
     unsafe { api::serialize_fmu_state_as::<M>("fmi3SerializeFMUState", c, state, bytes as *mut c_char, size) }
 }
 
@@ -353,4 +396,3 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 ) -> c_int {
     unsafe { api::deserialize_fmu_state_as::<M>("fmi3DeserializeFMUState", c, bytes as *const c_char, size, state) }
 }
-

@@ -21,7 +21,7 @@ pub const TIME_VALUE_REFERENCE: u32 = 999;
 
 /// A `name="value"` attribute, escaped; nothing for `None`.
 fn attr(name: &str, value: Option<impl ToString>) -> String {
-    value.map_or(String::new(), |v| format!(" {name}=\"{}\"", escape(&v.to_string())))
+    value.map_or(String::new(), |v| format!(" {name}=\"{}\"", escape(v.to_string())))
 }
 
 /// A number as XML Schema `double` text that reads back to the same `f64` (Rust's
@@ -130,7 +130,11 @@ fn co_simulation(w: &mut String, cs: &CoSimulation) {
 fn unit_definitions(w: &mut String, units: Option<&UnitDefinitions>) {
     let Some(units) = units.filter(|u| !u.units.is_empty()) else { return };
     let scale = |factor: f64, offset: f64| {
-        format!("{}{}", attr("factor", (factor != 1.0).then(|| real(factor))), attr("offset", (offset != 0.0).then(|| real(offset))))
+        format!(
+            "{}{}",
+            attr("factor", (factor != 1.0).then(|| real(factor))),
+            attr("offset", (offset != 0.0).then(|| real(offset)))
+        )
     };
     writeln!(w, "  <UnitDefinitions>").unwrap();
     for u in &units.units {

@@ -80,8 +80,7 @@ type Status = fmi3Status;
 type Vr = *const fmi3ValueReference;
 
 pub type fmi3GetVersionTYPE = unsafe extern "C" fn() -> *const c_char;
-pub type fmi3SetDebugLoggingTYPE =
-    unsafe extern "C" fn(fmi3Instance, fmi3Boolean, usize, *const fmi3String) -> Status;
+pub type fmi3SetDebugLoggingTYPE = unsafe extern "C" fn(fmi3Instance, fmi3Boolean, usize, *const fmi3String) -> Status;
 pub type fmi3InstantiateModelExchangeTYPE = unsafe extern "C" fn(
     fmi3String,
     fmi3String,

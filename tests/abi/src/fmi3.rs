@@ -35,7 +35,9 @@ impl Fmu3 {
 
     /// The function `name` as the C type `T`.
     ///
-    /// SAFETY: `T` must be the function's signature in fmi3FunctionTypes.h.
+    /// # Safety
+    ///
+    /// `T` must be the function's signature in fmi3FunctionTypes.h.
     pub unsafe fn f<T: Copy>(&self, name: &str) -> T {
         let symbol = format!("{name}\0");
         unsafe { *self.lib.get::<T>(symbol.as_bytes()).unwrap_or_else(|e| panic!("{}: {name}: {e}", self.name)) }
@@ -70,14 +72,36 @@ impl Log3 {
     }
 }
 
-pub unsafe extern "C" fn log_message(env: fmi3InstanceEnvironment, status: fmi3Status, category: fmi3String, message: fmi3String) {
+/// The logger callback handed to the FMU.
+///
+/// # Safety
+///
+/// `env` is the [`Log3`] the instance was made with; the strings are NULL or NUL-terminated.
+pub unsafe extern "C" fn log_message(
+    env: fmi3InstanceEnvironment,
+    status: fmi3Status,
+    category: fmi3String,
+    message: fmi3String,
+) {
     let log = unsafe { &*(env as *const Log3) };
-    let text = |p: fmi3String| if p.is_null() { String::new() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned() };
+    let text = |p: fmi3String| {
+        if p.is_null() { String::new() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned() }
+    };
     log.0.lock().unwrap().push((status as c_int, text(category), text(message)));
 }
 
 /// `fmi3InstantiateCoSimulation` with the given token and flags, logging into `log`.
-pub fn instantiate(fmu: &Fmu3, log: &Log3, name: *const c_char, token: *const c_char, event_mode: bool) -> fmi3Instance {
+///
+/// # Safety
+///
+/// `name` and `token` are NULL or NUL-terminated (the FMU is expected to refuse NULL).
+pub unsafe fn instantiate(
+    fmu: &Fmu3,
+    log: &Log3,
+    name: *const c_char,
+    token: *const c_char,
+    event_mode: bool,
+) -> fmi3Instance {
     let f: fmi3InstantiateCoSimulationTYPE = unsafe { fmu.f("fmi3InstantiateCoSimulation") };
     unsafe {
         f(
@@ -107,7 +131,7 @@ pub struct Raw3<'a> {
 impl<'a> Raw3<'a> {
     pub fn new(fmu: &'a Fmu3) -> Raw3<'a> {
         let log = Box::new(Log3::default());
-        let c = instantiate(fmu, &log, c"abi3".as_ptr(), fmu.token.as_ptr(), false);
+        let c = unsafe { instantiate(fmu, &log, c"abi3".as_ptr(), fmu.token.as_ptr(), false) };
         assert!(!c.is_null(), "{} did not instantiate: {:?}", fmu.name, log.all());
         Raw3 { fmu, c, log }
     }

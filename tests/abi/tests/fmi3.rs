@@ -116,8 +116,12 @@ fn expected(function: &str, s: S) -> Option<(bool, S)> {
         "fmi3SetFloat64" | "fmi3SetBoolean" | "fmi3SetString" => legal(set),
         // A fixed parameter: only before initialization ends.
         "fmi3SetInt32" => legal(matches!(s, Instantiated | InitializationMode)),
-        "fmi3GetFMUState" | "fmi3SetFMUState" | "fmi3FreeFMUState" | "fmi3SerializedFMUStateSize"
-        | "fmi3SerializeFMUState" | "fmi3DeserializeFMUState" => legal(true),
+        "fmi3GetFMUState"
+        | "fmi3SetFMUState"
+        | "fmi3FreeFMUState"
+        | "fmi3SerializedFMUStateSize"
+        | "fmi3SerializeFMUState"
+        | "fmi3DeserializeFMUState" => legal(true),
         "fmi3DoStep" => legal(s == StepMode),
         _ => return None,
     })
@@ -143,8 +147,17 @@ type Vr2 = unsafe extern "C" fn(fmi3Instance, *const u32, usize, *mut c_void, *m
 type Vr3 = unsafe extern "C" fn(fmi3Instance, *const u32, usize, *mut c_void, *mut c_void, *mut c_void) -> c_int;
 type Array = unsafe extern "C" fn(fmi3Instance, *mut f64, usize) -> c_int;
 type Count = unsafe extern "C" fn(fmi3Instance, *mut usize) -> c_int;
-type Derivative =
-    unsafe extern "C" fn(fmi3Instance, *const u32, usize, *const u32, usize, *const f64, usize, *mut f64, usize) -> c_int;
+type Derivative = unsafe extern "C" fn(
+    fmi3Instance,
+    *const u32,
+    usize,
+    *const u32,
+    usize,
+    *const f64,
+    usize,
+    *mut f64,
+    usize,
+) -> c_int;
 
 /// Makes one call of `function` on `r` with valid arguments: the value reference of a
 /// variable of the function's type where the model has one (and of `x` where it has none).
@@ -156,7 +169,15 @@ fn call(r: &Raw3<'_>, function: &str, serialized: &[u8]) -> c_int {
     let seed_vr = fmu.vr(if fmu.name == "ServoPlant" { "seed" } else { "ref_seed" });
     let bool_vr = fmu.md.variable("adapt").map(|v| v.value_reference);
     let mut b = Buffers::default();
-    b.i32s[0] = fmu.md.variable(if fmu.name == "ServoPlant" { "seed" } else { "ref_seed" }).unwrap().integer.as_ref().unwrap().start.unwrap();
+    b.i32s[0] = fmu
+        .md
+        .variable(if fmu.name == "ServoPlant" { "seed" } else { "ref_seed" })
+        .unwrap()
+        .integer
+        .as_ref()
+        .unwrap()
+        .start
+        .unwrap();
     let p = |x: &mut [u8]| x.as_mut_ptr() as *mut c_void;
     // Room for one value of any type, for the functions of features the model lacks.
     let mut scratch = [0u64; 8];
@@ -164,11 +185,19 @@ fn call(r: &Raw3<'_>, function: &str, serialized: &[u8]) -> c_int {
     unsafe {
         let values = |f: &str, vr: &u32, n: usize, ptr: *mut c_void| fmu.f::<Values>(f)(c, vr, n, ptr, n);
         match function {
-            "fmi3SetDebugLogging" => fmu.f::<fmi3SetDebugLoggingTYPE>(function)(c, fmi3False, 0, std::ptr::null()) as c_int,
+            "fmi3SetDebugLogging" => {
+                fmu.f::<fmi3SetDebugLoggingTYPE>(function)(c, fmi3False, 0, std::ptr::null()) as c_int
+            }
             "fmi3EnterInitializationMode" => r.enter_init(),
-            "fmi3ExitInitializationMode" | "fmi3EnterEventMode" | "fmi3Terminate" | "fmi3Reset"
-            | "fmi3EnterConfigurationMode" | "fmi3ExitConfigurationMode" | "fmi3EvaluateDiscreteStates"
-            | "fmi3EnterContinuousTimeMode" | "fmi3EnterStepMode" => fmu.f::<F0>(function)(c),
+            "fmi3ExitInitializationMode"
+            | "fmi3EnterEventMode"
+            | "fmi3Terminate"
+            | "fmi3Reset"
+            | "fmi3EnterConfigurationMode"
+            | "fmi3ExitConfigurationMode"
+            | "fmi3EvaluateDiscreteStates"
+            | "fmi3EnterContinuousTimeMode"
+            | "fmi3EnterStepMode" => fmu.f::<F0>(function)(c),
             "fmi3GetFloat64" => values(function, &out_vr, 1, b.f64s.as_mut_ptr() as *mut c_void),
             "fmi3SetFloat64" => values(function, &in_vr, 1, b.f64s.as_mut_ptr() as *mut c_void),
             "fmi3GetInt32" | "fmi3SetInt32" => values(function, &seed_vr, 1, b.i32s.as_mut_ptr() as *mut c_void),
@@ -181,7 +210,9 @@ fn call(r: &Raw3<'_>, function: &str, serialized: &[u8]) -> c_int {
                 "Float32" | "Int8" | "UInt8" | "Int16" | "UInt16" | "UInt32" | "Int64" | "UInt64" => {
                     values(f, &out_vr, 1, b.u64s.as_mut_ptr() as *mut c_void)
                 }
-                "Binary" => fmu.f::<Binary>(f)(c, &out_vr, 1, b.sizes.as_mut_ptr(), b.pointers.as_mut_ptr() as *mut c_void, 1),
+                "Binary" => {
+                    fmu.f::<Binary>(f)(c, &out_vr, 1, b.sizes.as_mut_ptr(), b.pointers.as_mut_ptr() as *mut c_void, 1)
+                }
                 "Clock" | "ShiftDecimal" | "IntervalDecimal" if !f.starts_with("fmi3GetIntervalDecimal") => {
                     fmu.f::<Vr1>(f)(c, &out_vr, 1, any)
                 }
@@ -189,9 +220,18 @@ fn call(r: &Raw3<'_>, function: &str, serialized: &[u8]) -> c_int {
                     fmu.f::<Vr2>(f)(c, &out_vr, 1, any, any)
                 }
                 "IntervalFraction" => fmu.f::<Vr3>(f)(c, &out_vr, 1, any, any, any),
-                "FMUState" | "NumberOfVariableDependencies" | "VariableDependencies" | "DirectionalDerivative"
-                | "AdjointDerivative" | "OutputDerivatives" | "Time" | "ContinuousStates" | "ContinuousStateDerivatives"
-                | "EventIndicators" | "NominalsOfContinuousStates" | "NumberOfEventIndicators"
+                "FMUState"
+                | "NumberOfVariableDependencies"
+                | "VariableDependencies"
+                | "DirectionalDerivative"
+                | "AdjointDerivative"
+                | "OutputDerivatives"
+                | "Time"
+                | "ContinuousStates"
+                | "ContinuousStateDerivatives"
+                | "EventIndicators"
+                | "NominalsOfContinuousStates"
+                | "NumberOfEventIndicators"
                 | "NumberOfContinuousStates" => special(r, f, serialized, &mut b, out_vr, in_vr),
                 other => panic!("no call for {other}"),
             },
@@ -206,11 +246,16 @@ unsafe fn special(r: &Raw3<'_>, f: &str, serialized: &[u8], b: &mut Buffers, out
     let flags = b.bytes.as_mut_ptr();
     unsafe {
         match f {
-            "fmi3GetFMUState" | "fmi3SetFMUState" | "fmi3FreeFMUState" | "fmi3SerializedFMUStateSize"
+            "fmi3GetFMUState"
+            | "fmi3SetFMUState"
+            | "fmi3FreeFMUState"
+            | "fmi3SerializedFMUStateSize"
             | "fmi3SerializeFMUState" => fmu_state(r, f),
             "fmi3DeserializeFMUState" => {
                 let mut state: fmi3FMUState = std::ptr::null_mut();
-                let status = fmu.f::<fmi3DeserializeFMUStateTYPE>(f)(c, serialized.as_ptr(), serialized.len(), &mut state) as c_int;
+                let status =
+                    fmu.f::<fmi3DeserializeFMUStateTYPE>(f)(c, serialized.as_ptr(), serialized.len(), &mut state)
+                        as c_int;
                 if status == OK {
                     assert_eq!(fmu.f::<fmi3FreeFMUStateTYPE>("fmi3FreeFMUState")(c, &mut state) as c_int, OK);
                 }
@@ -222,32 +267,65 @@ unsafe fn special(r: &Raw3<'_>, f: &str, serialized: &[u8], b: &mut Buffers, out
                 fmu.f::<fmi3GetFloat64TYPE>("fmi3GetFloat64")(c, &now, 1, &mut t, 1);
                 r.step(t, 1e-3)
             }
-            "fmi3GetNumberOfVariableDependencies" => {
-                fmu.f::<unsafe extern "C" fn(fmi3Instance, u32, *mut usize) -> c_int>(f)(c, out_vr, b.sizes.as_mut_ptr())
-            }
-            "fmi3GetVariableDependencies" => fmu.f::<
-                unsafe extern "C" fn(fmi3Instance, u32, *mut usize, *mut u32, *mut usize, *mut i32, usize) -> c_int,
-            >(f)(
-                c, out_vr, b.sizes.as_mut_ptr(), b.u64s.as_mut_ptr() as *mut u32, b.sizes.as_mut_ptr(), b.i32s.as_mut_ptr(), 1
+            "fmi3GetNumberOfVariableDependencies" => fmu
+                .f::<unsafe extern "C" fn(fmi3Instance, u32, *mut usize) -> c_int>(f)(
+                c, out_vr, b.sizes.as_mut_ptr()
+            ),
+            "fmi3GetVariableDependencies" => fmu.f::<unsafe extern "C" fn(
+                fmi3Instance,
+                u32,
+                *mut usize,
+                *mut u32,
+                *mut usize,
+                *mut i32,
+                usize,
+            ) -> c_int>(f)(
+                c,
+                out_vr,
+                b.sizes.as_mut_ptr(),
+                b.u64s.as_mut_ptr() as *mut u32,
+                b.sizes.as_mut_ptr(),
+                b.i32s.as_mut_ptr(),
+                1,
             ),
             "fmi3GetDirectionalDerivative" | "fmi3GetAdjointDerivative" => {
                 let seed = [1.0];
                 fmu.f::<Derivative>(f)(c, &out_vr, 1, &in_vr, 1, seed.as_ptr(), 1, b.f64s.as_mut_ptr(), 1)
             }
-            "fmi3GetOutputDerivatives" => fmu.f::<
-                unsafe extern "C" fn(fmi3Instance, *const u32, usize, *const i32, *mut f64, usize) -> c_int,
-            >(f)(c, &out_vr, 1, &1, b.f64s.as_mut_ptr(), 1),
-            "fmi3UpdateDiscreteStates" => fmu.f::<
-                unsafe extern "C" fn(fmi3Instance, *mut u8, *mut u8, *mut u8, *mut u8, *mut u8, *mut f64) -> c_int,
-            >(f)(c, flags, flags, flags, flags, flags, b.f64s.as_mut_ptr()),
+            "fmi3GetOutputDerivatives" => fmu.f::<unsafe extern "C" fn(
+                fmi3Instance,
+                *const u32,
+                usize,
+                *const i32,
+                *mut f64,
+                usize,
+            ) -> c_int>(f)(c, &out_vr, 1, &1, b.f64s.as_mut_ptr(), 1),
+            "fmi3UpdateDiscreteStates" => fmu.f::<unsafe extern "C" fn(
+                fmi3Instance,
+                *mut u8,
+                *mut u8,
+                *mut u8,
+                *mut u8,
+                *mut u8,
+                *mut f64,
+            ) -> c_int>(f)(
+                c, flags, flags, flags, flags, flags, b.f64s.as_mut_ptr()
+            ),
             "fmi3CompletedIntegratorStep" => {
                 fmu.f::<unsafe extern "C" fn(fmi3Instance, u8, *mut u8, *mut u8) -> c_int>(f)(c, fmi3True, flags, flags)
             }
             "fmi3SetTime" => fmu.f::<unsafe extern "C" fn(fmi3Instance, f64) -> c_int>(f)(c, 0.0),
-            "fmi3SetContinuousStates" | "fmi3GetContinuousStateDerivatives" | "fmi3GetEventIndicators"
-            | "fmi3GetContinuousStates" | "fmi3GetNominalsOfContinuousStates" => fmu.f::<Array>(f)(c, b.f64s.as_mut_ptr(), 1),
-            "fmi3GetNumberOfEventIndicators" | "fmi3GetNumberOfContinuousStates" => fmu.f::<Count>(f)(c, b.sizes.as_mut_ptr()),
-            "fmi3ActivateModelPartition" => fmu.f::<unsafe extern "C" fn(fmi3Instance, u32, f64) -> c_int>(f)(c, out_vr, 0.0),
+            "fmi3SetContinuousStates"
+            | "fmi3GetContinuousStateDerivatives"
+            | "fmi3GetEventIndicators"
+            | "fmi3GetContinuousStates"
+            | "fmi3GetNominalsOfContinuousStates" => fmu.f::<Array>(f)(c, b.f64s.as_mut_ptr(), 1),
+            "fmi3GetNumberOfEventIndicators" | "fmi3GetNumberOfContinuousStates" => {
+                fmu.f::<Count>(f)(c, b.sizes.as_mut_ptr())
+            }
+            "fmi3ActivateModelPartition" => {
+                fmu.f::<unsafe extern "C" fn(fmi3Instance, u32, f64) -> c_int>(f)(c, out_vr, 0.0)
+            }
             other => panic!("no call for {other}"),
         }
     }
@@ -268,7 +346,9 @@ unsafe fn fmu_state(r: &Raw3<'_>, function: &str) -> c_int {
         let mut size = 0usize;
         let status = match function {
             "fmi3SetFMUState" => fmu.f::<fmi3SetFMUStateTYPE>(function)(c, state) as c_int,
-            "fmi3SerializedFMUStateSize" => fmu.f::<fmi3SerializedFMUStateSizeTYPE>(function)(c, state, &mut size) as c_int,
+            "fmi3SerializedFMUStateSize" => {
+                fmu.f::<fmi3SerializedFMUStateSizeTYPE>(function)(c, state, &mut size) as c_int
+            }
             "fmi3SerializeFMUState" => {
                 fmu.f::<fmi3SerializedFMUStateSizeTYPE>("fmi3SerializedFMUStateSize")(c, state, &mut size);
                 let mut buf = vec![0u8; size];
@@ -286,7 +366,10 @@ fn instance_functions() -> impl Iterator<Item = &'static str> {
     FUNCTIONS.into_iter().filter(|f| {
         !matches!(
             *f,
-            "fmi3GetVersion" | "fmi3InstantiateModelExchange" | "fmi3InstantiateCoSimulation" | "fmi3InstantiateScheduledExecution"
+            "fmi3GetVersion"
+                | "fmi3InstantiateModelExchange"
+                | "fmi3InstantiateCoSimulation"
+                | "fmi3InstantiateScheduledExecution"
         )
     })
 }
@@ -312,10 +395,18 @@ fn matrix(name: &'static str) -> usize {
             }
             let (legal, next) = expected(function, state).unwrap_or((false, state));
             let status = call(&r, function, &serialized);
-            assert_eq!(status, if legal { OK } else { ERROR }, "{name}: {function} in {state:?}; log {:?}", r.log.all());
+            assert_eq!(
+                status,
+                if legal { OK } else { ERROR },
+                "{name}: {function} in {state:?}; log {:?}",
+                r.log.all()
+            );
             if !legal {
                 let message = r.log.last_error();
-                assert!(message.contains(function), "{name}: {function} in {state:?} refused without naming itself: {message:?}");
+                assert!(
+                    message.contains(function),
+                    "{name}: {function} in {state:?} refused without naming itself: {message:?}"
+                );
             }
             assert_eq!(probe(&r), next, "{name}: state after {function} in {state:?}");
             cells += 1;
@@ -373,24 +464,76 @@ fn instantiation_refuses_bad_arguments_with_a_message() {
         let env = &log as *const Log3 as *mut c_void;
         type Case<'a> = (&'a str, Box<dyn Fn() -> fmi3Instance + 'a>, &'a str);
         let refused: Vec<Case> = vec![
-            ("wrong token", Box::new(|| instantiate(&fmu, &log, ok, zero, false)), "instantiationToken mismatch"),
-            ("NULL token", Box::new(|| instantiate(&fmu, &log, ok, std::ptr::null(), false)), "instantiationToken mismatch"),
-            ("NULL name", Box::new(|| instantiate(&fmu, &log, std::ptr::null(), token, false)), "instanceName"),
-            ("empty name", Box::new(|| instantiate(&fmu, &log, c"".as_ptr(), token, false)), "instanceName"),
-            ("event mode", Box::new(|| instantiate(&fmu, &log, ok, token, true)), "hasEventMode"),
-            ("intermediate variables", Box::new(|| unsafe {
-                fmu.f::<fmi3InstantiateCoSimulationTYPE>("fmi3InstantiateCoSimulation")(
-                    ok, token, std::ptr::null(), 0, 0, 0, 0, &0, 1, env, Some(log_message), None,
-                )
-            }), "providesIntermediateUpdate"),
-            ("model exchange", Box::new(|| unsafe {
-                fmu.f::<fmi3InstantiateModelExchangeTYPE>("fmi3InstantiateModelExchange")(ok, token, std::ptr::null(), 0, 0, env, Some(log_message))
-            }), "co-simulation FMU only"),
-            ("scheduled execution", Box::new(|| unsafe {
-                fmu.f::<fmi3InstantiateScheduledExecutionTYPE>("fmi3InstantiateScheduledExecution")(
-                    ok, token, std::ptr::null(), 0, 0, env, Some(log_message), None, None, None,
-                )
-            }), "co-simulation FMU only"),
+            (
+                "wrong token",
+                Box::new(|| unsafe { instantiate(&fmu, &log, ok, zero, false) }),
+                "instantiationToken mismatch",
+            ),
+            (
+                "NULL token",
+                Box::new(|| unsafe { instantiate(&fmu, &log, ok, std::ptr::null(), false) }),
+                "instantiationToken mismatch",
+            ),
+            (
+                "NULL name",
+                Box::new(|| unsafe { instantiate(&fmu, &log, std::ptr::null(), token, false) }),
+                "instanceName",
+            ),
+            ("empty name", Box::new(|| unsafe { instantiate(&fmu, &log, c"".as_ptr(), token, false) }), "instanceName"),
+            ("event mode", Box::new(|| unsafe { instantiate(&fmu, &log, ok, token, true) }), "hasEventMode"),
+            (
+                "intermediate variables",
+                Box::new(|| unsafe {
+                    fmu.f::<fmi3InstantiateCoSimulationTYPE>("fmi3InstantiateCoSimulation")(
+                        ok,
+                        token,
+                        std::ptr::null(),
+                        0,
+                        0,
+                        0,
+                        0,
+                        &0,
+                        1,
+                        env,
+                        Some(log_message),
+                        None,
+                    )
+                }),
+                "providesIntermediateUpdate",
+            ),
+            (
+                "model exchange",
+                Box::new(|| unsafe {
+                    fmu.f::<fmi3InstantiateModelExchangeTYPE>("fmi3InstantiateModelExchange")(
+                        ok,
+                        token,
+                        std::ptr::null(),
+                        0,
+                        0,
+                        env,
+                        Some(log_message),
+                    )
+                }),
+                "co-simulation FMU only",
+            ),
+            (
+                "scheduled execution",
+                Box::new(|| unsafe {
+                    fmu.f::<fmi3InstantiateScheduledExecutionTYPE>("fmi3InstantiateScheduledExecution")(
+                        ok,
+                        token,
+                        std::ptr::null(),
+                        0,
+                        0,
+                        env,
+                        Some(log_message),
+                        None,
+                        None,
+                        None,
+                    )
+                }),
+                "co-simulation FMU only",
+            ),
         ];
         for (what, make, message) in refused {
             log.clear();
@@ -402,8 +545,13 @@ fn instantiation_refuses_bad_arguments_with_a_message() {
         // and the calls are still checked.
         log.clear();
         let make: fmi3InstantiateCoSimulationTYPE = unsafe { fmu.f("fmi3InstantiateCoSimulation") };
-        let c = unsafe { make(ok, token, c"res".as_ptr(), 0, 0, 0, 0, std::ptr::null(), 0, env, Some(log_message), None) };
-        assert!(!c.is_null() && log.all().iter().any(|m| m.0 == 1 && m.2.contains("not an absolute path")), "{:?}", log.all());
+        let c =
+            unsafe { make(ok, token, c"res".as_ptr(), 0, 0, 0, 0, std::ptr::null(), 0, env, Some(log_message), None) };
+        assert!(
+            !c.is_null() && log.all().iter().any(|m| m.0 == 1 && m.2.contains("not an absolute path")),
+            "{:?}",
+            log.all()
+        );
         unsafe { fmu.f::<fmi3FreeInstanceTYPE>("fmi3FreeInstance")(c) };
         let c = unsafe { make(ok, token, std::ptr::null(), 0, 1, 0, 0, std::ptr::null(), 0, env, None, None) };
         assert!(!c.is_null());
@@ -443,6 +591,8 @@ fn a_null_or_foreign_instance_is_refused_by_every_function() {
     assert_documented("docs/reliability.md", &format!("71 functions x 2 pointers x 2 FMUs, **{cases}**"));
 }
 
+type Call<'a> = Box<dyn Fn() -> c_int + 'a>;
+
 /// Every kind of refused call made at every step of a run: each is fmi3Error, and the run
 /// ends bit-identical to one without them.
 #[test]
@@ -467,7 +617,7 @@ fn refused_calls_in_a_run_change_nothing() {
             let mut values = [0.0f64; 2];
             let (mut flag_slot, mut last_slot) = (0u8, 0.0);
             let (v, flag, last) = (values.as_mut_ptr(), &mut flag_slot as *mut u8, &mut last_slot as *mut f64);
-            let kinds: [(&str, Box<dyn Fn() -> c_int>); 19] = unsafe {
+            let kinds: [(&str, Call); 19] = unsafe {
                 [
                     ("NaN", Box::new(|| d.set(input, f64::NAN))),
                     ("inf", Box::new(|| d.set(input, f64::INFINITY))),
@@ -485,12 +635,14 @@ fn refused_calls_in_a_run_change_nothing() {
                     ("h 1e12", Box::new(|| d.step(t, 1e12))),
                     ("wrong t", Box::new(|| d.step(t + 0.5, 1e-3))),
                     ("t NaN", Box::new(|| d.step(f64::NAN, 1e-3))),
-                    ("NULL eventHandlingNeeded", Box::new(|| {
-                        do_step(d.c, t, 1e-3, 1, std::ptr::null_mut(), flag, flag, last) as c_int
-                    })),
-                    ("NULL lastSuccessfulTime", Box::new(|| {
-                        do_step(d.c, t, 1e-3, 1, flag, flag, flag, std::ptr::null_mut()) as c_int
-                    })),
+                    (
+                        "NULL eventHandlingNeeded",
+                        Box::new(|| do_step(d.c, t, 1e-3, 1, std::ptr::null_mut(), flag, flag, last) as c_int),
+                    ),
+                    (
+                        "NULL lastSuccessfulTime",
+                        Box::new(|| do_step(d.c, t, 1e-3, 1, flag, flag, flag, std::ptr::null_mut()) as c_int),
+                    ),
                     ("event mode", Box::new(|| d.only("fmi3EnterEventMode"))),
                 ]
             };
