@@ -110,6 +110,29 @@ def test_fmpy_validates_the_fmi3_archive(name):
     assert problems == [], problems
 
 
+def fmpy_fmi3_functions() -> set[str]:
+    """Every FMI 3.0 function, as fmpy knows them (its wrappers of all three interfaces)."""
+    from fmpy.fmi3 import FMU3Model, FMU3ScheduledExecution
+    return {n for c in (FMU3Slave, FMU3Model, FMU3ScheduledExecution) for n in dir(c) if n.startswith("fmi3")}
+
+
+@pytest.mark.parametrize("name", paths.FMU_NAMES)
+def test_nm_lists_every_fmi3_function(name, tmp_path):
+    """`nm -D` of the binary in the FMI 3.0 archive (binaries/x86_64-linux/) defines every
+    function fmpy wraps, as code, beside the 34 FMI 2.0 ones."""
+    import subprocess
+    import zipfile
+    with zipfile.ZipFile(archive(3, name)) as z:
+        binary = z.extract(f"binaries/x86_64-linux/{name}.so", tmp_path)
+    out = subprocess.run(["nm", "-D", "--defined-only", binary], capture_output=True, text=True, check=True).stdout
+    symbols = {p[2]: p[1] for p in (line.split() for line in out.splitlines()) if len(p) >= 3}
+    wanted = fmpy_fmi3_functions()
+    assert len(wanted) == 75
+    missing = sorted(f for f in wanted if symbols.get(f) not in ("T", "t"))
+    assert not missing, f"{name}: not exported as code: {missing}"
+    assert sum(1 for s in symbols if s.startswith("fmi2")) == 34
+
+
 def variables(version: int, name: str):
     md = read_model_description(str(archive(version, name)))
     return md, {v.name: v for v in md.modelVariables}
