@@ -30,35 +30,6 @@ fn real(x: f64) -> String {
     format!("{x}")
 }
 
-fn causality(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-        Causality::Independent => "independent",
-    }
-}
-
-fn variability(v: Variability) -> &'static str {
-    match v {
-        Variability::Constant => "constant",
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
-}
-
-fn initial(i: Initial) -> &'static str {
-    match i {
-        Initial::Exact => "exact",
-        Initial::Approx => "approx",
-        Initial::Calculated => "calculated",
-    }
-}
-
 /// The FMI 3.0 document for `md` (an FMI 2.0 co-simulation description).
 pub fn model_description(md: &ModelDescription) -> Result<String, String> {
     let cs = md.co_simulation.as_ref().ok_or("no CoSimulation element")?;
@@ -183,9 +154,9 @@ fn variable(v: &ScalarVariable) -> Result<String, String> {
         attr("name", Some(&v.name)),
         attr("valueReference", Some(v.value_reference)),
         attr("description", v.description.as_ref()),
-        attr("causality", Some(causality(v.causality))),
-        attr("variability", Some(variability(v.variability))),
-        attr("initial", v.initial.map(initial)),
+        attr("causality", Some(v.causality.name())),
+        attr("variability", Some(v.variability.name())),
+        attr("initial", v.initial.map(Initial::name)),
     );
     if let Some(r) = &v.real {
         if r.declared_type.is_some() || r.derivative.is_some() {

@@ -268,6 +268,17 @@ pub enum Initial {
     Calculated,
 }
 
+impl Initial {
+    /// The attribute value, as the model description spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Initial::Exact => "exact",
+            Initial::Approx => "approx",
+            Initial::Calculated => "calculated",
+        }
+    }
+}
+
 /// The FMI 2.0 base types of a scalar variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum VarType {

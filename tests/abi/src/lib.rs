@@ -322,6 +322,21 @@ impl<'a> Loop<'a> {
     }
 }
 
+/// Parameters that make a model's numbers blow up within a few steps, and the input that
+/// excites the identifier meanwhile: how the state machine tests of both ABIs reach the
+/// error state (a model failure, not a refused call).
+pub fn blow_up_parameters(fmu: &str) -> &'static [(&'static str, f64)] {
+    match fmu {
+        "ServoPlant" => &[("v0", 1.0), ("gamma2", -1e300)],
+        _ => &[("Gamma_gamma1", 1e300), ("Gamma_gamma2", 1e300), ("Gamma_b", 1e300)],
+    }
+}
+
+/// The identifier's input `x` at time `t` while it is driven into the error state.
+pub fn blow_up_input(t: f64) -> f64 {
+    (t * 50.0).sin()
+}
+
 /// `n` with its digits in groups of three, as the documents print counts (`84 706`).
 pub fn grouped(n: usize) -> String {
     let digits = n.to_string();

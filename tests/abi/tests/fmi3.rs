@@ -7,7 +7,7 @@
 use std::ffi::{c_char, c_int, c_void};
 
 use fmu_abi_tests::fmi3::*;
-use fmu_abi_tests::{ERROR, OK, assert_documented, grouped};
+use fmu_abi_tests::{ERROR, OK, assert_documented, blow_up_input, blow_up_parameters, grouped};
 
 const FMUS: [&str; 2] = ["ServoPlant", "ServoIdentifier"];
 
@@ -33,19 +33,14 @@ fn names(fmu: &Fmu3) -> (&'static str, &'static str, &'static str) {
 /// A model failure moves an instance into the error state: parameters that make the numbers
 /// blow up within a few steps (as tests/abi/tests/state_machine.rs does through FMI 2.0).
 fn drive_into_error(r: &Raw3<'_>) {
-    if r.fmu.name == "ServoPlant" {
-        assert_eq!(r.set("v0", 1.0), OK);
-        assert_eq!(r.set("gamma2", -1e300), OK);
-    } else {
-        for g in ["Gamma_gamma1", "Gamma_gamma2", "Gamma_b"] {
-            assert_eq!(r.set(g, 1e300), OK);
-        }
+    for &(name, value) in blow_up_parameters(r.fmu.name) {
+        assert_eq!(r.set(name, value), OK);
     }
     r.init();
     let mut t = 0.0;
     for _ in 0..10_000 {
         if r.fmu.name == "ServoIdentifier" {
-            r.set("x", (t * 50.0f64).sin());
+            r.set("x", blow_up_input(t));
         }
         match r.step(t, 1e-3) {
             OK => t += 1e-3,

@@ -59,19 +59,14 @@ fn reach(fmu: &Fmu, state: S) -> Raw<'_> {
 /// A model failure (not a refused call) is what moves an instance into the error state:
 /// parameters that make the numbers blow up within a few steps.
 fn drive_into_error(r: &Raw<'_>) {
-    if r.fmu.name == "ServoPlant" {
-        assert_eq!(r.set("v0", 1.0), OK);
-        assert_eq!(r.set("gamma2", -1e300), OK);
-    } else {
-        for g in ["Gamma_gamma1", "Gamma_gamma2", "Gamma_b"] {
-            assert_eq!(r.set(g, 1e300), OK);
-        }
+    for &(name, value) in blow_up_parameters(r.fmu.name) {
+        assert_eq!(r.set(name, value), OK);
     }
     r.init();
     let mut t = 0.0;
     for _ in 0..10_000 {
         if r.fmu.name == "ServoIdentifier" {
-            r.set("x", (t * 50.0f64).sin());
+            r.set("x", blow_up_input(t));
         }
         let status = r.step(t, 1e-3);
         if status == ERROR {
