@@ -46,6 +46,19 @@
 
   <DefaultExperiment startTime="0" stopTime="60" stepSize="0.001"/>
 
+  <!-- The estimate vectors as FMI 3.0 arrays: views of the scalar outputs, in the FMI 3.0
+       modelDescription.xml only (FMI 2.0 has no arrays). -->
+  <VendorAnnotations>
+    <Tool name="servo-id-fmu">
+      <Fmi3Arrays>
+        <Array name="theta_hat" valueReference="200" elements="gamma1_hat gamma2_hat b_hat d_hat"
+          description="Proposed estimator's estimates (gamma1, gamma2, b, d)"/>
+        <Array name="theta_ls" valueReference="201" elements="gamma1_ls gamma2_ls b_ls d_ls"
+          description="Recursive least squares estimates (gamma1, gamma2, b, d)"/>
+      </Fmi3Arrays>
+    </Tool>
+  </VendorAnnotations>
+
   <ModelVariables>
     <!-- 1 -->
     <ScalarVariable name="x" valueReference="0" causality="input" variability="continuous"

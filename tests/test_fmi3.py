@@ -158,7 +158,9 @@ def test_the_two_descriptions_agree(name):
     md2, v2 = variables(2, name)
     md3, v3 = variables(3, name)
     assert md3.fmiVersion == "3.0" and md3.instantiationToken == md2.guid
-    assert set(v3) - set(v2) == {"time"} and v3["time"].causality == "independent"
+    added = set(v3) - set(v2)
+    assert added == {"time"} | set(ARRAYS.get(name, {})), added
+    assert v3["time"].causality == "independent"
     for n, a in v2.items():
         b = v3[n]
         for attr in ("valueReference", "causality", "variability", "initial", "start", "min", "max", "unit"):
@@ -172,9 +174,40 @@ def test_the_two_descriptions_agree(name):
     experiment = lambda e: tuple(float(x) for x in (e.startTime, e.stopTime, e.stepSize))
     assert experiment(e2) == experiment(e3)
     deps = lambda md: {o.variable.name: sorted(d.name for d in o.dependencies) for o in md.outputs}
-    assert deps(md2) == deps(md3) and len(deps(md2)) > 0
+    scalar_outputs = {k: d for k, d in deps(md3).items() if k not in ARRAYS.get(name, {})}
+    assert deps(md2) == scalar_outputs and len(deps(md2)) > 0
+    for array, elements in ARRAYS.get(name, {}).items():
+        assert deps(md3)[array] == sorted({d for e in elements for d in deps(md2)[e]}), array
     # fmpy reads FMI 3.0's canGetAndSetFMUState into its FMI 2.0 spelling.
     assert md3.coSimulation.canGetAndSetFMUstate and md3.coSimulation.canSerializeFMUstate
+
+
+#: The FMI 3.0 arrays: views of the identifier's scalar estimates.
+ARRAYS = {"ServoIdentifier": {"theta_hat": ["gamma1_hat", "gamma2_hat", "b_hat", "d_hat"],
+                              "theta_ls": ["gamma1_ls", "gamma2_ls", "b_ls", "d_ls"]}}
+
+
+def test_the_estimate_vectors_are_float64_arrays():
+    """fmpy reads theta_hat and theta_ls as Float64 outputs of dimension 4; after a short
+    run getFloat64 of each array gives its elements' values, bit for bit, in order."""
+    md, v3 = variables(3, "ServoIdentifier")
+    for array, elements in ARRAYS["ServoIdentifier"].items():
+        v = v3[array]
+        assert (v.type, v.causality, [d.start for d in v.dimensions]) == ("Float64", "output", [4]), array
+    messages: list = []
+    ident = Loaded(3, "ServoIdentifier", messages)
+    ident.start()
+    for k in range(2000):
+        ident.set("x", 0.2 * math.sin(3 * k * H))
+        ident.step(k * H)
+    for array, elements in ARRAYS["ServoIdentifier"].items():
+        whole = ident.fmu.getFloat64([ident.vr[array]], nValues=4)
+        assert whole == ident.get(elements) and len(set(whole)) > 1, (array, whole)
+    both = ident.fmu.getFloat64([ident.vr["theta_ls"], ident.vr["u"], ident.vr["theta_hat"]], nValues=9)
+    assert both == ident.get(ARRAYS["ServoIdentifier"]["theta_ls"] + ["u"] + ARRAYS["ServoIdentifier"]["theta_hat"])
+    assert refused(lambda: ident.fmu.getFloat64([ident.vr["theta_hat"]], nValues=1)), "nValues of an array"
+    assert refused(lambda: ident.fmu.setFloat64([ident.vr["theta_hat"]], [0.0] * 4))
+    ident.close()
 
 
 def test_fmi3_loop_identifies_the_servo_within_0_3_percent(loops):

@@ -177,26 +177,44 @@ unsafe fn refs_or_empty<'a>(vr: *const u32, n: usize) -> &'a [u32] {
     unsafe { array(vr, n, "valueReferences") }.unwrap_or(&[])
 }
 
-/// `fmi3GetFloat64`: the model's variables, and `time` (FMI 3.0's independent variable)
-/// from the instance's clock.
+/// The value references behind `refs`: an array's elements in its place, any other as it is.
+fn expand_arrays<M: Model>(refs: &[u32]) -> std::borrow::Cow<'_, [u32]> {
+    if !refs.iter().any(|r| M::ARRAYS.iter().any(|a| a.vr == *r)) {
+        return refs.into();
+    }
+    let mut scalars = Vec::with_capacity(refs.len() + 8);
+    for &r in refs {
+        match M::ARRAYS.iter().find(|a| a.vr == r) {
+            Some(a) => scalars.extend_from_slice(a.elements),
+            None => scalars.push(r),
+        }
+    }
+    scalars.into()
+}
+
+/// `fmi3GetFloat64`: the model's variables, its arrays (their elements, in order), and
+/// `time` (FMI 3.0's independent variable) from the instance's clock. `nValues` must be
+/// the number of values these name.
 pub unsafe fn get_float64<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *mut f64, nv: usize) -> c_int {
     const F: &str = "fmi3GetFloat64";
     unsafe {
-        count_refused::<M>(c, F, allowed::GET, n, nv).unwrap_or_else(|| {
-            call::<M>(c, F, allowed::GET, |inst| {
-                let refs = array(vr, n, "valueReferences")?;
-                let values = array_mut(v, n, "values")?;
-                if !refs.contains(&TIME_VALUE_REFERENCE) {
-                    return api::read_reals(inst, F, refs, values);
+        call::<M>(c, F, allowed::GET, |inst| {
+            let refs = array(vr, n, "valueReferences")?;
+            let scalars = expand_arrays::<M>(refs);
+            if scalars.len() != nv {
+                return refuse(format!("nValues = {nv}, but the {n} value references name {} values", scalars.len()));
+            }
+            let values = array_mut(v, nv, "values")?;
+            if !scalars.contains(&TIME_VALUE_REFERENCE) {
+                return api::read_reals(inst, F, &scalars, values);
+            }
+            for (&r, slot) in scalars.iter().zip(values.iter_mut()) {
+                match r {
+                    TIME_VALUE_REFERENCE => *slot = inst.clock.time,
+                    _ => _ = api::read_reals(inst, F, &[r], std::slice::from_mut(slot))?,
                 }
-                for (&r, slot) in refs.iter().zip(values.iter_mut()) {
-                    match r {
-                        TIME_VALUE_REFERENCE => *slot = inst.clock.time,
-                        _ => _ = api::read_reals(inst, F, &[r], std::slice::from_mut(slot))?,
-                    }
-                }
-                Ok(fmi2OK)
-            })
+            }
+            Ok(fmi2OK)
         })
     }
 }
@@ -232,11 +250,17 @@ pub unsafe fn get_string<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v:
 pub unsafe fn set_float64<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *const f64, nv: usize) -> c_int {
     const F: &str = "fmi3SetFloat64";
     unsafe {
-        let time = refs_or_empty(vr, n)
-            .contains(&TIME_VALUE_REFERENCE)
-            .then(|| "the independent variable \"time\" cannot be set".to_string());
-        let refused = count_refused::<M>(c, F, allowed::SET, n, nv);
-        refused.or_else(|| refused_before::<M>(c, F, allowed::SET, time)).unwrap_or_else(|| {
+        let refs = refs_or_empty(vr, n);
+        let array = refs.iter().find_map(|r| M::ARRAYS.iter().find(|a| a.vr == *r));
+        let reason = match array {
+            Some(a) => Some(format!("\"{}\" is an array of outputs and cannot be set", a.name)),
+            None => refs
+                .contains(&TIME_VALUE_REFERENCE)
+                .then(|| "the independent variable \"time\" cannot be set".to_string()),
+        };
+        // An array or `time` is refused for what it is, before the count is looked at.
+        let refused = refused_before::<M>(c, F, allowed::SET, reason);
+        refused.or_else(|| count_refused::<M>(c, F, allowed::SET, n, nv)).unwrap_or_else(|| {
             api::set::<M, f64>(
                 c,
                 F,

@@ -35,6 +35,8 @@ pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned +
     const GUID: &'static str;
     const VARIABLES: &'static [meta::Variable];
     const LOG_CATEGORIES: &'static [&'static str];
+    /// The FMI 3.0 array variables (generated with the table); none by default.
+    const ARRAYS: &'static [meta::Array] = &[];
     /// Version of the model's serialized state; bump whenever its fields change so that a
     /// state from an older build is refused instead of misread.
     const STATE_VERSION: u16;

@@ -7,6 +7,16 @@
 /// modelDescription.xml; the ABI tests check that the two agree.
 pub const TIME_VALUE_REFERENCE: u32 = 999;
 
+/// An FMI 3.0 array variable: a view of scalar variables of the table, in order (the
+/// estimate vectors). FMI 2.0 does not see it; `fmi3GetFloat64` of its value reference
+/// gives the elements' values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Array {
+    pub name: &'static str,
+    pub vr: u32,
+    pub elements: &'static [u32],
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
     Parameter,

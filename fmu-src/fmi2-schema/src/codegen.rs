@@ -107,5 +107,18 @@ pub fn rust_source(md: &ModelDescription) -> Result<String, String> {
         .unwrap();
     }
     writeln!(w, "];").unwrap();
+    writeln!(w, "pub static ARRAYS: &[::fmi2_export::meta::Array] = &[").unwrap();
+    for a in crate::fmi3::arrays(md)? {
+        let elements: Vec<String> = a.elements.iter().map(|e| e.value_reference.to_string()).collect();
+        writeln!(
+            w,
+            "    ::fmi2_export::meta::Array {{ name: {:?}, vr: {}, elements: &[{}] }},",
+            a.name,
+            a.value_reference,
+            elements.join(", ")
+        )
+        .unwrap();
+    }
+    writeln!(w, "];").unwrap();
     Ok(out)
 }

@@ -30,6 +30,53 @@ fn real(x: f64) -> String {
     format!("{x}")
 }
 
+/// The tool name under which the FMI 2.0 file's `VendorAnnotations` declare FMI 3.0 arrays.
+pub const TOOL: &str = "servo-id-fmu";
+
+/// An FMI 3.0 array with its elements resolved.
+#[derive(Debug, Clone)]
+pub struct ArrayView<'a> {
+    pub name: &'a str,
+    pub value_reference: u32,
+    pub description: Option<&'a str>,
+    pub elements: Vec<&'a ScalarVariable>,
+}
+
+/// The FMI 3.0 arrays the FMI 2.0 file declares (`<VendorAnnotations><Tool
+/// name="servo-id-fmu"><Fmi3Arrays>`), checked: at least one element, every element a `Real`
+/// variable of the file, all with one causality and variability, and a value reference
+/// and name of their own.
+pub fn arrays(md: &ModelDescription) -> Result<Vec<ArrayView<'_>>, String> {
+    let declared = md.vendor_annotations.iter().flat_map(|v| &v.tools).filter(|t| t.name == TOOL);
+    let vars = &md.model_variables.variables;
+    let mut views: Vec<ArrayView<'_>> = Vec::new();
+    for a in declared.flat_map(|t| t.fmi3_arrays.iter().flat_map(|x| &x.arrays)) {
+        let bad = |problem: String| format!("FMI 3.0 array {:?}: {problem}", a.name);
+        let taken = vars.iter().any(|v| v.value_reference == a.value_reference || v.name == a.name)
+            || views.iter().any(|o| o.value_reference == a.value_reference || o.name == a.name)
+            || a.value_reference == TIME_VALUE_REFERENCE;
+        if taken {
+            return Err(bad(format!("the name or value reference {} is already used", a.value_reference)));
+        }
+        let elements: Vec<&ScalarVariable> = a
+            .elements
+            .split_whitespace()
+            .map(|n| vars.iter().find(|v| v.name == n && v.real.is_some()).ok_or_else(|| bad(format!("no Real variable {n:?}"))))
+            .collect::<Result<_, _>>()?;
+        let first = elements.first().ok_or_else(|| bad("no elements".into()))?;
+        if elements.iter().any(|e| (e.causality, e.variability) != (first.causality, first.variability)) {
+            return Err(bad("the elements differ in causality or variability".into()));
+        }
+        views.push(ArrayView {
+            name: &a.name,
+            value_reference: a.value_reference,
+            description: a.description.as_deref(),
+            elements,
+        });
+    }
+    Ok(views)
+}
+
 /// The FMI 3.0 document for `md` (an FMI 2.0 co-simulation description).
 pub fn model_description(md: &ModelDescription) -> Result<String, String> {
     let cs = md.co_simulation.as_ref().ok_or("no CoSimulation element")?;
@@ -143,6 +190,23 @@ fn model_variables(w: &mut String, md: &ModelDescription) -> Result<(), String> 
     for v in &md.model_variables.variables {
         writeln!(w, "    {}", variable(v)?).unwrap();
     }
+    for a in arrays(md)? {
+        let e = a.elements[0];
+        // One unit only when every element has it (the estimate vectors mix units).
+        let unit = e.unit().filter(|u| a.elements.iter().all(|x| x.unit() == Some(*u)));
+        writeln!(
+            w,
+            "    <Float64{}{}{}{}{}{}><Dimension start=\"{}\"/></Float64>",
+            attr("name", Some(a.name)),
+            attr("valueReference", Some(a.value_reference)),
+            attr("description", a.description),
+            attr("causality", Some(e.causality.name())),
+            attr("variability", Some(e.variability.name())),
+            attr("unit", unit),
+            a.elements.len()
+        )
+        .unwrap();
+    }
     writeln!(w, "  </ModelVariables>").unwrap();
     Ok(())
 }
@@ -218,7 +282,43 @@ fn model_structure(w: &mut String, md: &ModelDescription) -> Result<(), String> 
     }
     writeln!(w, "  <ModelStructure>").unwrap();
     unknowns(w, md, "Output", s.outputs.as_ref())?;
+    array_unknowns(w, md, "Output", s.outputs.as_ref())?;
     unknowns(w, md, "InitialUnknown", s.initial_unknowns.as_ref())?;
+    array_unknowns(w, md, "InitialUnknown", s.initial_unknowns.as_ref())?;
     writeln!(w, "  </ModelStructure>").unwrap();
+    Ok(())
+}
+
+/// An array whose elements are all in `list` is listed too, depending on what any element
+/// depends on (all knowns if one element does).
+fn array_unknowns(w: &mut String, md: &ModelDescription, element: &str, list: Option<&UnknownList>) -> Result<(), String> {
+    let unknowns = list.map_or(&[][..], |l| &l.unknowns);
+    let index_of = |v: &ScalarVariable| md.model_variables.variables.iter().position(|x| std::ptr::eq(x, v)).map(|i| i + 1);
+    for a in arrays(md)? {
+        let listed: Vec<&Unknown> =
+            a.elements.iter().filter_map(|e| unknowns.iter().find(|u| Some(u.index) == index_of(e))).collect();
+        if listed.len() != a.elements.len() {
+            continue;
+        }
+        let mut deps: Option<Vec<u32>> = Some(Vec::new());
+        for u in listed {
+            match (u.dependency_indices(), deps.as_mut()) {
+                (None, _) => deps = None,
+                (Some(Ok(indices)), Some(all)) => {
+                    for i in indices {
+                        all.push(vr_at(md, i)?);
+                    }
+                }
+                (Some(Err(token)), _) => return Err(format!("dependency {token:?} is not an index")),
+                (Some(Ok(_)), None) => {}
+            }
+        }
+        let deps = deps.map(|mut d| {
+            d.sort_unstable();
+            d.dedup();
+            d.iter().map(u32::to_string).collect::<Vec<_>>().join(" ")
+        });
+        writeln!(w, "    <{element} valueReference=\"{}\"{}/>", a.value_reference, attr("dependencies", deps)).unwrap();
+    }
     Ok(())
 }

@@ -136,6 +136,7 @@ impl Model for ServoIdentifier {
     const GUID: &'static str = md::GUID;
     const VARIABLES: &'static [fmi2_export::meta::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+    const ARRAYS: &'static [fmi2_export::meta::Array] = md::ARRAYS;
     /// 2: the delayed commands of `u_delay`.
     const STATE_VERSION: u16 = 2;
 

@@ -68,6 +68,7 @@ impl Model for ServoPlant {
     const GUID: &'static str = md::GUID;
     const VARIABLES: &'static [fmi2_export::meta::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
+    const ARRAYS: &'static [fmi2_export::meta::Array] = md::ARRAYS;
     const STATE_VERSION: u16 = 1;
 
     fn new() -> Self {

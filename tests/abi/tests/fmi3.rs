@@ -730,3 +730,32 @@ fn a_state_saved_through_fmi2_continues_through_fmi3() {
         assert_eq!(r2.get("x").to_bits(), fresh.get("x").unwrap().to_bits());
     }
 }
+
+/// The identifier's estimate vectors through the C ABI: `fmi3GetFloat64` of an array gives
+/// its elements, bit for bit; a wrong `nValues` and a set are refused.
+#[test]
+fn the_estimate_arrays_read_as_their_elements() {
+    let fmu = Fmu3::load("ServoIdentifier");
+    assert!(fmu.xml.contains(r#"name="theta_hat" valueReference="200""#) && fmu.xml.contains(r#"<Dimension start="4"/>"#));
+    let r = Raw3::new(&fmu);
+    r.init();
+    for k in 0..1500 {
+        assert_eq!(r.set("x", 0.3 * (k as f64 * 4e-3).sin()), OK);
+        assert_eq!(r.step(k as f64 * 1e-3, 1e-3), OK);
+    }
+    let get: fmi3GetFloat64TYPE = unsafe { fmu.f("fmi3GetFloat64") };
+    for (array, vr, elements) in [
+        ("theta_hat", 200, ["gamma1_hat", "gamma2_hat", "b_hat", "d_hat"]),
+        ("theta_ls", 201, ["gamma1_ls", "gamma2_ls", "b_ls", "d_ls"]),
+    ] {
+        let mut whole = [f64::NAN; 4];
+        assert_eq!(unsafe { get(r.c, &vr, 1, whole.as_mut_ptr(), 4) } as c_int, OK, "{}", r.log.last_error());
+        let parts: Vec<u64> = elements.iter().map(|e| r.get(e).unwrap().to_bits()).collect();
+        assert_eq!(whole.map(f64::to_bits).to_vec(), parts, "{array}");
+        assert_eq!(unsafe { get(r.c, &vr, 1, whole.as_mut_ptr(), 1) } as c_int, ERROR);
+        assert!(r.log.last_error().contains("name 4 values"), "{}", r.log.last_error());
+        let set: fmi3SetFloat64TYPE = unsafe { fmu.f("fmi3SetFloat64") };
+        assert_eq!(unsafe { set(r.c, &vr, 1, whole.as_ptr(), 4) } as c_int, ERROR);
+        assert!(r.log.last_error().contains("array of outputs"), "{}", r.log.last_error());
+    }
+}
