@@ -61,7 +61,11 @@ pub fn arrays(md: &ModelDescription) -> Result<Vec<ArrayView<'_>>, String> {
         let elements: Vec<&ScalarVariable> = a
             .elements
             .split_whitespace()
-            .map(|n| vars.iter().find(|v| v.name == n && v.real.is_some()).ok_or_else(|| bad(format!("no Real variable {n:?}"))))
+            .map(|n| {
+                vars.iter()
+                    .find(|v| v.name == n && v.real.is_some())
+                    .ok_or_else(|| bad(format!("no Real variable {n:?}")))
+            })
             .collect::<Result<_, _>>()?;
         let first = elements.first().ok_or_else(|| bad("no elements".into()))?;
         if elements.iter().any(|e| (e.causality, e.variability) != (first.causality, first.variability)) {
@@ -291,9 +295,15 @@ fn model_structure(w: &mut String, md: &ModelDescription) -> Result<(), String> 
 
 /// An array whose elements are all in `list` is listed too, depending on what any element
 /// depends on (all knowns if one element does).
-fn array_unknowns(w: &mut String, md: &ModelDescription, element: &str, list: Option<&UnknownList>) -> Result<(), String> {
+fn array_unknowns(
+    w: &mut String,
+    md: &ModelDescription,
+    element: &str,
+    list: Option<&UnknownList>,
+) -> Result<(), String> {
     let unknowns = list.map_or(&[][..], |l| &l.unknowns);
-    let index_of = |v: &ScalarVariable| md.model_variables.variables.iter().position(|x| std::ptr::eq(x, v)).map(|i| i + 1);
+    let index_of =
+        |v: &ScalarVariable| md.model_variables.variables.iter().position(|x| std::ptr::eq(x, v)).map(|i| i + 1);
     for a in arrays(md)? {
         let listed: Vec<&Unknown> =
             a.elements.iter().filter_map(|e| unknowns.iter().find(|u| Some(u.index) == index_of(e))).collect();

@@ -736,7 +736,9 @@ fn a_state_saved_through_fmi2_continues_through_fmi3() {
 #[test]
 fn the_estimate_arrays_read_as_their_elements() {
     let fmu = Fmu3::load("ServoIdentifier");
-    assert!(fmu.xml.contains(r#"name="theta_hat" valueReference="200""#) && fmu.xml.contains(r#"<Dimension start="4"/>"#));
+    assert!(
+        fmu.xml.contains(r#"name="theta_hat" valueReference="200""#) && fmu.xml.contains(r#"<Dimension start="4"/>"#)
+    );
     let r = Raw3::new(&fmu);
     r.init();
     for k in 0..1500 {
