@@ -7,7 +7,7 @@ use std::process::Command;
 
 use fmi2_schema::ModelDescription;
 
-use crate::fsutil::{self, atomic_write};
+use cosim_master::fsutil::{self, atomic_write};
 
 /// The FMUs this project builds: (model identifier, cargo package).
 pub const FMUS: [(&str, &str); 2] = [("ServoIdentifier", "servo-identifier"), ("ServoPlant", "servo-plant")];
@@ -51,7 +51,7 @@ pub enum PackageError {
         source: zip::result::ZipError,
     },
     #[error("the packaged FMU does not load: {0}")]
-    Verify(#[from] crate::import::ImportError),
+    Verify(#[from] fmi_importer::ImportError),
 }
 
 /// The workspace root, from this crate's manifest directory at compile time.
@@ -111,7 +111,7 @@ pub fn documentation_page(root: &Path, name: &str, md: &ModelDescription) -> Res
 /// text `<name>.md` and the built library.
 pub fn package_one(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
     let (_, xml, page, lib) = sources(root, name)?;
-    write_fmu(out, name, &xml, &page, crate::import::PLATFORM, &lib)
+    write_fmu(out, name, &xml, &page, fmi_importer::PLATFORM, &lib)
 }
 
 /// The platform folder of FMI 3.0 binaries (the FMI 3.0 platform tuple `x86_64-linux`,
@@ -124,8 +124,7 @@ pub const FMI3_PLATFORM: &str = "x86_64-linux";
 pub fn package_one_fmi3(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
     let (md, _, page, lib) = sources(root, name)?;
     let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
-    let xml = fmi2_schema::fmi3::model_description(&md)
-        .map_err(|message| PackageError::Fmi3 { path: xml_path, message })?;
+    let xml = fmi2_schema::fmi3::model_description(&md).map_err(|message| PackageError::Fmi3 { path: xml_path, message })?;
     check_fmi3_exports(&release_dir(root).join(format!("lib{name}.so")))?;
     write_fmu(out, name, xml.as_bytes(), &page, FMI3_PLATFORM, &lib)
 }
@@ -149,8 +148,7 @@ fn check_fmi3_exports(lib_path: &Path) -> Result<(), PackageError> {
 fn sources(root: &Path, name: &str) -> Result<(ModelDescription, Vec<u8>, String, Vec<u8>), PackageError> {
     let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
     let xml = fs::read(&xml_path).map_err(io(&xml_path))?;
-    let md = ModelDescription::parse_bytes(&xml)
-        .map_err(|source| PackageError::Schema { path: xml_path.clone(), source })?;
+    let md = ModelDescription::parse_bytes(&xml).map_err(|source| PackageError::Schema { path: xml_path.clone(), source })?;
     let id = md.co_simulation.as_ref().map(|c| c.model_identifier.clone()).unwrap_or_default();
     if id != name {
         return Err(PackageError::Identifier { path: xml_path, found: id, expected: name.into() });
@@ -179,10 +177,8 @@ fn write_fmu(out: &Path, name: &str, xml: &[u8], page: &str, platform: &str, lib
         zip.start_file("modelDescription.xml", opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
         zip.write_all(xml).map_err(io(&target))?;
         zip.add_directory("binaries/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
-        zip.add_directory(format!("binaries/{}/", platform), opts.unix_permissions(0o755))
-            .map_err(zip_err(&target))?;
-        zip.start_file(format!("binaries/{}/{name}.so", platform), opts.unix_permissions(0o755))
-            .map_err(zip_err(&target))?;
+        zip.add_directory(format!("binaries/{}/", platform), opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
+        zip.start_file(format!("binaries/{}/{name}.so", platform), opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
         zip.write_all(lib).map_err(io(&target))?;
         zip.add_directory("documentation/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;
         zip.start_file(DOCUMENTATION_ENTRY, opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
@@ -208,7 +204,7 @@ pub fn package(out: &Path, build: bool, quiet: bool) -> Result<Vec<PathBuf>, Pac
     let mut written = Vec::new();
     for (name, _) in FMUS {
         let path = package_one(&root, name, out)?;
-        crate::import::Fmu::load(&path)?;
+        fmi_importer::Fmu::load(&path)?;
         written.push(path);
         written.push(package_one_fmi3(&root, name, &out.join("fmi3"))?);
     }

@@ -81,10 +81,9 @@ pub(crate) unsafe fn call<M: Model>(
             status(fmi2Error)
         }
         Err(payload) => {
-            instance.logger.error(&format!(
-                "{function}: {PANIC_MARK}{}); the instance is now in the error state",
-                panic_message(payload.as_ref())
-            ));
+            instance
+                .logger
+                .error(&format!("{function}: {PANIC_MARK}{}); the instance is now in the error state", panic_message(payload.as_ref())));
             instance.clock.state = State::Error;
             status(fmi2Error)
         }
@@ -135,12 +134,7 @@ pub fn get_version() -> *const c_char {
     VERSION.as_ptr() as *const c_char
 }
 
-pub unsafe fn set_debug_logging<M: Model>(
-    c: fmi2Component,
-    on: fmi2Boolean,
-    n: usize,
-    categories: *const fmi2String,
-) -> c_int {
+pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, categories: *const fmi2String) -> c_int {
     unsafe { set_debug_logging_as::<M>(c, "fmi2SetDebugLogging", on != fmi2False, n, categories) }
 }
 
@@ -187,10 +181,7 @@ pub unsafe fn instantiate<M: Model>(
     instantiate_checked::<M>(logger, "fmi2Instantiate", |logger| {
         unsafe { check_name_and_token::<M>("fmi2Instantiate", name, "GUID", guid) }?;
         if kind != fmi2CoSimulation {
-            return Err(format!(
-                "fmi2Instantiate: {} supports only fmi2CoSimulation (fmuType {kind} requested)",
-                M::MODEL_IDENTIFIER
-            ));
+            return Err(format!("fmi2Instantiate: {} supports only fmi2CoSimulation (fmuType {kind} requested)", M::MODEL_IDENTIFIER));
         }
         match unsafe { c_str(resources) } {
             Some(uri) if uri.starts_with("file:") => {}
@@ -386,13 +377,7 @@ pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: 
     unsafe { get_real_as::<M>("fmi2GetReal", c, vr, n, v) }
 }
 
-pub(crate) unsafe fn get_real_as<M: Model>(
-    function: &'static str,
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    v: *mut f64,
-) -> c_int {
+pub(crate) unsafe fn get_real_as<M: Model>(function: &'static str, c: fmi2Component, vr: *const u32, n: usize, v: *mut f64) -> c_int {
     unsafe {
         call::<M>(c, function, allowed::GET, |inst| {
             let refs = array(vr, n, "vr")?;
@@ -403,12 +388,7 @@ pub(crate) unsafe fn get_real_as<M: Model>(
 }
 
 /// Checks every value reference, then lets the model answer the batch.
-pub(crate) fn read_reals<M: Model>(
-    inst: &mut Instance<M>,
-    function: &'static str,
-    refs: &[u32],
-    values: &mut [f64],
-) -> CallResult {
+pub(crate) fn read_reals<M: Model>(inst: &mut Instance<M>, function: &'static str, refs: &[u32], values: &mut [f64]) -> CallResult {
     for &r in refs {
         inst.variable(BaseType::Real, r)?;
     }
@@ -495,32 +475,12 @@ pub(crate) unsafe fn set<M: Model, T: Copy>(
 }
 
 pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const f64) -> c_int {
-    unsafe {
-        set::<M, f64>(
-            c,
-            "fmi2SetReal",
-            BaseType::Real,
-            vr,
-            n,
-            v,
-            |i, var, x| i.check_real(var, x),
-            |m, r, x| m.set_real(r, x),
-        )
-    }
+    unsafe { set::<M, f64>(c, "fmi2SetReal", BaseType::Real, vr, n, v, |i, var, x| i.check_real(var, x), |m, r, x| m.set_real(r, x)) }
 }
 
 pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *const i32) -> c_int {
     unsafe {
-        set::<M, i32>(
-            c,
-            "fmi2SetInteger",
-            BaseType::Integer,
-            vr,
-            n,
-            v,
-            |i, var, x| i.check_integer(var, x),
-            |m, r, x| m.set_integer(r, x),
-        )
+        set::<M, i32>(c, "fmi2SetInteger", BaseType::Integer, vr, n, v, |i, var, x| i.check_integer(var, x), |m, r, x| m.set_integer(r, x))
     }
 }
 
@@ -693,11 +653,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
     unsafe { get_fmu_state_as::<M>("fmi2GetFMUstate", c, state) }
 }
 
-pub(crate) unsafe fn get_fmu_state_as<M: Model>(
-    function: &'static str,
-    c: fmi2Component,
-    state: *mut fmi2FMUstate,
-) -> c_int {
+pub(crate) unsafe fn get_fmu_state_as<M: Model>(function: &'static str, c: fmi2Component, state: *mut fmi2FMUstate) -> c_int {
     unsafe {
         call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let slot = out(state, "FMUstate")?;
@@ -719,11 +675,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
     unsafe { set_fmu_state_as::<M>("fmi2SetFMUstate", c, state) }
 }
 
-pub(crate) unsafe fn set_fmu_state_as<M: Model>(
-    function: &'static str,
-    c: fmi2Component,
-    state: fmi2FMUstate,
-) -> c_int {
+pub(crate) unsafe fn set_fmu_state_as<M: Model>(function: &'static str, c: fmi2Component, state: fmi2FMUstate) -> c_int {
     unsafe {
         call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let snapshot = issued(inst, state)?.clone();
@@ -738,11 +690,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
     unsafe { free_fmu_state_as::<M>("fmi2FreeFMUstate", c, state) }
 }
 
-pub(crate) unsafe fn free_fmu_state_as<M: Model>(
-    function: &'static str,
-    c: fmi2Component,
-    state: *mut fmi2FMUstate,
-) -> c_int {
+pub(crate) unsafe fn free_fmu_state_as<M: Model>(function: &'static str, c: fmi2Component, state: *mut fmi2FMUstate) -> c_int {
     unsafe {
         call::<M>(c, function, allowed::FMU_STATE, |inst| {
             let slot = out(state, "FMUstate")?;
@@ -779,12 +727,7 @@ pub(crate) unsafe fn serialized_fmu_state_size_as<M: Model>(
     }
 }
 
-pub unsafe fn serialize_fmu_state<M: Model>(
-    c: fmi2Component,
-    state: fmi2FMUstate,
-    buffer: *mut fmi2Byte,
-    size: usize,
-) -> c_int {
+pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate, buffer: *mut fmi2Byte, size: usize) -> c_int {
     unsafe { serialize_fmu_state_as::<M>("fmi2SerializeFMUstate", c, state, buffer, size) }
 }
 
@@ -809,12 +752,7 @@ pub(crate) unsafe fn serialize_fmu_state_as<M: Model>(
     }
 }
 
-pub unsafe fn deserialize_fmu_state<M: Model>(
-    c: fmi2Component,
-    bytes: *const fmi2Byte,
-    size: usize,
-    state: *mut fmi2FMUstate,
-) -> c_int {
+pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, bytes: *const fmi2Byte, size: usize, state: *mut fmi2FMUstate) -> c_int {
     unsafe { deserialize_fmu_state_as::<M>("fmi2DeSerializeFMUstate", c, bytes, size, state) }
 }
 
@@ -833,8 +771,7 @@ pub(crate) unsafe fn deserialize_fmu_state_as<M: Model>(
                 return refuse("serializedState is NULL");
             }
             let data = slice::from_raw_parts(bytes as *const u8, size);
-            let snapshot =
-                Snapshot::<M>::from_bytes(data).map_err(|e| Fail::Refused(format!("serialized state refused: {e}")))?;
+            let snapshot = Snapshot::<M>::from_bytes(data).map_err(|e| Fail::Refused(format!("serialized state refused: {e}")))?;
             if slot.is_null() {
                 let ptr = Box::into_raw(Box::new(snapshot));
                 inst.snapshots.push(ptr);

@@ -36,12 +36,7 @@ pub fn get_version() -> *const c_char {
     VERSION.as_ptr() as *const c_char
 }
 
-pub unsafe fn set_debug_logging<M: Model>(
-    c: fmi3Instance,
-    on: fmi3Boolean,
-    n: usize,
-    categories: *const fmi3String,
-) -> c_int {
+pub unsafe fn set_debug_logging<M: Model>(c: fmi3Instance, on: fmi3Boolean, n: usize, categories: *const fmi3String) -> c_int {
     unsafe { api::set_debug_logging_as::<M>(c, "fmi3SetDebugLogging", on != fmi3False, n, categories) }
 }
 
@@ -68,10 +63,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
     api::instantiate_checked::<M>(logger, FUNCTION, |logger| {
         unsafe { api::check_name_and_token::<M>(FUNCTION, name, "instantiationToken", token) }?;
         if event_mode_used != fmi3False {
-            return Err(format!(
-                "{FUNCTION}: eventModeUsed = true, but {} declares no hasEventMode",
-                M::MODEL_IDENTIFIER
-            ));
+            return Err(format!("{FUNCTION}: eventModeUsed = true, but {} declares no hasEventMode", M::MODEL_IDENTIFIER));
         }
         if n_required_intermediate > 0 {
             return Err(format!(
@@ -149,26 +141,14 @@ pub unsafe fn reset<M: Model>(c: fmi3Instance) -> c_int {
 
 /// A refusal decided before the shared body runs (the FMI 3.0 value count, the variable
 /// `time`): `None` lets the body run; else the call frame logs `reason` and refuses.
-unsafe fn refused_before<M: Model>(
-    c: fmi3Instance,
-    function: &'static str,
-    states: u8,
-    reason: Option<String>,
-) -> Option<c_int> {
+unsafe fn refused_before<M: Model>(c: fmi3Instance, function: &'static str, states: u8, reason: Option<String>) -> Option<c_int> {
     reason.map(|reason| unsafe { call::<M>(c, function, states, |_| refuse(reason)) })
 }
 
 /// FMI 3.0 getters and setters announce the number of values besides the number of value
 /// references; every variable of these FMUs is a scalar, so the two must agree.
-unsafe fn count_refused<M: Model>(
-    c: fmi3Instance,
-    function: &'static str,
-    states: u8,
-    n: usize,
-    n_values: usize,
-) -> Option<c_int> {
-    let reason =
-        (n != n_values).then(|| format!("nValues = {n_values}, but the {n} value references name {n} scalar values"));
+unsafe fn count_refused<M: Model>(c: fmi3Instance, function: &'static str, states: u8, n: usize, n_values: usize) -> Option<c_int> {
+    let reason = (n != n_values).then(|| format!("nValues = {n_values}, but the {n} value references name {n} scalar values"));
     unsafe { refused_before::<M>(c, function, states, reason) }
 }
 
@@ -227,18 +207,11 @@ pub unsafe fn get_int32<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: 
     }
 }
 
-pub unsafe fn get_boolean<M: Model>(
-    c: fmi3Instance,
-    vr: *const u32,
-    n: usize,
-    v: *mut fmi3Boolean,
-    nv: usize,
-) -> c_int {
+pub unsafe fn get_boolean<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *mut fmi3Boolean, nv: usize) -> c_int {
     const F: &str = "fmi3GetBoolean";
     unsafe {
-        count_refused::<M>(c, F, allowed::GET, n, nv).unwrap_or_else(|| {
-            api::get::<M, fmi3Boolean>(c, F, BaseType::Boolean, vr, n, v, |i, r| i.model.get_boolean(r).map(u8::from))
-        })
+        count_refused::<M>(c, F, allowed::GET, n, nv)
+            .unwrap_or_else(|| api::get::<M, fmi3Boolean>(c, F, BaseType::Boolean, vr, n, v, |i, r| i.model.get_boolean(r).map(u8::from)))
     }
 }
 
@@ -254,23 +227,12 @@ pub unsafe fn set_float64<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v
         let array = refs.iter().find_map(|r| M::ARRAYS.iter().find(|a| a.vr == *r));
         let reason = match array {
             Some(a) => Some(format!("\"{}\" is an array of outputs and cannot be set", a.name)),
-            None => refs
-                .contains(&TIME_VALUE_REFERENCE)
-                .then(|| "the independent variable \"time\" cannot be set".to_string()),
+            None => refs.contains(&TIME_VALUE_REFERENCE).then(|| "the independent variable \"time\" cannot be set".to_string()),
         };
         // An array or `time` is refused for what it is, before the count is looked at.
         let refused = refused_before::<M>(c, F, allowed::SET, reason);
         refused.or_else(|| count_refused::<M>(c, F, allowed::SET, n, nv)).unwrap_or_else(|| {
-            api::set::<M, f64>(
-                c,
-                F,
-                BaseType::Real,
-                vr,
-                n,
-                v,
-                |i, var, x| i.check_real(var, x),
-                |m, r, x| m.set_real(r, x),
-            )
+            api::set::<M, f64>(c, F, BaseType::Real, vr, n, v, |i, var, x| i.check_real(var, x), |m, r, x| m.set_real(r, x))
         })
     }
 }
@@ -279,51 +241,21 @@ pub unsafe fn set_int32<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: 
     const F: &str = "fmi3SetInt32";
     unsafe {
         count_refused::<M>(c, F, allowed::SET, n, nv).unwrap_or_else(|| {
-            api::set::<M, i32>(
-                c,
-                F,
-                BaseType::Integer,
-                vr,
-                n,
-                v,
-                |i, var, x| i.check_integer(var, x),
-                |m, r, x| m.set_integer(r, x),
-            )
+            api::set::<M, i32>(c, F, BaseType::Integer, vr, n, v, |i, var, x| i.check_integer(var, x), |m, r, x| m.set_integer(r, x))
         })
     }
 }
 
-pub unsafe fn set_boolean<M: Model>(
-    c: fmi3Instance,
-    vr: *const u32,
-    n: usize,
-    v: *const fmi3Boolean,
-    nv: usize,
-) -> c_int {
+pub unsafe fn set_boolean<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *const fmi3Boolean, nv: usize) -> c_int {
     const F: &str = "fmi3SetBoolean";
     unsafe {
         count_refused::<M>(c, F, allowed::SET, n, nv).unwrap_or_else(|| {
-            api::set::<M, fmi3Boolean>(
-                c,
-                F,
-                BaseType::Boolean,
-                vr,
-                n,
-                v,
-                |_, _, _| Ok(()),
-                |m, r, x| m.set_boolean(r, x != fmi3False),
-            )
+            api::set::<M, fmi3Boolean>(c, F, BaseType::Boolean, vr, n, v, |_, _, _| Ok(()), |m, r, x| m.set_boolean(r, x != fmi3False))
         })
     }
 }
 
-pub unsafe fn set_string<M: Model>(
-    c: fmi3Instance,
-    vr: *const u32,
-    n: usize,
-    v: *const fmi3String,
-    nv: usize,
-) -> c_int {
+pub unsafe fn set_string<M: Model>(c: fmi3Instance, vr: *const u32, n: usize, v: *const fmi3String, nv: usize) -> c_int {
     const F: &str = "fmi3SetString";
     unsafe { count_refused::<M>(c, F, allowed::SET, n, nv).unwrap_or_else(|| api::set_string_as::<M>(F, c, vr, n, v)) }
 }
@@ -403,20 +335,10 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi3Instance, state: fmi3FM
     unsafe { api::serialized_fmu_state_size_as::<M>("fmi3SerializedFMUStateSize", c, state, size) }
 }
 
-pub unsafe fn serialize_fmu_state<M: Model>(
-    c: fmi3Instance,
-    state: fmi3FMUState,
-    bytes: *mut u8,
-    size: usize,
-) -> c_int {
+pub unsafe fn serialize_fmu_state<M: Model>(c: fmi3Instance, state: fmi3FMUState, bytes: *mut u8, size: usize) -> c_int {
     unsafe { api::serialize_fmu_state_as::<M>("fmi3SerializeFMUState", c, state, bytes as *mut c_char, size) }
 }
 
-pub unsafe fn deserialize_fmu_state<M: Model>(
-    c: fmi3Instance,
-    bytes: *const u8,
-    size: usize,
-    state: *mut fmi3FMUState,
-) -> c_int {
+pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi3Instance, bytes: *const u8, size: usize, state: *mut fmi3FMUState) -> c_int {
     unsafe { api::deserialize_fmu_state_as::<M>("fmi3DeserializeFMUState", c, bytes as *const c_char, size, state) }
 }

@@ -128,14 +128,7 @@ impl Logger {
         // NUL-terminated and live until the call returns. The message is passed as a `%s`
         // argument so that a '%' in it is never read as a format directive.
         unsafe {
-            callback(
-                env,
-                self.name.as_ptr(),
-                status as i32,
-                category.as_ptr(),
-                format.as_ptr() as *const c_char,
-                message.as_ptr(),
-            );
+            callback(env, self.name.as_ptr(), status as i32, category.as_ptr(), format.as_ptr() as *const c_char, message.as_ptr());
         }
     }
 

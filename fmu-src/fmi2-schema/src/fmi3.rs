@@ -61,22 +61,13 @@ pub fn arrays(md: &ModelDescription) -> Result<Vec<ArrayView<'_>>, String> {
         let elements: Vec<&ScalarVariable> = a
             .elements
             .split_whitespace()
-            .map(|n| {
-                vars.iter()
-                    .find(|v| v.name == n && v.real.is_some())
-                    .ok_or_else(|| bad(format!("no Real variable {n:?}")))
-            })
+            .map(|n| vars.iter().find(|v| v.name == n && v.real.is_some()).ok_or_else(|| bad(format!("no Real variable {n:?}"))))
             .collect::<Result<_, _>>()?;
         let first = elements.first().ok_or_else(|| bad("no elements".into()))?;
         if elements.iter().any(|e| (e.causality, e.variability) != (first.causality, first.variability)) {
             return Err(bad("the elements differ in causality or variability".into()));
         }
-        views.push(ArrayView {
-            name: &a.name,
-            value_reference: a.value_reference,
-            description: a.description.as_deref(),
-            elements,
-        });
+        views.push(ArrayView { name: &a.name, value_reference: a.value_reference, description: a.description.as_deref(), elements });
     }
     Ok(views)
 }
@@ -152,11 +143,7 @@ fn co_simulation(w: &mut String, cs: &CoSimulation) {
 fn unit_definitions(w: &mut String, units: Option<&UnitDefinitions>) {
     let Some(units) = units.filter(|u| !u.units.is_empty()) else { return };
     let scale = |factor: f64, offset: f64| {
-        format!(
-            "{}{}",
-            attr("factor", (factor != 1.0).then(|| real(factor))),
-            attr("offset", (offset != 0.0).then(|| real(offset)))
-        )
+        format!("{}{}", attr("factor", (factor != 1.0).then(|| real(factor))), attr("offset", (offset != 0.0).then(|| real(offset))))
     };
     writeln!(w, "  <UnitDefinitions>").unwrap();
     for u in &units.units {
@@ -268,8 +255,7 @@ fn unknowns(w: &mut String, md: &ModelDescription, element: &str, list: Option<&
             None => String::new(),
             Some(Err(token)) => return Err(format!("dependency {token:?} is not an index")),
             Some(Ok(indices)) => {
-                let vrs: Result<Vec<String>, String> =
-                    indices.into_iter().map(|i| vr_at(md, i).map(|vr| vr.to_string())).collect();
+                let vrs: Result<Vec<String>, String> = indices.into_iter().map(|i| vr_at(md, i).map(|vr| vr.to_string())).collect();
                 attr("dependencies", Some(vrs?.join(" ")))
             }
         };
@@ -295,18 +281,11 @@ fn model_structure(w: &mut String, md: &ModelDescription) -> Result<(), String> 
 
 /// An array whose elements are all in `list` is listed too, depending on what any element
 /// depends on (all knowns if one element does).
-fn array_unknowns(
-    w: &mut String,
-    md: &ModelDescription,
-    element: &str,
-    list: Option<&UnknownList>,
-) -> Result<(), String> {
+fn array_unknowns(w: &mut String, md: &ModelDescription, element: &str, list: Option<&UnknownList>) -> Result<(), String> {
     let unknowns = list.map_or(&[][..], |l| &l.unknowns);
-    let index_of =
-        |v: &ScalarVariable| md.model_variables.variables.iter().position(|x| std::ptr::eq(x, v)).map(|i| i + 1);
+    let index_of = |v: &ScalarVariable| md.model_variables.variables.iter().position(|x| std::ptr::eq(x, v)).map(|i| i + 1);
     for a in arrays(md)? {
-        let listed: Vec<&Unknown> =
-            a.elements.iter().filter_map(|e| unknowns.iter().find(|u| Some(u.index) == index_of(e))).collect();
+        let listed: Vec<&Unknown> = a.elements.iter().filter_map(|e| unknowns.iter().find(|u| Some(u.index) == index_of(e))).collect();
         if listed.len() != a.elements.len() {
             continue;
         }

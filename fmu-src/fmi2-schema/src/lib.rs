@@ -6,10 +6,10 @@
 //! ignored, as the standard allows tools to add them.
 
 pub mod build;
-pub mod fmi3;
 mod codegen;
 #[cfg(feature = "docs")]
 pub mod docs_page;
+pub mod fmi3;
 mod locate;
 mod model;
 mod validate;
@@ -26,8 +26,7 @@ impl ModelDescription {
     /// [`ModelDescription::validate`] that concern one element.
     pub fn parse(xml: &str) -> Result<Self, SchemaError> {
         let positions = locate::scan(xml)?;
-        let md: ModelDescription =
-            quick_xml::de::from_str(xml).map_err(|e| SchemaError::Xml(e.to_string()))?;
+        let md: ModelDescription = quick_xml::de::from_str(xml).map_err(|e| SchemaError::Xml(e.to_string()))?;
         md.validate().map_err(|e| locate::place(e, &positions))?;
         Ok(md)
     }

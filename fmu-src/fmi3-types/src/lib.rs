@@ -55,9 +55,8 @@ pub type fmi3DependencyKind = i32;
 /// `fmi3IntervalQualifier`, an `int`-sized C enum.
 pub type fmi3IntervalQualifier = i32;
 
-pub type fmi3LogMessageCallback = Option<
-    unsafe extern "C" fn(env: fmi3InstanceEnvironment, status: fmi3Status, category: fmi3String, message: fmi3String),
->;
+pub type fmi3LogMessageCallback =
+    Option<unsafe extern "C" fn(env: fmi3InstanceEnvironment, status: fmi3Status, category: fmi3String, message: fmi3String)>;
 pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(env: fmi3InstanceEnvironment)>;
 pub type fmi3IntermediateUpdateCallback = Option<
     unsafe extern "C" fn(
@@ -135,8 +134,7 @@ pub type fmi3SetFMUStateTYPE = unsafe extern "C" fn(fmi3Instance, fmi3FMUState) 
 pub type fmi3FreeFMUStateTYPE = unsafe extern "C" fn(fmi3Instance, *mut fmi3FMUState) -> Status;
 pub type fmi3SerializedFMUStateSizeTYPE = unsafe extern "C" fn(fmi3Instance, fmi3FMUState, *mut usize) -> Status;
 pub type fmi3SerializeFMUStateTYPE = unsafe extern "C" fn(fmi3Instance, fmi3FMUState, *mut fmi3Byte, usize) -> Status;
-pub type fmi3DeserializeFMUStateTYPE =
-    unsafe extern "C" fn(fmi3Instance, *const fmi3Byte, usize, *mut fmi3FMUState) -> Status;
+pub type fmi3DeserializeFMUStateTYPE = unsafe extern "C" fn(fmi3Instance, *const fmi3Byte, usize, *mut fmi3FMUState) -> Status;
 pub type fmi3DoStepTYPE = unsafe extern "C" fn(
     fmi3Instance,
     fmi3Float64,

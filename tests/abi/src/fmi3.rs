@@ -77,12 +77,7 @@ impl Log3 {
 /// # Safety
 ///
 /// `env` is the [`Log3`] the instance was made with; the strings are NULL or NUL-terminated.
-pub unsafe extern "C" fn log_message(
-    env: fmi3InstanceEnvironment,
-    status: fmi3Status,
-    category: fmi3String,
-    message: fmi3String,
-) {
+pub unsafe extern "C" fn log_message(env: fmi3InstanceEnvironment, status: fmi3Status, category: fmi3String, message: fmi3String) {
     let log = unsafe { &*(env as *const Log3) };
     let text = |p: fmi3String| {
         if p.is_null() { String::new() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned() }
@@ -95,13 +90,7 @@ pub unsafe extern "C" fn log_message(
 /// # Safety
 ///
 /// `name` and `token` are NULL or NUL-terminated (the FMU is expected to refuse NULL).
-pub unsafe fn instantiate(
-    fmu: &Fmu3,
-    log: &Log3,
-    name: *const c_char,
-    token: *const c_char,
-    event_mode: bool,
-) -> fmi3Instance {
+pub unsafe fn instantiate(fmu: &Fmu3, log: &Log3, name: *const c_char, token: *const c_char, event_mode: bool) -> fmi3Instance {
     let f: fmi3InstantiateCoSimulationTYPE = unsafe { fmu.f("fmi3InstantiateCoSimulation") };
     unsafe {
         f(
