@@ -47,16 +47,22 @@ pub struct ArrayView<'a> {
 /// variable of the file, all with one causality and variability, and a value reference
 /// and name of their own.
 pub fn arrays(md: &ModelDescription) -> Result<Vec<ArrayView<'_>>, String> {
-    let declared = md.vendor_annotations.iter().flat_map(|v| &v.tools).filter(|t| t.name == TOOL);
     let vars = &md.model_variables.variables;
     let mut views: Vec<ArrayView<'_>> = Vec::new();
-    for a in declared.flat_map(|t| t.fmi3_arrays.iter().flat_map(|x| &x.arrays)) {
+    for a in &md.fmi3_arrays {
         let bad = |problem: String| format!("FMI 3.0 array {:?}: {problem}", a.name);
-        let taken = vars.iter().any(|v| v.value_reference == a.value_reference || v.name == a.name)
-            || views.iter().any(|o| o.value_reference == a.value_reference || o.name == a.name)
-            || a.value_reference == TIME_VALUE_REFERENCE;
+        let value_reference = a
+            .value_reference
+            .parse::<u32>()
+            .map_err(|_| bad(format!("valueReference {:?} is not an unsigned 32-bit integer", a.value_reference)))?;
+        if a.name.is_empty() {
+            return Err(bad("no name".into()));
+        }
+        let taken = vars.iter().any(|v| v.value_reference == value_reference || v.name == a.name)
+            || views.iter().any(|o| o.value_reference == value_reference || o.name == a.name)
+            || value_reference == TIME_VALUE_REFERENCE;
         if taken {
-            return Err(bad(format!("the name or value reference {} is already used", a.value_reference)));
+            return Err(bad(format!("the name or value reference {value_reference} is already used")));
         }
         let elements: Vec<&ScalarVariable> = a
             .elements
@@ -67,9 +73,49 @@ pub fn arrays(md: &ModelDescription) -> Result<Vec<ArrayView<'_>>, String> {
         if elements.iter().any(|e| (e.causality, e.variability) != (first.causality, first.variability)) {
             return Err(bad("the elements differ in causality or variability".into()));
         }
-        views.push(ArrayView { name: &a.name, value_reference: a.value_reference, description: a.description.as_deref(), elements });
+        views.push(ArrayView { name: &a.name, value_reference, description: a.description.as_deref(), elements });
     }
     Ok(views)
+}
+
+/// The `Array` elements under `VendorAnnotations/Tool[@name="servo-id-fmu"]/Fmi3Arrays`,
+/// with their attributes as written. Never fails: annotations are the tools' own business and
+/// never make a document invalid (what is wrong with ours is found by [`arrays`] when the
+/// FMI 3.0 description is derived).
+pub fn declared_arrays(xml: &str) -> Vec<Fmi3Array> {
+    use quick_xml::events::{BytesStart, Event};
+    let attr = |e: &BytesStart<'_>, key: &str| {
+        e.attributes().flatten().find(|a| a.key.as_ref() == key.as_bytes()).and_then(|a| a.unescape_value().ok()).map(|v| v.into_owned())
+    };
+    let mut reader = quick_xml::Reader::from_str(xml);
+    // The open elements; our Tool is recorded as "servo-id-fmu Tool" (no element name has a space).
+    let mut path: Vec<Vec<u8>> = Vec::new();
+    let mut found = Vec::new();
+    loop {
+        let (e, empty) = match reader.read_event() {
+            Ok(Event::Start(e)) => (e, false),
+            Ok(Event::Empty(e)) => (e, true),
+            Ok(Event::End(_)) => {
+                path.pop();
+                continue;
+            }
+            Ok(Event::Eof) | Err(_) => return found,
+            Ok(_) => continue,
+        };
+        let name = e.name().as_ref().to_vec();
+        if name == b"Array" && path.ends_with(&[b"VendorAnnotations".to_vec(), b"servo-id-fmu Tool".to_vec(), b"Fmi3Arrays".to_vec()]) {
+            found.push(Fmi3Array {
+                name: attr(&e, "name").unwrap_or_default(),
+                value_reference: attr(&e, "valueReference").unwrap_or_default(),
+                description: attr(&e, "description"),
+                elements: attr(&e, "elements").unwrap_or_default(),
+            });
+        }
+        if !empty {
+            let ours = name == b"Tool" && attr(&e, "name").as_deref() == Some(TOOL);
+            path.push(if ours { b"servo-id-fmu Tool".to_vec() } else { name });
+        }
+    }
 }
 
 /// The FMI 3.0 document for `md` (an FMI 2.0 co-simulation description).

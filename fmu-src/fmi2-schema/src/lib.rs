@@ -26,7 +26,8 @@ impl ModelDescription {
     /// [`ModelDescription::validate`] that concern one element.
     pub fn parse(xml: &str) -> Result<Self, SchemaError> {
         let positions = locate::scan(xml)?;
-        let md: ModelDescription = quick_xml::de::from_str(xml).map_err(|e| SchemaError::Xml(e.to_string()))?;
+        let mut md: ModelDescription = quick_xml::de::from_str(xml).map_err(|e| SchemaError::Xml(e.to_string()))?;
+        md.fmi3_arrays = fmi3::declared_arrays(xml);
         md.validate().map_err(|e| locate::place(e, &positions))?;
         Ok(md)
     }

@@ -29,8 +29,9 @@ pub struct ModelDescription {
     pub log_categories: Option<LogCategories>,
     #[serde(rename = "DefaultExperiment", default)]
     pub default_experiment: Option<DefaultExperiment>,
-    #[serde(rename = "VendorAnnotations", default)]
-    pub vendor_annotations: Option<VendorAnnotations>,
+    /// Read apart from serde, from the `VendorAnnotations` (see [`Fmi3Array`]).
+    #[serde(skip)]
+    pub fmi3_arrays: Vec<Fmi3Array>,
     #[serde(rename = "ModelVariables")]
     pub model_variables: ModelVariables,
     #[serde(rename = "ModelStructure")]
@@ -191,39 +192,18 @@ fn one() -> f64 {
     1.0
 }
 
-/// `VendorAnnotations`: the tools' own data. Only this project's tool is read (its FMI 3.0
-/// arrays, see `crate::fmi3`); anything else inside is ignored, as the standard allows.
-#[derive(Debug, Clone, Default, Deserialize)]
-pub struct VendorAnnotations {
-    #[serde(rename = "Tool", default)]
-    pub tools: Vec<Tool>,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-pub struct Tool {
-    #[serde(rename = "@name")]
-    pub name: String,
-    #[serde(rename = "Fmi3Arrays", default)]
-    pub fmi3_arrays: Option<Fmi3Arrays>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize)]
-pub struct Fmi3Arrays {
-    #[serde(rename = "Array", default)]
-    pub arrays: Vec<Fmi3Array>,
-}
-
-/// An FMI 3.0 array variable made of scalar variables of the FMI 2.0 description, in order.
-#[derive(Debug, Clone, Deserialize)]
+/// An FMI 3.0 array variable made of scalar variables of the FMI 2.0 description, in order,
+/// as this project's tool declares it in `VendorAnnotations` (`<Tool name="servo-id-fmu">
+/// <Fmi3Arrays><Array name=".." valueReference=".." elements=".." description=".."/>`).
+/// The attributes are kept as written (missing ones empty): annotations are the tools' own
+/// business and never make a document invalid; `crate::fmi3::arrays` checks them when the
+/// FMI 3.0 description is derived.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Fmi3Array {
-    #[serde(rename = "@name")]
     pub name: String,
-    #[serde(rename = "@valueReference")]
-    pub value_reference: u32,
-    #[serde(rename = "@description", default)]
+    pub value_reference: String,
     pub description: Option<String>,
     /// Whitespace-separated names of the elements.
-    #[serde(rename = "@elements")]
     pub elements: String,
 }
 

@@ -41,15 +41,16 @@ fn arrays_must_name_real_variables_and_a_free_value_reference() {
     assert!(xml.contains(r#"<Output valueReference="200" dependencies=""/>"#), "{xml}");
     let with = |change: &dyn Fn(&mut fmi2_schema::Fmi3Array)| {
         let mut md = md.clone();
-        let tool = md.vendor_annotations.as_mut().unwrap().tools.iter_mut().find(|t| t.name == fmi3::TOOL).unwrap();
-        change(&mut tool.fmi3_arrays.as_mut().unwrap().arrays[0]);
+        change(&mut md.fmi3_arrays[0]);
         fmi3::model_description(&md).unwrap_err()
     };
     assert!(with(&|a| a.elements = "gamma1_hat nothing".into()).contains("no Real variable \"nothing\""));
     assert!(with(&|a| a.elements = "gamma1_hat adapt".into()).contains("no Real variable \"adapt\""));
     assert!(with(&|a| a.elements = "gamma1_hat kp".into()).contains("differ in causality"));
     assert!(with(&|a| a.elements = String::new()).contains("no elements"));
-    assert!(with(&|a| a.value_reference = 100).contains("already used"));
-    assert!(with(&|a| a.value_reference = fmi3::TIME_VALUE_REFERENCE).contains("already used"));
+    assert!(with(&|a| a.value_reference = "100".into()).contains("already used"));
+    assert!(with(&|a| a.value_reference = fmi3::TIME_VALUE_REFERENCE.to_string()).contains("already used"));
     assert!(with(&|a| a.name = "theta_ls".into()).contains("already used"));
+    assert!(with(&|a| a.value_reference = "x1".into()).contains("not an unsigned 32-bit integer"));
+    assert!(with(&|a| a.name = String::new()).contains("no name"));
 }
