@@ -1,6 +1,22 @@
 //! The variable table of a model, generated from its modelDescription.xml (see
 //! `fmi2_schema::rust_source`). The layer checks every get and set against it.
 
+/// The value reference of FMI 3.0's independent variable `time`, which the FMI 3.0
+/// adapter answers from the clock (FMI 2.0 has no such variable). The same number as
+/// `fmi2_schema::fmi3::TIME_VALUE_REFERENCE`, which writes it into the FMI 3.0
+/// modelDescription.xml; the ABI tests check that the two agree.
+pub const TIME_VALUE_REFERENCE: u32 = 999;
+
+/// An FMI 3.0 array variable: a view of scalar variables of the table, in order (the
+/// estimate vectors). FMI 2.0 does not see it; `fmi3GetFloat64` of its value reference
+/// gives the elements' values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Array {
+    pub name: &'static str,
+    pub vr: u32,
+    pub elements: &'static [u32],
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
     Parameter,

@@ -13,6 +13,12 @@ pub struct ModelDescription {
     pub description: Option<String>,
     #[serde(rename = "@generationTool", default)]
     pub generation_tool: Option<String>,
+    #[serde(rename = "@author", default)]
+    pub author: Option<String>,
+    #[serde(rename = "@version", default)]
+    pub version: Option<String>,
+    #[serde(rename = "@variableNamingConvention", default)]
+    pub variable_naming_convention: Option<String>,
     #[serde(rename = "CoSimulation", default)]
     pub co_simulation: Option<CoSimulation>,
     #[serde(rename = "ModelExchange", default)]
@@ -23,6 +29,9 @@ pub struct ModelDescription {
     pub log_categories: Option<LogCategories>,
     #[serde(rename = "DefaultExperiment", default)]
     pub default_experiment: Option<DefaultExperiment>,
+    /// Read apart from serde, from the `VendorAnnotations` (see [`Fmi3Array`]).
+    #[serde(skip)]
+    pub fmi3_arrays: Vec<Fmi3Array>,
     #[serde(rename = "ModelVariables")]
     pub model_variables: ModelVariables,
     #[serde(rename = "ModelStructure")]
@@ -183,6 +192,21 @@ fn one() -> f64 {
     1.0
 }
 
+/// An FMI 3.0 array variable made of scalar variables of the FMI 2.0 description, in order,
+/// as this project's tool declares it in `VendorAnnotations` (`<Tool name="servo-id-fmu">
+/// <Fmi3Arrays><Array name=".." valueReference=".." elements=".." description=".."/>`).
+/// The attributes are kept as written (missing ones empty): annotations are the tools' own
+/// business and never make a document invalid; `crate::fmi3::arrays` checks them when the
+/// FMI 3.0 description is derived.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Fmi3Array {
+    pub name: String,
+    pub value_reference: String,
+    pub description: Option<String>,
+    /// Whitespace-separated names of the elements.
+    pub elements: String,
+}
+
 #[derive(Debug, Clone, Default, Deserialize)]
 pub struct LogCategories {
     #[serde(rename = "Category", default)]
@@ -269,6 +293,17 @@ pub enum Initial {
     Exact,
     Approx,
     Calculated,
+}
+
+impl Initial {
+    /// The attribute value, as the model description spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Initial::Exact => "exact",
+            Initial::Approx => "approx",
+            Initial::Calculated => "calculated",
+        }
+    }
 }
 
 /// The FMI 2.0 base types of a scalar variable.

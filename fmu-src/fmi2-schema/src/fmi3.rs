@@ -1,0 +1,359 @@
+//! The FMI 3.0 `modelDescription.xml` of an FMU, derived from its FMI 2.0 one, so that the
+//! FMI 2.0 file stays the one source of truth for the variables of both versions.
+//!
+//! The translation is one to one: `Real` becomes `Float64`, `Integer` becomes `Int32`,
+//! `Boolean` stays; names, value references, causalities, variabilities, `initial`, start
+//! values, min/max, units, log categories and the default experiment are copied; the
+//! `ModelStructure`'s 1-based indices become value references. FMI 3.0 adds what it
+//! requires: the independent variable `time` (value reference [`TIME_VALUE_REFERENCE`],
+//! which the FMI 2.0 file must leave free) and the `CoSimulation` capability flags of
+//! FMI 3.0.
+
+use std::fmt::Write;
+
+use quick_xml::escape::escape;
+
+use crate::model::*;
+
+/// The value reference of the FMI 3.0 independent variable `time` (FMI 2.0 has none).
+/// The export layer answers it from the instance's clock, under the same number.
+pub const TIME_VALUE_REFERENCE: u32 = 999;
+
+/// A `name="value"` attribute, escaped; nothing for `None`.
+fn attr(name: &str, value: Option<impl ToString>) -> String {
+    value.map_or(String::new(), |v| format!(" {name}=\"{}\"", escape(v.to_string())))
+}
+
+/// A number as XML Schema `double` text that reads back to the same `f64` (Rust's
+/// shortest round-trip digits, and `0` rather than `0.0`, as the FMI 2.0 files write it).
+fn real(x: f64) -> String {
+    format!("{x}")
+}
+
+/// The tool name under which the FMI 2.0 file's `VendorAnnotations` declare FMI 3.0 arrays.
+pub const TOOL: &str = "servo-id-fmu";
+
+/// An FMI 3.0 array with its elements resolved.
+#[derive(Debug, Clone)]
+pub struct ArrayView<'a> {
+    pub name: &'a str,
+    pub value_reference: u32,
+    pub description: Option<&'a str>,
+    pub elements: Vec<&'a ScalarVariable>,
+}
+
+/// The FMI 3.0 arrays the FMI 2.0 file declares (`<VendorAnnotations><Tool
+/// name="servo-id-fmu"><Fmi3Arrays>`), checked: at least one element, every element a `Real`
+/// variable of the file, all with one causality and variability, and a value reference
+/// and name of their own.
+pub fn arrays(md: &ModelDescription) -> Result<Vec<ArrayView<'_>>, String> {
+    let vars = &md.model_variables.variables;
+    let mut views: Vec<ArrayView<'_>> = Vec::new();
+    for a in &md.fmi3_arrays {
+        let bad = |problem: String| format!("FMI 3.0 array {:?}: {problem}", a.name);
+        let value_reference = a
+            .value_reference
+            .parse::<u32>()
+            .map_err(|_| bad(format!("valueReference {:?} is not an unsigned 32-bit integer", a.value_reference)))?;
+        if a.name.is_empty() {
+            return Err(bad("no name".into()));
+        }
+        let taken = vars.iter().any(|v| v.value_reference == value_reference || v.name == a.name)
+            || views.iter().any(|o| o.value_reference == value_reference || o.name == a.name)
+            || value_reference == TIME_VALUE_REFERENCE;
+        if taken {
+            return Err(bad(format!("the name or value reference {value_reference} is already used")));
+        }
+        let elements: Vec<&ScalarVariable> = a
+            .elements
+            .split_whitespace()
+            .map(|n| vars.iter().find(|v| v.name == n && v.real.is_some()).ok_or_else(|| bad(format!("no Real variable {n:?}"))))
+            .collect::<Result<_, _>>()?;
+        let first = elements.first().ok_or_else(|| bad("no elements".into()))?;
+        if elements.iter().any(|e| (e.causality, e.variability) != (first.causality, first.variability)) {
+            return Err(bad("the elements differ in causality or variability".into()));
+        }
+        views.push(ArrayView { name: &a.name, value_reference, description: a.description.as_deref(), elements });
+    }
+    Ok(views)
+}
+
+/// The `Array` elements under `VendorAnnotations/Tool[@name="servo-id-fmu"]/Fmi3Arrays`,
+/// with their attributes as written. Never fails: annotations are the tools' own business and
+/// never make a document invalid (what is wrong with ours is found by [`arrays`] when the
+/// FMI 3.0 description is derived).
+pub fn declared_arrays(xml: &str) -> Vec<Fmi3Array> {
+    use quick_xml::events::{BytesStart, Event};
+    let attr = |e: &BytesStart<'_>, key: &str| {
+        e.attributes().flatten().find(|a| a.key.as_ref() == key.as_bytes()).and_then(|a| a.unescape_value().ok()).map(|v| v.into_owned())
+    };
+    let mut reader = quick_xml::Reader::from_str(xml);
+    // The open elements; our Tool is recorded as "servo-id-fmu Tool" (no element name has a space).
+    let mut path: Vec<Vec<u8>> = Vec::new();
+    let mut found = Vec::new();
+    loop {
+        let (e, empty) = match reader.read_event() {
+            Ok(Event::Start(e)) => (e, false),
+            Ok(Event::Empty(e)) => (e, true),
+            Ok(Event::End(_)) => {
+                path.pop();
+                continue;
+            }
+            Ok(Event::Eof) | Err(_) => return found,
+            Ok(_) => continue,
+        };
+        let name = e.name().as_ref().to_vec();
+        if name == b"Array" && path.ends_with(&[b"VendorAnnotations".to_vec(), b"servo-id-fmu Tool".to_vec(), b"Fmi3Arrays".to_vec()]) {
+            found.push(Fmi3Array {
+                name: attr(&e, "name").unwrap_or_default(),
+                value_reference: attr(&e, "valueReference").unwrap_or_default(),
+                description: attr(&e, "description"),
+                elements: attr(&e, "elements").unwrap_or_default(),
+            });
+        }
+        if !empty {
+            let ours = name == b"Tool" && attr(&e, "name").as_deref() == Some(TOOL);
+            path.push(if ours { b"servo-id-fmu Tool".to_vec() } else { name });
+        }
+    }
+}
+
+/// The FMI 3.0 document for `md` (an FMI 2.0 co-simulation description).
+pub fn model_description(md: &ModelDescription) -> Result<String, String> {
+    let cs = md.co_simulation.as_ref().ok_or("no CoSimulation element")?;
+    if md.model_variables.variables.iter().any(|v| v.value_reference == TIME_VALUE_REFERENCE) {
+        return Err(format!("value reference {TIME_VALUE_REFERENCE} is kept for the FMI 3.0 variable \"time\""));
+    }
+    let mut w = String::new();
+    writeln!(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>").unwrap();
+    writeln!(
+        w,
+        "<fmiModelDescription fmiVersion=\"3.0\"{}{}{}{}{}{}{}>",
+        attr("modelName", Some(&md.model_name)),
+        attr("instantiationToken", Some(&md.guid)),
+        attr("description", md.description.as_ref()),
+        attr("author", md.author.as_ref()),
+        attr("version", md.version.as_ref()),
+        attr("generationTool", Some("servo-id-fmu (derived from the FMI 2.0 modelDescription.xml)")),
+        attr("variableNamingConvention", md.variable_naming_convention.as_ref()),
+    )
+    .unwrap();
+    co_simulation(&mut w, cs);
+    unit_definitions(&mut w, md.unit_definitions.as_ref());
+    log_categories(&mut w, md.log_categories.as_ref());
+    if let Some(d) = &md.default_experiment {
+        writeln!(
+            w,
+            "  <DefaultExperiment{}{}{}{}/>",
+            attr("startTime", d.start_time.map(real)),
+            attr("stopTime", d.stop_time.map(real)),
+            attr("tolerance", d.tolerance.map(real)),
+            attr("stepSize", d.step_size.map(real)),
+        )
+        .unwrap();
+    }
+    model_variables(&mut w, md)?;
+    model_structure(&mut w, md)?;
+    writeln!(w, "</fmiModelDescription>").unwrap();
+    Ok(w)
+}
+
+/// FMI 3.0's co-simulation flags: FMI 2.0's where both have them, and `false` for the
+/// features FMI 3.0 added (event mode, intermediate update, early return), which the
+/// export layer refuses.
+fn co_simulation(w: &mut String, cs: &CoSimulation) {
+    let flag = |b: bool| if b { "true" } else { "false" };
+    writeln!(
+        w,
+        "  <CoSimulation{} needsExecutionTool=\"{}\" canBeInstantiatedOnlyOncePerProcess=\"{}\" \
+         canGetAndSetFMUState=\"{}\" canSerializeFMUState=\"{}\" providesDirectionalDerivatives=\"{}\" \
+         providesAdjointDerivatives=\"false\" providesPerElementDependencies=\"false\" \
+         maxOutputDerivativeOrder=\"{}\" providesIntermediateUpdate=\"false\" mightReturnEarlyFromDoStep=\"false\" \
+         canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\" providesEvaluateDiscreteStates=\"false\" \
+         canHandleVariableCommunicationStepSize=\"{}\"/>",
+        attr("modelIdentifier", Some(&cs.model_identifier)),
+        flag(cs.needs_execution_tool),
+        flag(cs.can_be_instantiated_only_once_per_process),
+        flag(cs.can_get_and_set_fmu_state),
+        flag(cs.can_serialize_fmu_state),
+        flag(cs.provides_directional_derivative),
+        cs.max_output_derivative_order,
+        flag(cs.can_handle_variable_communication_step_size),
+    )
+    .unwrap();
+}
+
+/// FMI 3.0's `UnitDefinitions` are FMI 2.0's: the same `Unit`, `BaseUnit` and `DisplayUnit`
+/// elements and attributes (exponents of 0, a factor of 1 and an offset of 0 left out, as
+/// the defaults they are).
+fn unit_definitions(w: &mut String, units: Option<&UnitDefinitions>) {
+    let Some(units) = units.filter(|u| !u.units.is_empty()) else { return };
+    let scale = |factor: f64, offset: f64| {
+        format!("{}{}", attr("factor", (factor != 1.0).then(|| real(factor))), attr("offset", (offset != 0.0).then(|| real(offset))))
+    };
+    writeln!(w, "  <UnitDefinitions>").unwrap();
+    for u in &units.units {
+        let mut inner = u.base_unit.as_ref().map_or(String::new(), |b| {
+            let exponents: String = b.exponents().iter().map(|(sym, e)| attr(sym, (*e != 0).then_some(*e))).collect();
+            format!("<BaseUnit{exponents}{}/>", scale(b.factor, b.offset))
+        });
+        for d in &u.display_units {
+            write!(inner, "<DisplayUnit{}{}/>", attr("name", Some(&d.name)), scale(d.factor, d.offset)).unwrap();
+        }
+        writeln!(w, "    <Unit{}>{inner}</Unit>", attr("name", Some(&u.name))).unwrap();
+    }
+    writeln!(w, "  </UnitDefinitions>").unwrap();
+}
+
+fn log_categories(w: &mut String, categories: Option<&LogCategories>) {
+    let Some(categories) = categories.filter(|c| !c.categories.is_empty()) else { return };
+    writeln!(w, "  <LogCategories>").unwrap();
+    for c in &categories.categories {
+        // The descriptions name the statuses ("fmi2Warning"), whose FMI 3.0 names differ only in the digit.
+        let description = c.description.as_ref().map(|d| d.replace("fmi2", "fmi3"));
+        writeln!(w, "    <Category{}{}/>", attr("name", Some(&c.name)), attr("description", description)).unwrap();
+    }
+    writeln!(w, "  </LogCategories>").unwrap();
+}
+
+fn model_variables(w: &mut String, md: &ModelDescription) -> Result<(), String> {
+    writeln!(w, "  <ModelVariables>").unwrap();
+    writeln!(
+        w,
+        "    <Float64 name=\"time\" valueReference=\"{TIME_VALUE_REFERENCE}\" causality=\"independent\" \
+         variability=\"continuous\" description=\"Simulation time\"/>"
+    )
+    .unwrap();
+    for v in &md.model_variables.variables {
+        writeln!(w, "    {}", variable(v)?).unwrap();
+    }
+    for a in arrays(md)? {
+        let e = a.elements[0];
+        // One unit only when every element has it (the estimate vectors mix units).
+        let unit = e.unit().filter(|u| a.elements.iter().all(|x| x.unit() == Some(*u)));
+        writeln!(
+            w,
+            "    <Float64{}{}{}{}{}{}><Dimension start=\"{}\"/></Float64>",
+            attr("name", Some(a.name)),
+            attr("valueReference", Some(a.value_reference)),
+            attr("description", a.description),
+            attr("causality", Some(e.causality.name())),
+            attr("variability", Some(e.variability.name())),
+            attr("unit", unit),
+            a.elements.len()
+        )
+        .unwrap();
+    }
+    writeln!(w, "  </ModelVariables>").unwrap();
+    Ok(())
+}
+
+/// One FMI 3.0 variable element: the FMI 2.0 type's attributes move onto it.
+fn variable(v: &ScalarVariable) -> Result<String, String> {
+    let common = format!(
+        "{}{}{}{}{}{}",
+        attr("name", Some(&v.name)),
+        attr("valueReference", Some(v.value_reference)),
+        attr("description", v.description.as_ref()),
+        attr("causality", Some(v.causality.name())),
+        attr("variability", Some(v.variability.name())),
+        attr("initial", v.initial.map(Initial::name)),
+    );
+    if let Some(r) = &v.real {
+        if r.declared_type.is_some() || r.derivative.is_some() {
+            return Err(format!("variable {:?}: declaredType and derivative are not translated to FMI 3.0", v.name));
+        }
+        let typed = format!(
+            "{}{}{}{}",
+            attr("unit", r.unit.as_ref()),
+            attr("min", r.min.map(real)),
+            attr("max", r.max.map(real)),
+            attr("start", r.start.map(real)),
+        );
+        return Ok(format!("<Float64{common}{typed}/>"));
+    }
+    if let Some(i) = &v.integer {
+        let typed = format!("{}{}{}", attr("min", i.min), attr("max", i.max), attr("start", i.start));
+        return Ok(format!("<Int32{common}{typed}/>"));
+    }
+    if let Some(b) = &v.boolean {
+        return Ok(format!("<Boolean{common}{}/>", attr("start", b.start)));
+    }
+    if let Some(s) = &v.string {
+        let start = s.start.as_ref().map_or(String::new(), |s| format!("<Start{}/>", attr("value", Some(s))));
+        return Ok(format!("<String{common}>{start}</String>"));
+    }
+    Err(format!("variable {:?}: its type has no FMI 3.0 translation here", v.name))
+}
+
+/// The value reference of the variable at 1-based `index`.
+fn vr_at(md: &ModelDescription, index: usize) -> Result<u32, String> {
+    index
+        .checked_sub(1)
+        .and_then(|i| md.model_variables.variables.get(i))
+        .map(|v| v.value_reference)
+        .ok_or_else(|| format!("ModelStructure index {index} is not a variable"))
+}
+
+fn unknowns(w: &mut String, md: &ModelDescription, element: &str, list: Option<&UnknownList>) -> Result<(), String> {
+    for u in list.map_or(&[][..], |l| &l.unknowns) {
+        let dependencies = match u.dependency_indices() {
+            None => String::new(),
+            Some(Err(token)) => return Err(format!("dependency {token:?} is not an index")),
+            Some(Ok(indices)) => {
+                let vrs: Result<Vec<String>, String> = indices.into_iter().map(|i| vr_at(md, i).map(|vr| vr.to_string())).collect();
+                attr("dependencies", Some(vrs?.join(" ")))
+            }
+        };
+        let kinds = attr("dependenciesKind", u.dependencies_kind.as_ref());
+        writeln!(w, "    <{element} valueReference=\"{}\"{dependencies}{kinds}/>", vr_at(md, u.index)?).unwrap();
+    }
+    Ok(())
+}
+
+fn model_structure(w: &mut String, md: &ModelDescription) -> Result<(), String> {
+    let s = &md.model_structure;
+    if s.derivatives.as_ref().is_some_and(|d| !d.unknowns.is_empty()) {
+        return Err("Derivatives are not translated (co-simulation only)".into());
+    }
+    writeln!(w, "  <ModelStructure>").unwrap();
+    unknowns(w, md, "Output", s.outputs.as_ref())?;
+    array_unknowns(w, md, "Output", s.outputs.as_ref())?;
+    unknowns(w, md, "InitialUnknown", s.initial_unknowns.as_ref())?;
+    array_unknowns(w, md, "InitialUnknown", s.initial_unknowns.as_ref())?;
+    writeln!(w, "  </ModelStructure>").unwrap();
+    Ok(())
+}
+
+/// An array whose elements are all in `list` is listed too, depending on what any element
+/// depends on (all knowns if one element does).
+fn array_unknowns(w: &mut String, md: &ModelDescription, element: &str, list: Option<&UnknownList>) -> Result<(), String> {
+    let unknowns = list.map_or(&[][..], |l| &l.unknowns);
+    let index_of = |v: &ScalarVariable| md.model_variables.variables.iter().position(|x| std::ptr::eq(x, v)).map(|i| i + 1);
+    for a in arrays(md)? {
+        let listed: Vec<&Unknown> = a.elements.iter().filter_map(|e| unknowns.iter().find(|u| Some(u.index) == index_of(e))).collect();
+        if listed.len() != a.elements.len() {
+            continue;
+        }
+        let mut deps: Option<Vec<u32>> = Some(Vec::new());
+        for u in listed {
+            match (u.dependency_indices(), deps.as_mut()) {
+                (None, _) => deps = None,
+                (Some(Ok(indices)), Some(all)) => {
+                    for i in indices {
+                        all.push(vr_at(md, i)?);
+                    }
+                }
+                (Some(Err(token)), _) => return Err(format!("dependency {token:?} is not an index")),
+                (Some(Ok(_)), None) => {}
+            }
+        }
+        let deps = deps.map(|mut d| {
+            d.sort_unstable();
+            d.dedup();
+            d.iter().map(u32::to_string).collect::<Vec<_>>().join(" ")
+        });
+        writeln!(w, "    <{element} valueReference=\"{}\"{}/>", a.value_reference, attr("dependencies", deps)).unwrap();
+    }
+    Ok(())
+}

@@ -1,0 +1,56 @@
+//! The FMI 3.0 description derived from each FMI 2.0 one: what the translation must keep.
+
+use fmi2_schema::{ModelDescription, fmi3};
+
+fn derived(name: &str) -> (ModelDescription, String) {
+    let path = format!("{}/../../modelDescription/{name}.xml", env!("CARGO_MANIFEST_DIR"));
+    let md = ModelDescription::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let xml = fmi3::model_description(&md).unwrap();
+    (md, xml)
+}
+
+#[test]
+fn every_variable_keeps_its_attributes() {
+    for name in ["ServoPlant", "ServoIdentifier"] {
+        let (md, xml) = derived(name);
+        if let Ok(dir) = std::env::var("FMI3_XML_DUMP") {
+            std::fs::write(format!("{dir}/{name}.xml"), &xml).unwrap();
+        }
+        assert!(xml.contains(&format!("instantiationToken=\"{}\"", md.guid)), "{name}");
+        for v in &md.model_variables.variables {
+            let key = format!("name=\"{}\" valueReference=\"{}\"", v.name, v.value_reference);
+            let line = xml.lines().find(|l| l.contains(&key)).unwrap_or_else(|| panic!("{name}: {key} missing"));
+            if let Some(unit) = v.unit() {
+                assert!(line.contains(&format!("unit=\"{unit}\"")), "{name}: {line}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_variable_on_the_time_value_reference_is_refused() {
+    let (mut md, _) = derived("ServoPlant");
+    md.model_variables.variables[0].value_reference = fmi3::TIME_VALUE_REFERENCE;
+    assert!(fmi3::model_description(&md).unwrap_err().contains("kept for the FMI 3.0 variable"));
+}
+
+#[test]
+fn arrays_must_name_real_variables_and_a_free_value_reference() {
+    let (md, xml) = derived("ServoIdentifier");
+    assert_eq!(fmi3::arrays(&md).unwrap().len(), 2);
+    assert!(xml.contains(r#"<Output valueReference="200" dependencies=""/>"#), "{xml}");
+    let with = |change: &dyn Fn(&mut fmi2_schema::Fmi3Array)| {
+        let mut md = md.clone();
+        change(&mut md.fmi3_arrays[0]);
+        fmi3::model_description(&md).unwrap_err()
+    };
+    assert!(with(&|a| a.elements = "gamma1_hat nothing".into()).contains("no Real variable \"nothing\""));
+    assert!(with(&|a| a.elements = "gamma1_hat adapt".into()).contains("no Real variable \"adapt\""));
+    assert!(with(&|a| a.elements = "gamma1_hat kp".into()).contains("differ in causality"));
+    assert!(with(&|a| a.elements = String::new()).contains("no elements"));
+    assert!(with(&|a| a.value_reference = "100".into()).contains("already used"));
+    assert!(with(&|a| a.value_reference = fmi3::TIME_VALUE_REFERENCE.to_string()).contains("already used"));
+    assert!(with(&|a| a.name = "theta_ls".into()).contains("already used"));
+    assert!(with(&|a| a.value_reference = "x1".into()).contains("not an unsigned 32-bit integer"));
+    assert!(with(&|a| a.name = String::new()).contains("no name"));
+}
