@@ -8,6 +8,7 @@
 //! [`error`].
 
 pub mod bench;
+pub mod bench_latency;
 pub mod cli;
 pub mod error;
 pub mod experiments;

@@ -137,8 +137,8 @@ impl Model for ServoIdentifier {
     const VARIABLES: &'static [fmi2_export::meta::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
     const ARRAYS: &'static [fmi2_export::meta::Array] = md::ARRAYS;
-    /// 2: the delayed commands of `u_delay`.
-    const STATE_VERSION: u16 = 2;
+    /// 2: the delayed commands of `u_delay`; 3: the excitation window's sum in two epochs.
+    const STATE_VERSION: u16 = 3;
 
     fn new() -> Self {
         ServoIdentifier { params: IdentifierParams::default(), start_time: 0.0, x: 0.0, xd_in: [0.0; 3], adapt: true, ident: None }
