@@ -342,27 +342,59 @@
       description="Communication steps by which u reaches the plant late. 1 (default): u at t_k is the command computed at t_k-1 and the estimated model is delayed the same way, so every master runs the same loop and the estimates are unbiased whether it sets x before reading u (sequential) or steps first and exchanges afterwards (Jacobi, e.g. fmpy's SSP runner and ecos). 0: the undelayed loop, unbiased only under a sequential master.">
       <Integer min="0" max="1" start="1"/>
     </ScalarVariable>
+    <!-- 60 -->
+    <ScalarVariable name="reset" valueReference="5" causality="input" variability="discrete"
+      description="A rising edge (false to true) restarts the identifier as a new instance would start at that instant with the same parameters: both estimators at their initial values, the estimated model and every filter at rest at the current x, the excitation window empty, no held command">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <!-- 61 -->
+    <ScalarVariable name="gamma1_ls_std" valueReference="27" causality="output" variability="discrete"
+      description="Standard deviation of gamma1_ls: sqrt of the RLS covariance diagonal times the residual variance (weighted residual sum over the effective sample count 1/(1 - ls_lambda) less the parameter count)">
+      <Real unit="1/s2"/>
+    </ScalarVariable>
+    <!-- 62 -->
+    <ScalarVariable name="gamma2_ls_std" valueReference="28" causality="output" variability="discrete"
+      description="Standard deviation of gamma2_ls (as gamma1_ls_std)">
+      <Real unit="1/s"/>
+    </ScalarVariable>
+    <!-- 63 -->
+    <ScalarVariable name="b_ls_std" valueReference="29" causality="output" variability="discrete"
+      description="Standard deviation of b_ls (as gamma1_ls_std)">
+      <Real unit="rad/(V.s2)"/>
+    </ScalarVariable>
+    <!-- 64 -->
+    <ScalarVariable name="d_ls_std" valueReference="30" causality="output" variability="discrete"
+      description="Standard deviation of d_ls (as gamma1_ls_std; 0 unless bias)">
+      <Real unit="rad/s2"/>
+    </ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
+    <!-- reset (60) restarts the model, filters and estimators at the instant of its rising edge, so
+         everything but xd, e and tracking depends on it directly; at that instant xe, eps, v and
+         ue are computed from the current x (the estimated model starts at it), hence x (1) too. -->
     <Outputs>
-      <Unknown index="6" dependencies="1 2 3 4"/>
+      <Unknown index="6" dependencies="1 2 3 4 60"/>
       <Unknown index="7" dependencies="2"/>
-      <Unknown index="8" dependencies="1"/>
-      <Unknown index="9" dependencies=""/>
-      <Unknown index="10" dependencies="1"/>
-      <Unknown index="11" dependencies=""/>
-      <Unknown index="12" dependencies=""/>
-      <Unknown index="13" dependencies=""/>
-      <Unknown index="14" dependencies=""/>
-      <Unknown index="15" dependencies=""/>
-      <Unknown index="16" dependencies=""/>
-      <Unknown index="17" dependencies=""/>
-      <Unknown index="18" dependencies=""/>
-      <Unknown index="19" dependencies="1 2 3 4"/>
+      <Unknown index="8" dependencies="1 60"/>
+      <Unknown index="9" dependencies="1 60"/>
+      <Unknown index="10" dependencies="1 60"/>
+      <Unknown index="11" dependencies="60"/>
+      <Unknown index="12" dependencies="60"/>
+      <Unknown index="13" dependencies="60"/>
+      <Unknown index="14" dependencies="60"/>
+      <Unknown index="15" dependencies="60"/>
+      <Unknown index="16" dependencies="60"/>
+      <Unknown index="17" dependencies="60"/>
+      <Unknown index="18" dependencies="60"/>
+      <Unknown index="19" dependencies="1 2 3 4 60"/>
       <Unknown index="20" dependencies=""/>
       <Unknown index="21" dependencies="1 2"/>
-      <Unknown index="22" dependencies="2"/>
+      <Unknown index="22" dependencies="1 2 60"/>
+      <Unknown index="61" dependencies="60"/>
+      <Unknown index="62" dependencies="60"/>
+      <Unknown index="63" dependencies="60"/>
+      <Unknown index="64" dependencies="60"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="6"/>
@@ -382,6 +414,10 @@
       <Unknown index="20"/>
       <Unknown index="21"/>
       <Unknown index="22"/>
+      <Unknown index="61"/>
+      <Unknown index="62"/>
+      <Unknown index="63"/>
+      <Unknown index="64"/>
     </InitialUnknowns>
   </ModelStructure>
 

@@ -33,6 +33,10 @@ fn output_real(o: &servo_models::IdentifierOutputs, vr: u32) -> Option<f64> {
         vr::gamma2_ls => o.gamma2_ls,
         vr::b_ls => o.b_ls,
         vr::d_ls => o.d_ls,
+        vr::gamma1_ls_std => o.gamma1_ls_std,
+        vr::gamma2_ls_std => o.gamma2_ls_std,
+        vr::b_ls_std => o.b_ls_std,
+        vr::d_ls_std => o.d_ls_std,
         _ => return None,
     })
 }
@@ -44,6 +48,7 @@ pub struct ServoIdentifier {
     x: f64,
     xd_in: [f64; 3],
     adapt: bool,
+    reset: bool,
     /// Built from the parameters on first use; dropped whenever a parameter changes
     /// (only possible before initialization ends).
     ident: Option<Identifier>,
@@ -56,6 +61,8 @@ impl ServoIdentifier {
             ident.set_x(self.x);
             ident.set_reference_input(self.xd_in[0], self.xd_in[1], self.xd_in[2]);
             ident.set_adapt(self.adapt);
+            // A new identifier starts as reset would restart it: only a later rising edge counts.
+            ident.set_reset(self.reset);
             self.ident = Some(ident);
         }
         Ok(self.ident.as_mut().expect("just built"))
@@ -136,8 +143,8 @@ impl Model for ServoIdentifier {
     const GUID: &'static str = md::GUID;
     const VARIABLES: &'static [fmi2_export::meta::Variable] = md::VARIABLES;
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
-    /// 2: the delayed commands of `u_delay`.
-    const STATE_VERSION: u16 = 2;
+    /// 2: the delayed commands of `u_delay`; 3: the `reset` input and the LS residual sums.
+    const STATE_VERSION: u16 = 3;
 
     fn new() -> Self {
         ServoIdentifier {
@@ -146,6 +153,7 @@ impl Model for ServoIdentifier {
             x: 0.0,
             xd_in: [0.0; 3],
             adapt: true,
+            reset: false,
             ident: None,
         }
     }
@@ -158,6 +166,7 @@ impl Model for ServoIdentifier {
                 vr::u | vr::xd | vr::v | vr::xe | vr::eps | vr::ue | vr::e => ident.outputs(),
                 vr::gamma1_hat | vr::gamma2_hat | vr::b_hat | vr::d_hat => ident.outputs(),
                 vr::gamma1_ls | vr::gamma2_ls | vr::b_ls | vr::d_ls => ident.outputs(),
+                vr::gamma1_ls_std | vr::gamma2_ls_std | vr::b_ls_std | vr::d_ls_std => ident.outputs(),
                 _ => return self.get_real_other(vr),
             };
             return output_real(o, vr);
@@ -225,6 +234,7 @@ impl Model for ServoIdentifier {
     fn get_boolean(&mut self, vr: u32) -> Option<bool> {
         match vr {
             vr::adapt => Some(self.adapt),
+            vr::reset => Some(self.reset),
             vr::bias => Some(self.params.bias),
             vr::tracking => Some(self.ident().ok()?.outputs().tracking),
             _ => None,
@@ -237,6 +247,12 @@ impl Model for ServoIdentifier {
                 self.adapt = value;
                 if let Some(i) = &mut self.ident {
                     i.set_adapt(value);
+                }
+            }
+            vr::reset => {
+                self.reset = value;
+                if let Some(i) = &mut self.ident {
+                    i.set_reset(value);
                 }
             }
             vr::bias => {
@@ -288,6 +304,7 @@ impl Model for ServoIdentifier {
         self.params.validate()?;
         match &self.ident {
             Some(ident) if *ident.params() != self.params => Err("identifier parameters disagree with the FMU's".into()),
+            Some(ident) if ident.reset() != self.reset => Err("identifier reset input disagrees with the FMU's".into()),
             Some(ident) => ident.check_state(),
             None => Ok(()),
         }

@@ -258,6 +258,11 @@ pub struct IdentifierOutputs {
     pub gamma2_ls: f64,
     pub b_ls: f64,
     pub d_ls: f64,
+    /// Standard deviations of the LS estimates (see `rls`), of the same committed update.
+    pub gamma1_ls_std: f64,
+    pub gamma2_ls_std: f64,
+    pub b_ls_std: f64,
+    pub d_ls_std: f64,
 }
 
 /// States of the six filter channels at one sampling instant.
@@ -329,6 +334,8 @@ pub struct Identifier {
     x: f64,
     external: ReferenceSample,
     adapt: bool,
+    /// Last value of the `reset` input: a rising edge restarts the identification.
+    reset: bool,
     // Committed state.
     previous: PreviousSample,
     /// The commands of `t_{k-1}`, applied over `[t_k, t_{k+1}]` when `u_delay` is 1 (zero
@@ -362,12 +369,7 @@ impl Identifier {
         // Initial estimates, projected like every later one.
         let theta0 = [params.gamma1_0, params.gamma2_0, params.b_0.max(params.b_min), params.d_0];
         let active = [true, true, true, params.bias];
-        let gains = [
-            params.gamma_gamma1,
-            params.gamma_gamma2,
-            params.gamma_b,
-            if params.bias { params.gamma_d } else { 0.0 },
-        ];
+        let gains = [params.gamma_gamma1, params.gamma_gamma2, params.gamma_b, if params.bias { params.gamma_d } else { 0.0 }];
         let rls = Rls::new(theta0, params.ls_p0, params.ls_lambda, active);
         let steps = RandomSteps::new(params.ref_seed, params.ref_power, params.ref_ts);
         let mut ident = Identifier {
@@ -380,6 +382,7 @@ impl Identifier {
             x: 0.0,
             external: ReferenceSample::default(),
             adapt: true,
+            reset: false,
             previous: PreviousSample::default(),
             delayed: Commands::default(),
             model: [0.0, 0.0],
@@ -428,6 +431,43 @@ impl Identifier {
     pub fn set_adapt(&mut self, adapt: bool) {
         self.adapt = adapt;
         self.dirty = true;
+    }
+
+    /// The `reset` input. A rising edge (false to true) at `t_k` restarts the identifier as
+    /// a new instance started at `t_k` with the same parameters and inputs would start: both
+    /// estimators at their initial values (LS with `P(0)` and empty residual sums), the
+    /// estimated model at the measured position at rest, every filter at rest at the current
+    /// measurement, the excitation window empty, and no held command (with `u_delay = 1` the
+    /// plant gets 0 V over the first step, as after instantiation). Its outputs at `t_k`
+    /// already are the restarted ones. The random-step reference, counted from t = 0, is
+    /// unaffected (its generator is kept: it holds the values a new one would draw again).
+    pub fn set_reset(&mut self, reset: bool) {
+        if reset && !self.reset {
+            *self = self.restarted();
+        }
+        self.reset = reset;
+        self.dirty = true;
+    }
+
+    /// What `Identifier::new(params, t_k)` gives, with the current inputs, built without its
+    /// checks of `t0` (the parameters were validated; a start time far from 0 is refused
+    /// there only because a new generator would draw every value up to it).
+    fn restarted(&self) -> Identifier {
+        let mut fresh = Identifier::new(self.params.clone(), 0.0).expect("parameters validated at construction");
+        fresh.t = self.time();
+        fresh.steps = self.steps;
+        // The discretizations cached per step size depend on the parameters alone.
+        fresh.velocity_filter = self.velocity_filter.clone();
+        fresh.regressor_filter = self.regressor_filter.clone();
+        fresh.x = self.x;
+        fresh.external = self.external;
+        fresh.adapt = self.adapt;
+        fresh.dirty = true;
+        fresh
+    }
+
+    pub fn reset(&self) -> bool {
+        self.reset
     }
 
     pub fn x(&self) -> f64 {
@@ -562,10 +602,7 @@ impl Identifier {
         let u_command = match theta_bar {
             // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
             // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.
-            Some(tb) => {
-                (tb[0] * x.sin() + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x))
-                    / tb[2]
-            }
+            Some(tb) => (tb[0] * x.sin() + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x)) / tb[2],
             None => p.kp * (r.xd - x) - p.kd * v,
         };
 
@@ -593,6 +630,7 @@ impl Identifier {
 
         self.sample = Sample { filters, rls, steps, theta_bar, tracking, u, ue, commands, s, phi };
         let th = self.theta_hat;
+        let ls_std = self.rls.std();
         self.outputs = IdentifierOutputs {
             u,
             xd: r.xd,
@@ -612,6 +650,10 @@ impl Identifier {
             gamma2_ls: self.rls.theta[1],
             b_ls: self.rls.theta[2],
             d_ls: self.rls.theta[3],
+            gamma1_ls_std: ls_std[0],
+            gamma2_ls_std: ls_std[1],
+            b_ls_std: ls_std[2],
+            d_ls_std: ls_std[3],
         };
         self.dirty = false;
     }

@@ -4,6 +4,21 @@
 //! An inactive parameter keeps its value and its row and column of `P` stay exactly zero: the
 //! gain vector `P phi` then has no component along it and the forgetting division `P / lambda`
 //! leaves zeros at zero, so an unused bias parameter cannot wind `P` up over a long run.
+//!
+//! # Standard deviations of the estimates
+//! RLS with forgetting minimizes `J_k(theta) = sum_i lambda^(k-i) (z_i - phi_i^T theta)^2
+//! + lambda^k (theta - theta_0)^T P_0^-1 (theta - theta_0)`, whose Hessian is `2 P_k^-1`. With
+//! white residuals of variance `sigma^2` the covariance of the estimates is then about
+//! `sigma^2 P_k` (exact for `lambda = 1`, up to the prior, as in batch least squares; under
+//! forgetting it is the usual approximation, which ignores that the weights enter squared).
+//! `sigma^2` is estimated from the minimum of the same weighted cost, which follows exactly
+//! from the recursion `V_k = lambda V_{k-1} + e_k r_k` (`e_k` the a-priori error, `r_k =
+//! lambda e_k / (lambda + phi^T P_{k-1} phi)` the a-posteriori one), divided by the effective
+//! number of samples less the number of active parameters: `N_k = lambda N_{k-1} + 1`,
+//! `sigma^2 = V_k / (N_k - n)`, which tends to `V / (1 / (1 - lambda) - n)` under forgetting
+//! (about 1000 samples at `lambda = 0.999`) and is the batch `SSR / (N - n)` at `lambda = 1`.
+//! The projection `b >= b_min` applied by the identifier after an update is not part of this
+//! cost; while it is active the reported standard deviations describe the unprojected fit.
 
 use nalgebra::{Matrix4, Vector4};
 use serde::{Deserialize, Serialize};
@@ -14,6 +29,10 @@ pub struct Rls {
     pub p: Matrix4<f64>,
     pub lambda: f64,
     pub active: [bool; 4],
+    /// `V_k`, the minimum of the weighted cost (see the module notes).
+    pub weighted_ssr: f64,
+    /// `N_k`, the sum of the weights `lambda^(k-i)` of the samples so far.
+    pub weight_sum: f64,
 }
 
 impl Rls {
@@ -25,7 +44,25 @@ impl Rls {
                 p[(i, i)] = p0;
             }
         }
-        Rls { theta: Vector4::from(theta0), p, lambda, active }
+        Rls { theta: Vector4::from(theta0), p, lambda, active, weighted_ssr: 0.0, weight_sum: 0.0 }
+    }
+
+    /// Number of active parameters.
+    pub fn active_count(&self) -> usize {
+        self.active.iter().filter(|&&a| a).count()
+    }
+
+    /// Estimated residual variance `V_k / (N_k - n)`; 0 while there are no more samples than
+    /// active parameters (no residual has been seen yet).
+    pub fn residual_variance(&self) -> f64 {
+        let dof = self.weight_sum - self.active_count() as f64;
+        if dof > 0.0 { self.weighted_ssr.max(0.0) / dof } else { 0.0 }
+    }
+
+    /// Standard deviations `sqrt(sigma^2 P_ii)` of the estimates (0 for inactive parameters).
+    pub fn std(&self) -> [f64; 4] {
+        let variance = self.residual_variance();
+        std::array::from_fn(|i| (variance * self.p[(i, i)].max(0.0)).sqrt())
     }
 
     /// The prediction `phi^T theta` (inactive parameters count with their fixed value).
@@ -44,6 +81,9 @@ impl Rls {
         let gain = p_phi / denom;
         let error = z - self.theta.dot(&phi_v);
         self.theta += gain * error;
+        // e_k r_k, with r_k = lambda e_k / denom the residual after the update.
+        self.weighted_ssr = self.lambda * self.weighted_ssr + self.lambda * error * error / denom;
+        self.weight_sum = self.lambda * self.weight_sum + 1.0;
         self.p -= gain * p_phi.transpose();
         self.p /= self.lambda;
         let sym = 0.5 * (self.p + self.p.transpose());
@@ -51,13 +91,15 @@ impl Rls {
     }
 }
 
-
 impl Rls {
     /// Same forgetting factor and active set as `fresh`, and an inactive parameter's row
     /// and column of P exactly zero (the invariant that keeps P from winding up).
     pub fn check_consistent(&self, fresh: &Rls) -> Result<(), String> {
         if self.lambda.to_bits() != fresh.lambda.to_bits() || self.active != fresh.active {
             return Err("least-squares settings differ from the parameters".into());
+        }
+        if self.weighted_ssr < 0.0 || self.weight_sum < 0.0 {
+            return Err("least-squares residual sums are negative".into());
         }
         for i in (0..4).filter(|&i| !self.active[i]) {
             if (0..4).any(|j| self.p[(i, j)] != 0.0 || self.p[(j, i)] != 0.0) {
@@ -108,6 +150,118 @@ mod tests {
         }
         for i in 0..3 {
             assert!((rls.theta[i] - truth[i]).abs() < 1e-9);
+        }
+    }
+
+    /// Regressors and measurements `z = truth^T phi + noise_std * w` of a linear model.
+    fn noisy_samples(n: usize, noise_std: f64, seed: u64) -> Vec<([f64; 4], f64)> {
+        let truth = [26.0, 10.0, 3.0, 0.0];
+        let mut rng = NormalRng::new(seed);
+        (0..n)
+            .map(|_| {
+                let phi = [rng.next_normal(), 0.5 * rng.next_normal(), 2.0 * rng.next_normal(), 0.0];
+                let z = (0..3).map(|i| truth[i] * phi[i]).sum::<f64>() + noise_std * rng.next_normal();
+                (phi, z)
+            })
+            .collect()
+    }
+
+    const THETA0: [f64; 3] = [13.0, 5.0, 1.5];
+
+    /// Batch least squares on the three active parameters, minimizing
+    /// `sum (z - phi^T theta)^2 + prior_weight |theta - THETA0|^2`: estimates and standard
+    /// deviations `sqrt(J_min / (N - 3) (Phi^T Phi + prior_weight I)^-1_ii)`.
+    /// `prior_weight = 1 / P_0` is the cost RLS minimizes; 0 is plain least squares.
+    fn batch_least_squares(samples: &[([f64; 4], f64)], prior_weight: f64) -> ([f64; 3], [f64; 3]) {
+        let theta0 = nalgebra::Vector3::from(THETA0);
+        let mut normal = nalgebra::Matrix3::identity() * prior_weight;
+        let mut rhs = theta0 * prior_weight;
+        for (phi, z) in samples {
+            let v = nalgebra::Vector3::new(phi[0], phi[1], phi[2]);
+            normal += v * v.transpose();
+            rhs += v * *z;
+        }
+        let inverse = normal.try_inverse().expect("regressors are exciting");
+        let theta = inverse * rhs;
+        let ssr: f64 = samples.iter().map(|(phi, z)| (z - (theta[0] * phi[0] + theta[1] * phi[1] + theta[2] * phi[2])).powi(2)).sum();
+        let cost = ssr + prior_weight * (theta - theta0).norm_squared();
+        let variance = cost / (samples.len() - 3) as f64;
+        (theta.into(), std::array::from_fn(|i| (variance * inverse[(i, i)]).sqrt()))
+    }
+
+    fn run_rls(samples: &[([f64; 4], f64)], p0: f64, lambda: f64) -> Rls {
+        let theta0 = [THETA0[0], THETA0[1], THETA0[2], 0.0];
+        let mut rls = Rls::new(theta0, p0, lambda, [true, true, true, false]);
+        for (phi, z) in samples {
+            rls.update(phi, *z);
+        }
+        rls
+    }
+
+    fn relative(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn standard_deviations_equal_batch_least_squares_without_forgetting() {
+        for noise_std in [0.3, 1e-3] {
+            let samples = noisy_samples(2000, noise_std, 17);
+            let rls = run_rls(&samples, 500.0, 1.0);
+            let rls_std = rls.std();
+            // The cost RLS minimizes (with its prior P_0 = 500): equal to round-off.
+            let (theta, std) = batch_least_squares(&samples, 1.0 / 500.0);
+            for i in 0..3 {
+                assert!(relative(rls.theta[i], theta[i]) < 1e-9, "theta[{i}]");
+                assert!(relative(rls_std[i], std[i]) < 1e-9, "noise {noise_std}: std[{i}] {} vs {}", rls_std[i], std[i]);
+            }
+            assert_eq!(rls_std[3], 0.0, "an inactive parameter has no spread");
+            if noise_std < 0.1 {
+                continue; // there the prior's share of the cost dominates (see below)
+            }
+            // The residual variance estimates the noise's.
+            let ratio = rls.residual_variance() / (noise_std * noise_std);
+            assert!((0.9..1.1).contains(&ratio), "noise {noise_std}: variance ratio {ratio}");
+        }
+        // Plain least squares: the prior's share of the cost, |theta - theta_0|^2 / P_0 = 0.39
+        // against a residual sum of 180, moves the spread by 0.1 % (it decays as lambda^k
+        // under forgetting).
+        let samples = noisy_samples(2000, 0.3, 17);
+        let rls_std = run_rls(&samples, 500.0, 1.0).std();
+        let (_, plain) = batch_least_squares(&samples, 0.0);
+        for i in 0..3 {
+            assert!(relative(rls_std[i], plain[i]) < 2e-3, "std[{i}] {} vs plain {}", rls_std[i], plain[i]);
+        }
+    }
+
+    #[test]
+    fn standard_deviations_shrink_with_data_and_vanish_without_noise() {
+        let samples = noisy_samples(20_000, 0.3, 23);
+        let early = run_rls(&samples[..200], 500.0, 1.0).std();
+        let late = run_rls(&samples, 500.0, 1.0).std();
+        for i in 0..3 {
+            // 100 times the data: about 10 times narrower.
+            let ratio = early[i] / late[i];
+            assert!((7.0..14.0).contains(&ratio), "std[{i}] shrank by {ratio}");
+        }
+        // Noise-free under forgetting: only the prior's share of the cost is left, decayed by
+        // 0.999^20000 = 2e-9; the spread is below 1e-4 of the noisy run's.
+        let exact = run_rls(&noisy_samples(20_000, 0.0, 29), 500.0, 0.999).std();
+        let noisy = run_rls(&noisy_samples(20_000, 0.3, 29), 500.0, 0.999).std();
+        for i in 0..3 {
+            assert!(exact[i] < 1e-4 * noisy[i], "noise-free std[{i}] {} against {}", exact[i], noisy[i]);
+        }
+    }
+
+    #[test]
+    fn under_forgetting_the_standard_deviations_settle_at_the_window_length() {
+        // lambda = 0.999 remembers about 1000 samples: after 20 000 the spread is that of a
+        // batch fit over the last ~1000 (within the approximation noted in the module).
+        let samples = noisy_samples(20_000, 0.3, 31);
+        let forgetting = run_rls(&samples, 500.0, 0.999).std();
+        let (_, window) = batch_least_squares(&samples[19_000..], 0.0);
+        for i in 0..3 {
+            let ratio = forgetting[i] / window[i];
+            assert!((0.8..1.25).contains(&ratio), "std[{i}] {} vs last-1000 batch {}", forgetting[i], window[i]);
         }
     }
 

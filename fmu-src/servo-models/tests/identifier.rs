@@ -8,11 +8,11 @@ use servo_models::{ClosedLoop, Identifier, IdentifierOutputs, IdentifierParams, 
 
 fn bits(o: &IdentifierOutputs) -> Vec<u64> {
     let v = serde_json::to_value(o).unwrap();
-    v.as_object()
-        .unwrap()
-        .values()
-        .map(|x| if let Some(b) = x.as_bool() { b as u64 } else { x.as_f64().unwrap().to_bits() })
-        .collect()
+    v.as_object().unwrap().values().map(|x| if let Some(b) = x.as_bool() { b as u64 } else { x.as_f64().unwrap().to_bits() }).collect()
+}
+
+fn ls_std(o: &IdentifierOutputs) -> [f64; 4] {
+    [o.gamma1_ls_std, o.gamma2_ls_std, o.b_ls_std, o.d_ls_std]
 }
 
 fn loop_for(seconds: f64) -> ClosedLoop {
@@ -103,10 +103,13 @@ fn step_without_reading_outputs_computes_them() {
         plant.step(1e-3).unwrap();
         ident.step(1e-3).unwrap();
     }
-    assert_eq!(bits(read.sample()), bits({
-        ident.set_x(plant.x_measured());
-        ident.outputs()
-    }));
+    assert_eq!(
+        bits(read.sample()),
+        bits({
+            ident.set_x(plant.x_measured());
+            ident.outputs()
+        })
+    );
 }
 
 #[test]
@@ -261,4 +264,71 @@ fn check_defaults<T: serde::Serialize>(defaults: &T, file: &str) {
 fn defaults_are_the_model_description_start_values() {
     check_defaults(&IdentifierParams::default(), "ServoIdentifier.xml");
     check_defaults(&PlantParams::default(), "ServoPlant.xml");
+}
+
+#[test]
+fn reset_restarts_as_a_new_instance_would() {
+    let params = IdentifierParams { bias: true, ..Default::default() };
+    let mut cl = loop_for(3.0);
+    let initial = *Identifier::new(params.clone(), 0.0).unwrap().outputs();
+    assert_ne!(ls(cl.sample()), ls(&initial), "the run has moved the estimates");
+    let x = cl.plant.x_measured();
+    cl.ident.set_x(x);
+    cl.ident.set_reset(true);
+    let restarted = *cl.ident.outputs();
+    // Both estimators back at their initial values, bit for bit, the spread of LS at zero.
+    for (a, b) in [(ls(&restarted), ls(&initial)), (proposed(&restarted), proposed(&initial))] {
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+    }
+    assert_eq!(ls_std(&restarted), [0.0; 4]);
+
+    // From here on, the same as a new instance started now and fed the same measurements.
+    let mut fresh = Identifier::new(params, cl.time()).unwrap();
+    fresh.set_x(x);
+    assert_eq!(bits(fresh.outputs()), bits(&restarted));
+    for k in 0..3000 {
+        // Holding reset true has no further effect; falling and rising again restarts anew.
+        let x = cl.plant.x_measured();
+        cl.ident.set_x(x);
+        fresh.set_x(x);
+        assert_eq!(bits(cl.ident.outputs()), bits(fresh.outputs()), "step {k}");
+        assert_eq!(cl.ident.excitation().to_bits(), fresh.excitation().to_bits(), "step {k}");
+        cl.plant.set_u(cl.ident.outputs().u);
+        cl.plant.step(1e-3).unwrap();
+        cl.ident.step(1e-3).unwrap();
+        fresh.step(1e-3).unwrap();
+    }
+    // The falling edge changes nothing: the whole state is then the new instance's.
+    cl.ident.set_reset(false);
+    let x = cl.plant.x_measured();
+    for ident in [&mut cl.ident, &mut fresh] {
+        ident.set_x(x);
+        ident.outputs();
+    }
+    assert_ne!(ls(cl.ident.outputs()), ls(&initial), "the estimators adapt again after the reset");
+    assert!(postcard::to_allocvec(&cl.ident).unwrap() == postcard::to_allocvec(&fresh).unwrap(), "states differ");
+    cl.ident.set_reset(true);
+    assert_eq!(ls(cl.ident.outputs()).map(f64::to_bits), ls(&initial).map(f64::to_bits));
+}
+
+#[test]
+fn ls_standard_deviations_shrink_over_the_identification_run() {
+    let mut cl = ClosedLoop::new(PlantParams::default(), IdentifierParams::default()).unwrap();
+    let mut at = Vec::new();
+    for k in 1..=20_000 {
+        cl.step(1e-3).unwrap();
+        if k == 500 || k == 20_000 {
+            at.push(ls_std(cl.sample()));
+        }
+    }
+    for i in 0..3 {
+        assert!(at[1][i] > 0.0 && at[1][i] < at[0][i], "std[{i}]: {} at 0.5 s, {} at 20 s", at[0][i], at[1][i]);
+    }
+    assert_eq!(at[1][3], 0.0, "no bias parameter, no spread");
+    // The truth lies within a few standard deviations (encoder and DAC noise only).
+    let o = *cl.sample();
+    for (i, (est, truth)) in ls(&o).iter().zip(TRUTH).enumerate() {
+        let std = ls_std(&o)[i];
+        assert!((est - truth).abs() < 10.0 * std + 1e-3 * truth, "{i}: {est} +- {std}");
+    }
 }
