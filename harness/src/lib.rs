@@ -5,6 +5,7 @@ pub mod bench;
 pub mod cli;
 pub mod experiment;
 pub mod fsutil;
+pub mod identify;
 pub mod import;
 pub mod info_units;
 pub mod master;

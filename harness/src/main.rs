@@ -72,6 +72,10 @@ enum Cmd {
     Sweep(harness::sweep::SweepArgs),
     /// Join the outputs of `sweep --shard` runs into the summary a single run would give.
     Merge(harness::sweep::MergeArgs),
+    /// Identify a servo from recorded closed-loop data (t, x, xd, optionally u) through the
+    /// ServoIdentifier FMU; write estimates, their uncertainty, a validation fit and a
+    /// calibrated ServoPlant.
+    Identify(harness::identify::IdentifyArgs),
 }
 
 fn main() -> ExitCode {
@@ -95,6 +99,7 @@ fn main() -> ExitCode {
         Cmd::Bench(a) => harness::bench::main(&a),
         Cmd::Sweep(a) => harness::sweep::main(&a),
         Cmd::Merge(a) => harness::sweep::merge_main(&a),
+        Cmd::Identify(a) => harness::identify::main(&a).map_err(|e| harness::cli::CliError::Other(e.to_string())),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

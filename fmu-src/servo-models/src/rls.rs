@@ -6,8 +6,9 @@
 //! leaves zeros at zero, so an unused bias parameter cannot wind `P` up over a long run.
 //!
 //! # Standard deviations of the estimates
-//! RLS with forgetting minimizes `J_k(theta) = sum_i lambda^(k-i) (z_i - phi_i^T theta)^2
-//! + lambda^k (theta - theta_0)^T P_0^-1 (theta - theta_0)`, whose Hessian is `2 P_k^-1`. With
+//! RLS with forgetting minimizes the cost
+//! `J_k(theta) = sum_i lambda^(k-i) (z_i - phi_i^T theta)^2 + lambda^k (theta - theta_0)^T P_0^-1 (theta - theta_0)`,
+//! whose Hessian is `2 P_k^-1`. With
 //! white residuals of variance `sigma^2` the covariance of the estimates is then about
 //! `sigma^2 P_k` (exact for `lambda = 1`, up to the prior, as in batch least squares; under
 //! forgetting it is the usual approximation, which ignores that the weights enter squared).

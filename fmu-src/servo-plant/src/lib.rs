@@ -9,6 +9,8 @@ use fmi2_export::{Logger, Model};
 use serde::{Deserialize, Serialize};
 use servo_models::{Plant, PlantParams};
 
+mod start_values;
+
 mod md {
     include!(concat!(env!("OUT_DIR"), "/model_description.rs"));
 }
@@ -23,6 +25,18 @@ pub struct ServoPlant {
     /// (only possible before initialization ends), so outputs read in initialization mode
     /// always reflect the parameters set so far.
     plant: Option<Plant>,
+    /// The start values of the archive's own modelDescription.xml not yet applied: each
+    /// replaces the compiled start value the export layer sets first (see `start_values`).
+    #[serde(skip)]
+    description_starts: Vec<(u32, fmi2_schema::StartValue)>,
+}
+
+impl ServoPlant {
+    /// The description's start value of `vr` in place of the first value set for it.
+    fn first_set(&mut self, vr: u32) -> Option<fmi2_schema::StartValue> {
+        let i = self.description_starts.iter().position(|(v, _)| *v == vr)?;
+        Some(self.description_starts.swap_remove(i).1)
+    }
 }
 
 impl ServoPlant {
@@ -71,7 +85,8 @@ impl Model for ServoPlant {
     const STATE_VERSION: u16 = 1;
 
     fn new() -> Self {
-        ServoPlant { params: PlantParams::default(), u: 0.0, d: 0.0, plant: None }
+        let description_starts = start_values::parameters(md::GUID).unwrap_or_default();
+        ServoPlant { params: PlantParams::default(), u: 0.0, d: 0.0, plant: None, description_starts }
     }
 
     fn get_real(&mut self, vr: u32) -> Option<f64> {
@@ -117,13 +132,19 @@ impl Model for ServoPlant {
                     p.set_d(value);
                 }
             }
-            _ => match self.param_real(vr) {
-                Some(p) => {
-                    *p = value;
-                    self.plant = None;
+            _ => {
+                let value = match self.first_set(vr) {
+                    Some(fmi2_schema::StartValue::Real(x)) => x,
+                    _ => value,
+                };
+                match self.param_real(vr) {
+                    Some(p) => {
+                        *p = value;
+                        self.plant = None;
+                    }
+                    None => return false,
                 }
-                None => return false,
-            },
+            }
         }
         true
     }
@@ -133,6 +154,10 @@ impl Model for ServoPlant {
     }
 
     fn set_integer(&mut self, vr: u32, value: i32) -> bool {
+        let value = match self.first_set(vr) {
+            Some(fmi2_schema::StartValue::Integer(i)) => i,
+            _ => value,
+        };
         match self.param_integer(vr) {
             Some(p) => {
                 *p = value;

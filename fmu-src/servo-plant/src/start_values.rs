@@ -1,0 +1,48 @@
+//! The parameters' start values from the FMU's own modelDescription.xml.
+//!
+//! FMI 2.0 makes the start value of a `fixed`, `exact` parameter the value the FMU uses when
+//! the importer sets none, and importers (fmpy's `simulate_fmu`, the harness) set none. The
+//! compiled defaults equal the packaged description's start values, so for that archive this
+//! changes nothing; an archive whose description carries other start values (the calibrated
+//! plant that `servo-harness identify` writes) runs with those. The description is found
+//! beside the loaded library (`binaries/<platform>/<lib>.so` in the extracted archive, the
+//! description at its root or, as a copy, in `resources/`) and used only when its GUID is
+//! this binary's; otherwise the compiled defaults stand.
+//!
+//! The export layer applies the compiled start values right after `Model::new()` (one set per
+//! parameter); that first set of each parameter is where the description's value is put in
+//! instead (`ServoPlant::description_starts`), so every later set is the importer's own.
+
+use std::path::PathBuf;
+
+use fmi2_schema::{Causality, ModelDescription, StartValue};
+
+/// `(value reference, start value)` of every parameter of the own description, or `None`
+/// when there is no description of this binary beside it.
+pub fn parameters(guid: &str) -> Option<Vec<(u32, StartValue)>> {
+    let library = own_library_path()?;
+    let root = library.parent()?.parent()?.parent()?;
+    // Some importers (fmpy's simulate_fmu) extract only binaries/ and resources/, so an
+    // archive with start values of its own carries a copy of its description in resources/.
+    let bytes = ["modelDescription.xml", "resources/modelDescription.xml"].iter().find_map(|p| std::fs::read(root.join(p)).ok())?;
+    let md = ModelDescription::parse_bytes(&bytes).ok()?;
+    if md.guid != guid {
+        return None;
+    }
+    let variables = md.model_variables.variables.iter();
+    Some(variables.filter(|v| v.causality == Causality::Parameter).filter_map(|v| Some((v.value_reference, v.start()?))).collect())
+}
+
+/// The path of the shared library this function is in.
+fn own_library_path() -> Option<PathBuf> {
+    let mut info: libc::Dl_info = unsafe { std::mem::zeroed() };
+    // SAFETY: dladdr only reads the address and fills `info`; the name it returns points into
+    // the loader's tables, valid while the library is loaded, and is copied at once.
+    let found = unsafe { libc::dladdr(own_library_path as *const libc::c_void, &mut info) };
+    if found == 0 || info.dli_fname.is_null() {
+        return None;
+    }
+    // SAFETY: non-null, NUL-terminated (dladdr's contract).
+    let name = unsafe { std::ffi::CStr::from_ptr(info.dli_fname) };
+    Some(PathBuf::from(std::ffi::OsStr::new(std::str::from_utf8(name.to_bytes()).ok()?)))
+}

@@ -1,0 +1,485 @@
+//! What `identify` writes: summary.json, summary.md, the figures, identified.ssv and
+//! ServoPlant-identified.fmu.
+
+use std::fmt::Write as _;
+use std::io::{Read, Write};
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::replay::{self, Fit, Identification, PlantEstimate, Spread};
+use super::scan::Overview;
+use super::{IdentifyArgs, IdentifyError};
+use crate::import::Fmu;
+use crate::plot::{self, Line, Panel};
+
+/// Default `--min-excitation`: about a third of the mean excitation over the last 12 s of the
+/// project's own identification run (the ServoPlant with the identifier's random steps:
+/// 2.8e-3, minimum 5.8e-4; `servo-harness run harness/experiments/identify.toml`).
+pub const DEFAULT_MIN_EXCITATION: f64 = 1e-3;
+/// A recorded `u` further than this (RMS, relative to the recorded RMS) from the identifier's
+/// means the identifier's loop is not the bench's.
+pub const U_MISMATCH: f64 = 0.05;
+
+pub struct Run<'a> {
+    pub args: &'a IdentifyArgs,
+    pub sets: &'a [(String, String)],
+    pub overview: &'a Overview,
+    pub starts: &'a [f64],
+    pub identification: &'a Identification,
+    pub fits: &'a [Fit],
+}
+
+/// The means over the tail: proposed first, then LS.
+pub fn estimates(id: &Identification) -> Vec<PlantEstimate> {
+    [0, 4]
+        .into_iter()
+        .map(|o| PlantEstimate {
+            gamma1: id.tail[o].mean(),
+            gamma2: id.tail[o + 1].mean(),
+            b: id.tail[o + 2].mean(),
+            d: if id.bias { id.tail[o + 3].mean() } else { 0.0 },
+        })
+        .collect()
+}
+
+#[derive(Debug, Serialize)]
+pub struct Parameters {
+    pub gamma1: f64,
+    pub gamma2: f64,
+    pub b: f64,
+    /// Only with `bias`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub d: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct FitSummary {
+    /// `100 (1 - |x - x_sim| / |x - mean x|)`.
+    pub percent: f64,
+    /// RMS of `x - x_sim` [rad].
+    pub rms: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Estimator {
+    /// Means over the tail (the values handed on).
+    pub gamma1: f64,
+    pub gamma2: f64,
+    pub b: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub d: Option<f64>,
+    /// At the last sample.
+    pub last: Parameters,
+    /// `(max - min) / |mean|` over the tail.
+    pub spread: Parameters,
+    /// LS only: the standard deviations at the last sample.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub std: Option<Parameters>,
+    pub fit: FitSummary,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Excitation {
+    pub min_tail: f64,
+    pub mean_tail: f64,
+    pub threshold: f64,
+    pub rich_enough: bool,
+    pub verdict: String,
+}
+
+#[derive(Debug, Serialize)]
+pub struct DataSummary {
+    pub file: String,
+    pub rows: u64,
+    pub t_first: f64,
+    pub t_last: f64,
+    pub median_step: f64,
+    /// Start times of the parts identified separately (one without gaps).
+    pub part_starts: Vec<f64>,
+    pub tail_start: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    pub data: DataSummary,
+    /// The `--set`s, in the order given.
+    pub identifier_settings: serde_json::Map<String, serde_json::Value>,
+    pub ls: Estimator,
+    pub proposed: Estimator,
+    /// `ls` or `proposed`: the better validation fit, written to identified.ssv and the FMU.
+    pub chosen: String,
+    pub excitation: Excitation,
+    /// RMS of the recorded `u` minus the identifier's, relative to the recorded RMS.
+    pub u_mismatch: Option<f64>,
+    pub u_warning: Option<String>,
+}
+
+fn parameters(values: [f64; 4], bias: bool) -> Parameters {
+    Parameters { gamma1: values[0], gamma2: values[1], b: values[2], d: bias.then_some(values[3]) }
+}
+
+fn relative_spread(s: &Spread) -> f64 {
+    (s.max - s.min) / s.mean().abs()
+}
+
+fn estimator(run: &Run<'_>, offset: usize, fit: &Fit, ls: bool) -> Estimator {
+    let id = run.identification;
+    let mean = |i: usize| id.tail[offset + i].mean();
+    let pick = |f: &dyn Fn(usize) -> f64| [f(0), f(1), f(2), f(3)];
+    let (percent, rms) = replay::fit_numbers(fit, run.overview);
+    Estimator {
+        gamma1: mean(0),
+        gamma2: mean(1),
+        b: mean(2),
+        d: id.bias.then(|| mean(3)),
+        last: parameters(pick(&|i| id.last[offset + i]), id.bias),
+        spread: parameters(pick(&|i| relative_spread(&id.tail[offset + i])), id.bias),
+        std: ls.then(|| parameters(pick(&|i| id.last[8 + i]), id.bias)),
+        fit: FitSummary { percent, rms },
+    }
+}
+
+fn excitation(run: &Run<'_>) -> Excitation {
+    let e = &run.identification.excitation_tail;
+    let threshold = run.args.min_excitation;
+    let rich_enough = e.mean() >= threshold;
+    let verdict = if rich_enough {
+        format!("rich enough: the excitation averages {:.3e} over the tail, at least {threshold:e} (minimum {:.3e})", e.mean(), e.min)
+    } else {
+        format!(
+            "not rich enough: the excitation averages {:.3e} over the tail, below {threshold:e} (minimum {:.3e}); the estimates \
+             may be poorly determined (a reference with more, larger steps helps)",
+            e.mean(),
+            e.min
+        )
+    };
+    Excitation { min_tail: e.min, mean_tail: e.mean(), threshold, rich_enough, verdict }
+}
+
+fn u_check(id: &Identification) -> (Option<f64>, Option<String>) {
+    if id.u_recorded_sq == 0.0 {
+        return (None, None);
+    }
+    let mismatch = (id.u_error_sq / id.u_recorded_sq).sqrt();
+    let warning = (mismatch > U_MISMATCH).then(|| {
+        format!(
+            "the identifier's command differs from the recorded u by {:.1} % RMS (more than {:.0} %): its PD loop is not the bench's. \
+             Check kp, kd, filter_a1, filter_a0, u_max and u_delay (0 if the bench applies the command computed from the same \
+             sample) and set them with --set NAME=VALUE",
+            100.0 * mismatch,
+            100.0 * U_MISMATCH
+        )
+    });
+    (Some(mismatch), warning)
+}
+
+pub fn summary(run: &Run<'_>) -> Summary {
+    let o = run.overview;
+    let ls = estimator(run, 4, &run.fits[1], true);
+    let proposed = estimator(run, 0, &run.fits[0], false);
+    let chosen = if ls.fit.percent >= proposed.fit.percent { "ls" } else { "proposed" };
+    let (u_mismatch, u_warning) = u_check(run.identification);
+    Summary {
+        data: DataSummary {
+            file: run.args.data.display().to_string(),
+            rows: o.rows,
+            t_first: o.t_first,
+            t_last: o.t_last,
+            median_step: o.median_step,
+            part_starts: run.starts.to_vec(),
+            tail_start: run.identification.tail_start,
+        },
+        identifier_settings: run.sets.iter().map(|(n, v)| (n.clone(), serde_json::Value::String(v.clone()))).collect(),
+        ls,
+        proposed,
+        chosen: chosen.into(),
+        excitation: excitation(run),
+        u_mismatch,
+        u_warning,
+    }
+}
+
+pub fn one_line(s: &Summary) -> String {
+    format!(
+        "LS gamma1 {:.4} gamma2 {:.4} b {:.4} (fit {:.1} %); proposed gamma1 {:.4} gamma2 {:.4} b {:.4} (fit {:.1} %); excitation {}",
+        s.ls.gamma1,
+        s.ls.gamma2,
+        s.ls.b,
+        s.ls.fit.percent,
+        s.proposed.gamma1,
+        s.proposed.gamma2,
+        s.proposed.b,
+        s.proposed.fit.percent,
+        if s.excitation.rich_enough { "rich enough" } else { "NOT rich enough" }
+    )
+}
+
+fn chosen_estimate(s: &Summary) -> PlantEstimate {
+    let e = if s.chosen == "ls" { &s.ls } else { &s.proposed };
+    PlantEstimate { gamma1: e.gamma1, gamma2: e.gamma2, b: e.b, d: e.d.unwrap_or(0.0) }
+}
+
+/// Writes every output into `dir`.
+pub fn write(dir: &Path, run: &Run<'_>, summary: &Summary, plant: &Fmu) -> Result<(), IdentifyError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| IdentifyError::Io { path, source }
+    };
+    let json = serde_json::to_string_pretty(summary).map_err(|e| IdentifyError::Output(e.to_string()))?;
+    let path = dir.join("summary.json");
+    std::fs::write(&path, json + "\n").map_err(io(&path))?;
+    let path = dir.join("summary.md");
+    std::fs::write(&path, markdown(run, summary)).map_err(io(&path))?;
+    figures(dir, run, summary)?;
+    let estimate = chosen_estimate(summary);
+    let params = [("gamma1", estimate.gamma1), ("gamma2", estimate.gamma2), ("b", estimate.b)];
+    let ssv_params: Vec<_> = params.iter().map(|(n, v)| (n.to_string(), crate::ssp::SsvValue::Real(*v))).collect();
+    let path = dir.join("identified.ssv");
+    std::fs::write(&path, crate::ssp::ssv_text("identified", &ssv_params)).map_err(io(&path))?;
+    identified_fmu(plant.archive_path(), &dir.join("ServoPlant-identified.fmu"), &params)
+}
+
+fn markdown(run: &Run<'_>, s: &Summary) -> String {
+    let mut m = String::new();
+    let d = &s.data;
+    let _ = writeln!(m, "# Identification of `{}`\n", d.file);
+    let _ = writeln!(
+        m,
+        "{} samples from t = {} s to {} s (median step {:.6} s{}); estimates are means over the last {:.0} % of the {}run \
+         (from t = {:.3} s), spreads are (max - min) / mean there.\n",
+        d.rows,
+        d.t_first,
+        d.t_last,
+        d.median_step,
+        if d.part_starts.len() > 1 { format!(", {} parts split at gaps", d.part_starts.len()) } else { String::new() },
+        100.0 * replay::TAIL,
+        if d.part_starts.len() > 1 { "last part of the " } else { "" },
+        d.tail_start
+    );
+    let _ = writeln!(m, "| | gamma1 [1/s2] | gamma2 [1/s] | b [rad/(V s2)] |{}", if s.ls.d.is_some() { " d [rad/s2] |" } else { "" });
+    let _ = writeln!(m, "|---|---:|---:|---:|{}", if s.ls.d.is_some() { "---:|" } else { "" });
+    let row = |m: &mut String, label: &str, p: [f64; 4], fmt: &dyn Fn(f64) -> String| {
+        let _ = write!(m, "| {label} | {} | {} | {} |", fmt(p[0]), fmt(p[1]), fmt(p[2]));
+        if s.ls.d.is_some() {
+            let _ = write!(m, " {} |", fmt(p[3]));
+        }
+        let _ = writeln!(m);
+    };
+    let value = |x: f64| format!("{x:.4}");
+    let percent = |x: f64| format!("{:.2} %", 100.0 * x);
+    let four = |e: &Estimator| [e.gamma1, e.gamma2, e.b, e.d.unwrap_or(0.0)];
+    let four_p = |p: &Parameters| [p.gamma1, p.gamma2, p.b, p.d.unwrap_or(0.0)];
+    row(&mut m, "LS", four(&s.ls), &value);
+    row(&mut m, "LS standard deviation (from the RLS covariance)", four_p(s.ls.std.as_ref().expect("LS has std")), &|x| format!("{x:.2e}"));
+    row(&mut m, "LS spread over the tail", four_p(&s.ls.spread), &percent);
+    row(&mut m, "proposed", four(&s.proposed), &value);
+    row(&mut m, "proposed spread over the tail", four_p(&s.proposed.spread), &percent);
+    let _ = writeln!(m, "\n## How well the identified model reproduces the measurement\n");
+    let _ = writeln!(
+        m,
+        "The ServoPlant with each set of estimates, in closed loop with the identifier's PD loop and the recorded reference:\n"
+    );
+    let _ = writeln!(m, "| | fit | RMS of x - x_sim |\n|---|---:|---:|");
+    for (label, e) in [("LS", &s.ls), ("proposed", &s.proposed)] {
+        let _ = writeln!(m, "| {label} | {:.1} % | {:.3} mrad |", e.fit.percent, 1e3 * e.fit.rms);
+    }
+    let _ = writeln!(
+        m,
+        "\nfit = 100 (1 - |x - x_sim| / |x - mean x|). `identified.ssv` and `ServoPlant-identified.fmu` carry the {} estimates (the better fit).\n",
+        s.chosen
+    );
+    let _ = writeln!(m, "## Was the data rich enough?\n\n{}.\n", capitalize(&s.excitation.verdict));
+    let _ = writeln!(m, "## Checks\n");
+    match (&s.u_mismatch, &s.u_warning) {
+        (_, Some(w)) => {
+            let _ = writeln!(m, "- **Warning:** {w}.");
+        }
+        (Some(x), None) => {
+            let _ =
+                writeln!(m, "- The recorded u matches the identifier's command within {:.2} % RMS: the PD loop is the bench's.", 100.0 * x);
+        }
+        (None, None) => {
+            let _ = writeln!(m, "- No u column: the identifier's PD gains could not be checked against the bench's.");
+        }
+    }
+    let settings: Vec<String> = run.sets.iter().map(|(n, v)| format!("`{n} = {v}`")).collect();
+    let _ = writeln!(
+        m,
+        "- Identifier settings besides its defaults: {}.",
+        if settings.is_empty() { "none".into() } else { settings.join(", ") }
+    );
+    let _ = writeln!(
+        m,
+        "- The LS standard deviations assume white residuals; unmodelled dynamics and disturbances make the real uncertainty larger (compare the spread over the tail)."
+    );
+    let _ = writeln!(
+        m,
+        "\nFigures: `estimates.png` (estimates over time), `validation.png` (measured against simulated position). Run: `servo-harness identify {}`.",
+        run.args.data.display()
+    );
+    m
+}
+
+fn capitalize(s: &str) -> String {
+    let mut c = s.chars();
+    c.next().map(|f| f.to_uppercase().chain(c).collect()).unwrap_or_default()
+}
+
+fn column(rows: &[[f64; 14]], i: usize) -> Vec<f64> {
+    rows.iter().map(|r| r[i]).collect()
+}
+
+fn figures(dir: &Path, run: &Run<'_>, s: &Summary) -> Result<(), IdentifyError> {
+    let rows = &run.identification.plot;
+    let t = column(rows, 0);
+    let x_range = (run.overview.t_first, run.overview.t_last);
+    let names = ["gamma1", "gamma2", "b"];
+    let series: Vec<[Vec<f64>; 4]> = (0..3)
+        .map(|i| {
+            let ls = column(rows, 5 + i);
+            let std = column(rows, 9 + i);
+            let up = ls.iter().zip(&std).map(|(v, s)| v + 2.0 * s).collect();
+            let down = ls.iter().zip(&std).map(|(v, s)| v - 2.0 * s).collect();
+            [column(rows, 1 + i), ls, up, down]
+        })
+        .collect();
+    let mut panels: Vec<Panel<'_>> = series
+        .iter()
+        .zip(names)
+        .map(|(sr, name)| Panel {
+            title: format!("{name}: proposed {:.4}, LS {:.4}", est(&s.proposed, name), est(&s.ls, name)),
+            x_label: "t [s]".into(),
+            y_label: name.into(),
+            x_range,
+            y_range: None,
+            lines: vec![
+                Line { label: "proposed".into(), x: &t, y: &sr[0], color: plot::BLUE, dashed: false, width: 2 },
+                Line { label: "LS".into(), x: &t, y: &sr[1], color: plot::ORANGE, dashed: false, width: 2 },
+                Line { label: "LS +- 2 std".into(), x: &t, y: &sr[2], color: plot::GREY, dashed: true, width: 1 },
+                Line { label: String::new(), x: &t, y: &sr[3], color: plot::GREY, dashed: true, width: 1 },
+            ],
+        })
+        .collect();
+    let excitation = column(rows, 13);
+    panels.push(Panel {
+        title: format!("excitation (threshold {:e})", s.excitation.threshold),
+        x_label: "t [s]".into(),
+        y_label: "smallest eigenvalue".into(),
+        x_range,
+        y_range: None,
+        lines: vec![Line { label: "excitation".into(), x: &t, y: &excitation, color: plot::GREEN, dashed: false, width: 1 }],
+    });
+    plot::draw(&dir.join("estimates.png"), "Estimates over time", &panels, 2, 2, (1400, 900)).map_err(IdentifyError::Output)?;
+    validation_figure(dir, run, s)
+}
+
+fn est(e: &Estimator, name: &str) -> f64 {
+    match name {
+        "gamma1" => e.gamma1,
+        "gamma2" => e.gamma2,
+        _ => e.b,
+    }
+}
+
+fn validation_figure(dir: &Path, run: &Run<'_>, s: &Summary) -> Result<(), IdentifyError> {
+    let pick = |fit: &Fit, i: usize| fit.plot.iter().map(|r| r[i]).collect::<Vec<f64>>();
+    let (proposed, ls) = (&run.fits[0], &run.fits[1]);
+    let t = pick(ls, 0);
+    let measured = pick(ls, 1);
+    let (x_ls, x_proposed) = (pick(ls, 2), pick(proposed, 2));
+    let panel = Panel {
+        title: format!("fit: LS {:.1} %, proposed {:.1} %", s.ls.fit.percent, s.proposed.fit.percent),
+        x_label: "t [s]".into(),
+        y_label: "x [rad]".into(),
+        x_range: (run.overview.t_first, run.overview.t_last),
+        y_range: None,
+        lines: vec![
+            Line { label: "measured".into(), x: &t, y: &measured, color: plot::DARK, dashed: false, width: 2 },
+            Line { label: "simulated, LS".into(), x: &t, y: &x_ls, color: plot::ORANGE, dashed: false, width: 1 },
+            Line { label: "simulated, proposed".into(), x: &t, y: &x_proposed, color: plot::BLUE, dashed: true, width: 1 },
+        ],
+    };
+    plot::draw(&dir.join("validation.png"), "Measured against simulated position", &[panel], 1, 1, (1400, 600))
+        .map_err(IdentifyError::Output)
+}
+
+/// `xml` with the `start` attribute of each named ScalarVariable replaced.
+pub fn with_start_values(xml: &str, values: &[(&str, f64)]) -> Result<String, String> {
+    let mut out = xml.to_string();
+    for (name, value) in values {
+        let open = format!("<ScalarVariable name=\"{name}\"");
+        let begin = out.find(&open).ok_or_else(|| format!("no variable {name}"))?;
+        let end = begin + out[begin..].find("</ScalarVariable>").ok_or_else(|| format!("{name} is not closed"))?;
+        let attr = begin + out[begin..end].find(" start=\"").ok_or_else(|| format!("{name} has no start value"))? + 8;
+        let close = attr + out[attr..end].find('"').ok_or_else(|| format!("{name}: start is not closed"))?;
+        out.replace_range(attr..close, &format!("{value:?}"));
+    }
+    Ok(out)
+}
+
+/// A copy of the ServoPlant archive whose modelDescription.xml has `values` as start values
+/// (every other entry copied as it is), checked by loading it and reading them back. The
+/// ServoPlant binary takes its parameters' start values from the description it is packaged
+/// with, so the archive runs with them wherever it is loaded.
+fn identified_fmu(source: &Path, target: &Path, values: &[(&str, f64)]) -> Result<(), IdentifyError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| IdentifyError::Io { path, source }
+    };
+    let zip_err = |e: zip::result::ZipError| IdentifyError::Output(format!("{}: {e}", source.display()));
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(source).map_err(io(source))?).map_err(zip_err)?;
+    let mut writer = zip::ZipWriter::new(std::fs::File::create(target).map_err(io(target))?);
+    let mut page = None;
+    for i in 0..archive.len() {
+        let mut entry = archive.by_index(i).map_err(zip_err)?;
+        let name = entry.name().map_err(zip_err)?.to_string();
+        if name == crate::package::DOCUMENTATION_ENTRY {
+            continue; // rewritten below, from the new description
+        }
+        if name != "modelDescription.xml" {
+            writer.raw_copy_file(entry).map_err(zip_err)?;
+            continue;
+        }
+        let mut xml = String::new();
+        entry.read_to_string(&mut xml).map_err(io(source))?;
+        let xml = with_start_values(&xml, values).map_err(|e| IdentifyError::Output(format!("{}: {e}", source.display())))?;
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default());
+        // The copy in resources/ is for importers that extract only binaries/ and resources/
+        // (fmpy's simulate_fmu): the plant reads its start values from either.
+        for name in ["modelDescription.xml", "resources/modelDescription.xml"] {
+            writer.start_file(name, opts).map_err(zip_err)?;
+            writer.write_all(xml.as_bytes()).map_err(io(target))?;
+        }
+        page = Some(documentation_page(&xml)?);
+    }
+    let page = page.ok_or_else(|| IdentifyError::Output(format!("{}: no modelDescription.xml", source.display())))?;
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default());
+    writer.start_file(crate::package::DOCUMENTATION_ENTRY, opts).map_err(zip_err)?;
+    writer.write_all(page.as_bytes()).map_err(io(target))?;
+    writer.finish().map_err(zip_err)?.sync_all().map_err(io(target))?;
+    check_start_values(target, values)
+}
+
+/// The plant's documentation page for the new description (its start values are the
+/// identified ones), from the text the packaged page is made of.
+fn documentation_page(xml: &str) -> Result<String, IdentifyError> {
+    const PROSE: &str = include_str!("../../../modelDescription/ServoPlant.md");
+    let md = fmi2_schema::ModelDescription::parse(xml).map_err(|e| IdentifyError::Output(e.to_string()))?;
+    fmi2_schema::docs_page::render(&md, PROSE).map_err(|e| IdentifyError::Output(e.to_string()))
+}
+
+fn check_start_values(fmu: &Path, values: &[(&str, f64)]) -> Result<(), IdentifyError> {
+    let loaded = Fmu::load(fmu)?;
+    for (name, value) in values {
+        let (_, v) = loaded.variable(name)?;
+        if v.start() != Some(fmi2_schema::StartValue::Real(*value)) {
+            return Err(IdentifyError::Output(format!("{}: start value of {name} reads back as {:?}", fmu.display(), v.start())));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,96 @@
+//! The two checking passes before anything is simulated: the length, time span, spread of
+//! `x` and median step of the file, then its gaps.
+
+use std::path::Path;
+
+use servo_models::rng::SplitMix64;
+
+use super::data::{DataError, Reader, UnitOptions};
+
+/// Steps kept for the median: a uniform sample (reservoir) of this many, exact below it.
+const MEDIAN_SAMPLE: usize = 1 << 16;
+/// Most gaps `--split-gaps` accepts (each starts a part identified on its own).
+pub const MAX_PARTS: usize = 10_000;
+
+#[derive(Debug, Clone)]
+pub struct Overview {
+    pub rows: u64,
+    pub t_first: f64,
+    pub t_last: f64,
+    pub x_first: f64,
+    pub x_mean: f64,
+    /// `sum (x - mean x)^2`.
+    pub x_sum_sq: f64,
+    pub median_step: f64,
+    pub has_u: bool,
+}
+
+/// Counts, Welford's mean and spread of `x`, and the median step from a reservoir sample.
+pub fn overview(file: &Path, units: UnitOptions) -> Result<Overview, DataError> {
+    let mut reader = Reader::open(file, units)?;
+    let has_u = reader.has_u();
+    let mut rng = SplitMix64::new(0x5eed);
+    let mut steps: Vec<f64> = Vec::new();
+    let (mut rows, mut mean, mut sum_sq) = (0u64, 0.0, 0.0);
+    let mut first = None;
+    let mut last_t = 0.0;
+    while let Some(s) = reader.next_sample()? {
+        if first.is_some() {
+            let step = s.t - last_t;
+            if steps.len() < MEDIAN_SAMPLE {
+                steps.push(step);
+            } else {
+                let j = (rng.next_u64() % rows) as usize;
+                if j < MEDIAN_SAMPLE {
+                    steps[j] = step;
+                }
+            }
+        }
+        first.get_or_insert((s.t, s.x));
+        rows += 1;
+        let delta = s.x - mean;
+        mean += delta / rows as f64;
+        sum_sq += delta * (s.x - mean);
+        last_t = s.t;
+    }
+    let Some((t_first, x_first)) = first.filter(|_| rows >= 2) else {
+        return Err(DataError::File { file: file.into(), message: format!("{rows} data rows: at least 2 are needed") });
+    };
+    steps.sort_by(f64::total_cmp);
+    let median_step = steps[steps.len() / 2];
+    Ok(Overview { rows, t_first, t_last: last_t, x_first, x_mean: mean, x_sum_sq: sum_sq, median_step, has_u })
+}
+
+/// The times at which a new part starts after a gap longer than `max_gap` median steps.
+/// Without `split` the first such gap is refused with its line.
+pub fn part_starts(file: &Path, units: UnitOptions, overview: &Overview, max_gap: f64, split: bool) -> Result<Vec<f64>, DataError> {
+    let limit = max_gap * overview.median_step;
+    let mut reader = Reader::open(file, units)?;
+    let mut starts = vec![overview.t_first];
+    let mut previous: Option<f64> = None;
+    while let Some(s) = reader.next_sample()? {
+        if let Some(before) = previous
+            && s.t - before > limit
+        {
+            if !split {
+                return Err(DataError::Cell {
+                    file: file.into(),
+                    line: s.line,
+                    column: reader.time_header().to_string(),
+                    message: format!(
+                        "gap of {:.6} s after t = {before} s, more than --max-gap {max_gap} times the median step {:.6} s \
+                         (--split-gaps identifies the parts separately)",
+                        s.t - before,
+                        overview.median_step
+                    ),
+                });
+            }
+            if starts.len() == MAX_PARTS {
+                return Err(DataError::File { file: file.into(), message: format!("more than {MAX_PARTS} parts separated by gaps") });
+            }
+            starts.push(s.t);
+        }
+        previous = Some(s.t);
+    }
+    Ok(starts)
+}
