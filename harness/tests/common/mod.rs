@@ -79,22 +79,12 @@ pub fn servo_fmus() -> &'static Path {
     static DIST: OnceLock<PathBuf> = OnceLock::new();
     DIST.get_or_init(|| {
         let exe = std::env::current_exe().expect("the test executable's path");
-        let stem = exe
-            .file_stem()
-            .expect("a file name")
-            .to_string_lossy()
-            .into_owned();
+        let stem = exe.file_stem().expect("a file name").to_string_lossy().into_owned();
         // `paper-<hash>`: one folder per test file, not per build of it.
-        let name = stem
-            .rsplit_once('-')
-            .map_or(stem.as_str(), |(name, _)| name)
-            .to_string();
+        let name = stem.rsplit_once('-').map_or(stem.as_str(), |(name, _)| name).to_string();
         let root = harness::package::workspace_root();
-        let dist = harness::package::release_dir(&root)
-            .join("test-fmus")
-            .join(name);
-        harness::package::package(&dist, true, true)
-            .unwrap_or_else(|e| panic!("building and packaging the FMUs failed: {e}"));
+        let dist = harness::package::release_dir(&root).join("test-fmus").join(name);
+        harness::package::package(&dist, true, true).unwrap_or_else(|e| panic!("building and packaging the FMUs failed: {e}"));
         dist
     })
 }
@@ -104,21 +94,16 @@ pub fn servo_fmus() -> &'static Path {
 /// the tests no longer give.
 pub fn assert_documented(doc: &str, text: &str) {
     let path = harness::package::workspace_root().join(doc);
-    let content =
-        std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let content = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let flat = |t: &str| t.split_whitespace().collect::<Vec<_>>().join(" ");
-    assert!(
-        flat(&content).contains(&flat(text)),
-        "{doc} does not say {text:?}, which this test measured: update it"
-    );
+    assert!(flat(&content).contains(&flat(text)), "{doc} does not say {text:?}, which this test measured: update it");
 }
 
 /// Writes an archive with the zip crate (deflated).
 pub fn write_zip(path: &Path, entries: &[(&str, &[u8])]) {
     let f = std::fs::File::create(path).unwrap();
     let mut z = zip::ZipWriter::new(f);
-    let opts = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
     for (name, data) in entries {
         z.start_file(*name, opts).unwrap();
         z.write_all(data).unwrap();
@@ -129,13 +114,7 @@ pub fn write_zip(path: &Path, entries: &[(&str, &[u8])]) {
 /// A well-formed Gain FMU at `path`, from the given XML and binary.
 pub fn gain_fmu_with(path: &Path, xml: &str, so: &Path) {
     let lib = std::fs::read(so).unwrap();
-    write_zip(
-        path,
-        &[
-            ("modelDescription.xml", xml.as_bytes()),
-            ("binaries/linux64/Gain.so", &lib),
-        ],
-    );
+    write_zip(path, &[("modelDescription.xml", xml.as_bytes()), ("binaries/linux64/Gain.so", &lib)]);
 }
 
 pub fn gain_fmu(path: &Path) {
@@ -147,11 +126,7 @@ fn crc32(data: &[u8]) -> u32 {
     for &b in data {
         crc ^= b as u32;
         for _ in 0..8 {
-            crc = if crc & 1 != 0 {
-                (crc >> 1) ^ 0xEDB8_8320
-            } else {
-                crc >> 1
-            };
+            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
         }
     }
     !crc
@@ -188,11 +163,7 @@ pub fn write_raw_zip(path: &Path, entries: &[Raw<'_>]) {
         out.extend_from_slice(n);
         out.extend_from_slice(e.data);
         // Central directory header.
-        let made_by: u16 = if e.unix_mode.is_some() {
-            (3 << 8) | 20
-        } else {
-            20
-        };
+        let made_by: u16 = if e.unix_mode.is_some() { (3 << 8) | 20 } else { 20 };
         central.extend_from_slice(&0x0201_4b50u32.to_le_bytes());
         central.extend_from_slice(&made_by.to_le_bytes());
         central.extend_from_slice(&20u16.to_le_bytes());
@@ -266,11 +237,7 @@ pub struct Entry {
 
 impl Entry {
     pub fn new(name: impl AsRef<[u8]>, data: impl AsRef<[u8]>) -> Self {
-        Entry {
-            name: name.as_ref().to_vec(),
-            data: data.as_ref().to_vec(),
-            ..Default::default()
-        }
+        Entry { name: name.as_ref().to_vec(), data: data.as_ref().to_vec(), ..Default::default() }
     }
 }
 
@@ -287,11 +254,7 @@ pub fn write_zip_entries(path: &Path, entries: &[Entry]) {
         let header = |out: &mut Vec<u8>, sig: u32, central: bool, name: &[u8]| {
             out.extend_from_slice(&sig.to_le_bytes());
             if central {
-                let made_by: u16 = if e.unix_mode.is_some() {
-                    (3 << 8) | 20
-                } else {
-                    20
-                };
+                let made_by: u16 = if e.unix_mode.is_some() { (3 << 8) | 20 } else { 20 };
                 out.extend_from_slice(&made_by.to_le_bytes());
             }
             out.extend_from_slice(&20u16.to_le_bytes());
@@ -335,8 +298,7 @@ pub fn deflate(data: &[u8]) -> Vec<u8> {
     let mut buf = std::io::Cursor::new(Vec::new());
     {
         let mut z = zip::ZipWriter::new(&mut buf);
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated);
+        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
         z.start_file("x", opts).unwrap();
         z.write_all(data).unwrap();
         z.finish().unwrap();

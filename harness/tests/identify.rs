@@ -1,0 +1,216 @@
+//! `servo-harness identify`: bad data refused with file, line and column and nothing left
+//! behind; the replay through the FMU equals the identifier running in the loop; the bench
+//! runs of tests/data identified, validated and handed back as a calibrated plant.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use harness::identify::{self, IdentifyArgs, IdentifyError};
+use harness::import::Fmu;
+use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
+
+fn data(name: &str) -> PathBuf {
+    harness::package::workspace_root().join("tests/data").join(name)
+}
+
+fn args(file: &Path, out: &Path, sets: &[&str]) -> IdentifyArgs {
+    IdentifyArgs {
+        data: file.to_path_buf(),
+        out: out.to_path_buf(),
+        sets: sets.iter().map(|s| s.to_string()).collect(),
+        counts_per_rev: Some(10000.0),
+        max_gap: 10.0,
+        split_gaps: false,
+        dist: common::servo_fmus().to_path_buf(),
+        min_excitation: identify::report::DEFAULT_MIN_EXCITATION,
+    }
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn number(v: &serde_json::Value, path: &str) -> f64 {
+    path.split('.').fold(v, |v, key| &v[key]).as_f64().unwrap_or_else(|| panic!("{path} is not a number"))
+}
+
+fn run(file: &Path, sets: &[&str]) -> (tempfile::TempDir, serde_json::Value) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    identify::main(&args(file, &out, sets)).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    let s = summary(&out);
+    (dir, s)
+}
+
+#[test]
+fn bad_files_are_refused_with_file_line_and_column_and_leave_nothing() {
+    let cases = [
+        ("empty.csv", "empty.csv: empty file (no header line)"),
+        ("header_only.csv", "header_only.csv: 0 data rows: at least 2 are needed"),
+        ("missing_column.csv", "missing_column.csv: line 1: missing column xd"),
+        ("duplicate_column.csv", "duplicate_column.csv:1: column x [deg]: duplicate column x (also column 2)"),
+        ("non_numeric.csv", "non_numeric.csv:5: column xd [rad]: \"high\" is not a number"),
+        ("nan.csv", "nan.csv:5: column x [rad]: NaN is not finite"),
+        ("inf.csv", "inf.csv:5: column xd [rad]: inf is not finite"),
+        ("backwards.csv", "backwards.csv:5: column t [s]: time goes backwards (t = 0.0015 s after 0.002 s)"),
+        ("standing_still.csv", "standing_still.csv:5: column t [s]: time stands still"),
+        ("unknown_unit.csv", "unknown_unit.csv:1: column x [grad]: unknown unit [grad]"),
+        ("ragged.csv", "ragged.csv: line 5: 2 cells where the header has 3"),
+        ("gap.csv", "gap.csv:52: column t [s]: gap of 0.451000 s after t = 0.049 s, more than --max-gap 10 times"),
+    ];
+    for (file, expected) in cases {
+        let parent = tempfile::tempdir().unwrap();
+        let out = parent.path().join("out");
+        let err = identify::main(&args(&data(&format!("bad/{file}")), &out, &[])).expect_err(file);
+        assert!(matches!(err, IdentifyError::Data(_)), "{file}: {err}");
+        assert!(err.to_string().contains(expected), "{file}: {err}");
+        assert_eq!(std::fs::read_dir(parent.path()).unwrap().count(), 0, "{file}: something was left behind");
+    }
+}
+
+#[test]
+fn a_failure_after_the_checks_leaves_the_previous_output_and_no_temporary_folder() {
+    let parent = tempfile::tempdir().unwrap();
+    let out = parent.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("keep"), "previous run").unwrap();
+    // The data is fine; the identifier refuses the parameter at initialization.
+    let err = identify::main(&args(&data("bench/nominal.csv"), &out, &["ls_lambda=2"])).expect_err("ls_lambda = 2");
+    assert!(err.to_string().contains("ls_lambda"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(parent.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left, ["out"]);
+    assert_eq!(std::fs::read_to_string(out.join("keep")).unwrap(), "previous run");
+}
+
+/// Writes the loop's run (the ServoPlant and ServoIdentifier models with their defaults) as
+/// a bench log, and returns the outputs at its last point.
+fn simulated_bench(path: &Path, seconds: f64) -> servo_models::IdentifierOutputs {
+    let mut cl = ClosedLoop::new(PlantParams::default(), IdentifierParams::default()).unwrap();
+    let mut csv = String::from("t,x,xd\n");
+    let steps = (seconds * 1000.0).round() as usize;
+    for k in 0..=steps {
+        let o = *cl.sample();
+        csv.push_str(&format!("{:?},{:?},{:?}\n", cl.time(), cl.plant.x_measured(), o.xd));
+        if k < steps {
+            cl.step(1e-3).unwrap();
+        }
+    }
+    std::fs::write(path, csv).unwrap();
+    *cl.sample()
+}
+
+#[test]
+fn replaying_the_loop_through_the_fmu_gives_the_identifier_s_own_estimates() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("loop.csv");
+    let last = simulated_bench(&file, 10.0);
+    let (_out, s) = run(&file, &[]);
+    let pairs = [
+        ("ls.last.gamma1", last.gamma1_ls),
+        ("ls.last.gamma2", last.gamma2_ls),
+        ("ls.last.b", last.b_ls),
+        ("proposed.last.gamma1", last.gamma1_hat),
+        ("proposed.last.gamma2", last.gamma2_hat),
+        ("proposed.last.b", last.b_hat),
+        ("ls.std.gamma1", last.gamma1_ls_std),
+        ("ls.std.b", last.b_ls_std),
+    ];
+    for (path, expected) in pairs {
+        let got = number(&s, path);
+        // Not bit for bit: the steps are differences of the printed times, not exactly 1 ms.
+        assert!((got - expected).abs() <= 1e-9 * expected.abs(), "{path}: {got} vs the loop's {expected}");
+    }
+    assert_eq!(s["u_mismatch"], serde_json::Value::Null, "no u column, no check");
+}
+
+#[test]
+fn the_nominal_bench_run_is_identified_validated_and_handed_back() {
+    let (dir, s) = run(&data("bench/nominal.csv"), &[]);
+    let out = dir.path().join("out");
+    let truth = [("gamma1", 26.0), ("gamma2", 10.0), ("b", 3.0)];
+    for estimator in ["ls", "proposed"] {
+        for (name, value) in truth {
+            let got = number(&s, &format!("{estimator}.{name}"));
+            assert!((got / value - 1.0).abs() < 0.05, "{estimator} {name} = {got}, truth {value}");
+        }
+        assert!(number(&s, &format!("{estimator}.fit.percent")) > 95.0, "{estimator} fit");
+    }
+    assert!(number(&s, "u_mismatch") < 0.01, "the bench's loop is the identifier's");
+    assert_eq!(s["excitation"]["rich_enough"], true);
+    for file in ["summary.md", "estimates.png", "validation.png", "identified.ssv", "ServoPlant-identified.fmu"] {
+        assert!(out.join(file).metadata().unwrap().len() > 0, "{file}");
+    }
+    // The calibrated plant: its start values and what its binary uses are the chosen estimates.
+    let chosen = s["chosen"].as_str().unwrap().to_string();
+    let plant = Fmu::load(out.join("ServoPlant-identified.fmu")).unwrap();
+    let mut inst = plant.instantiate("plant").unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    let ssv = std::fs::read_to_string(out.join("identified.ssv")).unwrap();
+    for (name, _) in truth {
+        let value = number(&s, &format!("{chosen}.{name}"));
+        assert_eq!(inst.get_real(plant.real(name).unwrap()).unwrap(), value, "{name} in the binary");
+        assert!(ssv.contains(&format!("name=\"{name}\"><ssv:Real value=\"{value:?}\"")), "{name} in the ssv");
+    }
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("LS standard deviation") && md.contains("| LS |") && md.contains("fit"), "{md}");
+}
+
+#[test]
+fn units_in_degrees_and_counts_give_the_same_estimates() {
+    let dir = tempfile::tempdir().unwrap();
+    let counts = std::fs::read_to_string(data("bench/nominal.csv")).unwrap();
+    let mut deg = String::from("t [ms],x [deg],xd [rad],u [V]\n");
+    for line in counts.lines().skip(1) {
+        let c: Vec<&str> = line.split(',').collect();
+        let t: f64 = c[0].parse().unwrap();
+        let x: f64 = c[1].parse().unwrap();
+        deg.push_str(&format!("{:?},{:?},{},{}\n", t * 1e3, x * 360.0 / 10000.0, c[2], c[3]));
+    }
+    let file = dir.path().join("deg.csv");
+    std::fs::write(&file, deg).unwrap();
+    let (_a, in_counts) = run(&data("bench/nominal.csv"), &[]);
+    let (_b, in_deg) = run(&file, &[]);
+    for path in ["ls.gamma1", "ls.b", "proposed.gamma2", "ls.fit.percent"] {
+        let (a, b) = (number(&in_counts, path), number(&in_deg, path));
+        assert!((a - b).abs() <= 1e-6 * a.abs(), "{path}: {a} in counts, {b} in degrees");
+    }
+}
+
+#[test]
+fn gaps_are_refused_or_identified_in_parts() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let err = identify::main(&args(&data("bench/gaps.csv"), &out, &[])).expect_err("gaps");
+    assert!(err.to_string().contains("gaps.csv:6005: column t [s]: gap of 0.4"), "{err}");
+    let mut split = args(&data("bench/gaps.csv"), &out, &[]);
+    split.split_gaps = true;
+    identify::main(&split).unwrap();
+    let s = summary(&out);
+    let starts: Vec<f64> = s["data"]["part_starts"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(starts.len(), 3, "{starts:?}");
+    assert!((6.4..6.41).contains(&starts[1]) && (13.4..13.41).contains(&starts[2]), "{starts:?}");
+    assert!(number(&s, "data.tail_start") > starts[2], "the tail is in the last part");
+}
+
+#[test]
+fn the_disturbance_needs_the_bias_parameter() {
+    let (_a, plain) = run(&data("bench/disturbed.csv"), &[]);
+    let (_b, bias) = run(&data("bench/disturbed.csv"), &["bias=true"]);
+    for estimator in ["ls", "proposed"] {
+        let (without, with) = (number(&plain, &format!("{estimator}.fit.percent")), number(&bias, &format!("{estimator}.fit.percent")));
+        assert!(with > without + 5.0, "{estimator}: fit {without} % without bias, {with} % with");
+        let d = number(&bias, &format!("{estimator}.d"));
+        assert!((d - 0.5).abs() < 0.05, "{estimator} d = {d}");
+    }
+    assert!(plain["ls"].get("d").is_none(), "no d without bias");
+}
+
+#[test]
+fn gains_other_than_the_bench_s_are_warned_about() {
+    let (_a, s) = run(&data("bench/nominal.csv"), &["kp=25"]);
+    assert!(number(&s, "u_mismatch") > 0.05);
+    let warning = s["u_warning"].as_str().unwrap();
+    assert!(warning.contains("its PD loop is not the bench's") && warning.contains("--set"), "{warning}");
+}
