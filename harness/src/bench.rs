@@ -39,9 +39,10 @@ use std::time::Instant;
 use serde::Serialize;
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
-use crate::cli::CliError;
-use crate::import::{Fmu, InstanceOptions, LogRecord, LogSink, Value};
-use crate::master::{Recording, RunConfig, StepPlan, System};
+use crate::error::CliError;
+use crate::stats;
+use cosim_master::{Recording, RunConfig, StepPlan, System};
+use fmi_importer::{Fmu, InstanceOptions, LogRecord, LogSink, Value};
 
 /// The columns the identify experiment records (harness/experiments/identify.toml).
 pub const IDENTIFY_RECORD: [&str; 15] = [
@@ -199,18 +200,10 @@ pub struct MinSamples {
 }
 
 fn min_of(xs: &[f64]) -> f64 {
-    xs.iter().copied().fold(f64::INFINITY, f64::min)
+    stats::min(xs.iter().copied())
 }
 
-pub fn median(xs: &[f64]) -> f64 {
-    if xs.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = xs.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
-}
+pub use crate::stats::median;
 
 /// The master's communication points for a fixed step: `t_k = start + k h`, the last one
 /// clamped to the stop time (see `master::Stepper`). Returns the step sizes.
@@ -581,14 +574,8 @@ pub fn report_text(r: &BenchReport) -> String {
         ("harness, 15 cols recorded", Some(r.harness_recorded_ns_per_step), &r.samples.harness_recorded),
     ];
     for (name, ns, samples) in rows {
-        let _ = writeln!(
-            s,
-            "{:<28} {:>12} {:>16} {:>14}",
-            name,
-            fmt_opt(ns, 0),
-            fmt_opt(ns.map(|x| x / r.step_s * 1e-6), 3),
-            spread(samples)
-        );
+        let _ =
+            writeln!(s, "{:<28} {:>12} {:>16} {:>14}", name, fmt_opt(ns, 0), fmt_opt(ns.map(|x| x / r.step_s * 1e-6), 3), spread(samples));
     }
     let _ = writeln!(
         s,

@@ -83,10 +83,10 @@ fn main() -> ExitCode {
     cli::init_logging(args.verbose);
     // `run` executes in a worker process that this one supervises, so that an FMU that
     // crashes, exits or hangs is reported and the rows recorded so far are kept
-    // (harness/src/supervise.rs).
+    // (cosim_master::supervise).
     if let Cmd::Run { opts, .. } = &args.command
         && !opts.in_process
-        && let Some(code) = harness::supervise::supervise_run()
+        && let Some(code) = cosim_master::supervise::supervise_run()
     {
         return code;
     }
@@ -99,7 +99,7 @@ fn main() -> ExitCode {
         Cmd::Bench(a) => harness::bench::main(&a),
         Cmd::Sweep(a) => harness::sweep::main(&a),
         Cmd::Merge(a) => harness::sweep::merge_main(&a),
-        Cmd::Identify(a) => harness::identify::main(&a).map_err(|e| harness::cli::CliError::Other(e.to_string())),
+        Cmd::Identify(a) => harness::identify::main(&a).map_err(|e| harness::error::CliError::Other(e.to_string())),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,21 +8,14 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::cli::CliError;
-use crate::experiment::{Experiment, FmuCache};
-use crate::import::Fmu;
-use crate::master::{MasterError, Recording};
+use crate::error::CliError;
 use crate::plot::{self, Line, Panel};
+use crate::stats;
+use cosim_master::experiment::{Experiment, FmuCache};
+use cosim_master::{MasterError, Recording};
+use fmi_importer::Fmu;
 
-/// The experiment files `paper` runs, compiled in (they also live in `harness/experiments/`).
-pub const EXPERIMENTS: [(&str, &str); 6] = [
-    ("identify", include_str!("../experiments/identify.toml")),
-    ("disturbance", include_str!("../experiments/disturbance.toml")),
-    ("tracking_true", include_str!("../experiments/tracking_true.toml")),
-    ("tracking_ls", include_str!("../experiments/tracking_ls.toml")),
-    ("tracking_proposed", include_str!("../experiments/tracking_proposed.toml")),
-    ("identify_paper_gamma", include_str!("../experiments/identify_paper_gamma.toml")),
-];
+use crate::experiments::PAPER as EXPERIMENTS;
 
 /// The paper's reported estimates `[gamma1, gamma2, b]` (sec. 3.1).
 pub const PAPER_LS: [f64; 3] = [28.0, 8.0, 2.0];
@@ -124,17 +117,11 @@ fn col(rec: &Recording, name: &str) -> Result<Vec<f64>, CliError> {
 }
 
 fn mean_in(t: &[f64], y: &[f64], lo: f64, hi: f64) -> f64 {
-    let (s, n) = t.iter().zip(y).filter(|(t, _)| **t >= lo && **t <= hi).fold((0.0, 0usize), |(s, n), (_, y)| (s + y, n + 1));
-    if n == 0 { f64::NAN } else { s / n as f64 }
+    stats::mean(stats::window(t, y, lo, hi))
 }
 
 fn spread_in(t: &[f64], y: &[f64], lo: f64, hi: f64, truth: f64) -> f64 {
-    let (mn, mx) = t
-        .iter()
-        .zip(y)
-        .filter(|(t, _)| **t >= lo && **t <= hi)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, y)| (a.min(*y), b.max(*y)));
-    (mx - mn) / truth
+    stats::range(stats::window(t, y, lo, hi)) / truth
 }
 
 fn estimates(rec: &Recording, unit: &str, suffix: &str, lo: f64, hi: f64) -> Result<Params, CliError> {
@@ -199,7 +186,7 @@ fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<JobResult> {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = jobs.get(i) else { break };
-                    let bar = multi.add(crate::cli::progress_bar(1000, &job.exp.name));
+                    let bar = multi.add(crate::progress::progress_bar(1000, &job.exp.name));
                     let b = bar.clone();
                     let t0 = Instant::now();
                     let r = (|| -> JobResult {
@@ -245,11 +232,41 @@ fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<JobResult> {
 pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Result<Summary, CliError> {
     let t0 = Instant::now();
     std::fs::create_dir_all(out).map_err(|e| CliError::Other(format!("{}: {e}", out.display())))?;
-    let dir = crate::package::workspace_root().join("harness").join("experiments");
+    let jobs = load_jobs(dist)?;
+    log::info!("paper: FMUs loaded and experiments parsed after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let (recs, times) = recordings(&jobs, run_all(&jobs, out, threads))?;
+    log::info!("paper: runs and CSVs done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    let runs = Runs { jobs: &jobs, recs: &recs };
+    let truth = runs.plant_truth();
+    let identify = runs.identification()?;
+    let tracking = runs.tracking()?;
+    let disturbance = runs.disturbance(&truth)?;
+    let paper_gamma = runs.paper_gamma()?;
+    let claims = claims(&truth, &identify, &tracking, &disturbance, &paper_gamma, runs.job("identify_paper_gamma").exp.stop);
+    log::info!("paper: analysis done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    figures(out, &truth, &recs, tracking.phase[0], tracking.phase[1])?;
+    log::info!("paper: figures done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    let mut summary = Summary {
+        plant: truth,
+        identify,
+        tracking,
+        disturbance,
+        paper: PaperValues { ls: PAPER_LS, proposed: PAPER_PROPOSED },
+        paper_gamma,
+        claims,
+        run: RunInfo { wall_ms: 0.0, threads, experiments_ms: times },
+    };
+    summary.run.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
+    write_summary(out, &summary)?;
+    Ok(summary)
+}
+
+/// The experiments of `paper`, with the FMUs of `dist`, each archive loaded once.
+fn load_jobs(dist: &Path) -> Result<Vec<Job>, CliError> {
     let mut cache = FmuCache::new();
     let mut jobs = Vec::new();
-    for (name, text) in EXPERIMENTS {
-        let mut exp = Experiment::parse(text, &dir.join(format!("{name}.toml")))?;
+    for mut exp in crate::experiments::parse_all(&EXPERIMENTS)? {
         for f in &mut exp.fmus {
             let file = f.path.file_name().map(PathBuf::from).unwrap_or_default();
             f.path = dist.join(file);
@@ -257,10 +274,14 @@ pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Resul
         let fmus = exp.load_fmus(&mut cache)?;
         jobs.push(Job { exp, fmus });
     }
-    log::info!("paper: FMUs loaded and experiments parsed after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
-    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    let results = run_all(&jobs, out, threads);
-    log::info!("paper: runs and CSVs done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    Ok(jobs)
+}
+
+/// Each experiment's name and the wall time of its run, ms.
+type RunTimes = Vec<(String, f64)>;
+
+/// The recordings in job order and each run's wall time, or the first failure.
+fn recordings(jobs: &[Job], results: Vec<JobResult>) -> Result<(Vec<Recording>, RunTimes), CliError> {
     let mut recs = Vec::new();
     let mut times = Vec::new();
     for (job, r) in jobs.iter().zip(results) {
@@ -278,113 +299,119 @@ pub fn run_experiments(out: &Path, dist: &Path, threads: Option<usize>) -> Resul
             }
         }
     }
-    let by_name = |n: &str| -> &Recording { &recs[EXPERIMENTS.iter().position(|e| e.0 == n).expect("listed")] };
-    let exp_of = |n: &str| -> &Job { &jobs[EXPERIMENTS.iter().position(|e| e.0 == n).expect("listed")] };
+    Ok((recs, times))
+}
 
-    // Plant truth, from the identification experiment.
-    let idj = exp_of("identify");
-    let truth_of = |v: &str| start_real(&idj.exp, &idj.fmus, "plant", v).unwrap_or(f64::NAN);
-    let truth = Params { gamma1: truth_of("gamma1"), gamma2: truth_of("gamma2"), b: truth_of("b") };
+fn write_summary(out: &Path, summary: &Summary) -> Result<(), CliError> {
+    let json = serde_json::to_string_pretty(summary).map_err(|e| CliError::Other(e.to_string()))? + "\n";
+    cosim_master::fsutil::write_file(&out.join("summary.json"), json.as_bytes())
+        .map_err(|e| CliError::Other(format!("summary.json: {e}")))?;
+    cosim_master::fsutil::write_file(&out.join("summary.md"), summary_md(summary).as_bytes())
+        .map_err(|e| CliError::Other(format!("summary.md: {e}")))
+}
 
-    // Identification: means over the last 10 s.
-    let id = by_name("identify");
-    let stop = idj.exp.stop;
-    let identify = Estimates {
-        ls: estimates(id, "ident", "ls", stop - 10.0, stop)?,
-        proposed: estimates(id, "ident", "hat", stop - 10.0, stop)?,
-    };
+/// The finished runs of `paper`, by experiment name.
+struct Runs<'a> {
+    jobs: &'a [Job],
+    recs: &'a [Recording],
+}
 
-    // Tracking.
-    let tj = exp_of("tracking_true");
-    let t_switch = start_real(&tj.exp, &tj.fmus, "ident", "t_switch").unwrap_or(10.0);
-    let t_stop = tj.exp.stop;
-    let steady = t_switch + STEADY_AFTER_SWITCH;
-    // The tracking phase is where the identifier reports `tracking` (from t_switch on).
-    let track_rms = |n: &str, lo: f64| -> Result<f64, CliError> {
-        let r = by_name(n);
+impl Runs<'_> {
+    fn position(name: &str) -> usize {
+        EXPERIMENTS.iter().position(|e| e.0 == name).expect("listed")
+    }
+
+    fn job(&self, name: &str) -> &Job {
+        &self.jobs[Self::position(name)]
+    }
+
+    fn recording(&self, name: &str) -> &Recording {
+        &self.recs[Self::position(name)]
+    }
+
+    /// A start value of one unit of one experiment (the experiment's, else the FMU's).
+    fn start(&self, experiment: &str, unit: &str, var: &str) -> Option<f64> {
+        let job = self.job(experiment);
+        start_real(&job.exp, &job.fmus, unit, var)
+    }
+
+    /// The plant's true parameters, from the identification experiment.
+    fn plant_truth(&self) -> Params {
+        let truth_of = |v: &str| self.start("identify", "plant", v).unwrap_or(f64::NAN);
+        Params { gamma1: truth_of("gamma1"), gamma2: truth_of("gamma2"), b: truth_of("b") }
+    }
+
+    /// Both methods' means over the last 10 s of the identification run.
+    fn identification(&self) -> Result<Estimates, CliError> {
+        let (rec, stop) = (self.recording("identify"), self.job("identify").exp.stop);
+        Ok(Estimates {
+            ls: estimates(rec, "ident", "ls", stop - 10.0, stop)?,
+            proposed: estimates(rec, "ident", "hat", stop - 10.0, stop)?,
+        })
+    }
+
+    /// RMS tracking errors over the tracking phase and its steady part.
+    fn tracking(&self) -> Result<Tracking, CliError> {
+        let t_switch = self.start("tracking_true", "ident", "t_switch").unwrap_or(10.0);
+        let t_stop = self.job("tracking_true").exp.stop;
+        let steady = t_switch + STEADY_AFTER_SWITCH;
+        let rms = |name: &str, from: f64| self.tracking_rms(name, from);
+        Ok(Tracking {
+            rms_true: rms("tracking_true", t_switch)?,
+            rms_ls: rms("tracking_ls", t_switch)?,
+            rms_proposed: rms("tracking_proposed", t_switch)?,
+            rms_steady_true: rms("tracking_true", steady)?,
+            rms_steady_ls: rms("tracking_ls", steady)?,
+            rms_steady_proposed: rms("tracking_proposed", steady)?,
+            phase: [t_switch, t_stop],
+            steady_phase: [steady, t_stop],
+        })
+    }
+
+    /// RMS of `e` from `from` on, where the identifier reports `tracking` (from t_switch on).
+    fn tracking_rms(&self, name: &str, from: f64) -> Result<f64, CliError> {
+        let r = self.recording(name);
         let (t, e, on) = (col(r, "time")?, col(r, "ident.e")?, col(r, "ident.tracking")?);
-        let (s, k) = t
-            .iter()
-            .zip(&e)
-            .zip(&on)
-            .filter(|((t, _), on)| **on > 0.5 && **t >= lo)
-            .fold((0.0, 0usize), |(s, k), ((_, e), _)| (s + e * e, k + 1));
-        if k == 0 {
-            return Err(CliError::Other(format!("{n}: the tracking controller never took over")));
+        let in_phase = || t.iter().zip(&e).zip(&on).filter(|((t, _), on)| **on > 0.5 && **t >= from).map(|((_, e), _)| *e);
+        if in_phase().next().is_none() {
+            return Err(CliError::Other(format!("{name}: the tracking controller never took over")));
         }
-        Ok((s / k as f64).sqrt())
-    };
-    let tracking = Tracking {
-        rms_true: track_rms("tracking_true", t_switch)?,
-        rms_ls: track_rms("tracking_ls", t_switch)?,
-        rms_proposed: track_rms("tracking_proposed", t_switch)?,
-        rms_steady_true: track_rms("tracking_true", steady)?,
-        rms_steady_ls: track_rms("tracking_ls", steady)?,
-        rms_steady_proposed: track_rms("tracking_proposed", steady)?,
-        phase: [t_switch, t_stop],
-        steady_phase: [steady, t_stop],
-    };
+        Ok(stats::rms(in_phase()))
+    }
 
-    // Disturbance.
-    let dj = exp_of("disturbance");
-    let dr = by_name("disturbance");
-    let d_stop = dj.exp.stop;
-    let d = start_real(&dj.exp, &dj.fmus, "plant", "d").unwrap_or(f64::NAN);
-    let window = [10.0_f64.min(d_stop), d_stop];
-    let disturbance = Disturbance {
-        ls: estimates(dr, "ident", "ls", d_stop - 10.0, d_stop)?,
-        proposed: estimates(dr, "ident", "hat", d_stop - 10.0, d_stop)?,
-        ls_spread: spreads(dr, "ident", "ls", window[0], window[1], &truth)?,
-        proposed_spread: spreads(dr, "ident", "hat", window[0], window[1], &truth)?,
-        d,
-        spread_window: window,
-    };
+    /// Means over the last 10 s and spreads over 10 s to the end, under the disturbance.
+    fn disturbance(&self, truth: &Params) -> Result<Disturbance, CliError> {
+        let (rec, stop) = (self.recording("disturbance"), self.job("disturbance").exp.stop);
+        let window = [10.0_f64.min(stop), stop];
+        Ok(Disturbance {
+            ls: estimates(rec, "ident", "ls", stop - 10.0, stop)?,
+            proposed: estimates(rec, "ident", "hat", stop - 10.0, stop)?,
+            ls_spread: spreads(rec, "ident", "ls", window[0], window[1], truth)?,
+            proposed_spread: spreads(rec, "ident", "hat", window[0], window[1], truth)?,
+            d: self.start("disturbance", "plant", "d").unwrap_or(f64::NAN),
+            spread_window: window,
+        })
+    }
 
-    // The paper's Gamma.
-    let gj = exp_of("identify_paper_gamma");
-    let gr = by_name("identify_paper_gamma");
-    let gamma = ["Gamma_gamma1", "Gamma_gamma2", "Gamma_b"].map(|v| start_real(&gj.exp, &gj.fmus, "ident", v).unwrap_or(f64::NAN));
-    let b_min = start_real(&gj.exp, &gj.fmus, "ident", "b_min").unwrap_or(0.05);
-    let gt = col(gr, "time")?;
-    let gb = col(gr, "ident.b_hat")?;
-    let at_floor = gt.iter().zip(&gb).find(|(_, b)| **b <= b_min * (1.0 + 1e-9)).map(|(t, _)| *t);
-    let last = gr.rows() - 1;
-    let final_of = |suffix: &str| -> Result<Params, CliError> {
-        let mut a = [0.0; 3];
-        for (i, p) in ["gamma1", "gamma2", "b"].iter().enumerate() {
-            a[i] = gr.row(last)[gr.index(&format!("ident.{p}_{suffix}")).ok_or_else(|| CliError::Other("missing column".into()))?];
-        }
-        Ok(Params::from_arr(a))
-    };
-    let paper_gamma = PaperGamma {
-        gamma,
-        b_hat_at_floor_from: at_floor,
-        final_proposed: final_of("hat")?,
-        final_ls: final_of("ls")?,
-    };
-
-    let claims = claims(&truth, &identify, &tracking, &disturbance, &paper_gamma, gj.exp.stop);
-
-    log::info!("paper: analysis done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
-    figures(out, &truth, &recs, t_switch, t_stop)?;
-    log::info!("paper: figures done after {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
-
-    let mut summary = Summary {
-        plant: truth,
-        identify,
-        tracking,
-        disturbance,
-        paper: PaperValues { ls: PAPER_LS, proposed: PAPER_PROPOSED },
-        paper_gamma,
-        claims,
-        run: RunInfo { wall_ms: 0.0, threads, experiments_ms: times },
-    };
-    summary.run.wall_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| CliError::Other(e.to_string()))? + "\n";
-    crate::fsutil::write_file(&out.join("summary.json"), json.as_bytes()).map_err(|e| CliError::Other(format!("summary.json: {e}")))?;
-    crate::fsutil::write_file(&out.join("summary.md"), summary_md(&summary).as_bytes())
-        .map_err(|e| CliError::Other(format!("summary.md: {e}")))?;
-    Ok(summary)
+    /// The run with the paper's gains: when `b_hat` first reaches its floor, and the final
+    /// estimates.
+    fn paper_gamma(&self) -> Result<PaperGamma, CliError> {
+        let name = "identify_paper_gamma";
+        let rec = self.recording(name);
+        let gamma = ["Gamma_gamma1", "Gamma_gamma2", "Gamma_b"].map(|v| self.start(name, "ident", v).unwrap_or(f64::NAN));
+        let b_min = self.start(name, "ident", "b_min").unwrap_or(0.05);
+        let (t, b_hat) = (col(rec, "time")?, col(rec, "ident.b_hat")?);
+        let at_floor = t.iter().zip(&b_hat).find(|(_, b)| **b <= b_min * (1.0 + 1e-9)).map(|(t, _)| *t);
+        let last = rec.row(rec.rows() - 1);
+        let final_of = |suffix: &str| -> Result<Params, CliError> {
+            let mut a = [0.0; 3];
+            for (i, p) in ["gamma1", "gamma2", "b"].iter().enumerate() {
+                a[i] = last[rec.index(&format!("ident.{p}_{suffix}")).ok_or_else(|| CliError::Other("missing column".into()))?];
+            }
+            Ok(Params::from_arr(a))
+        };
+        Ok(PaperGamma { gamma, b_hat_at_floor_from: at_floor, final_proposed: final_of("hat")?, final_ls: final_of("ls")? })
+    }
 }
 
 fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &PaperGamma, pg_stop: f64) -> Vec<Claim> {
@@ -474,7 +501,7 @@ fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &
         reproduced: !diverged,
         detail: format!(
             "Not in these units (rad, V): {}after {} s the proposed estimates are gamma1 {:.3}, gamma2 {:.3}, b {:.3}, while LS on the same data gives {:.3}, {:.3}, {:.3}. \
-             The shipped default gains (DESIGN.md section 3) converge.",
+             The shipped default gains (docs/design.md section 3.2) converge.",
             match pg.b_hat_at_floor_from {
                 Some(t) => format!("b_hat reaches its projection floor at t = {t:.3} s; "),
                 None => String::new(),
@@ -572,8 +599,15 @@ fn figures(out: &Path, truth: &Params, recs: &[Recording], t_switch: f64, t_stop
         });
     }
     // Row-major grid: the whole phase on top, the steady state below.
-    plot::draw(&out.join("fig5_tracking.png"), "Fig. 5 — tracking error with frozen estimates, reference 0.25 rad sin(4 t)", &panels, 2, 2, (1400, 900))
-        .map_err(CliError::Other)
+    plot::draw(
+        &out.join("fig5_tracking.png"),
+        "Fig. 5 — tracking error with frozen estimates, reference 0.25 rad sin(4 t)",
+        &panels,
+        2,
+        2,
+        (1400, 900),
+    )
+    .map_err(CliError::Other)
 }
 
 fn summary_md(s: &Summary) -> String {
@@ -626,11 +660,7 @@ fn summary_md(s: &Summary) -> String {
     }
     let d = &s.disturbance;
     let _ = writeln!(w, "\n## Identification under the disturbance d = {} (Fig. 6)\n", d.d);
-    let _ = writeln!(
-        w,
-        "Means over the last 10 s; spread = (max - min) / truth over {}–{} s.\n",
-        d.spread_window[0], d.spread_window[1]
-    );
+    let _ = writeln!(w, "Means over the last 10 s; spread = (max - min) / truth over {}–{} s.\n", d.spread_window[0], d.spread_window[1]);
     let _ = writeln!(w, "| parameter | truth | LS mean | LS spread | proposed mean | proposed spread | LS / proposed spread |");
     let _ = writeln!(w, "|---|---:|---:|---:|---:|---:|---:|");
     for (i, n) in ["gamma1", "gamma2", "b"].iter().enumerate() {
@@ -721,10 +751,6 @@ pub fn run_paper(out: &Path, dist: &Path, build: bool, threads: Option<usize>) -
     }
     let summary = run_experiments(out, dist, threads)?;
     print!("{}", summary_table(&summary));
-    println!(
-        "\nwrote {} (CSV, figures, summary.md, summary.json) in {:.0} ms after packaging",
-        out.display(),
-        summary.run.wall_ms
-    );
+    println!("\nwrote {} (CSV, figures, summary.md, summary.json) in {:.0} ms after packaging", out.display(), summary.run.wall_ms);
     Ok(())
 }

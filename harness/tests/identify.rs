@@ -6,8 +6,8 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+use fmi_importer::Fmu;
 use harness::identify::{self, IdentifyArgs, IdentifyError};
-use harness::import::Fmu;
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
 fn data(name: &str) -> PathBuf {

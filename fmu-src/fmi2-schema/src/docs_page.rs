@@ -33,10 +33,7 @@ pub struct DocsError {
 }
 
 fn refuse(line: usize, message: String) -> DocsError {
-    DocsError {
-        line: Some(line),
-        message,
-    }
+    DocsError { line: Some(line), message }
 }
 
 /// The HTML page for `md`, with `prose` (Markdown, see the module documentation) as its body.
@@ -120,19 +117,10 @@ fn render_body(md: &ModelDescription, prose: &str) -> Result<String, DocsError> 
             // The text is Markdown only: its own markup is shown, not interpreted.
             Event::Html(t) | Event::InlineHtml(t) => events.push(Event::Text(t)),
             Event::Start(Tag::Image { .. }) => {
-                return Err(refuse(
-                    line,
-                    "images are not allowed: the page must be self-contained".into(),
-                ));
+                return Err(refuse(line, "images are not allowed: the page must be self-contained".into()));
             }
             Event::Start(Tag::Link { dest_url, .. }) if !dest_url.starts_with('#') => {
-                return Err(refuse(
-                    line,
-                    format!(
-                        "link to {:?}: only links within the page (#...) are allowed",
-                        &*dest_url
-                    ),
-                ));
+                return Err(refuse(line, format!("link to {:?}: only links within the page (#...) are allowed", &*dest_url)));
             }
             other => events.push(other),
         }
@@ -144,25 +132,13 @@ fn render_body(md: &ModelDescription, prose: &str) -> Result<String, DocsError> 
 }
 
 fn is_directive(info: &str) -> bool {
-    matches!(
-        info.trim(),
-        "summary" | "variables" | "dependencies" | "units"
-    )
+    matches!(info.trim(), "summary" | "variables" | "dependencies" | "units")
 }
 
-fn expand(
-    md: &ModelDescription,
-    directive: &str,
-    text: &str,
-    first: usize,
-    placed: &mut Placed,
-) -> Result<String, DocsError> {
+fn expand(md: &ModelDescription, directive: &str, text: &str, first: usize, placed: &mut Placed) -> Result<String, DocsError> {
     let content = text.lines().position(|l| !l.trim().is_empty());
     if let (false, Some(i)) = (directive == "variables", content) {
-        return Err(refuse(
-            first + i,
-            format!("a ```{directive} block takes no content"),
-        ));
+        return Err(refuse(first + i, format!("a ```{directive} block takes no content")));
     }
     Ok(match directive {
         "summary" => summary_table(md),
@@ -178,12 +154,7 @@ struct Entry<'a> {
     source: &'a str,
 }
 
-fn variable_entries<'a>(
-    md: &'a ModelDescription,
-    text: &'a str,
-    first: usize,
-    placed: &mut Placed,
-) -> Result<Vec<Entry<'a>>, DocsError> {
+fn variable_entries<'a>(md: &'a ModelDescription, text: &'a str, first: usize, placed: &mut Placed) -> Result<Vec<Entry<'a>>, DocsError> {
     let mut entries = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = first + i;
@@ -193,42 +164,24 @@ fn variable_entries<'a>(
         }
         let (name, source) = raw.split_once(char::is_whitespace).unwrap_or((raw, ""));
         let Some(variable) = md.variable(name) else {
-            return Err(refuse(
-                line,
-                format!("no variable named {name:?} in the model description"),
-            ));
+            return Err(refuse(line, format!("no variable named {name:?} in the model description")));
         };
         if let Some(earlier) = placed.insert(name.to_string(), line) {
-            return Err(refuse(
-                line,
-                format!("variable {name:?} is listed a second time (first on line {earlier})"),
-            ));
+            return Err(refuse(line, format!("variable {name:?} is listed a second time (first on line {earlier})")));
         }
-        entries.push(Entry {
-            variable,
-            source: source.trim(),
-        });
+        entries.push(Entry { variable, source: source.trim() });
     }
     Ok(entries)
 }
 
 fn check_all_placed(md: &ModelDescription, placed: &Placed) -> Result<(), DocsError> {
-    let missing: Vec<&str> = md
-        .model_variables
-        .variables
-        .iter()
-        .map(|v| v.name.as_str())
-        .filter(|n| !placed.contains_key(*n))
-        .collect();
+    let missing: Vec<&str> = md.model_variables.variables.iter().map(|v| v.name.as_str()).filter(|n| !placed.contains_key(*n)).collect();
     if missing.is_empty() {
         return Ok(());
     }
     Err(DocsError {
         line: None,
-        message: format!(
-            "variables of the model description listed in no ```variables block: {}",
-            missing.join(", ")
-        ),
+        message: format!("variables of the model description listed in no ```variables block: {}", missing.join(", ")),
     })
 }
 
@@ -264,21 +217,12 @@ fn variables_table(md: &ModelDescription, entries: &[Entry<'_>]) -> String {
         let v = e.variable;
         let mut cells = vec![
             ("name", format!("<code>{}</code>", escape(&v.name))),
-            (
-                "type",
-                escape(v.var_type().map(VarType::name).unwrap_or("?")),
-            ),
-            (
-                "kind",
-                format!("{} {}", v.causality.name(), v.variability.name()),
-            ),
+            ("type", escape(v.var_type().map(VarType::name).unwrap_or("?"))),
+            ("kind", format!("{} {}", v.causality.name(), v.variability.name())),
             ("start", escape(&start_text(md, v))),
             ("unit", escape(&unit_text(md, v))),
             ("range", escape(&range_text(v))),
-            (
-                "description",
-                escape(v.description.as_deref().unwrap_or("")),
-            ),
+            ("description", escape(v.description.as_deref().unwrap_or(""))),
         ];
         if with_sources {
             cells.push(("source", escape(e.source)));
@@ -287,15 +231,7 @@ fn variables_table(md: &ModelDescription, entries: &[Entry<'_>]) -> String {
         let id = format!("var-{}", v.name.replace(char::is_whitespace, "_"));
         rows.push_str(&row_with_id(Some(&id), &cells));
     }
-    let mut head = vec![
-        "Variable",
-        "Type",
-        "Causality, variability",
-        "Start",
-        "Unit",
-        "Range",
-        "Description",
-    ];
+    let mut head = vec!["Variable", "Type", "Causality, variability", "Start", "Unit", "Range", "Description"];
     if with_sources {
         head.push("Default from");
     }
@@ -347,11 +283,7 @@ fn range_text(v: &ScalarVariable) -> String {
 /// A value as a reader expects it: `0.0001`, `300000`, but `1e-9` rather than
 /// `0.000000001` (scientific notation below 1e-4 and from 1e7 on).
 pub fn number(x: f64) -> String {
-    if x != 0.0 && (x.abs() < 1e-4 || x.abs() >= 1e7) {
-        format!("{x:e}")
-    } else {
-        x.to_string()
-    }
+    if x != 0.0 && (x.abs() < 1e-4 || x.abs() >= 1e7) { format!("{x:e}") } else { x.to_string() }
 }
 
 /// Six significant digits, trailing zeros dropped.
@@ -361,20 +293,13 @@ fn short(x: f64) -> String {
     }
     let digits = (5 - x.abs().log10().floor() as i32).clamp(0, 12) as usize;
     let s = format!("{x:.digits$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
+    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
 }
 
 fn summary_table(md: &ModelDescription) -> String {
     let mut rows: Vec<(&str, String)> = vec![("FMI version", md.fmi_version.clone())];
     if let Some(cs) = &md.co_simulation {
-        rows.push((
-            "Interface",
-            format!("co-simulation, modelIdentifier {}", cs.model_identifier),
-        ));
+        rows.push(("Interface", format!("co-simulation, modelIdentifier {}", cs.model_identifier)));
         rows.push(("Capabilities", capabilities(cs).join(", ")));
     }
     if md.model_exchange.is_some() {
@@ -385,76 +310,27 @@ fn summary_table(md: &ModelDescription) -> String {
         rows.push(("Generation tool", tool.clone()));
     }
     if let Some(d) = &md.default_experiment {
-        let f = |x: Option<f64>| {
-            x.map(|v| v.to_string())
-                .unwrap_or_else(|| "not given".into())
-        };
-        rows.push((
-            "Default experiment",
-            format!(
-                "start {} s, stop {} s, step {} s",
-                f(d.start_time),
-                f(d.stop_time),
-                f(d.step_size)
-            ),
-        ));
+        let f = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_else(|| "not given".into());
+        rows.push(("Default experiment", format!("start {} s, stop {} s, step {} s", f(d.start_time), f(d.stop_time), f(d.step_size))));
     }
     let mut html = String::new();
     for (key, value) in rows {
-        let _ = writeln!(
-            html,
-            "<tr><th scope=\"row\">{}</th><td>{}</td></tr>",
-            escape(key),
-            escape(&value)
-        );
+        let _ = writeln!(html, "<tr><th scope=\"row\">{}</th><td>{}</td></tr>", escape(key), escape(&value));
     }
     let categories: Vec<String> = md
         .log_categories
         .iter()
         .flat_map(|l| &l.categories)
-        .map(|c| {
-            format!(
-                "<code>{}</code>: {}",
-                escape(&c.name),
-                escape(c.description.as_deref().unwrap_or(""))
-            )
-        })
+        .map(|c| format!("<code>{}</code>: {}", escape(&c.name), escape(c.description.as_deref().unwrap_or(""))))
         .collect();
     if !categories.is_empty() {
-        let _ = writeln!(
-            html,
-            "<tr><th scope=\"row\">Log categories</th><td>{}</td></tr>",
-            categories.join("<br/>")
-        );
+        let _ = writeln!(html, "<tr><th scope=\"row\">Log categories</th><td>{}</td></tr>", categories.join("<br/>"));
     }
     format!("<table class=\"summary\">\n<tbody>\n{html}</tbody>\n</table>\n")
 }
 
 fn capabilities(cs: &CoSimulation) -> Vec<&'static str> {
-    let flags = [
-        (
-            "canHandleVariableCommunicationStepSize",
-            cs.can_handle_variable_communication_step_size,
-        ),
-        ("canGetAndSetFMUstate", cs.can_get_and_set_fmu_state),
-        ("canSerializeFMUstate", cs.can_serialize_fmu_state),
-        ("canInterpolateInputs", cs.can_interpolate_inputs),
-        (
-            "providesDirectionalDerivative",
-            cs.provides_directional_derivative,
-        ),
-        ("canRunAsynchronuously", cs.can_run_asynchronuously),
-        (
-            "canBeInstantiatedOnlyOncePerProcess",
-            cs.can_be_instantiated_only_once_per_process,
-        ),
-        (
-            "canNotUseMemoryManagementFunctions",
-            cs.can_not_use_memory_management_functions,
-        ),
-        ("needsExecutionTool", cs.needs_execution_tool),
-    ];
-    flags.iter().filter(|f| f.1).map(|f| f.0).collect()
+    cs.capability_flags().iter().filter(|f| f.1).map(|f| f.0).collect()
 }
 
 fn dependencies_table(md: &ModelDescription) -> String {
@@ -472,39 +348,20 @@ fn dependencies_table(md: &ModelDescription) -> String {
                     .filter(|v| v.causality == Causality::Input)
                     .map(|v| format!("<code>{}</code>", escape(&v.name)))
                     .collect();
-                if names.is_empty() {
-                    "none".to_string()
-                } else {
-                    names.join(", ")
-                }
+                if names.is_empty() { "none".to_string() } else { names.join(", ") }
             }
             _ => "all inputs (not declared)".to_string(),
         };
-        rows.push_str(&row(&[
-            ("name", format!("<code>{}</code>", escape(&output.name))),
-            ("inputs", inputs),
-        ]));
+        rows.push_str(&row(&[("name", format!("<code>{}</code>", escape(&output.name))), ("inputs", inputs)]));
     }
-    table(
-        "dependencies",
-        &["Output", "Depends directly on the inputs"],
-        &rows,
-    )
+    table("dependencies", &["Output", "Depends directly on the inputs"], &rows)
 }
 
 fn units_table(md: &ModelDescription) -> String {
     let mut rows = String::new();
     for unit in md.unit_definitions.iter().flat_map(|d| &d.units) {
-        let base = unit
-            .base_unit
-            .as_ref()
-            .map(|b| escape(&b.to_string()))
-            .unwrap_or_default();
-        let shown: Vec<String> = unit
-            .display_units
-            .iter()
-            .map(|d| escape(&d.relation(&unit.name)))
-            .collect();
+        let base = unit.base_unit.as_ref().map(|b| escape(&b.to_string())).unwrap_or_default();
+        let shown: Vec<String> = unit.display_units.iter().map(|d| escape(&d.relation(&unit.name))).collect();
         let users: Vec<String> = md
             .model_variables
             .variables
@@ -512,16 +369,7 @@ fn units_table(md: &ModelDescription) -> String {
             .filter(|v| v.unit() == Some(unit.name.as_str()))
             .map(|v| format!("<code>{}</code>", escape(&v.name)))
             .collect();
-        rows.push_str(&row(&[
-            ("unit", escape(&unit.name)),
-            ("base", base),
-            ("display", shown.join("<br/>")),
-            ("users", users.join(", ")),
-        ]));
+        rows.push_str(&row(&[("unit", escape(&unit.name)), ("base", base), ("display", shown.join("<br/>")), ("users", users.join(", "))]));
     }
-    table(
-        "units",
-        &["Unit", "In SI base units", "Display units", "Variables"],
-        &rows,
-    )
+    table("units", &["Unit", "In SI base units", "Display units", "Variables"], &rows)
 }

@@ -55,6 +55,24 @@ pub struct CoSimulation {
     pub provides_directional_derivative: bool,
 }
 
+impl CoSimulation {
+    /// Every boolean capability flag by its attribute name, in the order `info` and the
+    /// documentation page list them.
+    pub fn capability_flags(&self) -> [(&'static str, bool); 9] {
+        [
+            ("canHandleVariableCommunicationStepSize", self.can_handle_variable_communication_step_size),
+            ("canGetAndSetFMUstate", self.can_get_and_set_fmu_state),
+            ("canSerializeFMUstate", self.can_serialize_fmu_state),
+            ("canInterpolateInputs", self.can_interpolate_inputs),
+            ("providesDirectionalDerivative", self.provides_directional_derivative),
+            ("canRunAsynchronuously", self.can_run_asynchronuously),
+            ("canBeInstantiatedOnlyOncePerProcess", self.can_be_instantiated_only_once_per_process),
+            ("canNotUseMemoryManagementFunctions", self.can_not_use_memory_management_functions),
+            ("needsExecutionTool", self.needs_execution_tool),
+        ]
+    }
+}
+
 #[derive(Debug, Clone, Deserialize)]
 pub struct ModelExchange {
     #[serde(rename = "@modelIdentifier")]
@@ -108,16 +126,7 @@ pub struct BaseUnit {
 impl BaseUnit {
     /// The exponents with their symbols, in the standard's order.
     pub fn exponents(&self) -> [(&'static str, i32); 8] {
-        [
-            ("kg", self.kg),
-            ("m", self.m),
-            ("s", self.s),
-            ("A", self.a),
-            ("K", self.k),
-            ("mol", self.mol),
-            ("cd", self.cd),
-            ("rad", self.rad),
-        ]
+        [("kg", self.kg), ("m", self.m), ("s", self.s), ("A", self.a), ("K", self.k), ("mol", self.mol), ("cd", self.cd), ("rad", self.rad)]
     }
 }
 
@@ -466,10 +475,6 @@ pub struct Unknown {
 impl Unknown {
     /// The parsed dependency indices; `None` when the attribute is absent.
     pub fn dependency_indices(&self) -> Option<Result<Vec<usize>, String>> {
-        self.dependencies.as_ref().map(|d| {
-            d.split_whitespace()
-                .map(|t| t.parse::<usize>().map_err(|_| t.to_string()))
-                .collect()
-        })
+        self.dependencies.as_ref().map(|d| d.split_whitespace().map(|t| t.parse::<usize>().map_err(|_| t.to_string())).collect())
     }
 }

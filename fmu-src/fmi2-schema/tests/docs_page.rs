@@ -95,15 +95,11 @@ fn assert_well_formed(page: &str) {
             Ok(quick_xml::events::Event::Start(_)) => depth += 1,
             Ok(quick_xml::events::Event::End(_)) => depth -= 1,
             Ok(quick_xml::events::Event::Text(t)) => {
-                t.unescape()
-                    .unwrap_or_else(|e| panic!("bad escape at {}: {e}", reader.buffer_position()));
+                t.unescape().unwrap_or_else(|e| panic!("bad escape at {}: {e}", reader.buffer_position()));
             }
             Ok(quick_xml::events::Event::Eof) => break,
             Ok(_) => {}
-            Err(e) => panic!(
-                "not well-formed at {}: {e}\n{page}",
-                reader.error_position()
-            ),
+            Err(e) => panic!("not well-formed at {}: {e}\n{page}", reader.error_position()),
         }
     }
     assert_eq!(depth, 0, "unclosed elements");
@@ -113,83 +109,25 @@ fn assert_well_formed(page: &str) {
 fn every_variable_has_a_row_with_its_start_and_unit() {
     let page = render(&md(), PROSE).unwrap();
     assert_well_formed(&page);
-    assert_eq!(
-        row_cells(&page, "var-u"),
-        [
-            "u",
-            "Real",
-            "input continuous",
-            "0.5 (28.6479 deg)",
-            "rad, shown in deg",
-            "",
-            "Angle <in>"
-        ]
-    );
-    assert_eq!(
-        row_cells(&page, "var-y"),
-        [
-            "y",
-            "Real",
-            "output continuous",
-            "calculated",
-            "V",
-            "",
-            "",
-            ""
-        ]
-    );
-    assert_eq!(
-        row_cells(&page, "var-k"),
-        [
-            "k",
-            "Integer",
-            "parameter fixed",
-            "3",
-            "",
-            "0 to 3",
-            "",
-            "the paper, section 3"
-        ]
-    );
+    assert_eq!(row_cells(&page, "var-u"), ["u", "Real", "input continuous", "0.5 (28.6479 deg)", "rad, shown in deg", "", "Angle <in>"]);
+    assert_eq!(row_cells(&page, "var-y"), ["y", "Real", "output continuous", "calculated", "V", "", "", ""]);
+    assert_eq!(row_cells(&page, "var-k"), ["k", "Integer", "parameter fixed", "3", "", "0 to 3", "", "the paper, section 3"]);
 }
 
 #[test]
 fn the_generated_sections_say_what_the_model_description_declares() {
     let page = render(&md(), PROSE).unwrap();
-    assert!(
-        page.starts_with("<!DOCTYPE html>\n<html lang=\"en\">"),
-        "{page}"
-    );
+    assert!(page.starts_with("<!DOCTYPE html>\n<html lang=\"en\">"), "{page}");
     assert!(page.contains("<title>M&lt;1&gt;</title>"), "{page}");
-    assert!(
-        page.contains("<p class=\"lead\">A &quot;gain&quot; &amp; more &lt;script&gt;</p>"),
-        "{page}"
-    );
+    assert!(page.contains("<p class=\"lead\">A &quot;gain&quot; &amp; more &lt;script&gt;</p>"), "{page}");
     assert!(page.contains("start 0 s, stop 2 s, step 0.5 s"), "{page}");
-    assert!(
-        page.contains("canHandleVariableCommunicationStepSize"),
-        "{page}"
-    );
-    assert!(
-        page.contains(
-            "<td class=\"name\"><code>y</code></td><td class=\"inputs\"><code>u</code></td>"
-        ),
-        "{page}"
-    );
-    assert!(
-        page.contains("<td class=\"display\">1 rad = 57.29577951308232 deg</td>"),
-        "{page}"
-    );
-    assert!(
-        page.contains("<td class=\"base\">kg m2 s-3 A-1</td>"),
-        "{page}"
-    );
+    assert!(page.contains("canHandleVariableCommunicationStepSize"), "{page}");
+    assert!(page.contains("<td class=\"name\"><code>y</code></td><td class=\"inputs\"><code>u</code></td>"), "{page}");
+    assert!(page.contains("<td class=\"display\">1 rad = 57.29577951308232 deg</td>"), "{page}");
+    assert!(page.contains("<td class=\"base\">kg m2 s-3 A-1</td>"), "{page}");
     assert!(page.contains("<h3 id=\"inputs\">Inputs</h3>"), "{page}");
     // The text's own markup is shown as text, not interpreted.
-    assert!(
-        page.contains("&lt;b&gt;loudly&lt;/b&gt; &amp; quickly"),
-        "{page}"
-    );
+    assert!(page.contains("&lt;b&gt;loudly&lt;/b&gt; &amp; quickly"), "{page}");
     assert!(!page.contains("<b>") && !page.contains("<script"), "{page}");
     // The first variables block has no sources, so no such column.
     let inputs = &page[page.find("id=\"inputs\"").unwrap()..page.find("The rest").unwrap()];
@@ -199,36 +137,20 @@ fn the_generated_sections_say_what_the_model_description_declares() {
 #[test]
 fn every_variable_must_be_listed_once() {
     let e = refusal(&PROSE.replace("y\nk ", "k "));
-    assert_eq!(
-        e.to_string(),
-        "variables of the model description listed in no ```variables block: y"
-    );
+    assert_eq!(e.to_string(), "variables of the model description listed in no ```variables block: y");
     let e = refusal(&PROSE.replace("```variables\nu\n", "```variables\nu\nk\n"));
-    assert_eq!(
-        e.to_string(),
-        "line 19: variable \"k\" is listed a second time (first on line 12)"
-    );
+    assert_eq!(e.to_string(), "line 19: variable \"k\" is listed a second time (first on line 12)");
     let e = refusal(&PROSE.replace("```variables\nu\n", "```variables\nu\n\n  kk  a note\n"));
     assert_eq!(e.line, Some(13));
-    assert_eq!(
-        e.message,
-        "no variable named \"kk\" in the model description"
-    );
+    assert_eq!(e.message, "no variable named \"kk\" in the model description");
 }
 
 #[test]
 fn the_page_stays_self_contained() {
     let e = refusal(&PROSE.replace("[the inputs](#inputs)", "![plot](plot.svg)"));
-    assert_eq!(
-        e.to_string(),
-        "line 3: images are not allowed: the page must be self-contained"
-    );
+    assert_eq!(e.to_string(), "line 3: images are not allowed: the page must be self-contained");
     let e = refusal(&PROSE.replace("(#inputs)", "(https://example.org/)"));
-    assert!(
-        e.to_string()
-            .starts_with("line 3: link to \"https://example.org/\""),
-        "{e}"
-    );
+    assert!(e.to_string().starts_with("line 3: link to \"https://example.org/\""), "{e}");
     let e = refusal(&PROSE.replace("```units\n", "```units\nrad\n"));
     assert_eq!(e.to_string(), "line 25: a ```units block takes no content");
 }
@@ -238,11 +160,7 @@ fn the_page_stays_self_contained() {
 fn assert_start(name: &str, cell: &str, start: Option<StartValue>) {
     let first = cell.split(' ').next().unwrap_or("");
     match start {
-        Some(StartValue::Real(x)) => assert_eq!(
-            first.parse::<f64>().ok(),
-            Some(x),
-            "{name}: start cell {cell:?}"
-        ),
+        Some(StartValue::Real(x)) => assert_eq!(first.parse::<f64>().ok(), Some(x), "{name}: start cell {cell:?}"),
         Some(StartValue::Integer(i)) => assert_eq!(cell, i.to_string(), "{name}"),
         Some(StartValue::Boolean(b)) => assert_eq!(cell, b.to_string(), "{name}"),
         Some(StartValue::String(s)) => assert_eq!(cell, format!("{s:?}"), "{name}"),
@@ -263,12 +181,7 @@ fn the_projects_pages_show_every_variable_with_its_unit_start_and_description() 
             let cells = row_cells(&page, &format!("var-{}", v.name));
             // Variable, type, causality and variability, start, unit, range, description, source.
             assert_eq!(cells[0], v.name);
-            assert_eq!(
-                cells[2],
-                format!("{} {}", v.causality.name(), v.variability.name()),
-                "{name}.{}",
-                v.name
-            );
+            assert_eq!(cells[2], format!("{} {}", v.causality.name(), v.variability.name()), "{name}.{}", v.name);
             assert_start(&v.name, &cells[3], v.start());
             let unit = match (v.unit(), v.display_unit()) {
                 (Some(u), Some(d)) => format!("{u}, shown in {d}"),
@@ -276,24 +189,13 @@ fn the_projects_pages_show_every_variable_with_its_unit_start_and_description() 
                 (None, _) => String::new(),
             };
             assert_eq!(cells[4], unit, "{name}.{}", v.name);
-            assert_eq!(
-                cells[6],
-                v.description.clone().unwrap_or_default(),
-                "{name}.{}",
-                v.name
-            );
+            assert_eq!(cells[6], v.description.clone().unwrap_or_default(), "{name}.{}", v.name);
             with_display_unit += usize::from(v.display_unit().is_some());
         }
         // The check above covers display units only if some variable has one.
-        assert!(
-            with_display_unit >= 5,
-            "{name}: {with_display_unit} variables with a display unit"
-        );
+        assert!(with_display_unit >= 5, "{name}: {with_display_unit} variables with a display unit");
         for hint in ["<script", "<link", "<img", " src=", "href=\"http", "url("] {
-            assert!(
-                !page.contains(hint),
-                "{name}: the page refers outside itself ({hint})"
-            );
+            assert!(!page.contains(hint), "{name}: the page refers outside itself ({hint})");
         }
     }
 }

@@ -71,7 +71,9 @@ fn consistency_errors_get_the_line_of_their_element() {
 fn a_document_that_is_not_a_model_description_is_refused() {
     assert!(err("").to_string().contains("no root element"));
     assert!(err("<a/>").to_string().contains("the root element must be fmiModelDescription"));
-    assert!(err("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\"/><x/>").to_string().contains("more than one root element"));
+    assert!(
+        err("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\"/><x/>").to_string().contains("more than one root element")
+    );
 }
 
 /// GOOD with unit definitions, and `u` shown in degrees.
@@ -141,7 +143,11 @@ fn broken_unit_definitions_are_refused_with_the_element_and_line() {
             r#"line 6, <BaseUnit>: <BaseUnit> must come before the <DisplayUnit> elements of <Unit name="rad">"#,
         ),
         (r#"<BaseUnit s="1"/>"#, r#"<BaseUnit s="1"/><BaseUnit s="1"/>"#, r#"line 7, <BaseUnit>: a second <BaseUnit> in <Unit name="s">"#),
-        (r#"<BaseUnit s="1"/>"#, r#"<Annotations/>"#, r#"line 7, <Annotations>: <Unit name="s"> may contain only <BaseUnit> and <DisplayUnit> elements"#),
+        (
+            r#"<BaseUnit s="1"/>"#,
+            r#"<Annotations/>"#,
+            r#"line 7, <Annotations>: <Unit name="s"> may contain only <BaseUnit> and <DisplayUnit> elements"#,
+        ),
         (r#"<Unit name="s">"#, r#"<Thing/><Unit name="s">"#, "line 7, <Thing>: <UnitDefinitions> may contain only <Unit> elements"),
     ];
     for (from, to, expected) in cases {

@@ -16,17 +16,17 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
-use crate::import::Fmu;
 use data::UnitOptions;
+use fmi_importer::Fmu;
 
 #[derive(Debug, thiserror::Error)]
 pub enum IdentifyError {
     #[error(transparent)]
     Data(#[from] data::DataError),
     #[error(transparent)]
-    Import(#[from] crate::import::ImportError),
+    Import(#[from] fmi_importer::ImportError),
     #[error(transparent)]
-    Fmi(#[from] crate::import::FmiError),
+    Fmi(#[from] fmi_importer::FmiError),
     #[error("{0}")]
     Usage(String),
     #[error("{}: {source}", path.display())]

@@ -6,7 +6,7 @@ use std::path::Path;
 use super::IdentifyError;
 use super::data::{Reader, Sample, UnitOptions};
 use super::scan::Overview;
-use crate::import::{Fmu, Instance, RealRef, VarRef};
+use fmi_importer::{Fmu, Instance, RealRef, VarRef};
 
 /// Points kept per curve for the figures.
 pub const PLOT_POINTS: usize = 4000;

@@ -10,8 +10,8 @@ use serde::Serialize;
 use super::replay::{self, Fit, Identification, PlantEstimate, Spread};
 use super::scan::Overview;
 use super::{IdentifyArgs, IdentifyError};
-use crate::import::Fmu;
 use crate::plot::{self, Line, Panel};
+use fmi_importer::Fmu;
 
 /// Default `--min-excitation`: about a third of the mean excitation over the last 12 s of the
 /// project's own identification run (the ServoPlant with the identifier's random steps:
@@ -234,9 +234,9 @@ pub fn write(dir: &Path, run: &Run<'_>, summary: &Summary, plant: &Fmu) -> Resul
     figures(dir, run, summary)?;
     let estimate = chosen_estimate(summary);
     let params = [("gamma1", estimate.gamma1), ("gamma2", estimate.gamma2), ("b", estimate.b)];
-    let ssv_params: Vec<_> = params.iter().map(|(n, v)| (n.to_string(), crate::ssp::SsvValue::Real(*v))).collect();
+    let ssv_params: Vec<_> = params.iter().map(|(n, v)| (n.to_string(), cosim_master::ssp::SsvValue::Real(*v))).collect();
     let path = dir.join("identified.ssv");
-    std::fs::write(&path, crate::ssp::ssv_text("identified", &ssv_params)).map_err(io(&path))?;
+    std::fs::write(&path, cosim_master::ssp::ssv_text("identified", &ssv_params)).map_err(io(&path))?;
     identified_fmu(plant.archive_path(), &dir.join("ServoPlant-identified.fmu"), &params)
 }
 
