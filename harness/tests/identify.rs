@@ -153,6 +153,23 @@ fn the_nominal_bench_run_is_identified_validated_and_handed_back() {
         assert_eq!(inst.get_real(plant.real(name).unwrap()).unwrap(), value, "{name} in the binary");
         assert!(ssv.contains(&format!("name=\"{name}\"><ssv:Real value=\"{value:?}\"")), "{name} in the ssv");
     }
+    let n = |path: &str| number(&s, path);
+    test_fmus::assert_documented(
+        "README.md",
+        &format!(
+            "| `nominal.csv` | armature 0.5 ms, Coulomb 0.3 rad/s2, noise 1 count | {:.2} / {:.2} / {:.3} | {:.2} / {:.2} / {:.3} | {:.1} / {:.1} % |",
+            n("ls.gamma1"),
+            n("ls.gamma2"),
+            n("ls.b"),
+            n("proposed.gamma1"),
+            n("proposed.gamma2"),
+            n("proposed.b"),
+            n("ls.fit.percent"),
+            n("proposed.fit.percent")
+        ),
+    );
+    let std = format!("({:.3}, {:.3}, {:.3} there)", n("ls.std.gamma1"), n("ls.std.gamma2"), n("ls.std.b"));
+    test_fmus::assert_documented("README.md", &std);
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("LS standard deviation") && md.contains("| LS |") && md.contains("fit"), "{md}");
 }
