@@ -17,9 +17,16 @@ use std::path::PathBuf;
 
 use fmi2_schema::{Causality, ModelDescription, StartValue};
 
-/// `(value reference, start value)` of every parameter of the own description, or `None`
-/// when there is no description of this binary beside it.
-pub fn parameters(guid: &str) -> Option<Vec<(u32, StartValue)>> {
+/// `(value reference, start value)` of every parameter of the own description (empty when
+/// there is no description of this binary beside it). Read once per loaded library: reading
+/// and parsing it cost 0.5 ms, against 9 us for an instantiation without it; the library and
+/// its description are one archive, so the values cannot change while it is loaded.
+pub fn parameters(guid: &'static str) -> &'static [(u32, StartValue)] {
+    static PARAMETERS: std::sync::OnceLock<Vec<(u32, StartValue)>> = std::sync::OnceLock::new();
+    PARAMETERS.get_or_init(|| read_parameters(guid).unwrap_or_default())
+}
+
+fn read_parameters(guid: &str) -> Option<Vec<(u32, StartValue)>> {
     let library = own_library_path()?;
     let root = library.parent()?.parent()?.parent()?;
     // Some importers (fmpy's simulate_fmu) extract only binaries/ and resources/, so an
