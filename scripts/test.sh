@@ -23,7 +23,9 @@ ROOT=$PWD
 #   binutils      nm, for the exported-symbol test of the FMU binaries
 #   libtbb12      ecospy's native library (the SSP master of tests/test_ssp.py)
 #   libclang-dev  bindgen, for the fmi crate of tests/rust-fmi
-APT_PACKAGES=(binutils libtbb12 libclang-dev)
+#   slurm-wlm     slurmctld, slurmd and the clients, for the job-array tests (tests/test_slurm.py)
+#   munge         munged, the authentication those daemons use
+APT_PACKAGES=(binutils libtbb12 libclang-dev slurm-wlm munge)
 
 PYTHON=${PYTHON:-python3}
 VENV=$ROOT/.venv
@@ -94,7 +96,7 @@ elapsed "checks" "$t"
 section "4/7 package the FMUs into dist/"
 t=$SECONDS
 cargo run --release --locked -p harness -- package
-for fmu in dist/ServoPlant.fmu dist/ServoIdentifier.fmu; do
+for fmu in dist/ServoPlant.fmu dist/ServoIdentifier.fmu dist/fmi3/ServoPlant.fmu dist/fmi3/ServoIdentifier.fmu; do
     if [[ ! -s $fmu ]]; then
         echo "error: servo-harness package did not write $fmu" >&2
         exit 1

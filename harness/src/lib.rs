@@ -3,7 +3,8 @@
 //! ([`cosim_master`]).
 //!
 //! One module per command or concern: [`cli`] (`package`, `info`, `run`, `ssp`, `paper` and
-//! logging), [`paper`], [`sweep`] (`sweep` and `merge`), [`bench`](mod@bench), [`package`]; their shared
+//! logging), [`paper`], [`sweep`] (`sweep` and `merge`), [`bench`](mod@bench), [`package`],
+//! [`identify`] (recorded bench data through the ServoIdentifier); their shared
 //! parts: [`experiments`] (the paper's experiment files), [`stats`], [`plot`], [`progress`] and
 //! [`error`].
 
@@ -12,10 +13,12 @@ pub mod bench_latency;
 pub mod cli;
 pub mod error;
 pub mod experiments;
+pub mod identify;
 pub mod info_units;
 pub mod package;
 pub mod paper;
 pub mod plot;
 pub mod progress;
+pub mod slurm;
 pub mod stats;
 pub mod sweep;

@@ -17,7 +17,8 @@ struct Args {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Build both FMUs and write DIR/ServoIdentifier.fmu and DIR/ServoPlant.fmu.
+    /// Build both FMUs and write DIR/ServoIdentifier.fmu and DIR/ServoPlant.fmu (FMI 2.0), and
+    /// DIR/fmi3/ServoIdentifier.fmu and DIR/fmi3/ServoPlant.fmu (FMI 3.0).
     Package {
         #[arg(long, default_value = "dist")]
         out: PathBuf,
@@ -72,6 +73,10 @@ enum Cmd {
     Sweep(harness::sweep::SweepArgs),
     /// Join the outputs of `sweep --shard` runs into the summary a single run would give.
     Merge(harness::sweep::MergeArgs),
+    /// Identify a servo from recorded closed-loop data (t, x, xd, optionally u) through the
+    /// ServoIdentifier FMU; write estimates, their uncertainty, a validation fit and a
+    /// calibrated ServoPlant.
+    Identify(harness::identify::IdentifyArgs),
 }
 
 fn main() -> ExitCode {
@@ -95,6 +100,7 @@ fn main() -> ExitCode {
         Cmd::Bench(a) => harness::bench::main(&a),
         Cmd::Sweep(a) => harness::sweep::main(&a),
         Cmd::Merge(a) => harness::sweep::merge_main(&a),
+        Cmd::Identify(a) => harness::identify::main(&a).map_err(|e| harness::error::CliError::Other(e.to_string())),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -56,6 +56,7 @@ use serde::{Deserialize, Serialize};
 use servo_models::rng::SplitMix64;
 
 use crate::error::CliError;
+use crate::slurm::{self, ShardChoice};
 use crate::stats;
 use cosim_master::Recording;
 use cosim_master::experiment::{Experiment, FmuCache};
@@ -424,6 +425,13 @@ pub struct SweepMeta {
     /// Runs per second of wall time.
     pub throughput: f64,
     pub merged_from: Vec<String>,
+    /// Seconds before the runs: reading the specification and loading the FMUs (a sweep), or
+    /// reading the shards (a merge). Every task of a job array pays it once.
+    #[serde(default)]
+    pub setup_s: Option<f64>,
+    /// Seconds writing runs.csv, summary.json, summary.md and sweep.png (the summary included).
+    #[serde(default)]
+    pub write_s: Option<f64>,
 }
 
 /// Options of [`sweep`].
@@ -467,6 +475,7 @@ fn load(spec: &Spec, exp: &mut Experiment, dist: &Path, build: bool) -> Result<V
 
 /// Runs a sweep (or one shard of it) and writes its folder.
 pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
+    let setup = Instant::now();
     let (mut spec, mut exp) = Spec::parse(&opts.spec_text, &opts.spec_base)?;
     if let Some(stop) = opts.stop {
         if !(stop.is_finite() && stop > exp.start) {
@@ -475,6 +484,7 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
         spec.stop = stop;
     }
     let fmus = load(&spec, &mut exp, &opts.dist, opts.build)?;
+    let setup_s = setup.elapsed().as_secs_f64();
     let range = opts.shard.map(|s| s.range(opts.runs)).unwrap_or(0..opts.runs);
     let threads = opts.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(err)?;
@@ -512,9 +522,18 @@ pub fn sweep(opts: &SweepOptions) -> Result<SweepResult, CliError> {
         cpu_s: cpu,
         throughput: n as f64 / wall,
         merged_from: vec![],
+        setup_s: Some(setup_s),
+        write_s: None,
     };
-    write_outputs(&opts.out, &meta, &rows)
+    // The folder appears whole: a task killed or re-queued while writing leaves no half shard.
+    cosim_master::fsutil::replace_dir(&opts.out, &OUTPUT_FILES, |dir| write_outputs(dir, &meta, &rows)).map_err(|e| match e {
+        cosim_master::fsutil::AtomicError::Io(e) => err(e),
+        cosim_master::fsutil::AtomicError::Inner(e) => e,
+    })
 }
+
+/// The files of a sweep's folder (an existing `--out` holding anything else is not replaced).
+pub const OUTPUT_FILES: [&str; 5] = ["runs.csv", "summary.json", "summary.md", "sweep.png", "sweep.json"];
 
 /// User + system CPU time of this process so far, from /proc/self/stat (Linux; clock ticks
 /// of 1/100 s, the kernel's USER_HZ).
@@ -536,6 +555,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
 /// Writes `runs.csv`, `summary.json`, `summary.md`, `sweep.png` and `sweep.json`; returns
 /// what was written.
 fn write_outputs(out: &Path, meta: &SweepMeta, rows: &[RunRow]) -> Result<SweepResult, CliError> {
+    let started = Instant::now();
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     // The summary is computed from the rows as `runs.csv` holds them (read back), so that a
     // merge, which only has the files, gets the same numbers bit for bit.
@@ -551,10 +571,11 @@ fn write_outputs(out: &Path, meta: &SweepMeta, rows: &[RunRow]) -> Result<SweepR
     cosim_master::fsutil::write_with(&p, |w| w.write_all(md.as_bytes())).map_err(io_err(&p))?;
     let p = out.join("sweep.png");
     plot_errors(&p, &meta.spec, &rows)?;
-    let m = serde_json::to_string_pretty(meta).map_err(err)? + "\n";
+    let meta = SweepMeta { write_s: Some(started.elapsed().as_secs_f64()), ..meta.clone() };
+    let m = serde_json::to_string_pretty(&meta).map_err(err)? + "\n";
     let p = out.join("sweep.json");
     cosim_master::fsutil::write_with(&p, |w| w.write_all(m.as_bytes())).map_err(io_err(&p))?;
-    Ok(SweepResult { meta: meta.clone(), rows, summary })
+    Ok(SweepResult { meta, rows, summary })
 }
 
 use std::io::Write as _;
@@ -824,6 +845,7 @@ fn plot_errors(path: &Path, spec: &Spec, rows: &[RunRow]) -> Result<(), CliError
 
 /// Joins shard folders into `out`; the summary equals the one a single run would write.
 pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepResult, CliError> {
+    let setup = Instant::now();
     if dirs.is_empty() {
         return Err(err("merge: no shard folders given"));
     }
@@ -857,30 +879,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepR
             rows.push(r);
         }
     }
-    let missing: Vec<u64> = (0..runs).filter(|&i| !seen[i as usize]).collect();
+    let ranges = runs_where(&seen, true);
+    let missing = runs_where(&seen, false);
     if !missing.is_empty() && !allow_partial {
-        let shown: Vec<String> = missing.iter().take(10).map(u64::to_string).collect();
-        return Err(err(format!(
-            "{} of {runs} runs are missing (e.g. {}); pass --allow-partial to merge anyway",
-            missing.len(),
-            shown.join(", ")
-        )));
+        return Err(err(format!("{}; pass --allow-partial to merge anyway", describe_missing(&metas, &missing, runs))));
     }
     rows.sort_by_key(|r| r.index);
-    // Ranges actually present.
-    let mut ranges = Vec::new();
-    let mut i = 0u64;
-    while i < runs {
-        if seen[i as usize] {
-            let s = i;
-            while i < runs && seen[i as usize] {
-                i += 1;
-            }
-            ranges.push((s, i));
-        } else {
-            i += 1;
-        }
-    }
     let wall: f64 = metas.iter().map(|m| m.wall_s).sum();
     let meta = SweepMeta {
         spec: first.spec.clone(),
@@ -892,8 +896,54 @@ pub fn merge(dirs: &[PathBuf], out: &Path, allow_partial: bool) -> Result<SweepR
         cpu_s: metas.iter().map(|m| m.cpu_s).sum(),
         throughput: rows.len() as f64 / wall,
         merged_from: dirs.iter().map(|d| d.display().to_string()).collect(),
+        setup_s: Some(setup.elapsed().as_secs_f64()),
+        write_s: None,
     };
     write_outputs(out, &meta, &rows)
+}
+
+/// The `[start, end)` ranges of the run indices whose `seen` is `value`.
+fn runs_where(seen: &[bool], value: bool) -> Vec<(u64, u64)> {
+    let mut ranges: Vec<(u64, u64)> = Vec::new();
+    for (i, _) in seen.iter().enumerate().filter(|(_, s)| **s == value) {
+        match ranges.last_mut() {
+            Some(last) if last.1 == i as u64 => last.1 += 1,
+            _ => ranges.push((i as u64, i as u64 + 1)),
+        }
+    }
+    ranges
+}
+
+/// Which runs are missing: as shards "i of n" when every folder is a shard of the same `n`
+/// and the missing runs are exactly the absent shards' (the usual case of a failed job array
+/// task), else as run ranges.
+fn describe_missing(metas: &[SweepMeta], missing: &[(u64, u64)], runs: u64) -> String {
+    let span = |&(a, b): &(u64, u64)| {
+        if b == a + 1 { format!("{a}") } else { format!("{a}-{}", b - 1) }
+    };
+    let listed = |r: &[(u64, u64)]| r.iter().map(span).collect::<Vec<_>>().join(", ");
+    let count: u64 = missing.iter().map(|(a, b)| b - a).sum();
+    let as_runs = format!("{count} of {runs} runs are missing (runs {})", listed(missing));
+    let Some(n) = metas.first().and_then(|m| m.shard).map(|s| s.count) else {
+        return as_runs;
+    };
+    if !metas.iter().all(|m| m.shard.is_some_and(|s| s.count == n)) {
+        return as_runs;
+    }
+    let absent: Vec<u64> = (1..=n).filter(|&i| !metas.iter().any(|m| m.shard.is_some_and(|s| s.index == i))).collect();
+    let mut in_absent = vec![false; runs as usize];
+    for &index in &absent {
+        for r in (Shard { index, count: n }).range(runs) {
+            in_absent[r as usize] = true;
+        }
+    }
+    if absent.is_empty() || runs_where(&in_absent, true) != missing {
+        return as_runs;
+    }
+    let which = absent.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+    let noun = if absent.len() == 1 { "shard" } else { "shards" };
+    let verb = if absent.len() == 1 { "is" } else { "are" };
+    format!("{noun} {which} of {n} {verb} missing (runs {}: {count} of {runs} runs)", listed(missing))
 }
 
 /// `servo-harness sweep` options.
@@ -907,12 +957,15 @@ pub struct SweepArgs {
     /// Number of runs in the whole sweep (all shards together).
     #[arg(long, default_value_t = 100)]
     pub runs: u64,
-    /// Worker threads (default: available cores).
+    /// Worker threads (default: SLURM_CPUS_PER_TASK when set, else available cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Run only the i-th of n disjoint slices of the runs (1 <= i <= n), e.g. from a job array.
-    #[arg(long, value_name = "i/n")]
-    pub shard: Option<Shard>,
+    /// Run only the i-th of n disjoint slices of the runs (1 <= i <= n). `auto`: the slice of
+    /// this Slurm job array task (SLURM_ARRAY_TASK_ID, _COUNT, _MIN, _MAX; the default inside
+    /// an array task); `auto/N`: of N shards, the task id being the shard number (for
+    /// resubmitting some tasks, e.g. sbatch --array=2,3). See harness/src/slurm.rs.
+    #[arg(long, value_name = "i/n|auto|auto/N")]
+    pub shard: Option<ShardChoice>,
     #[arg(long, default_value = "results/sweep")]
     pub out: PathBuf,
     /// Where the FMUs are packaged (for the built-in identify experiment).
@@ -961,12 +1014,22 @@ pub fn main(args: &SweepArgs) -> Result<(), CliError> {
         Some(p) => (std::fs::read_to_string(p).map_err(io_err(p))?, p.parent().map(Path::to_path_buf).unwrap_or_default()),
         None => (DEFAULT_SPEC.to_string(), PathBuf::from(".")),
     };
+    let shard = slurm::resolve_shard(args.shard, args.runs, slurm::process_env).map_err(err)?;
+    let threads = match args.threads {
+        Some(t) => Some(t),
+        None => slurm::threads_from_env(slurm::process_env).map_err(err)?,
+    };
+    if let Some(s) = shard.as_ref().filter(|s| s.from_array.is_some()) {
+        let r = s.shard.range(args.runs);
+        let from = s.from_array.as_deref().unwrap_or_default();
+        println!("sweep: shard {} of {} (runs {}-{} of {}) for {from}", s.shard.index, s.shard.count, r.start, r.end - 1, args.runs);
+    }
     let opts = SweepOptions {
         spec_text,
         spec_base,
         runs: args.runs,
-        threads: args.threads,
-        shard: args.shard,
+        threads,
+        shard: shard.map(|s| s.shard),
         out: args.out.clone(),
         dist: args.dist.clone(),
         build: !args.no_build,

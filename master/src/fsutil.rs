@@ -51,3 +51,81 @@ pub fn write_with(path: &Path, fill: impl FnOnce(&mut BufWriter<&mut File>) -> s
         AtomicError::Io(e) | AtomicError::Inner(e) => e,
     })
 }
+
+/// Creates the folder `path` whole: `fill` writes into a new temporary folder beside it, which
+/// is then renamed to `path`. A process killed while filling leaves the previous folder (and a
+/// hidden `.<name>.*.tmp` folder beside it), never a mix of old and new files. An existing
+/// `path` is replaced (moved aside, then removed once the new folder is in place) only if it
+/// is a folder holding nothing but files named in `replaceable` and leftover `.*.tmp` files.
+pub fn replace_dir<T, E>(path: &Path, replaceable: &[&str], fill: impl FnOnce(&Path) -> Result<T, E>) -> Result<T, AtomicError<E>> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("{}: not a folder name", path.display())));
+    let name = name.map_err(AtomicError::Io)?.to_string_lossy().into_owned();
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| with_path(dir, e))?;
+    let exists = check_replaceable(path, replaceable).map_err(AtomicError::Io)?;
+    let temp_dir = |tag: &str| {
+        let prefix = format!(".{name}.{tag}");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        builder.tempdir_in(dir).map_err(|e| with_path(dir, e))
+    };
+    let fresh = temp_dir("")?;
+    let value = fill(fresh.path()).map_err(AtomicError::Inner)?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        // A temporary folder is private (0700); the result is as readable as any folder.
+        let mode = std::fs::Permissions::from_mode(0o755);
+        std::fs::set_permissions(fresh.path(), mode).map_err(|e| with_path(fresh.path(), e))?;
+    }
+    // The old folder goes onto an empty folder of its own (rename may replace an empty one),
+    // which removes it when dropped.
+    let aside = if exists { Some(temp_dir("old.")?) } else { None };
+    if let Some(a) = &aside {
+        std::fs::rename(path, a.path()).map_err(|e| with_path(path, e))?;
+    }
+    let fresh = fresh.keep();
+    if let Err(e) = std::fs::rename(&fresh, path) {
+        if let Some(a) = &aside {
+            let _ = std::fs::rename(a.path(), path);
+        }
+        let _ = std::fs::remove_dir_all(&fresh);
+        return Err(with_path(path, e));
+    }
+    Ok(value)
+}
+
+fn with_path<E>(path: &Path, e: std::io::Error) -> AtomicError<E> {
+    AtomicError::Io(std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))
+}
+
+/// Whether `path` exists as a folder that [`replace_dir`] may replace; an error if it exists
+/// and may not.
+fn check_replaceable(path: &Path, replaceable: &[&str]) -> std::io::Result<bool> {
+    let refuse = |why: String| Err(std::io::Error::new(std::io::ErrorKind::AlreadyExists, why));
+    let context = |e: std::io::Error| std::io::Error::new(e.kind(), format!("{}: {e}", path.display()));
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.is_dir() => {}
+        Ok(_) => {
+            return refuse(format!("{} exists and is not a folder; not replacing it", path.display()));
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(e) => return Err(context(e)),
+    }
+    for entry in std::fs::read_dir(path).map_err(context)? {
+        let entry = entry.map_err(context)?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let leftover = name.starts_with('.') && name.ends_with(".tmp");
+        let ours = replaceable.contains(&name.as_str()) || leftover;
+        if !(ours && entry.file_type().map_err(context)?.is_file()) {
+            let what = "which this command does not write; not replacing the folder";
+            return refuse(format!("{} holds {name:?}, {what}", path.display()));
+        }
+    }
+    Ok(true)
+}

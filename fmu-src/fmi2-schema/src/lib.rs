@@ -9,6 +9,7 @@ pub mod build;
 mod codegen;
 #[cfg(feature = "docs")]
 pub mod docs_page;
+pub mod fmi3;
 mod locate;
 mod model;
 mod validate;
@@ -25,7 +26,8 @@ impl ModelDescription {
     /// [`ModelDescription::validate`] that concern one element.
     pub fn parse(xml: &str) -> Result<Self, SchemaError> {
         let positions = locate::scan(xml)?;
-        let md: ModelDescription = quick_xml::de::from_str(xml).map_err(|e| SchemaError::Xml(e.to_string()))?;
+        let mut md: ModelDescription = quick_xml::de::from_str(xml).map_err(|e| SchemaError::Xml(e.to_string()))?;
+        md.fmi3_arrays = fmi3::declared_arrays(xml);
         md.validate().map_err(|e| locate::place(e, &positions))?;
         Ok(md)
     }
