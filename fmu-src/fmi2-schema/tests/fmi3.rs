@@ -38,7 +38,9 @@ fn a_variable_on_the_time_value_reference_is_refused() {
 fn arrays_must_name_real_variables_and_a_free_value_reference() {
     let (md, xml) = derived("ServoIdentifier");
     assert_eq!(fmi3::arrays(&md).unwrap().len(), 2);
-    assert!(xml.contains(r#"<Output valueReference="200" dependencies=""/>"#), "{xml}");
+    // The array depends on what its elements depend on: the estimates on `reset` (vr 5) alone.
+    assert!(xml.contains(r#"<Output valueReference="15" dependencies="5"/>"#), "{xml}");
+    assert!(xml.contains(r#"<Output valueReference="200" dependencies="5"/>"#), "{xml}");
     let with = |change: &dyn Fn(&mut fmi2_schema::Fmi3Array)| {
         let mut md = md.clone();
         change(&mut md.fmi3_arrays[0]);
