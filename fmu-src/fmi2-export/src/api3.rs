@@ -311,6 +311,9 @@ pub unsafe fn do_step<M: Model>(
     }
 }
 
+/// Why the Model Exchange functions are refused (one text for all of them).
+pub const MODEL_EXCHANGE_ONLY: &str = "a Model Exchange function; the FMU is co-simulation only";
+
 /// A function for an interface or feature the model descriptions do not declare: refused
 /// with `fmi3Error` and the reason, in any state, the instance unchanged.
 pub unsafe fn unsupported<M: Model>(c: fmi3Instance, function: &'static str, why: &str) -> c_int {

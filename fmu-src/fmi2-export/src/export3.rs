@@ -575,9 +575,7 @@ macro_rules! export_fmu3 {
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(c, "fmi3EnterContinuousTimeMode", "a Model Exchange function; the FMU is co-simulation only")
-                }
+                unsafe { api3::unsupported::<M>(c, "fmi3EnterContinuousTimeMode", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
@@ -586,57 +584,39 @@ macro_rules! export_fmu3 {
                 enter: *mut fmi3Boolean,
                 term: *mut fmi3Boolean,
             ) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(c, "fmi3CompletedIntegratorStep", "a Model Exchange function; the FMU is co-simulation only")
-                }
+                unsafe { api3::unsupported::<M>(c, "fmi3CompletedIntegratorStep", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, t: fmi3Float64) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3SetTime", "a Model Exchange function; the FMU is co-simulation only") }
+                unsafe { api3::unsupported::<M>(c, "fmi3SetTime", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const fmi3Float64, n: usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3SetContinuousStates", "a Model Exchange function; the FMU is co-simulation only") }
+                unsafe { api3::unsupported::<M>(c, "fmi3SetContinuousStates", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: *mut fmi3Float64, n: usize) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(
-                        c,
-                        "fmi3GetContinuousStateDerivatives",
-                        "a Model Exchange function; the FMU is co-simulation only",
-                    )
-                }
+                unsafe { api3::unsupported::<M>(c, "fmi3GetContinuousStateDerivatives", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, z: *mut fmi3Float64, n: usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetEventIndicators", "a Model Exchange function; the FMU is co-simulation only") }
+                unsafe { api3::unsupported::<M>(c, "fmi3GetEventIndicators", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut fmi3Float64, n: usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetContinuousStates", "a Model Exchange function; the FMU is co-simulation only") }
+                unsafe { api3::unsupported::<M>(c, "fmi3GetContinuousStates", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *mut fmi3Float64, n: usize) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(
-                        c,
-                        "fmi3GetNominalsOfContinuousStates",
-                        "a Model Exchange function; the FMU is co-simulation only",
-                    )
-                }
+                unsafe { api3::unsupported::<M>(c, "fmi3GetNominalsOfContinuousStates", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, n: *mut usize) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(c, "fmi3GetNumberOfEventIndicators", "a Model Exchange function; the FMU is co-simulation only")
-                }
+                unsafe { api3::unsupported::<M>(c, "fmi3GetNumberOfEventIndicators", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: fmi3Instance, n: *mut usize) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(c, "fmi3GetNumberOfContinuousStates", "a Model Exchange function; the FMU is co-simulation only")
-                }
+                unsafe { api3::unsupported::<M>(c, "fmi3GetNumberOfContinuousStates", $crate::api3::MODEL_EXCHANGE_ONLY) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> c_int {
