@@ -11,6 +11,8 @@ fn causality(c: Causality) -> &'static str {
     match c {
         Causality::Parameter => "Parameter",
         Causality::CalculatedParameter => "CalculatedParameter",
+        // FMI 3.0 only; the FMI 2.0 reader refuses it, so no FMI 2.0 table has one.
+        Causality::StructuralParameter => "StructuralParameter",
         Causality::Input => "Input",
         Causality::Output => "Output",
         Causality::Local => "Local",

@@ -264,8 +264,9 @@ fn variable(v: &ScalarVariable) -> Result<String, String> {
             return Err(format!("variable {:?}: declaredType and derivative are not translated to FMI 3.0", v.name));
         }
         let typed = format!(
-            "{}{}{}{}",
+            "{}{}{}{}{}",
             attr("unit", r.unit.as_ref()),
+            attr("displayUnit", r.display_unit.as_ref()),
             attr("min", r.min.map(real)),
             attr("max", r.max.map(real)),
             attr("start", r.start.map(real)),

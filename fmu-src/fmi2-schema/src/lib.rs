@@ -2,6 +2,10 @@
 //! the standard asks for that a schema cannot express (unique names and value references,
 //! ModelStructure indices in range, start values where they are required).
 //!
+//! FMI 3.0 documents are read by [`fmi3_read`] into the same structures (normalized, with
+//! what only FMI 3.0 says kept beside them); [`ModelDescription::parse_any_bytes`] picks the
+//! reader by the document's `fmiVersion`. [`fmi3`] writes the FMI 3.0 document of an FMI 2.0 one.
+//!
 //! Unknown attributes and elements (vendor annotations, TypeDefinitions we do not use) are
 //! ignored, as the standard allows tools to add them.
 
@@ -10,6 +14,7 @@ mod codegen;
 #[cfg(feature = "docs")]
 pub mod docs_page;
 pub mod fmi3;
+pub mod fmi3_read;
 mod locate;
 mod model;
 mod validate;
@@ -25,7 +30,7 @@ impl ModelDescription {
     /// reported with the line and the element; so are the consistency checks of
     /// [`ModelDescription::validate`] that concern one element.
     pub fn parse(xml: &str) -> Result<Self, SchemaError> {
-        let positions = locate::scan(xml)?;
+        let positions = locate::scan(xml, &locate::FMI2)?;
         let mut md: ModelDescription = quick_xml::de::from_str(xml).map_err(|e| SchemaError::Xml(e.to_string()))?;
         md.fmi3_arrays = fmi3::declared_arrays(xml);
         md.validate().map_err(|e| locate::place(e, &positions))?;
@@ -34,17 +39,29 @@ impl ModelDescription {
 
     /// Parses raw bytes, refusing anything that is not UTF-8 (FMI 2.0 requires it).
     pub fn parse_bytes(bytes: &[u8]) -> Result<Self, SchemaError> {
-        if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
-            return Err(SchemaError::Syntax {
-                line: 1,
-                message: "the document is UTF-16 (it starts with a UTF-16 byte order mark); FMI 2.0 requires UTF-8".into(),
-            });
+        Self::parse(utf8_text(bytes, "FMI 2.0")?)
+    }
+
+    /// Parses an FMI 2.0 or an FMI 3.0 document, by its `fmiVersion` (`3.x` is read as FMI
+    /// 3.0, anything else as FMI 2.0, whose reader then refuses a version other than 2.0).
+    /// An FMI 3.0 description comes back normalized (see [`fmi3_read`]).
+    pub fn parse_any_bytes(bytes: &[u8]) -> Result<Self, SchemaError> {
+        let text = utf8_text(bytes, "FMI")?;
+        match declared_version(text) {
+            Some(v) if v.trim().starts_with("3.") => fmi3_read::parse(text),
+            _ => Self::parse(text),
         }
-        let text = std::str::from_utf8(bytes).map_err(|e| {
-            let offset = e.valid_up_to();
-            SchemaError::NotUtf8 { line: bytes[..offset].iter().filter(|&&b| b == b'\n').count() + 1, offset }
-        })?;
-        Self::parse(text.strip_prefix('\u{feff}').unwrap_or(text))
+    }
+
+    /// Whether the description is an FMI 3.0 one.
+    pub fn is_fmi3(&self) -> bool {
+        self.fmi3.is_some()
+    }
+
+    /// The variable with a value reference (FMI 3.0 value references name one variable;
+    /// in FMI 2.0 the first of its aliases).
+    pub fn variable_by_vr(&self, vr: u32) -> Option<&ScalarVariable> {
+        self.model_variables.variables.iter().find(|v| v.value_reference == vr)
     }
 
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
@@ -61,5 +78,38 @@ impl ModelDescription {
     pub fn display_unit_of(&self, v: &ScalarVariable) -> Option<&DisplayUnit> {
         let shown = v.display_unit()?;
         self.unit_definition(v.unit()?)?.display_units.iter().find(|d| d.name == shown)
+    }
+}
+
+/// The document as text: UTF-8 only (both FMI 2.0 and FMI 3.0 require it), without a byte
+/// order mark. `standard` names the requirement in the error.
+fn utf8_text<'a>(bytes: &'a [u8], standard: &str) -> Result<&'a str, SchemaError> {
+    if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
+        return Err(SchemaError::Syntax {
+            line: 1,
+            message: format!("the document is UTF-16 (it starts with a UTF-16 byte order mark); {standard} requires UTF-8"),
+        });
+    }
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let offset = e.valid_up_to();
+        SchemaError::NotUtf8 { line: bytes[..offset].iter().filter(|&&b| b == b'\n').count() + 1, offset }
+    })?;
+    Ok(text.strip_prefix('\u{feff}').unwrap_or(text))
+}
+
+/// The `fmiVersion` attribute of the root element, if the document gets that far; whatever
+/// is wrong before it is left to the reader to report, with its line.
+fn declared_version(xml: &str) -> Option<String> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(xml);
+    loop {
+        match reader.read_event() {
+            Ok(Event::Start(e) | Event::Empty(e)) => {
+                let version = e.attributes().flatten().find(|a| a.key.as_ref() == b"fmiVersion")?;
+                return version.unescape_value().ok().map(|v| v.into_owned());
+            }
+            Ok(Event::Eof) | Err(_) => return None,
+            Ok(_) => {}
+        }
     }
 }

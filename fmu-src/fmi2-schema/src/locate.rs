@@ -10,9 +10,10 @@ use crate::validate::SchemaError;
 #[derive(Debug, Default)]
 pub(crate) struct Positions {
     pub root: usize,
-    /// `(name, line)` of each ScalarVariable, in document order.
-    pub variables: Vec<(String, usize)>,
-    /// `(list, index, line)` of each ModelStructure Unknown.
+    /// `(name, line, label)` of each variable element, in document order.
+    pub variables: Vec<(String, usize, String)>,
+    /// `(list, key, line)` of each ModelStructure entry: FMI 2.0's `Unknown` by its list and
+    /// index, FMI 3.0's `Output`, `InitialUnknown`, ... by its element and value reference.
     pub unknowns: Vec<(&'static str, usize, usize)>,
     /// `(name, line)` of each UnitDefinitions Unit, in document order.
     pub units: Vec<(String, usize)>,
@@ -48,33 +49,68 @@ fn at(line: usize, element: &str, source: SchemaError) -> SchemaError {
     SchemaError::At { line, element: element.to_string(), source: Box::new(source) }
 }
 
-type Check = fn(&str) -> Result<(), &'static str>;
+pub(crate) type Check = fn(&str) -> Result<(), &'static str>;
+
+/// Required attributes and attribute checks of one element.
+pub(crate) type Rules = (&'static [&'static str], &'static [(&'static str, Check)]);
+
+/// A ModelStructure entry's list and the attribute that identifies it in the list.
+pub(crate) type StructureEntry = (&'static str, &'static str);
+
+/// What differs between the FMI 2.0 and FMI 3.0 documents for the position-aware pass: the
+/// rules per element, which children may appear once, which elements are lists, which
+/// elements are variables and which are ModelStructure entries.
+pub(crate) struct Dialect {
+    pub rules: fn(&str, Option<&str>) -> Rules,
+    pub single_children: fn(&str) -> &'static [&'static str],
+    /// The elements a list element may hold (and nothing else).
+    pub list_of: fn(&str) -> Option<&'static [&'static str]>,
+    /// Whether an element (by its name and its parent's) declares a variable.
+    pub is_variable: fn(&str, Option<&str>) -> bool,
+    /// For a ModelStructure entry (by its name and its parent's): the list it is in and the
+    /// attribute that identifies it.
+    pub structure_entry: fn(&str, Option<&str>) -> Option<StructureEntry>,
+}
+
+/// FMI 2.0's `modelDescription.xml`.
+pub(crate) const FMI2: Dialect = Dialect {
+    rules,
+    single_children,
+    list_of,
+    is_variable: |name, _| name == "ScalarVariable",
+    structure_entry: |name, parent| match (name, parent) {
+        ("Unknown", Some("Outputs")) => Some(("Outputs", "index")),
+        ("Unknown", Some("Derivatives")) => Some(("Derivatives", "index")),
+        ("Unknown", Some("InitialUnknowns")) => Some(("InitialUnknowns", "index")),
+        _ => None,
+    },
+};
 
 // The serde types parse with `str::parse` and no trimming, so these do the same.
-fn unsigned(v: &str) -> Result<(), &'static str> {
+pub(crate) fn unsigned(v: &str) -> Result<(), &'static str> {
     v.parse::<u32>().map(drop).map_err(|_| "not an unsigned 32-bit integer")
 }
-fn index(v: &str) -> Result<(), &'static str> {
+pub(crate) fn index(v: &str) -> Result<(), &'static str> {
     match v.parse::<usize>() {
         Ok(0) => Err("indices start at 1"),
         Ok(_) => Ok(()),
         Err(_) => Err("not a positive integer"),
     }
 }
-fn index32(v: &str) -> Result<(), &'static str> {
+pub(crate) fn index32(v: &str) -> Result<(), &'static str> {
     match v.parse::<u32>() {
         Ok(0) => Err("indices start at 1"),
         Ok(_) => Ok(()),
         Err(_) => Err("not a positive 32-bit integer"),
     }
 }
-fn integer(v: &str) -> Result<(), &'static str> {
+pub(crate) fn integer(v: &str) -> Result<(), &'static str> {
     v.parse::<i32>().map(drop).map_err(|_| "not a 32-bit integer")
 }
-fn real(v: &str) -> Result<(), &'static str> {
+pub(crate) fn real(v: &str) -> Result<(), &'static str> {
     v.parse::<f64>().map(drop).map_err(|_| "not a number")
 }
-fn boolean(v: &str) -> Result<(), &'static str> {
+pub(crate) fn boolean(v: &str) -> Result<(), &'static str> {
     match v {
         "true" | "false" | "1" | "0" => Ok(()),
         _ => Err("not a boolean (true, false, 1 or 0)"),
@@ -92,18 +128,18 @@ fn variability(v: &str) -> Result<(), &'static str> {
         _ => Err("not one of constant, fixed, tunable, discrete, continuous"),
     }
 }
-fn initial(v: &str) -> Result<(), &'static str> {
+pub(crate) fn initial(v: &str) -> Result<(), &'static str> {
     match v {
         "exact" | "approx" | "calculated" => Ok(()),
         _ => Err("not one of exact, approx, calculated"),
     }
 }
-fn indices(v: &str) -> Result<(), &'static str> {
+pub(crate) fn indices(v: &str) -> Result<(), &'static str> {
     v.split_whitespace().try_for_each(index)
 }
 
 /// Required attributes and attribute checks per element (by its parent where that matters).
-fn rules(element: &str, parent: Option<&str>) -> (&'static [&'static str], &'static [(&'static str, Check)]) {
+fn rules(element: &str, parent: Option<&str>) -> Rules {
     const CS_BOOLS: &[(&str, Check)] = &[
         ("needsExecutionTool", boolean),
         ("canHandleVariableCommunicationStepSize", boolean),
@@ -116,6 +152,27 @@ fn rules(element: &str, parent: Option<&str>) -> (&'static [&'static str], &'sta
         ("canSerializeFMUstate", boolean),
         ("providesDirectionalDerivative", boolean),
     ];
+    match (element, parent) {
+        ("fmiModelDescription", _) => (&["fmiVersion", "modelName", "guid"], &[]),
+        ("CoSimulation", Some("fmiModelDescription")) => (&["modelIdentifier"], CS_BOOLS),
+        ("ModelExchange", Some("fmiModelDescription")) => (&["modelIdentifier"], &[]),
+        ("ScalarVariable", _) => (
+            &["name", "valueReference"],
+            &[("valueReference", unsigned), ("causality", causality), ("variability", variability), ("initial", initial)],
+        ),
+        ("Real", Some("ScalarVariable")) => {
+            (&[], &[("start", real), ("min", real), ("max", real), ("nominal", real), ("derivative", index32)])
+        }
+        ("Integer" | "Enumeration", Some("ScalarVariable")) => (&[], &[("start", integer), ("min", integer), ("max", integer)]),
+        ("Boolean", Some("ScalarVariable")) => (&[], &[("start", boolean)]),
+        ("Unknown", Some("Outputs" | "Derivatives" | "InitialUnknowns")) => (&["index"], &[("index", index), ("dependencies", indices)]),
+        _ => common_rules(element, parent),
+    }
+}
+
+/// The rules of the elements FMI 2.0 and FMI 3.0 share: units, log categories, the default
+/// experiment.
+pub(crate) fn common_rules(element: &str, parent: Option<&str>) -> Rules {
     const BASE_UNIT: &[(&str, Check)] = &[
         ("kg", integer),
         ("m", integer),
@@ -129,20 +186,7 @@ fn rules(element: &str, parent: Option<&str>) -> (&'static [&'static str], &'sta
         ("offset", real),
     ];
     match (element, parent) {
-        ("fmiModelDescription", _) => (&["fmiVersion", "modelName", "guid"], &[]),
-        ("CoSimulation", Some("fmiModelDescription")) => (&["modelIdentifier"], CS_BOOLS),
-        ("ModelExchange", Some("fmiModelDescription")) => (&["modelIdentifier"], &[]),
         ("DefaultExperiment", _) => (&[], &[("startTime", real), ("stopTime", real), ("tolerance", real), ("stepSize", real)]),
-        ("ScalarVariable", _) => (
-            &["name", "valueReference"],
-            &[("valueReference", unsigned), ("causality", causality), ("variability", variability), ("initial", initial)],
-        ),
-        ("Real", Some("ScalarVariable")) => {
-            (&[], &[("start", real), ("min", real), ("max", real), ("nominal", real), ("derivative", index32)])
-        }
-        ("Integer" | "Enumeration", Some("ScalarVariable")) => (&[], &[("start", integer), ("min", integer), ("max", integer)]),
-        ("Boolean", Some("ScalarVariable")) => (&[], &[("start", boolean)]),
-        ("Unknown", Some("Outputs" | "Derivatives" | "InitialUnknowns")) => (&["index"], &[("index", index), ("dependencies", indices)]),
         ("Category", Some("LogCategories")) => (&["name"], &[]),
         ("Unit", Some("UnitDefinitions")) => (&["name"], &[]),
         ("BaseUnit", Some("Unit")) => (&[], BASE_UNIT),
@@ -160,7 +204,7 @@ fn attr(e: &BytesStart<'_>, key: &str) -> Option<String> {
 pub const MAX_DEPTH: usize = 256;
 
 /// Children that may appear at most once in `parent`, as the serde types expect one value.
-fn single_children(parent: &str) -> &'static [&'static str] {
+pub(crate) fn single_children(parent: &str) -> &'static [&'static str] {
     match parent {
         "fmiModelDescription" => &[
             "ModelExchange",
@@ -181,12 +225,19 @@ fn single_children(parent: &str) -> &'static [&'static str] {
 }
 
 /// Elements that hold a list of one kind of element and nothing else.
-fn list_of(parent: &str) -> Option<&'static str> {
+fn list_of(parent: &str) -> Option<&'static [&'static str]> {
     match parent {
-        "ModelVariables" => Some("ScalarVariable"),
-        "Outputs" | "Derivatives" | "InitialUnknowns" => Some("Unknown"),
-        "LogCategories" => Some("Category"),
-        "UnitDefinitions" => Some("Unit"),
+        "ModelVariables" => Some(&["ScalarVariable"]),
+        "Outputs" | "Derivatives" | "InitialUnknowns" => Some(&["Unknown"]),
+        _ => common_list_of(parent),
+    }
+}
+
+/// The lists FMI 2.0 and FMI 3.0 share.
+pub(crate) fn common_list_of(parent: &str) -> Option<&'static [&'static str]> {
+    match parent {
+        "LogCategories" => Some(&["Category"]),
+        "UnitDefinitions" => Some(&["Unit"]),
         _ => None,
     }
 }
@@ -214,17 +265,15 @@ fn is_annotation(name: &str) -> bool {
     matches!(name, "VendorAnnotations" | "Annotations")
 }
 
-fn label_of(e: &BytesStart<'_>, name: &str) -> String {
+fn label_of(e: &BytesStart<'_>, name: &str, named: bool) -> String {
     match attr(e, "name") {
-        Some(n) if name == "ScalarVariable" => format!("ScalarVariable name=\"{n}\""),
-        Some(n) if name == "Unit" => format!("Unit name=\"{n}\""),
+        Some(n) if named || name == "Unit" => format!("{name} name=\"{n}\""),
         _ => name.to_string(),
     }
 }
 
-fn check_element(e: &BytesStart<'_>, name: &str, label: &str, parent: Option<&str>, line: usize) -> Result<(), SchemaError> {
+fn check_element(e: &BytesStart<'_>, label: &str, line: usize, (required, checks): Rules) -> Result<(), SchemaError> {
     check_attributes(e, label, line)?;
-    let (required, checks) = rules(name, parent);
     for r in required {
         if attr(e, r).is_none() {
             return Err(at(line, label, SchemaError::MissingAttribute { attribute: r }));
@@ -353,7 +402,7 @@ fn check_syntax(xml: &str) -> Result<(), SchemaError> {
 /// and single children, lists, no stray text), so that whatever serde refuses has been
 /// refused here first, with the line and the element. Returns the positions validation
 /// errors are mapped to.
-pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
+pub(crate) fn scan(xml: &str, dialect: &Dialect) -> Result<Positions, SchemaError> {
     check_syntax(xml)?;
     let bytes = xml.as_bytes();
     let mut lines = Lines::new(xml);
@@ -385,7 +434,9 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
                 if stack.len() >= MAX_DEPTH {
                     return Err(at(line, &name, SchemaError::Invalid(format!("elements nested more than {MAX_DEPTH} deep"))));
                 }
-                let label = label_of(e, &name);
+                let parent_name = stack.last().map(|p| p.name.clone());
+                let is_variable = annotation.is_none() && (dialect.is_variable)(&name, parent_name.as_deref());
+                let label = label_of(e, &name, is_variable);
                 if stack.is_empty() {
                     if seen_root {
                         return Err(SchemaError::Syntax { line, message: "more than one root element".into() });
@@ -397,45 +448,38 @@ pub(crate) fn scan(xml: &str) -> Result<Positions, SchemaError> {
                     pos.root = line;
                 }
                 if annotation.is_none() {
-                    let parent = stack.last_mut();
-                    let parent_name = parent.as_ref().map(|p| p.name.clone());
-                    if let Some(p) = parent {
-                        if let Some(item) = list_of(&p.name)
-                            && name != item
+                    if let Some(p) = stack.last_mut() {
+                        if let Some(items) = (dialect.list_of)(&p.name)
+                            && !items.contains(&name.as_str())
                         {
+                            let items: Vec<String> = items.iter().map(|i| format!("<{i}>")).collect();
                             return Err(at(
                                 line,
                                 &label,
-                                SchemaError::Invalid(format!("<{}> may contain only <{item}> elements", p.label)),
+                                SchemaError::Invalid(format!("<{}> may contain only {} elements", p.label, items.join(", "))),
                             ));
                         }
                         if p.name == "Unit" {
                             check_unit_child(p, &name).map_err(|m| at(line, &label, SchemaError::Invalid(m)))?;
                         }
-                        if let Some(single) = single_children(&p.name).iter().find(|s| **s == name) {
+                        if let Some(single) = (dialect.single_children)(&p.name).iter().find(|s| **s == name) {
                             if p.seen.contains(single) {
                                 return Err(at(line, &label, SchemaError::Invalid(format!("a second <{name}> in <{}>", p.label))));
                             }
                             p.seen.push(single);
                         }
                     }
-                    check_element(e, &name, &label, parent_name.as_deref(), line)?;
-                    if name == "ScalarVariable" {
-                        pos.variables.push((attr(e, "name").unwrap_or_default(), line));
+                    check_element(e, &label, line, (dialect.rules)(&name, parent_name.as_deref()))?;
+                    if is_variable {
+                        pos.variables.push((attr(e, "name").unwrap_or_default(), line, label.clone()));
                     }
                     if name == "Unit" {
                         pos.units.push((attr(e, "name").unwrap_or_default(), line));
                     }
-                    if name == "Unknown" {
-                        let list = match parent_name.as_deref() {
-                            Some("Outputs") => Some("Outputs"),
-                            Some("Derivatives") => Some("Derivatives"),
-                            Some("InitialUnknowns") => Some("InitialUnknowns"),
-                            _ => None,
-                        };
-                        if let (Some(list), Some(Ok(i))) = (list, attr(e, "index").map(|v| v.parse::<usize>())) {
-                            pos.unknowns.push((list, i, line));
-                        }
+                    if let Some((list, key)) = (dialect.structure_entry)(&name, parent_name.as_deref())
+                        && let Some(Ok(i)) = attr(e, key).map(|v| v.parse::<usize>())
+                    {
+                        pos.unknowns.push((list, i, line));
                     }
                     if is_annotation(&name) && matches!(ev, Event::Start(_)) {
                         annotation = Some(stack.len());
@@ -513,20 +557,24 @@ fn check_required_children(root: &Frame) -> Result<(), SchemaError> {
 
 /// Gives a validation error the line of the element it is about.
 pub(crate) fn place(err: SchemaError, pos: &Positions) -> SchemaError {
-    let var_line = |name: &str, nth: usize| pos.variables.iter().filter(|(n, _)| n == name).nth(nth).map(|(_, l)| *l);
+    let var_at =
+        |name: &str, nth: usize| pos.variables.iter().filter(|(n, ..)| n == name).nth(nth).map(|(_, l, label)| (*l, label.clone()));
     let unit_line = |name: &str, nth: usize| pos.units.iter().filter(|(n, _)| n == name).nth(nth).map(|(_, l)| *l);
     let located = match &err {
-        SchemaError::Version(_) => Some((pos.root, "fmiModelDescription".to_string())),
-        SchemaError::Variable { name, .. } => var_line(name, 0).map(|l| (l, format!("ScalarVariable name=\"{name}\""))),
-        SchemaError::DuplicateName(name) => var_line(name, 1).map(|l| (l, format!("ScalarVariable name=\"{name}\""))),
-        SchemaError::DuplicateValueReference { second, .. } => {
-            var_line(second, 0).map(|l| (l, format!("ScalarVariable name=\"{second}\"")))
-        }
+        SchemaError::Version { .. } => Some((pos.root, "fmiModelDescription".to_string())),
+        SchemaError::Variable { name, .. } => var_at(name, 0),
+        SchemaError::DuplicateName(name) => var_at(name, 1),
+        SchemaError::DuplicateValueReference { second, .. } | SchemaError::SharedValueReference { second, .. } => var_at(second, 0),
         SchemaError::DuplicateUnit(name) => unit_line(name, 1).map(|l| (l, format!("Unit name=\"{name}\""))),
         SchemaError::Unit { name, .. } => unit_line(name, 0).map(|l| (l, format!("Unit name=\"{name}\""))),
         SchemaError::Structure { list, index, .. } => {
             pos.unknowns.iter().find(|(l, i, _)| l == list && i == index).map(|(_, _, line)| (*line, format!("{list}/Unknown")))
         }
+        SchemaError::Entry { element, value_reference, .. } => pos
+            .unknowns
+            .iter()
+            .find(|(l, vr, _)| l == element && *vr as u64 == u64::from(*value_reference))
+            .map(|(_, _, line)| (*line, format!("{element} valueReference=\"{value_reference}\""))),
         _ => None,
     };
     match located {

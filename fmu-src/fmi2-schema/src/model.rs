@@ -32,6 +32,9 @@ pub struct ModelDescription {
     /// Read apart from serde, from the `VendorAnnotations` (see [`Fmi3Array`]).
     #[serde(skip)]
     pub fmi3_arrays: Vec<Fmi3Array>,
+    /// What only an FMI 3.0 description declares; `None` for FMI 2.0 (see [`crate::fmi3_read`]).
+    #[serde(skip)]
+    pub fmi3: Option<crate::fmi3_read::Fmi3Details>,
     #[serde(rename = "ModelVariables")]
     pub model_variables: ModelVariables,
     #[serde(rename = "ModelStructure")]
@@ -244,6 +247,8 @@ pub struct ModelVariables {
 pub enum Causality {
     Parameter,
     CalculatedParameter,
+    /// FMI 3.0 only: a parameter set in Configuration Mode that may change the structure.
+    StructuralParameter,
     Input,
     Output,
     Local,
@@ -266,6 +271,7 @@ impl Causality {
         match self {
             Causality::Parameter => "parameter",
             Causality::CalculatedParameter => "calculatedParameter",
+            Causality::StructuralParameter => "structuralParameter",
             Causality::Input => "input",
             Causality::Output => "output",
             Causality::Local => "local",
@@ -352,6 +358,11 @@ pub struct ScalarVariable {
     pub string: Option<StringAttributes>,
     #[serde(rename = "Enumeration", default)]
     pub enumeration: Option<IntegerAttributes>,
+    /// How an FMI 3.0 description declares the variable; `None` for FMI 2.0. A variable of an
+    /// FMI 3.0 type that FMI 2.0 has no equivalent of, or an array, has none of the FMI 2.0
+    /// type children above (see [`ScalarVariable::not_scalar_fmi2`]).
+    #[serde(skip)]
+    pub fmi3: Option<crate::fmi3_read::Fmi3Declaration>,
 }
 
 fn default_causality() -> Causality {
@@ -457,10 +468,33 @@ impl ScalarVariable {
         use Variability as V;
         match (self.causality, self.variability) {
             (_, V::Constant) => Some(Initial::Exact),
-            (C::Parameter, _) => Some(Initial::Exact),
+            (C::Parameter | C::StructuralParameter, _) => Some(Initial::Exact),
             (C::CalculatedParameter, _) => Some(Initial::Calculated),
             (C::Output | C::Local, _) => Some(Initial::Calculated),
             (C::Input | C::Independent, _) => None,
+        }
+    }
+
+    /// Why the variable cannot be read or set as one of the FMI 2.0 base types, when it
+    /// cannot: an FMI 3.0 array (`Float64[4]`), or an FMI 3.0 type with no FMI 2.0
+    /// counterpart (`Float32`, `UInt8`, `Binary`, `Clock`, ...).
+    pub fn not_scalar_fmi2(&self) -> Option<String> {
+        let d = self.fmi3.as_ref()?;
+        if !d.dimensions.is_empty() {
+            Some(format!("an FMI 3.0 array ({}), and only scalars are connected", d.type_text()))
+        } else if self.var_type().is_none() {
+            Some(format!("of the FMI 3.0 type {}, which this importer does not read or set", d.type_name))
+        } else {
+            None
+        }
+    }
+
+    /// The type as the description declares it: `Real`, or for FMI 3.0 `Float64`, `Float64[4]`.
+    pub fn type_text(&self) -> String {
+        match (&self.fmi3, self.var_type()) {
+            (Some(d), _) => d.type_text(),
+            (None, Some(t)) => t.name().to_string(),
+            (None, None) => "?".to_string(),
         }
     }
 

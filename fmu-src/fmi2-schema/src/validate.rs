@@ -8,20 +8,26 @@ pub enum SchemaError {
     NotUtf8 { line: usize, offset: usize },
     #[error("modelDescription.xml: {0}")]
     Xml(String),
-    #[error("fmiModelDescription: attribute fmiVersion is \"{0}\", expected \"2.0\"")]
-    Version(String),
+    #[error("fmiModelDescription: attribute fmiVersion is \"{found}\", expected {expected}")]
+    Version { found: String, expected: &'static str },
     #[error("ScalarVariable \"{name}\": {problem}")]
     Variable { name: String, problem: String },
     #[error("ModelVariables: duplicate variable name \"{0}\"")]
     DuplicateName(String),
     #[error("ModelVariables: value reference {vr} of type {ty} is used by both \"{first}\" and \"{second}\"")]
     DuplicateValueReference { vr: u32, ty: &'static str, first: String, second: String },
+    /// FMI 3.0: a value reference names one variable, whatever the types.
+    #[error("ModelVariables: value reference {vr} is used by both \"{first}\" and \"{second}\"")]
+    SharedValueReference { vr: u32, first: String, second: String },
     #[error("UnitDefinitions: duplicate unit name \"{0}\"")]
     DuplicateUnit(String),
     #[error("UnitDefinitions: Unit \"{name}\": {problem}")]
     Unit { name: String, problem: String },
     #[error("ModelStructure/{list}: Unknown index=\"{index}\": {problem}")]
     Structure { list: &'static str, index: usize, problem: String },
+    /// FMI 3.0: a ModelStructure entry (`Output`, `InitialUnknown`, ...), by its value reference.
+    #[error("ModelStructure/{element} valueReference=\"{value_reference}\": {problem}")]
+    Entry { element: &'static str, value_reference: u32, problem: String },
     #[error("line {line}: {message}")]
     Syntax { line: usize, message: String },
     #[error("attribute {attribute}=\"{value}\": {problem}")]
@@ -49,7 +55,7 @@ impl SchemaError {
 impl ModelDescription {
     pub fn validate(&self) -> Result<(), SchemaError> {
         if self.fmi_version.trim() != "2.0" {
-            return Err(SchemaError::Version(self.fmi_version.clone()));
+            return Err(SchemaError::Version { found: self.fmi_version.clone(), expected: "\"2.0\"" });
         }
         let vars = &self.model_variables.variables;
         let mut names = HashSet::new();
@@ -84,20 +90,7 @@ impl ModelDescription {
                     });
                 }
             }
-            let needs_start = matches!(v.causality, Causality::Input | Causality::Parameter)
-                || matches!(v.effective_initial(), Some(Initial::Exact | Initial::Approx));
-            if needs_start && v.start().is_none() {
-                return Err(bad(format!("causality {:?} with initial {:?} requires a start value", v.causality, v.effective_initial())));
-            }
-            if v.initial == Some(Initial::Calculated) && v.start().is_some() {
-                return Err(bad("initial=\"calculated\" must not have a start value".into()));
-            }
-            if let Some(r) = &v.real
-                && let (Some(lo), Some(hi)) = (r.min, r.max)
-                && lo > hi
-            {
-                return Err(bad(format!("min {lo} > max {hi}")));
-            }
+            check_start_and_range(v)?;
         }
         self.validate_units()?;
         self.validate_display_units()?;
@@ -124,19 +117,52 @@ impl ModelDescription {
                 }
             }
         }
-        if let Some(outputs) = &self.model_structure.outputs {
-            let listed: HashSet<usize> = outputs.unknowns.iter().map(|u| u.index).collect();
-            for (i, v) in vars.iter().enumerate() {
-                if v.causality == Causality::Output && !listed.contains(&(i + 1)) {
-                    return Err(SchemaError::Variable {
-                        name: v.name.clone(),
-                        problem: "output missing from ModelStructure/Outputs".into(),
-                    });
-                }
+        self.validate_outputs_listed("ModelStructure/Outputs")
+    }
+
+    /// Every output is listed in ModelStructure (`list` names it in the error). For an FMI
+    /// 3.0 description this runs on the normalized form, whose `Outputs` hold its `Output`s.
+    pub(crate) fn validate_outputs_listed(&self, list: &str) -> Result<(), SchemaError> {
+        let Some(outputs) = &self.model_structure.outputs else { return Ok(()) };
+        let listed: HashSet<usize> = outputs.unknowns.iter().map(|u| u.index).collect();
+        for (i, v) in self.model_variables.variables.iter().enumerate() {
+            if v.causality == Causality::Output && !listed.contains(&(i + 1)) {
+                return Err(SchemaError::Variable { name: v.name.clone(), problem: format!("output missing from {list}") });
             }
         }
         Ok(())
     }
+
+    /// The checks of units and display units, which FMI 2.0 and FMI 3.0 share.
+    pub(crate) fn validate_units_and_display_units(&self) -> Result<(), SchemaError> {
+        self.validate_units()?;
+        self.validate_display_units()
+    }
+}
+
+/// Start values where the causality and `initial` require one and none where it is
+/// calculated; `min` not above `max` (FMI 2.0 and FMI 3.0 alike).
+pub(crate) fn check_start_and_range(v: &ScalarVariable) -> Result<(), SchemaError> {
+    let bad = |problem: String| SchemaError::Variable { name: v.name.clone(), problem };
+    // FMI 3.0 clocks have no start value.
+    let clock = v.fmi3.as_ref().is_some_and(|d| d.type_name == "Clock");
+    let needs_start = !clock
+        && (matches!(v.causality, Causality::Input | Causality::Parameter | Causality::StructuralParameter)
+            || matches!(v.effective_initial(), Some(Initial::Exact | Initial::Approx)));
+    let has_start = v.start().is_some() || v.fmi3.as_ref().is_some_and(|d| d.start.is_some());
+    if needs_start && !has_start {
+        return Err(bad(format!("causality {:?} with initial {:?} requires a start value", v.causality, v.effective_initial())));
+    }
+    if v.initial == Some(Initial::Calculated) && has_start {
+        return Err(bad("initial=\"calculated\" must not have a start value".into()));
+    }
+    if let Some(r) = &v.real
+        && let (Some(lo), Some(hi)) = (r.min, r.max)
+        && lo > hi
+    {
+        return Err(bad(format!("min {lo} > max {hi}")));
+    }
+    Ok(())
 }
 
 /// A conversion factor must be usable both ways: finite and not zero.
