@@ -355,7 +355,7 @@ fn fatal_stops_all_calls_to_the_fmu() {
     assert!(e.contains("a: fmi2DoStep returned fmi2Fatal at t = 0.5"), "{e}");
     assert!(e.contains("mode 4: fatal at t = 0.5"), "{e}");
     let e = b.do_step(0.0, 0.1, true).unwrap_err().to_string();
-    assert!(e.contains("reported fmi2Fatal earlier"), "{e}");
+    assert!(e.contains("reported a fatal error earlier"), "{e}");
     assert!(fmu.instantiate("c").is_err());
 }
 

@@ -51,7 +51,7 @@ pub enum ImportError {
         #[source]
         source: SchemaError,
     },
-    #[error("{}: the FMU has no CoSimulation element; only FMI 2.0 co-simulation is supported", archive.display())]
+    #[error("{}: the FMU has no CoSimulation element; only co-simulation (FMI 2.0 or 3.0) is supported", archive.display())]
     NotCoSimulation { archive: PathBuf },
     #[error(
         "{}: no binary for platform {platform}: expected {expected}{}",
@@ -78,17 +78,31 @@ pub enum ImportError {
     Version { path: PathBuf, function: &'static str, found: String, expected: &'static str },
 }
 
-/// The status an FMU returned, kept raw when it is not a valid `fmi2Status`.
+/// The status an FMU returned, kept raw when it is not a valid status.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ReturnedStatus {
     Known(fmi2Status),
+    /// An FMI 3.0 status, under the FMI 2.0 variant of the same number (`fmi3OK` ..
+    /// `fmi3Fatal` are 0 .. 4, as `fmi2OK` .. `fmi2Fatal`; FMI 3.0 has no `Pending`).
+    Fmi3(fmi2Status),
     Invalid(i32),
+}
+
+impl ReturnedStatus {
+    /// The status by its FMI 2.0 name, whichever version returned it (`None` when invalid).
+    pub fn status(self) -> Option<fmi2Status> {
+        match self {
+            ReturnedStatus::Known(s) | ReturnedStatus::Fmi3(s) => Some(s),
+            ReturnedStatus::Invalid(_) => None,
+        }
+    }
 }
 
 impl std::fmt::Display for ReturnedStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ReturnedStatus::Known(s) => f.write_str(s.name()),
+            ReturnedStatus::Fmi3(s) => f.write_str(&s.name().replacen("fmi2", "fmi3", 1)),
             ReturnedStatus::Invalid(raw) => write!(f, "an invalid status ({raw})"),
         }
     }
@@ -110,14 +124,17 @@ pub enum FmiError {
         /// The FMU's most recent log messages, oldest first.
         messages: Vec<String>,
     },
-    #[error("{instance}: fmi2Instantiate returned NULL for model {model:?} with GUID {guid}{}", fmt_messages(messages))]
-    InstantiateFailed { instance: String, model: String, guid: String, messages: Vec<String> },
-    #[error("{instance}: the FMU reported fmi2Fatal earlier; no further calls are made to any of its instances")]
+    #[error("{instance}: {function} returned NULL for model {model:?} with {} {guid}{}",
+        if *function == "fmi2Instantiate" { "GUID" } else { "instantiation token" }, fmt_messages(messages))]
+    InstantiateFailed { instance: String, function: &'static str, model: String, guid: String, messages: Vec<String> },
+    #[error("{instance}: the FMU reported a fatal error earlier; no further calls are made to any of its instances")]
     Fatal { instance: String },
     #[error("{fmu}: the FMU declares canBeInstantiatedOnlyOncePerProcess and already has an instance")]
     OnlyOneInstance { fmu: String },
     #[error("{fmu}: no variable named {name:?}{}", suggestion.as_ref().map(|s| format!(" (did you mean {s:?}?)")).unwrap_or_default())]
     UnknownVariable { fmu: String, name: String, suggestion: Option<String> },
+    #[error("{fmu}: variable {name:?} is {why}")]
+    NotScalar { fmu: String, name: String, why: String },
     #[error("{fmu}: variable {name:?} is {found}, not {expected}")]
     TypeMismatch { fmu: String, name: String, expected: &'static str, found: &'static str },
     #[error("{instance}: {function}: {count} value references but {values} values")]

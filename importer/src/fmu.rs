@@ -10,7 +10,7 @@ use fmi2_schema::{Causality, CoSimulation, ModelDescription, ScalarVariable, Var
 
 use super::archive::{self, Limits};
 use super::error::{FmiError, ImportError};
-use super::library::{LIB_SUFFIX, Library, PLATFORM};
+use super::library::{LIB_SUFFIX, Library, PLATFORM, PLATFORM3};
 use super::vars::*;
 
 /// Options for [`Fmu::load_with`].
@@ -29,8 +29,10 @@ pub(crate) struct FmuInner {
     /// Per variable (by index): the 0-based indices of the inputs an output depends on
     /// directly, or `None` when ModelStructure gives no list (then: all inputs).
     pub(crate) output_deps: Vec<Option<Vec<usize>>>,
+    /// FMI 2.0's GUID or FMI 3.0's instantiation token.
     pub(crate) guid: CString,
-    pub(crate) resource_uri: CString,
+    /// FMI 2.0: the resources folder as a `file://` URI; FMI 3.0: as a path ending in `/`.
+    pub(crate) resource_location: CString,
     pub(crate) archive: PathBuf,
     pub(crate) files: Vec<String>,
     pub(crate) fatal: AtomicBool,
@@ -87,15 +89,16 @@ impl Fmu {
     pub fn load_with(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<Fmu, ImportError> {
         let archive = path.as_ref();
         let extracted = archive::extract(archive, opts.temp_parent.as_deref(), &opts.limits)?;
-        let md = ModelDescription::parse_bytes(&extracted.model_description)
+        let md = ModelDescription::parse_any_bytes(&extracted.model_description)
             .map_err(|source| ImportError::Schema { archive: archive.to_path_buf(), source })?;
         let cs = md.co_simulation.as_ref().ok_or_else(|| ImportError::NotCoSimulation { archive: archive.to_path_buf() })?;
         let id = cs.model_identifier.clone();
-        let rel = format!("binaries/{PLATFORM}/{id}{LIB_SUFFIX}");
+        let platform = if md.is_fmi3() { PLATFORM3 } else { PLATFORM };
+        let rel = format!("binaries/{platform}/{id}{LIB_SUFFIX}");
         if id.is_empty() || id.contains(['/', '\\', '\0']) || !extracted.files.contains(&rel) {
             return Err(ImportError::NoBinary {
                 archive: archive.to_path_buf(),
-                platform: PLATFORM,
+                platform,
                 expected: rel,
                 found: extracted.files.iter().filter(|f| f.starts_with("binaries/")).cloned().collect(),
             });
@@ -103,7 +106,7 @@ impl Fmu {
         let binary = extracted.dir.path().join(&rel);
         // Errors name the binary inside the archive, not the temporary copy.
         let inside = archive.join(&rel);
-        let library = Library::load(&binary).map_err(|e| match e {
+        let library = Library::load(&binary, md.is_fmi3()).map_err(|e| match e {
             ImportError::Io { source, .. } => ImportError::Io { path: inside, source },
             ImportError::WrongPlatform { reason, .. } => ImportError::WrongPlatform { path: inside, reason },
             ImportError::Load { source, .. } => ImportError::Load { path: inside, source },
@@ -133,7 +136,7 @@ impl Fmu {
             })
         };
         let guid = to_c(md.guid.clone())?;
-        let resource_uri = to_c(file_uri(&resources))?;
+        let resource_location = to_c(if md.is_fmi3() { format!("{}/", resources.display()) } else { file_uri(&resources) })?;
         Ok(Fmu {
             inner: Arc::new(FmuInner {
                 library,
@@ -141,7 +144,7 @@ impl Fmu {
                 index,
                 output_deps,
                 guid,
-                resource_uri,
+                resource_location,
                 archive: archive.to_path_buf(),
                 files: extracted.files,
                 fatal: AtomicBool::new(false),
@@ -156,8 +159,26 @@ impl Fmu {
     pub fn inspect(path: impl AsRef<Path>, opts: &LoadOptions) -> Result<ModelDescription, ImportError> {
         let archive = path.as_ref();
         let extracted = archive::extract(archive, opts.temp_parent.as_deref(), &opts.limits)?;
-        ModelDescription::parse_bytes(&extracted.model_description)
+        ModelDescription::parse_any_bytes(&extracted.model_description)
             .map_err(|source| ImportError::Schema { archive: archive.to_path_buf(), source })
+    }
+
+    /// Whether the FMU is an FMI 3.0 one (else FMI 2.0).
+    pub fn is_fmi3(&self) -> bool {
+        self.inner.md.is_fmi3()
+    }
+
+    /// `"2.0"` or `"3.0"`.
+    pub fn fmi_version(&self) -> &str {
+        &self.inner.md.fmi_version
+    }
+
+    /// How many FMI functions were resolved when the binary was loaded (34 for FMI 2.0).
+    pub fn resolved_functions(&self) -> usize {
+        match self.inner.library.api {
+            super::library::Api::Fmi2(_) => super::library::Functions::NAMES.len(),
+            super::library::Api::Fmi3(_) => super::library3::Functions3::NAMES.len(),
+        }
     }
 
     pub fn model_description(&self) -> &ModelDescription {
@@ -184,8 +205,10 @@ impl Fmu {
         self.inner.library.path()
     }
 
+    /// What instantiation is given for the resources folder: FMI 2.0's `fmuResourceLocation`
+    /// URI (`file:///...`), or FMI 3.0's `resourcePath` (a path ending in `/`).
     pub fn resource_uri(&self) -> &str {
-        self.inner.resource_uri.to_str().unwrap_or("")
+        self.inner.resource_location.to_str().unwrap_or("")
     }
 
     /// The relative names of the files in the archive.
@@ -229,13 +252,25 @@ impl Fmu {
 
     pub fn var(&self, name: &str) -> Result<VarRef, FmiError> {
         let (_, v) = self.variable(name)?;
-        let ty = v.var_type().expect("validated: one type element");
-        Ok(VarRef::new(ty, v.value_reference))
+        Ok(VarRef::new(self.scalar_type(v)?, v.value_reference))
+    }
+
+    /// The variable's type among those [`VarRef`] covers, or why it has none (an FMI 3.0
+    /// array, or an FMI 3.0 type such as `Float32`).
+    fn scalar_type(&self, v: &ScalarVariable) -> Result<VarType, FmiError> {
+        match (v.not_scalar_fmi2(), v.var_type()) {
+            (None, Some(ty)) => Ok(ty),
+            (why, _) => Err(FmiError::NotScalar {
+                fmu: self.model_name().to_string(),
+                name: v.name.clone(),
+                why: why.unwrap_or_else(|| "without a type".into()),
+            }),
+        }
     }
 
     fn typed(&self, name: &str, want: VarType) -> Result<u32, FmiError> {
         let (_, v) = self.variable(name)?;
-        let ty = v.var_type().expect("validated: one type element");
+        let ty = self.scalar_type(v)?;
         let ok = ty == want || (want == VarType::Integer && ty == VarType::Enumeration);
         if !ok {
             return Err(FmiError::TypeMismatch {

@@ -1,4 +1,10 @@
-//! A safe, owning wrapper around one FMU instance.
+//! A safe, owning wrapper around one FMU instance, FMI 2.0 or FMI 3.0 behind the same API.
+//!
+//! Each call dispatches on the version once ([`Api`]); the differences are kept here:
+//! FMI 3.0 has no `fmi3SetupExperiment` (the experiment goes to
+//! `fmi3EnterInitializationMode`), passes `nValues` with every getter and setter, has a
+//! one-byte `fmi3Boolean`, and returns `fmi3DoStep`'s outcome in out-arguments rather than
+//! through the `fmi2Get*Status` functions.
 
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::sync::Arc;
@@ -8,8 +14,8 @@ use fmi2_types::*;
 
 use super::error::{FmiError, ReturnedStatus};
 use super::fmu::Fmu;
-use super::library::Functions;
-use super::logger::{LogEnv, LogSink, StdLogSink, fmi_importer_fmi2_logger};
+use super::library::{Api, Functions};
+use super::logger::{LogEnv, LogSink, StdLogSink, fmi_importer_fmi2_logger, fmi3_log_message};
 use super::vars::*;
 
 unsafe extern "C" {
@@ -31,7 +37,7 @@ unsafe extern "C" fn free_memory(p: *mut c_void) {
 #[derive(Clone)]
 pub struct InstanceOptions {
     pub visible: bool,
-    /// The `loggingOn` argument of fmi2Instantiate.
+    /// The `loggingOn` argument of fmi2Instantiate / fmi3InstantiateCoSimulation.
     pub logging_on: bool,
     pub sink: Arc<dyn LogSink>,
 }
@@ -42,13 +48,30 @@ impl Default for InstanceOptions {
     }
 }
 
-/// What a successful (or discarded) `fmi2DoStep` reported.
+/// What a successful (or discarded) `fmi2DoStep` / `fmi3DoStep` reported.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StepStatus {
     Ok,
     Warning,
-    /// The FMU could not complete the step; see [`Instance::last_successful_time`].
+    /// The FMU could not complete the step (FMI 3.0: `fmi3Discard`, or an early return);
+    /// see [`Instance::last_successful_time`].
     Discard,
+}
+
+/// The experiment `setup_experiment` was given; FMI 3.0 passes it on entering
+/// initialization mode.
+#[derive(Debug, Clone, Copy)]
+struct Experiment {
+    tolerance: Option<f64>,
+    start: f64,
+    stop: Option<f64>,
+}
+
+/// What the last `fmi3DoStep` returned in its out-arguments (FMI 2.0 asks the FMU instead).
+#[derive(Debug, Clone, Copy)]
+struct StepReport {
+    terminate: bool,
+    last_successful_time: f64,
 }
 
 struct StateCell {
@@ -75,22 +98,25 @@ static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 /// One instance of an FMU, freed on drop. `Send`, not `Sync`: move it to the thread that
 /// steps it.
 pub struct Instance {
-    comp: fmi2Component,
-    f: Functions,
+    /// `fmi2Component` or `fmi3Instance` (both `void *`).
+    comp: *mut c_void,
+    api: Api,
     fmu: Fmu,
     name: String,
     time: f64,
     failed: bool,
     id: u64,
     states: Vec<Arc<StateCell>>,
-    // Must outlive `comp`: the FMU keeps pointers to both.
-    _callbacks: Box<fmi2CallbackFunctions>,
+    experiment: Experiment,
+    last_step: StepReport,
+    // Must outlive `comp`: the FMU keeps pointers to both (FMI 3.0 has no callback struct).
+    _callbacks: Option<Box<fmi2CallbackFunctions>>,
     env: Box<LogEnv>,
     _name_c: CString,
 }
 
-// SAFETY: FMI 2.0 allows an instance to be used from any thread as long as calls are not
-// concurrent; `Instance` is not `Sync` and every call takes `&mut self`.
+// SAFETY: FMI 2.0 and FMI 3.0 allow an instance to be used from any thread as long as calls
+// are not concurrent; `Instance` is not `Sync` and every call takes `&mut self`.
 unsafe impl Send for Instance {}
 
 impl Fmu {
@@ -111,74 +137,114 @@ impl Fmu {
             inner.live_instances.fetch_sub(1, Ordering::AcqRel);
             return Err(FmiError::OnlyOneInstance { fmu: self.model_name().to_string() });
         }
-        let release = || {
+        let made = self.instantiate_component(name, opts);
+        if made.is_err() {
             inner.live_instances.fetch_sub(1, Ordering::AcqRel);
-        };
-        let name_c = match CString::new(name) {
-            Ok(c) => c,
-            Err(_) => {
-                release();
-                return Err(FmiError::NulInString { instance: name.to_string(), function: "fmi2Instantiate" });
-            }
-        };
-        let env = LogEnv::new(name.to_string(), opts.sink.clone());
-        // The C shim has exactly the FMI 2.0 logger signature.
-        let logger: fmi2CallbackLogger = Some(fmi_importer_fmi2_logger);
-        let callbacks = Box::new(fmi2CallbackFunctions {
-            logger,
-            allocateMemory: Some(allocate_memory),
-            freeMemory: Some(free_memory),
-            stepFinished: None,
-            componentEnvironment: &*env as *const LogEnv as *mut c_void,
-        });
-        let f = inner.library.functions;
-        // SAFETY: all strings are NUL-terminated and outlive the call; `callbacks` and `env`
-        // live in boxes owned by the returned instance, which frees the component first.
-        let comp = unsafe {
-            (f.instantiate)(
-                name_c.as_ptr(),
-                fmi2CoSimulation,
-                inner.guid.as_ptr(),
-                inner.resource_uri.as_ptr(),
-                &*callbacks,
-                opts.visible as fmi2Boolean,
-                opts.logging_on as fmi2Boolean,
-            )
-        };
-        if comp.is_null() {
-            release();
-            return Err(FmiError::InstantiateFailed {
-                instance: name.to_string(),
-                model: self.model_name().to_string(),
-                guid: inner.md.guid.clone(),
-                messages: env.recent(),
-            });
         }
+        let (comp, callbacks, env, name_c) = made?;
         Ok(Instance {
             comp,
-            f,
+            api: inner.library.api,
             fmu: self.clone(),
             name: name.to_string(),
             time: f64::NAN,
             failed: false,
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             states: Vec::new(),
+            experiment: Experiment { tolerance: None, start: 0.0, stop: None },
+            last_step: StepReport { terminate: false, last_successful_time: f64::NAN },
             _callbacks: callbacks,
             env,
             _name_c: name_c,
         })
     }
+
+    /// `fmi2Instantiate(fmi2CoSimulation)` or `fmi3InstantiateCoSimulation` (event mode,
+    /// early return and intermediate updates not used); NULL is an error with the FMU's messages.
+    #[allow(clippy::type_complexity)]
+    fn instantiate_component(
+        &self,
+        name: &str,
+        opts: &InstanceOptions,
+    ) -> Result<(*mut c_void, Option<Box<fmi2CallbackFunctions>>, Box<LogEnv>, CString), FmiError> {
+        let inner = &self.inner;
+        let function = if self.is_fmi3() { "fmi3InstantiateCoSimulation" } else { "fmi2Instantiate" };
+        let name_c = CString::new(name).map_err(|_| FmiError::NulInString { instance: name.to_string(), function })?;
+        let env = LogEnv::new(name.to_string(), opts.sink.clone(), self.is_fmi3());
+        let env_ptr = &*env as *const LogEnv as *mut c_void;
+        let (comp, callbacks) = match inner.library.api {
+            Api::Fmi2(f) => {
+                // The C shim has exactly the FMI 2.0 logger signature.
+                let callbacks = Box::new(fmi2CallbackFunctions {
+                    logger: Some(fmi_importer_fmi2_logger),
+                    allocateMemory: Some(allocate_memory),
+                    freeMemory: Some(free_memory),
+                    stepFinished: None,
+                    componentEnvironment: env_ptr,
+                });
+                // SAFETY: all strings are NUL-terminated and outlive the call; `callbacks` and
+                // `env` live in boxes owned by the returned instance, which frees the component first.
+                let comp = unsafe {
+                    (f.instantiate)(
+                        name_c.as_ptr(),
+                        fmi2CoSimulation,
+                        inner.guid.as_ptr(),
+                        inner.resource_location.as_ptr(),
+                        &*callbacks,
+                        opts.visible as fmi2Boolean,
+                        opts.logging_on as fmi2Boolean,
+                    )
+                };
+                (comp, Some(callbacks))
+            }
+            // SAFETY: as above; `env` is the instance environment the log callback receives.
+            Api::Fmi3(f) => (
+                unsafe {
+                    (f.instantiate_co_simulation)(
+                        name_c.as_ptr(),
+                        inner.guid.as_ptr(),
+                        inner.resource_location.as_ptr(),
+                        opts.visible as u8,
+                        opts.logging_on as u8,
+                        0,
+                        0,
+                        std::ptr::null(),
+                        0,
+                        env_ptr,
+                        Some(fmi3_log_message),
+                        None,
+                    )
+                },
+                None,
+            ),
+        };
+        if comp.is_null() {
+            return Err(FmiError::InstantiateFailed {
+                instance: name.to_string(),
+                function,
+                model: self.model_name().to_string(),
+                guid: inner.md.guid.clone(),
+                messages: env.recent(),
+            });
+        }
+        Ok((comp, callbacks, env, name_c))
+    }
 }
 
+/// Calls `table.function(comp, args...)` and checks the status it returns.
 macro_rules! call {
-    ($self:ident, $fname:literal, $f:ident ( $($arg:expr),* )) => {{
+    ($self:ident, $fname:literal, $table:ident . $f:ident ( $($arg:expr),* )) => {{
         $self.guard()?;
         // SAFETY: `comp` is a live component of this library; arguments are checked by the
         // callers (slice lengths, NUL-terminated strings).
-        let raw = unsafe { ($self.f.$f)($self.comp $(, $arg)*) };
+        let raw = unsafe { ($table.$f)($self.comp $(, $arg)*) };
         $self.check($fname, raw)
     }};
 }
+
+/// The Boolean buffer of one chunk of a getter or setter call: `fmi2Boolean` is an `int`,
+/// `fmi3Boolean` one byte; both are passed as arrays of their own type.
+const BOOL_CHUNK: usize = 64;
 
 impl Instance {
     pub fn name(&self) -> &str {
@@ -199,12 +265,16 @@ impl Instance {
         self.env.recent()
     }
 
-    /// The raw component and function table, for tests that drive the C API directly.
+    /// The raw component and FMI 2.0 function table, for tests that drive the C API
+    /// directly; `None` for an FMI 3.0 instance.
     ///
     /// # Safety
     /// The caller must follow the FMI 2.0 calling sequence and must not free the component.
-    pub unsafe fn raw(&self) -> (fmi2Component, &Functions) {
-        (self.comp, &self.f)
+    pub unsafe fn raw(&self) -> Option<(fmi2Component, &Functions)> {
+        match &self.api {
+            Api::Fmi2(f) => Some((self.comp, f)),
+            Api::Fmi3(_) => None,
+        }
     }
 
     #[inline]
@@ -219,17 +289,20 @@ impl Instance {
 
     #[cold]
     fn check_slow(&mut self, function: &'static str, raw: c_int) -> Result<fmi2Status, FmiError> {
+        let fmi3 = matches!(self.api, Api::Fmi3(_));
         let status = match fmi2Status::from_raw(raw) {
             Some(fmi2Status::fmi2Warning) => return Ok(fmi2Status::fmi2Warning),
+            Some(fmi2Status::fmi2Pending) if fmi3 => ReturnedStatus::Invalid(raw),
+            Some(s) if fmi3 => ReturnedStatus::Fmi3(s),
             Some(s) => ReturnedStatus::Known(s),
             None => ReturnedStatus::Invalid(raw),
         };
-        match status {
-            ReturnedStatus::Known(fmi2Status::fmi2Fatal) | ReturnedStatus::Invalid(_) => {
-                // An invalid status means the binary is not behaving as FMI 2.0: treat as fatal.
+        match status.status() {
+            Some(fmi2Status::fmi2Fatal) | None => {
+                // An invalid status means the binary is not behaving as the standard says: treat as fatal.
                 self.fmu.inner.fatal.store(true, Ordering::Release);
             }
-            ReturnedStatus::Known(fmi2Status::fmi2Error) => self.failed = true,
+            Some(fmi2Status::fmi2Error) => self.failed = true,
             _ => {}
         }
         Err(FmiError::Status {
@@ -241,52 +314,99 @@ impl Instance {
         })
     }
 
-    /// Whether a call returned fmi2Error (the instance can then only be reset or freed).
+    /// Whether a call returned an error status (the instance can then only be reset or freed).
     pub fn has_failed(&self) -> bool {
         self.failed
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), FmiError> {
+        let function = if self.fmu.is_fmi3() { "fmi3SetDebugLogging" } else { "fmi2SetDebugLogging" };
         let cs: Vec<CString> = categories
             .iter()
             .map(|c| CString::new(*c))
             .collect::<Result<_, _>>()
-            .map_err(|_| FmiError::NulInString { instance: self.name.clone(), function: "fmi2SetDebugLogging" })?;
+            .map_err(|_| FmiError::NulInString { instance: self.name.clone(), function })?;
         let ptrs: Vec<fmi2String> = cs.iter().map(|c| c.as_ptr()).collect();
         let p = if ptrs.is_empty() { std::ptr::null() } else { ptrs.as_ptr() };
-        call!(self, "fmi2SetDebugLogging", set_debug_logging(on as fmi2Boolean, ptrs.len(), p)).map(drop)
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2SetDebugLogging", f.set_debug_logging(on as fmi2Boolean, ptrs.len(), p)),
+            Api::Fmi3(f) => call!(self, "fmi3SetDebugLogging", f.set_debug_logging(on as u8, ptrs.len(), p)),
+        }
+        .map(drop)
     }
 
+    /// FMI 2.0: `fmi2SetupExperiment`. FMI 3.0 has no such call: the values are kept and
+    /// passed to `fmi3EnterInitializationMode`.
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<(), FmiError> {
-        let r = call!(
-            self,
-            "fmi2SetupExperiment",
-            setup_experiment(
-                tolerance.is_some() as fmi2Boolean,
-                tolerance.unwrap_or(0.0),
-                start,
-                stop.is_some() as fmi2Boolean,
-                stop.unwrap_or(0.0)
-            )
-        );
+        self.experiment = Experiment { tolerance, start, stop };
+        let r = match &self.api {
+            Api::Fmi2(f) => call!(
+                self,
+                "fmi2SetupExperiment",
+                f.setup_experiment(
+                    tolerance.is_some() as fmi2Boolean,
+                    tolerance.unwrap_or(0.0),
+                    start,
+                    stop.is_some() as fmi2Boolean,
+                    stop.unwrap_or(0.0)
+                )
+            ),
+            Api::Fmi3(_) => self.guard().map(|()| fmi2Status::fmi2OK),
+        };
         self.time = start;
         r.map(drop)
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<(), FmiError> {
-        call!(self, "fmi2EnterInitializationMode", enter_initialization_mode()).map(drop)
+        let e = self.experiment;
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2EnterInitializationMode", f.enter_initialization_mode()),
+            Api::Fmi3(f) => call!(
+                self,
+                "fmi3EnterInitializationMode",
+                f.enter_initialization_mode(e.tolerance.is_some() as u8, e.tolerance.unwrap_or(0.0), e.start, e.stop.is_some() as u8, e.stop.unwrap_or(0.0))
+            ),
+        }
+        .map(drop)
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<(), FmiError> {
-        call!(self, "fmi2ExitInitializationMode", exit_initialization_mode()).map(drop)
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2ExitInitializationMode", f.exit_initialization_mode()),
+            Api::Fmi3(f) => call!(self, "fmi3ExitInitializationMode", f.exit_initialization_mode()),
+        }
+        .map(drop)
+    }
+
+    /// FMI 3.0's `fmi3EnterConfigurationMode` (for structural parameters); FMI 2.0 has none.
+    pub fn enter_configuration_mode(&mut self) -> Result<(), FmiError> {
+        match &self.api {
+            Api::Fmi3(f) => call!(self, "fmi3EnterConfigurationMode", f.enter_configuration_mode()).map(drop),
+            Api::Fmi2(_) => Err(self.unsupported("Configuration Mode (FMI 3.0 only)")),
+        }
+    }
+
+    /// FMI 3.0's `fmi3ExitConfigurationMode`; FMI 2.0 has none.
+    pub fn exit_configuration_mode(&mut self) -> Result<(), FmiError> {
+        match &self.api {
+            Api::Fmi3(f) => call!(self, "fmi3ExitConfigurationMode", f.exit_configuration_mode()).map(drop),
+            Api::Fmi2(_) => Err(self.unsupported("Configuration Mode (FMI 3.0 only)")),
+        }
     }
 
     pub fn terminate(&mut self) -> Result<(), FmiError> {
-        call!(self, "fmi2Terminate", terminate()).map(drop)
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2Terminate", f.terminate()),
+            Api::Fmi3(f) => call!(self, "fmi3Terminate", f.terminate()),
+        }
+        .map(drop)
     }
 
     pub fn reset(&mut self) -> Result<(), FmiError> {
-        let r = call!(self, "fmi2Reset", reset());
+        let r = match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2Reset", f.reset()),
+            Api::Fmi3(f) => call!(self, "fmi3Reset", f.reset()),
+        };
         if r.is_ok() {
             self.failed = false;
             self.time = f64::NAN;
@@ -294,64 +414,107 @@ impl Instance {
         r.map(drop)
     }
 
+    fn unsupported(&self, capability: &'static str) -> FmiError {
+        FmiError::Unsupported { instance: self.name.clone(), capability }
+    }
+
     fn lengths(&self, function: &'static str, count: usize, values: usize) -> Result<(), FmiError> {
         if count == values { Ok(()) } else { Err(FmiError::LengthMismatch { instance: self.name.clone(), function, count, values }) }
     }
 
+    /// The function name of a getter or setter in this instance's version.
+    fn name_of(&self, fmi2: &'static str, fmi3: &'static str) -> &'static str {
+        if matches!(self.api, Api::Fmi3(_)) { fmi3 } else { fmi2 }
+    }
+
     pub fn get_reals(&mut self, vrs: &[RealRef], out: &mut [f64]) -> Result<(), FmiError> {
-        self.lengths("fmi2GetReal", vrs.len(), out.len())?;
+        self.lengths(self.name_of("fmi2GetReal", "fmi3GetFloat64"), vrs.len(), out.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
-        call!(self, "fmi2GetReal", get_real(vrs.as_ptr().cast(), vrs.len(), out.as_mut_ptr())).map(drop)
+        let (vr, n, values) = (vrs.as_ptr().cast(), vrs.len(), out.as_mut_ptr());
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2GetReal", f.get_real(vr, n, values)),
+            Api::Fmi3(f) => call!(self, "fmi3GetFloat64", f.get_float64(vr, n, values, n)),
+        }
+        .map(drop)
     }
 
     pub fn set_reals(&mut self, vrs: &[RealRef], values: &[f64]) -> Result<(), FmiError> {
-        self.lengths("fmi2SetReal", vrs.len(), values.len())?;
+        self.lengths(self.name_of("fmi2SetReal", "fmi3SetFloat64"), vrs.len(), values.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
-        call!(self, "fmi2SetReal", set_real(vrs.as_ptr().cast(), vrs.len(), values.as_ptr())).map(drop)
+        let (vr, n, values) = (vrs.as_ptr().cast(), vrs.len(), values.as_ptr());
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2SetReal", f.set_real(vr, n, values)),
+            Api::Fmi3(f) => call!(self, "fmi3SetFloat64", f.set_float64(vr, n, values, n)),
+        }
+        .map(drop)
     }
 
     pub fn get_integers(&mut self, vrs: &[IntegerRef], out: &mut [i32]) -> Result<(), FmiError> {
-        self.lengths("fmi2GetInteger", vrs.len(), out.len())?;
+        self.lengths(self.name_of("fmi2GetInteger", "fmi3GetInt32"), vrs.len(), out.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
-        call!(self, "fmi2GetInteger", get_integer(vrs.as_ptr().cast(), vrs.len(), out.as_mut_ptr())).map(drop)
+        let (vr, n, values) = (vrs.as_ptr().cast(), vrs.len(), out.as_mut_ptr());
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2GetInteger", f.get_integer(vr, n, values)),
+            Api::Fmi3(f) => call!(self, "fmi3GetInt32", f.get_int32(vr, n, values, n)),
+        }
+        .map(drop)
     }
 
     pub fn set_integers(&mut self, vrs: &[IntegerRef], values: &[i32]) -> Result<(), FmiError> {
-        self.lengths("fmi2SetInteger", vrs.len(), values.len())?;
+        self.lengths(self.name_of("fmi2SetInteger", "fmi3SetInt32"), vrs.len(), values.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
-        call!(self, "fmi2SetInteger", set_integer(vrs.as_ptr().cast(), vrs.len(), values.as_ptr())).map(drop)
+        let (vr, n, values) = (vrs.as_ptr().cast(), vrs.len(), values.as_ptr());
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2SetInteger", f.set_integer(vr, n, values)),
+            Api::Fmi3(f) => call!(self, "fmi3SetInt32", f.set_int32(vr, n, values, n)),
+        }
+        .map(drop)
     }
 
     pub fn get_booleans(&mut self, vrs: &[BooleanRef], out: &mut [bool]) -> Result<(), FmiError> {
-        self.lengths("fmi2GetBoolean", vrs.len(), out.len())?;
-        let mut buf = [0 as fmi2Boolean; 64];
-        for (vr, o) in vrs.chunks(64).zip(out.chunks_mut(64)) {
-            let b = &mut buf[..vr.len()];
-            call!(self, "fmi2GetBoolean", get_boolean(vr.as_ptr().cast(), vr.len(), b.as_mut_ptr()))?;
-            for (dst, src) in o.iter_mut().zip(b.iter()) {
-                *dst = *src != fmi2False;
+        self.lengths(self.name_of("fmi2GetBoolean", "fmi3GetBoolean"), vrs.len(), out.len())?;
+        let mut buf2 = [0 as fmi2Boolean; BOOL_CHUNK];
+        let mut buf3 = [0u8; BOOL_CHUNK];
+        for (vr, o) in vrs.chunks(BOOL_CHUNK).zip(out.chunks_mut(BOOL_CHUNK)) {
+            let (p, n) = (vr.as_ptr().cast(), vr.len());
+            match &self.api {
+                Api::Fmi2(f) => {
+                    call!(self, "fmi2GetBoolean", f.get_boolean(p, n, buf2.as_mut_ptr()))?;
+                    o.iter_mut().zip(&buf2).for_each(|(dst, src)| *dst = *src != fmi2False);
+                }
+                Api::Fmi3(f) => {
+                    call!(self, "fmi3GetBoolean", f.get_boolean(p, n, buf3.as_mut_ptr(), n))?;
+                    o.iter_mut().zip(&buf3).for_each(|(dst, src)| *dst = *src != 0);
+                }
             }
         }
         Ok(())
     }
 
     pub fn set_booleans(&mut self, vrs: &[BooleanRef], values: &[bool]) -> Result<(), FmiError> {
-        self.lengths("fmi2SetBoolean", vrs.len(), values.len())?;
-        let mut buf = [0 as fmi2Boolean; 64];
-        for (vr, v) in vrs.chunks(64).zip(values.chunks(64)) {
-            let b = &mut buf[..vr.len()];
-            for (dst, src) in b.iter_mut().zip(v) {
-                *dst = if *src { fmi2True } else { fmi2False };
+        self.lengths(self.name_of("fmi2SetBoolean", "fmi3SetBoolean"), vrs.len(), values.len())?;
+        let mut buf2 = [0 as fmi2Boolean; BOOL_CHUNK];
+        let mut buf3 = [0u8; BOOL_CHUNK];
+        for (vr, v) in vrs.chunks(BOOL_CHUNK).zip(values.chunks(BOOL_CHUNK)) {
+            let (p, n) = (vr.as_ptr().cast(), vr.len());
+            match &self.api {
+                Api::Fmi2(f) => {
+                    buf2.iter_mut().zip(v).for_each(|(dst, src)| *dst = if *src { fmi2True } else { fmi2False });
+                    call!(self, "fmi2SetBoolean", f.set_boolean(p, n, buf2.as_ptr()))?;
+                }
+                Api::Fmi3(f) => {
+                    buf3.iter_mut().zip(v).for_each(|(dst, src)| *dst = u8::from(*src));
+                    call!(self, "fmi3SetBoolean", f.set_boolean(p, n, buf3.as_ptr(), n))?;
+                }
             }
-            call!(self, "fmi2SetBoolean", set_boolean(vr.as_ptr().cast(), vr.len(), b.as_ptr()))?;
         }
         Ok(())
     }
@@ -360,12 +523,17 @@ impl Instance {
         if vrs.is_empty() {
             return Ok(Vec::new());
         }
+        let function = self.name_of("fmi2GetString", "fmi3GetString");
         let mut ptrs = vec![std::ptr::null::<c_char>(); vrs.len()];
-        call!(self, "fmi2GetString", get_string(vrs.as_ptr().cast(), vrs.len(), ptrs.as_mut_ptr()))?;
+        let (vr, n, values) = (vrs.as_ptr().cast(), vrs.len(), ptrs.as_mut_ptr());
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2GetString", f.get_string(vr, n, values)),
+            Api::Fmi3(f) => call!(self, "fmi3GetString", f.get_string(vr, n, values, n)),
+        }?;
         ptrs.iter()
             .map(|&p| {
                 if p.is_null() {
-                    Err(FmiError::NullPointer { instance: self.name.clone(), function: "fmi2GetString" })
+                    Err(FmiError::NullPointer { instance: self.name.clone(), function })
                 } else {
                     // SAFETY: the FMU returned NUL-terminated strings valid until its next call.
                     Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
@@ -375,7 +543,8 @@ impl Instance {
     }
 
     pub fn set_strings(&mut self, vrs: &[StringRef], values: &[&str]) -> Result<(), FmiError> {
-        self.lengths("fmi2SetString", vrs.len(), values.len())?;
+        let function = self.name_of("fmi2SetString", "fmi3SetString");
+        self.lengths(function, vrs.len(), values.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
@@ -383,9 +552,14 @@ impl Instance {
             .iter()
             .map(|s| CString::new(*s))
             .collect::<Result<_, _>>()
-            .map_err(|_| FmiError::NulInString { instance: self.name.clone(), function: "fmi2SetString" })?;
+            .map_err(|_| FmiError::NulInString { instance: self.name.clone(), function })?;
         let ptrs: Vec<fmi2String> = cs.iter().map(|c| c.as_ptr()).collect();
-        call!(self, "fmi2SetString", set_string(vrs.as_ptr().cast(), vrs.len(), ptrs.as_ptr())).map(drop)
+        let (vr, n, values) = (vrs.as_ptr().cast(), vrs.len(), ptrs.as_ptr());
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2SetString", f.set_string(vr, n, values)),
+            Api::Fmi3(f) => call!(self, "fmi3SetString", f.set_string(vr, n, values, n)),
+        }
+        .map(drop)
     }
 
     pub fn get_real(&mut self, vr: RealRef) -> Result<f64, FmiError> {
@@ -429,47 +603,90 @@ impl Instance {
         })
     }
 
-    /// Advances from `t` by `h`. fmi2Discard comes back as `Ok(StepStatus::Discard)`.
+    /// Advances from `t` by `h`. A discarded step comes back as `Ok(StepStatus::Discard)`;
+    /// so does an FMI 3.0 early return (`earlyReturn`), which the importer never allows but
+    /// an FMU might still report. FMI 3.0's `eventHandlingNeeded` is refused: instances are
+    /// made without event mode.
     pub fn do_step(&mut self, t: f64, h: f64, no_set_prior: bool) -> Result<StepStatus, FmiError> {
         self.guard()?;
         self.time = t;
-        // SAFETY: live component; scalar arguments only.
-        let raw = unsafe { (self.f.do_step)(self.comp, t, h, no_set_prior as fmi2Boolean) };
-        if raw == fmi2Status::fmi2OK as c_int {
+        let (raw, early) = match &self.api {
+            // SAFETY: live component; scalar arguments only.
+            Api::Fmi2(f) => (unsafe { (f.do_step)(self.comp, t, h, no_set_prior as fmi2Boolean) }, false),
+            Api::Fmi3(f) => {
+                let (mut event, mut terminate, mut early) = (0u8, 0u8, 0u8);
+                let mut last = f64::NAN;
+                // SAFETY: live instance; the out-arguments are valid for the call.
+                let raw = unsafe { (f.do_step)(self.comp, t, h, no_set_prior as u8, &mut event, &mut terminate, &mut early, &mut last) };
+                self.last_step = StepReport { terminate: terminate != 0, last_successful_time: last };
+                if event != 0 && raw <= fmi2Status::fmi2Warning as c_int {
+                    return Err(self.unsupported("event mode (fmi3DoStep set eventHandlingNeeded, but the instance was made without it)"));
+                }
+                (raw, early != 0)
+            }
+        };
+        if raw == fmi2Status::fmi2OK as c_int && !early {
             self.time = t + h;
             return Ok(StepStatus::Ok);
         }
         if raw == fmi2Status::fmi2Discard as c_int {
             return Ok(StepStatus::Discard);
         }
-        let s = self.check("fmi2DoStep", raw)?;
+        let s = self.check(self.name_of("fmi2DoStep", "fmi3DoStep"), raw)?;
+        if early {
+            return Ok(StepStatus::Discard);
+        }
         self.time = t + h;
         Ok(if s == fmi2Status::fmi2Warning { StepStatus::Warning } else { StepStatus::Ok })
     }
 
+    /// `fmi2CancelStep`; FMI 3.0 has no such function.
     pub fn cancel_step(&mut self) -> Result<(), FmiError> {
-        call!(self, "fmi2CancelStep", cancel_step()).map(drop)
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2CancelStep", f.cancel_step()).map(drop),
+            Api::Fmi3(_) => Err(self.unsupported("cancelling a step (FMI 2.0 only)")),
+        }
     }
 
-    /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`, after a discarded step.
+    /// After a discarded step: FMI 2.0 `fmi2GetRealStatus(fmi2LastSuccessfulTime)`, FMI 3.0
+    /// the `lastSuccessfulTime` the last `fmi3DoStep` returned.
     pub fn last_successful_time(&mut self) -> Result<f64, FmiError> {
-        let mut t = 0.0;
-        call!(self, "fmi2GetRealStatus", get_real_status(fmi2LastSuccessfulTime, &mut t))?;
-        Ok(t)
+        match &self.api {
+            Api::Fmi2(f) => {
+                let mut t = 0.0;
+                call!(self, "fmi2GetRealStatus", f.get_real_status(fmi2LastSuccessfulTime, &mut t))?;
+                Ok(t)
+            }
+            Api::Fmi3(_) => Ok(self.last_step.last_successful_time),
+        }
     }
 
-    /// `fmi2GetBooleanStatus(fmi2Terminated)`: whether the FMU wants the simulation to end.
+    /// Whether the FMU wants the simulation to end: FMI 2.0 `fmi2GetBooleanStatus(fmi2Terminated)`,
+    /// FMI 3.0 the `terminateSimulation` of the last `fmi3DoStep`.
     pub fn terminated_status(&mut self) -> Result<bool, FmiError> {
-        let mut b: fmi2Boolean = 0;
-        call!(self, "fmi2GetBooleanStatus", get_boolean_status(fmi2Terminated, &mut b))?;
-        Ok(b != fmi2False)
+        match &self.api {
+            Api::Fmi2(f) => {
+                let mut b: fmi2Boolean = 0;
+                call!(self, "fmi2GetBooleanStatus", f.get_boolean_status(fmi2Terminated, &mut b))?;
+                Ok(b != fmi2False)
+            }
+            Api::Fmi3(_) => Ok(self.last_step.terminate),
+        }
     }
 
     fn require_states(&self) -> Result<(), FmiError> {
         if self.fmu.co_simulation().can_get_and_set_fmu_state {
             Ok(())
         } else {
-            Err(FmiError::Unsupported { instance: self.name.clone(), capability: "canGetAndSetFMUstate" })
+            Err(self.unsupported(self.name_of("canGetAndSetFMUstate", "canGetAndSetFMUState")))
+        }
+    }
+
+    fn require_serialization(&self) -> Result<(), FmiError> {
+        if self.fmu.co_simulation().can_serialize_fmu_state {
+            Ok(())
+        } else {
+            Err(self.unsupported(self.name_of("canSerializeFMUstate", "canSerializeFMUState")))
         }
     }
 
@@ -489,9 +706,12 @@ impl Instance {
     fn free_cell(&mut self, cell: &StateCell) {
         let mut p = cell.ptr.swap(std::ptr::null_mut(), Ordering::AcqRel);
         if !p.is_null() && self.guard().is_ok() {
-            // SAFETY: `p` came from this component's fmi2GetFMUstate/fmi2DeSerializeFMUstate.
-            let raw = unsafe { (self.f.free_fmu_state)(self.comp, &mut p) };
-            let _ = self.check("fmi2FreeFMUstate", raw);
+            // SAFETY: `p` came from this component's get/deserialize state function.
+            let (function, raw) = match &self.api {
+                Api::Fmi2(f) => ("fmi2FreeFMUstate", unsafe { (f.free_fmu_state)(self.comp, &mut p) }),
+                Api::Fmi3(f) => ("fmi3FreeFMUState", unsafe { (f.free_fmu_state)(self.comp, &mut p) }),
+            };
+            let _ = self.check(function, raw);
         }
     }
 
@@ -505,13 +725,22 @@ impl Instance {
         FmuState { cell, owner: self.id }
     }
 
+    /// The get-state call into `p` (a new state when NULL, else overwriting that one).
+    fn get_state_into(&mut self, p: &mut fmi2FMUstate) -> Result<(), FmiError> {
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2GetFMUstate", f.get_fmu_state(p)),
+            Api::Fmi3(f) => call!(self, "fmi3GetFMUState", f.get_fmu_state(p)),
+        }
+        .map(drop)
+    }
+
     pub fn get_fmu_state(&mut self) -> Result<FmuState, FmiError> {
         self.require_states()?;
         self.sweep_states();
         let mut p: fmi2FMUstate = std::ptr::null_mut();
-        call!(self, "fmi2GetFMUstate", get_fmu_state(&mut p))?;
+        self.get_state_into(&mut p)?;
         if p.is_null() {
-            return Err(FmiError::NullPointer { instance: self.name.clone(), function: "fmi2GetFMUstate" });
+            return Err(FmiError::NullPointer { instance: self.name.clone(), function: self.name_of("fmi2GetFMUstate", "fmi3GetFMUState") });
         }
         Ok(self.adopt(p))
     }
@@ -520,7 +749,7 @@ impl Instance {
     pub fn update_fmu_state(&mut self, state: &mut FmuState) -> Result<(), FmiError> {
         self.own(state)?;
         let mut p = state.cell.ptr.load(Ordering::Acquire);
-        call!(self, "fmi2GetFMUstate", get_fmu_state(&mut p))?;
+        self.get_state_into(&mut p)?;
         state.cell.ptr.store(p, Ordering::Release);
         Ok(())
     }
@@ -528,7 +757,11 @@ impl Instance {
     pub fn set_fmu_state(&mut self, state: &FmuState) -> Result<(), FmiError> {
         self.own(state)?;
         let p = state.cell.ptr.load(Ordering::Acquire);
-        call!(self, "fmi2SetFMUstate", set_fmu_state(p)).map(drop)
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2SetFMUstate", f.set_fmu_state(p)),
+            Api::Fmi3(f) => call!(self, "fmi3SetFMUState", f.set_fmu_state(p)),
+        }
+        .map(drop)
     }
 
     /// Frees a state now rather than at the next state call.
@@ -543,26 +776,34 @@ impl Instance {
 
     pub fn serialize_fmu_state(&mut self, state: &FmuState) -> Result<Vec<u8>, FmiError> {
         self.own(state)?;
-        if !self.fmu.co_simulation().can_serialize_fmu_state {
-            return Err(FmiError::Unsupported { instance: self.name.clone(), capability: "canSerializeFMUstate" });
-        }
+        self.require_serialization()?;
         let p = state.cell.ptr.load(Ordering::Acquire);
         let mut size = 0usize;
-        call!(self, "fmi2SerializedFMUstateSize", serialized_fmu_state_size(p, &mut size))?;
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2SerializedFMUstateSize", f.serialized_fmu_state_size(p, &mut size)),
+            Api::Fmi3(f) => call!(self, "fmi3SerializedFMUStateSize", f.serialized_fmu_state_size(p, &mut size)),
+        }?;
         let mut bytes = vec![0u8; size];
-        call!(self, "fmi2SerializeFMUstate", serialize_fmu_state(p, bytes.as_mut_ptr().cast(), size))?;
+        let out = bytes.as_mut_ptr();
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2SerializeFMUstate", f.serialize_fmu_state(p, out.cast(), size)),
+            Api::Fmi3(f) => call!(self, "fmi3SerializeFMUState", f.serialize_fmu_state(p, out, size)),
+        }?;
         Ok(bytes)
     }
 
     pub fn deserialize_fmu_state(&mut self, bytes: &[u8]) -> Result<FmuState, FmiError> {
-        if !self.fmu.co_simulation().can_serialize_fmu_state {
-            return Err(FmiError::Unsupported { instance: self.name.clone(), capability: "canSerializeFMUstate" });
-        }
+        self.require_serialization()?;
         self.sweep_states();
         let mut p: fmi2FMUstate = std::ptr::null_mut();
-        call!(self, "fmi2DeSerializeFMUstate", de_serialize_fmu_state(bytes.as_ptr().cast(), bytes.len(), &mut p))?;
+        let (data, n) = (bytes.as_ptr(), bytes.len());
+        match &self.api {
+            Api::Fmi2(f) => call!(self, "fmi2DeSerializeFMUstate", f.de_serialize_fmu_state(data.cast(), n, &mut p)),
+            Api::Fmi3(f) => call!(self, "fmi3DeserializeFMUState", f.deserialize_fmu_state(data, n, &mut p)),
+        }?;
         if p.is_null() {
-            return Err(FmiError::NullPointer { instance: self.name.clone(), function: "fmi2DeSerializeFMUstate" });
+            let function = self.name_of("fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState");
+            return Err(FmiError::NullPointer { instance: self.name.clone(), function });
         }
         Ok(self.adopt(p))
     }
@@ -579,9 +820,12 @@ impl Drop for Instance {
             for cell in std::mem::take(&mut self.states) {
                 self.free_cell(&cell);
             }
-            // SAFETY: the component is live and freed exactly once; after fmi2Fatal the standard
-            // forbids any further call, so it is leaked instead.
-            unsafe { (self.f.free_instance)(self.comp) };
+            // SAFETY: the component is live and freed exactly once; after a fatal error the
+            // standard forbids any further call, so it is leaked instead.
+            match &self.api {
+                Api::Fmi2(f) => unsafe { (f.free_instance)(self.comp) },
+                Api::Fmi3(f) => unsafe { (f.free_instance)(self.comp) },
+            }
         }
         self.fmu.inner.live_instances.fetch_sub(1, Ordering::AcqRel);
     }

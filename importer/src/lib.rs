@@ -1,10 +1,12 @@
 //! An FMI co-simulation importer: loads an `.fmu` archive, checks it, and gives safe access to
-//! its instances. Today it imports FMI 2.0 co-simulation units; the names are not tied to a
-//! version, so FMI 3.0 units can come beside them.
+//! its instances. It imports FMI 2.0 and FMI 3.0 co-simulation units behind one API: the
+//! version comes from the description's `fmiVersion`, and [`Instance`] dispatches each call
+//! to the version's functions (FMI 3.0's differences are in the `instance` module's notes).
 //!
 //! - [`archive`]: extraction into a temporary folder, refusing unsafe names, links, duplicates
 //!   and size bombs ([`Limits`]);
-//! - [`Fmu`]: the model description parsed and checked by `fmi2-schema`, the binary loaded
+//! - [`Fmu`]: the model description parsed and checked by `fmi2-schema` (FMI 3.0 ones
+//!   normalized into the same structures), the binary loaded
 //!   with every function resolved up front ([`library`]), variables resolved once by name
 //!   into typed handles ([`vars`]);
 //! - [`Instance`]: an owning, `Send` instance whose calls return typed errors ([`FmiError`])
@@ -30,6 +32,7 @@ pub mod error;
 pub mod fmu;
 pub mod instance;
 pub mod library;
+pub mod library3;
 pub mod logger;
 pub mod vars;
 
@@ -37,6 +40,7 @@ pub use archive::Limits;
 pub use error::{FmiError, ImportError, ReturnedStatus};
 pub use fmu::{Fmu, LoadOptions};
 pub use instance::{FmuState, Instance, InstanceOptions, StepStatus};
-pub use library::{Functions, PLATFORM};
+pub use library::{Api, Functions, PLATFORM, PLATFORM3};
+pub use library3::Functions3;
 pub use logger::{LogRecord, LogSink, StdLogSink};
 pub use vars::{BooleanRef, IntegerRef, RealRef, StringRef, Value, VarRef};

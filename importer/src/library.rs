@@ -1,4 +1,6 @@
-//! Loading an FMU's shared library and resolving all 34 FMI 2.0 functions up front.
+//! Loading an FMU's shared library and resolving up front every function the importer
+//! calls: all 34 of FMI 2.0, or the 25 of FMI 3.0 a co-simulation importer uses
+//! ([`Functions3`](crate::library3::Functions3)).
 
 use std::ffi::CStr;
 use std::path::{Path, PathBuf};
@@ -6,26 +8,29 @@ use std::path::{Path, PathBuf};
 use fmi2_types::*;
 
 use super::error::ImportError;
+use super::library3::Functions3;
 
+/// Declares a table of function pointers, each resolved by its C name when the library is
+/// loaded.
 macro_rules! functions {
-    ($($field:ident : $ty:ident = $name:literal),* $(,)?) => {
-        /// The FMI 2.0 common and co-simulation API of one binary, every pointer resolved.
+    ($(#[$doc:meta])* $table:ident { $($field:ident : $ty:ty = $name:literal),* $(,)? }) => {
+        $(#[$doc])*
         #[derive(Clone, Copy)]
-        pub struct Functions {
+        pub struct $table {
             $(pub $field: $ty,)*
         }
 
-        impl Functions {
+        impl $table {
             /// The C names, in the order of the fields.
             pub const NAMES: &'static [&'static str] = &[$($name),*];
 
-            fn resolve(lib: &libloading::Library, path: &Path) -> Result<Self, ImportError> {
-                Ok(Functions {
+            pub(crate) fn resolve(lib: &libloading::Library, path: &std::path::Path) -> Result<Self, $crate::error::ImportError> {
+                Ok($table {
                     $($field: {
-                        // SAFETY: the symbol is declared by the FMI 2.0 standard with this
+                        // SAFETY: the symbol is declared by the FMI standard with this
                         // signature; `$ty` is the standard's function type.
                         let sym = unsafe { lib.get::<$ty>(concat!($name, "\0").as_bytes()) }
-                            .map_err(|source| ImportError::MissingSymbol {
+                            .map_err(|source| $crate::error::ImportError::MissingSymbol {
                                 path: path.to_path_buf(),
                                 name: $name,
                                 source,
@@ -37,8 +42,11 @@ macro_rules! functions {
         }
     };
 }
+pub(crate) use functions;
 
 functions! {
+    /// The FMI 2.0 common and co-simulation API of one binary, every pointer resolved.
+    Functions {
     get_types_platform: fmi2GetTypesPlatformTYPE = "fmi2GetTypesPlatform",
     get_version: fmi2GetVersionTYPE = "fmi2GetVersion",
     set_debug_logging: fmi2SetDebugLoggingTYPE = "fmi2SetDebugLogging",
@@ -73,6 +81,7 @@ functions! {
     get_integer_status: fmi2GetIntegerStatusTYPE = "fmi2GetIntegerStatus",
     get_boolean_status: fmi2GetBooleanStatusTYPE = "fmi2GetBooleanStatus",
     get_string_status: fmi2GetStringStatusTYPE = "fmi2GetStringStatus",
+    }
 }
 
 /// The platform folder and file suffix of binaries this importer can load.
@@ -84,6 +93,19 @@ pub const PLATFORM: &str = "linux32";
 pub const PLATFORM: &str = "darwin64";
 #[cfg(target_os = "windows")]
 pub const PLATFORM: &str = "win64";
+/// The FMI 3.0 name of the same platform folder.
+#[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+pub const PLATFORM3: &str = "x86_64-linux";
+#[cfg(all(target_os = "linux", target_arch = "aarch64"))]
+pub const PLATFORM3: &str = "aarch64-linux";
+#[cfg(all(target_os = "linux", target_arch = "x86"))]
+pub const PLATFORM3: &str = "x86-linux";
+#[cfg(all(target_os = "macos", target_arch = "x86_64"))]
+pub const PLATFORM3: &str = "x86_64-darwin";
+#[cfg(all(target_os = "macos", target_arch = "aarch64"))]
+pub const PLATFORM3: &str = "aarch64-darwin";
+#[cfg(target_os = "windows")]
+pub const PLATFORM3: &str = "x86_64-windows";
 #[cfg(target_os = "windows")]
 pub const LIB_SUFFIX: &str = ".dll";
 #[cfg(target_os = "macos")]
@@ -91,9 +113,16 @@ pub const LIB_SUFFIX: &str = ".dylib";
 #[cfg(not(any(target_os = "windows", target_os = "macos")))]
 pub const LIB_SUFFIX: &str = ".so";
 
+/// The functions of one binary, for the FMI version its description declares.
+#[derive(Clone, Copy)]
+pub enum Api {
+    Fmi2(Functions),
+    Fmi3(Functions3),
+}
+
 /// A loaded binary. The function pointers are valid while this value lives.
 pub struct Library {
-    pub functions: Functions,
+    pub api: Api,
     path: PathBuf,
     // Dropped last: unloading invalidates `functions`.
     _lib: libloading::Library,
@@ -158,8 +187,9 @@ fn check_elf(_path: &Path) -> Result<(), ImportError> {
 }
 
 impl Library {
-    /// Loads the binary with immediate binding and resolves every FMI function.
-    pub fn load(path: &Path) -> Result<Self, ImportError> {
+    /// Loads the binary with immediate binding and resolves every FMI function of the
+    /// version (FMI 3.0 when `fmi3`, else FMI 2.0).
+    pub fn load(path: &Path, fmi3: bool) -> Result<Self, ImportError> {
         check_elf(path)?;
         let load_err = |source| ImportError::Load { path: path.to_path_buf(), source };
         #[cfg(unix)]
@@ -171,8 +201,8 @@ impl Library {
         #[cfg(not(unix))]
         // SAFETY: as above.
         let lib = unsafe { libloading::Library::new(path) }.map_err(load_err)?;
-        let functions = Functions::resolve(&lib, path)?;
-        let library = Library { functions, path: path.to_path_buf(), _lib: lib };
+        let api = if fmi3 { Api::Fmi3(Functions3::resolve(&lib, path)?) } else { Api::Fmi2(Functions::resolve(&lib, path)?) };
+        let library = Library { api, path: path.to_path_buf(), _lib: lib };
         library.check_versions()?;
         Ok(library)
     }
@@ -192,11 +222,21 @@ impl Library {
                 unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
             }
         };
-        let version = read(self.functions.get_version);
+        let functions = match self.api {
+            Api::Fmi2(f) => f,
+            Api::Fmi3(f) => {
+                let version = read(f.get_version);
+                if version != "3.0" {
+                    return Err(ImportError::Version { path: self.path.clone(), function: "fmi3GetVersion", found: version, expected: "3.0" });
+                }
+                return Ok(());
+            }
+        };
+        let version = read(functions.get_version);
         if version != "2.0" {
             return Err(ImportError::Version { path: self.path.clone(), function: "fmi2GetVersion", found: version, expected: "2.0" });
         }
-        let platform = read(self.functions.get_types_platform);
+        let platform = read(functions.get_types_platform);
         if platform != "default" {
             return Err(ImportError::Version {
                 path: self.path.clone(),

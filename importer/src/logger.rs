@@ -2,7 +2,9 @@
 //!
 //! FMI 2.0 declares the logger C-variadic; `csrc/logger_shim.c` formats the message with
 //! `vsnprintf` and calls `sink_trampoline` through the function pointer stored first in
-//! `LogEnv`, which is what the importer passes as `componentEnvironment`.
+//! `LogEnv`, which is what the importer passes as `componentEnvironment`. FMI 3.0's
+//! `fmi3LogMessageCallback` takes the finished text, so [`fmi3_log_message`] is Rust and
+//! gets the same `LogEnv` as `instanceEnvironment`.
 
 use std::collections::VecDeque;
 use std::ffi::{CStr, c_char, c_int, c_void};
@@ -17,7 +19,8 @@ pub struct LogRecord<'a> {
     pub instance: &'a str,
     /// The instance name the FMU passed back.
     pub fmu_instance: &'a str,
-    /// `None` if the FMU passed a status outside the enum.
+    /// `None` if the FMU passed a status outside the enum. FMI 3.0's statuses come under
+    /// the FMI 2.0 names: `fmi3OK` .. `fmi3Fatal` have the numbers of `fmi2OK` .. `fmi2Fatal`.
     pub status: Option<fmi2Status>,
     pub category: &'a str,
     pub message: &'a str,
@@ -54,13 +57,16 @@ type SinkFn = unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_c
 pub(crate) struct LogEnv {
     sink_fn: SinkFn,
     instance: String,
+    /// Statuses are named `fmi3...` and `fmi2Pending` (5) is not one.
+    fmi3: bool,
     sink: Arc<dyn LogSink>,
     recent: Mutex<VecDeque<String>>,
 }
 
 impl LogEnv {
-    pub(crate) fn new(instance: String, sink: Arc<dyn LogSink>) -> Box<Self> {
-        Box::new(LogEnv { sink_fn: sink_trampoline, instance, sink, recent: Mutex::new(VecDeque::with_capacity(RECENT_MESSAGES)) })
+    pub(crate) fn new(instance: String, sink: Arc<dyn LogSink>, fmi3: bool) -> Box<Self> {
+        let recent = Mutex::new(VecDeque::with_capacity(RECENT_MESSAGES));
+        Box::new(LogEnv { sink_fn: sink_trampoline, instance, fmi3, sink, recent })
     }
 
     /// The most recent messages (at most [`RECENT_MESSAGES`]), oldest first.
@@ -78,9 +84,14 @@ impl LogEnv {
     }
 
     fn record(&self, fmu_instance: &str, status: c_int, category: &str, message: &str) {
-        let status = fmi2Status::from_raw(status);
+        let status = fmi2Status::from_raw(status).filter(|s| !(self.fmi3 && *s == fmi2Status::fmi2Pending));
         self.sink.log(&LogRecord { instance: &self.instance, fmu_instance, status, category, message });
-        let line = format!("{} [{}] {}", status.map(|s| s.name()).unwrap_or("invalid status"), category, message);
+        let name = match status {
+            Some(s) if self.fmi3 => s.name().replacen("fmi2", "fmi3", 1),
+            Some(s) => s.name().to_string(),
+            None => "invalid status".to_string(),
+        };
+        let line = format!("{name} [{category}] {message}");
         let mut q = match self.recent.lock() {
             Ok(q) => q,
             Err(p) => p.into_inner(),
@@ -133,5 +144,21 @@ unsafe extern "C" fn sink_trampoline(
         let env = unsafe { &*(env as *const LogEnv) };
         let (inst, cat, msg) = unsafe { (text(instance), text(category), text(message)) };
         env.record(&inst, status, &cat, &msg);
+    }));
+}
+
+/// The `fmi3LogMessageCallback` this importer passes to `fmi3InstantiateCoSimulation`
+/// (the status as the `int` it is; see `library3`).
+pub(crate) unsafe extern "C" fn fmi3_log_message(env: *mut c_void, status: c_int, category: *const c_char, message: *const c_char) {
+    if env.is_null() {
+        return;
+    }
+    // A panic must not cross the C boundary; a lost log line is the lesser harm.
+    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        // SAFETY: env is the `LogEnv` this importer passed as instanceEnvironment; it outlives
+        // the instance. The strings are the FMU's, valid during the call.
+        let env = unsafe { &*(env as *const LogEnv) };
+        let (cat, msg) = unsafe { (text(category), text(message)) };
+        env.record(&env.instance, status, &cat, &msg);
     }));
 }
