@@ -59,8 +59,9 @@ pub fn package(out: &Path, build: bool) -> Result<(), CliError> {
 /// The text `info` prints.
 pub fn info_text(fmu: &Fmu) -> String {
     let binary = format!(
-        "{} (34 of 34 functions resolved)",
-        fmu.binary_path().strip_prefix(fmu.extraction_dir()).unwrap_or(fmu.binary_path()).display()
+        "{} ({n} of {n} functions resolved)",
+        fmu.binary_path().strip_prefix(fmu.extraction_dir()).unwrap_or(fmu.binary_path()).display(),
+        n = fmu.resolved_functions()
     );
     describe(fmu.model_description(), fmu.archive_path(), &binary)
 }
@@ -85,7 +86,11 @@ fn describe_unit(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_s
     let _ = writeln!(w, "{} (FMI {}, co-simulation)", md.model_name, md.fmi_version);
     let _ = writeln!(w, "  archive:          {}", archive.display());
     let _ = writeln!(w, "  modelIdentifier:  {}", cs.model_identifier);
-    let _ = writeln!(w, "  guid:             {}", md.guid);
+    if md.is_fmi3() {
+        let _ = writeln!(w, "  instantiationToken: {}", md.guid);
+    } else {
+        let _ = writeln!(w, "  guid:             {}", md.guid);
+    }
     if let Some(d) = &md.description {
         let _ = writeln!(w, "  description:      {d}");
     }
@@ -99,7 +104,8 @@ fn describe_unit(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_s
 /// The capability flags, the default experiment and the log categories.
 fn describe_capabilities(w: &mut String, md: &fmi2_schema::ModelDescription, cs: &fmi2_schema::CoSimulation) {
     use std::fmt::Write;
-    let caps = cs.capability_flags();
+    // An FMI 3.0 description's own flags, by their FMI 3.0 names.
+    let caps = md.fmi3.as_ref().map_or_else(|| cs.capability_flags().to_vec(), |d| d.capability_flags.clone());
     let yes: Vec<&str> = caps.iter().filter(|c| c.1).map(|c| c.0).collect();
     let no: Vec<&str> = caps.iter().filter(|c| !c.1).map(|c| c.0).collect();
     let _ = writeln!(w, "  capabilities:     {}", if yes.is_empty() { "none".into() } else { yes.join(", ") });
@@ -135,12 +141,13 @@ fn describe_variables(w: &mut String, md: &fmi2_schema::ModelDescription) {
                 Some(StartValue::Integer(i)) => i.to_string(),
                 Some(StartValue::Boolean(b)) => b.to_string(),
                 Some(StartValue::String(s)) => format!("{s:?}"),
-                None => String::new(),
+                // FMI 3.0 arrays and types beyond FMI 2.0's: as written.
+                None => v.fmi3.as_ref().and_then(|d| d.start.clone()).unwrap_or_default(),
             };
             [
                 v.name.clone(),
                 v.value_reference.to_string(),
-                v.var_type().map(|t| t.name()).unwrap_or("?").to_string(),
+                v.type_text(),
                 v.causality.name().to_string(),
                 v.variability.name().to_string(),
                 start,

@@ -364,7 +364,13 @@ impl Instance {
             Api::Fmi3(f) => call!(
                 self,
                 "fmi3EnterInitializationMode",
-                f.enter_initialization_mode(e.tolerance.is_some() as u8, e.tolerance.unwrap_or(0.0), e.start, e.stop.is_some() as u8, e.stop.unwrap_or(0.0))
+                f.enter_initialization_mode(
+                    e.tolerance.is_some() as u8,
+                    e.tolerance.unwrap_or(0.0),
+                    e.start,
+                    e.stop.is_some() as u8,
+                    e.stop.unwrap_or(0.0)
+                )
             ),
         }
         .map(drop)
@@ -740,7 +746,10 @@ impl Instance {
         let mut p: fmi2FMUstate = std::ptr::null_mut();
         self.get_state_into(&mut p)?;
         if p.is_null() {
-            return Err(FmiError::NullPointer { instance: self.name.clone(), function: self.name_of("fmi2GetFMUstate", "fmi3GetFMUState") });
+            return Err(FmiError::NullPointer {
+                instance: self.name.clone(),
+                function: self.name_of("fmi2GetFMUstate", "fmi3GetFMUState"),
+            });
         }
         Ok(self.adopt(p))
     }

@@ -227,7 +227,12 @@ impl Library {
             Api::Fmi3(f) => {
                 let version = read(f.get_version);
                 if version != "3.0" {
-                    return Err(ImportError::Version { path: self.path.clone(), function: "fmi3GetVersion", found: version, expected: "3.0" });
+                    return Err(ImportError::Version {
+                        path: self.path.clone(),
+                        function: "fmi3GetVersion",
+                        found: version,
+                        expected: "3.0",
+                    });
                 }
                 return Ok(());
             }

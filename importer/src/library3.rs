@@ -38,7 +38,8 @@ pub type InstantiateCoSimulation = unsafe extern "C" fn(
     fmi3IntermediateUpdateCallback,
 ) -> fmi3Instance;
 pub type FreeInstance = unsafe extern "C" fn(fmi3Instance);
-pub type EnterInitializationMode = unsafe extern "C" fn(fmi3Instance, fmi3Boolean, fmi3Float64, fmi3Float64, fmi3Boolean, fmi3Float64) -> Status;
+pub type EnterInitializationMode =
+    unsafe extern "C" fn(fmi3Instance, fmi3Boolean, fmi3Float64, fmi3Float64, fmi3Boolean, fmi3Float64) -> Status;
 pub type InstanceOnly = unsafe extern "C" fn(fmi3Instance) -> Status;
 pub type Get<T> = unsafe extern "C" fn(fmi3Instance, Vr, usize, *mut T, usize) -> Status;
 pub type Set<T> = unsafe extern "C" fn(fmi3Instance, Vr, usize, *const T, usize) -> Status;

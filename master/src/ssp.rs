@@ -287,12 +287,7 @@ fn connectors(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<Vec<Connector>>, Ssp
         match r.strip_suffix(".*") {
             Some(unit) => {
                 let (i, _) = unit_of(&format!("{unit}.*"))?;
-                let outs: Vec<String> = fmus[i]
-                    .variables()
-                    .iter()
-                    .filter(|v| v.causality == Causality::Output && v.var_type() != Some(VarType::String))
-                    .map(|v| v.name.clone())
-                    .collect();
+                let outs: Vec<String> = crate::system::recordable_outputs(&fmus[i]).map(str::to_string).collect();
                 for o in outs {
                     declare(i, &o)?;
                 }

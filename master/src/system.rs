@@ -244,7 +244,8 @@ impl System {
         let sv = &self.units[u].fmu.variables()[i];
         let settable = matches!(sv.causality, Causality::Parameter | Causality::Input)
             || matches!(sv.effective_initial(), Some(fmi2_schema::Initial::Exact | fmi2_schema::Initial::Approx));
-        if !settable || sv.variability == fmi2_schema::Variability::Constant {
+        // FMI 3.0 structural parameters are set in Configuration Mode, which the master does not use.
+        if !settable || sv.variability == fmi2_schema::Variability::Constant || sv.causality == Causality::StructuralParameter {
             return Err(MasterError::NotSettable { port: port.into(), causality: causality_name(sv.causality) });
         }
         let bad = |expected| MasterError::BadValue { port: port.into(), value: value.to_string(), expected };
@@ -278,13 +279,7 @@ impl System {
             .iter()
             .position(|x| x.name == unit)
             .ok_or_else(|| MasterError::UnknownUnit { name: unit.into(), known: self.units.iter().map(|u| u.name.clone()).collect() })?;
-        let names: Vec<String> = self.units[u]
-            .fmu
-            .variables()
-            .iter()
-            .filter(|v| v.causality == Causality::Output && v.var_type() != Some(fmi2_schema::VarType::String))
-            .map(|v| format!("{unit}.{}", v.name))
-            .collect();
+        let names: Vec<String> = recordable_outputs(&self.units[u].fmu).map(|v| format!("{unit}.{v}")).collect();
         for n in names {
             self.record(&n)?;
         }
@@ -336,4 +331,15 @@ impl System {
         }
         Ok(order)
     }
+}
+
+/// The outputs `unit.*` records: every scalar output but strings (FMI 3.0 arrays, whose
+/// elements are scalars of their own in this project's FMUs, and FMI 3.0 types without an
+/// FMI 2.0 counterpart are left out).
+pub(crate) fn recordable_outputs(fmu: &Fmu) -> impl Iterator<Item = &str> {
+    fmu.variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Output && v.var_type().is_some_and(|t| t != fmi2_schema::VarType::String))
+        .filter(|v| v.not_scalar_fmi2().is_none())
+        .map(|v| v.name.as_str())
 }

@@ -1,0 +1,192 @@
+//! FMI 3.0 FMUs in the harness: the identification experiment with both FMUs in FMI 2.0,
+//! both in FMI 3.0 and mixed gives the same trajectories bit for bit (in process and through
+//! the supervised worker of `servo-harness run`); `info` shows the FMI 3.0 declarations; a
+//! repackaged archive with an edited instantiation token is refused by the FMU.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use cosim_master::Recording;
+use cosim_master::experiment::{Experiment, FmuCache};
+use fmi_importer::{FmiError, Fmu};
+
+const EXE: &str = env!("CARGO_BIN_EXE_servo-harness");
+
+fn experiment_file(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments").join(format!("{name}.toml"))
+}
+
+/// An experiment file with its FMUs taken from the freshly packaged `dist` (the files point
+/// into the repository's `dist/`, which a test must not rely on being current).
+fn experiment(name: &str) -> Experiment {
+    let mut exp = Experiment::from_file(&experiment_file(name)).unwrap();
+    for f in exp.fmus.clone() {
+        let inside = f.path.to_string_lossy().split_once("dist/").map(|(_, rest)| rest.to_string()).expect("a path into dist/");
+        exp.set_fmu_path(&f.name, common::servo_fmus().join(inside)).unwrap();
+    }
+    exp
+}
+
+fn versions(exp: &Experiment) -> Vec<String> {
+    let mut cache = FmuCache::new();
+    exp.load_fmus(&mut cache).unwrap().iter().map(|f| format!("{} {}", f.model_name(), f.fmi_version())).collect()
+}
+
+fn assert_bit_identical(a: &Recording, b: &Recording, what: &str) {
+    assert_eq!(a.names, b.names, "{what}");
+    assert_eq!(a.rows(), b.rows(), "{what}");
+    for r in 0..a.rows() {
+        let (x, y) = (a.row(r), b.row(r));
+        for (c, (p, q)) in x.iter().zip(y).enumerate() {
+            assert_eq!(p.to_bits(), q.to_bits(), "{what}: row {r}, column {c}: {p} vs {q}");
+        }
+    }
+}
+
+#[test]
+fn the_fmi3_mixed_and_fmi2_identification_runs_are_bit_identical() {
+    let reference = experiment("identify");
+    assert_eq!(versions(&reference), ["ServoPlant 2.0", "ServoIdentifier 2.0"]);
+    let fmi2 = reference.run(&mut FmuCache::new()).unwrap();
+    assert_eq!(fmi2.rows(), 60_001);
+    let mut mixed_other_way = experiment("identify");
+    mixed_other_way.set_fmu_path("plant", common::servo_fmus().join("fmi3/ServoPlant.fmu")).unwrap();
+    let runs = [
+        ("identify_fmi3", experiment("identify_fmi3"), ["ServoPlant 3.0", "ServoIdentifier 3.0"]),
+        ("identify_mixed", experiment("identify_mixed"), ["ServoPlant 2.0", "ServoIdentifier 3.0"]),
+        ("FMI 3.0 plant, FMI 2.0 identifier", mixed_other_way, ["ServoPlant 3.0", "ServoIdentifier 2.0"]),
+    ];
+    for (what, exp, declared) in runs {
+        assert_eq!(versions(&exp), declared, "{what}");
+        let rec = exp.run(&mut FmuCache::new()).unwrap();
+        assert_bit_identical(&fmi2, &rec, what);
+    }
+}
+
+/// The shipped FMI 3.0 and mixed files are identify.toml but for their names and FMU paths.
+#[test]
+fn the_fmi3_experiment_files_are_identify_but_for_the_archives() {
+    let base = Experiment::from_file(&experiment_file("identify")).unwrap();
+    for name in ["identify_fmi3", "identify_mixed"] {
+        let exp = Experiment::from_file(&experiment_file(name)).unwrap();
+        assert_eq!((exp.start, exp.stop, exp.record_every), (base.start, base.stop, base.record_every), "{name}");
+        assert_eq!(format!("{:?}", exp.step), format!("{:?}", base.step));
+        assert_eq!(
+            exp.connections.iter().map(|c| (&c.0, &c.1)).collect::<Vec<_>>(),
+            base.connections.iter().map(|c| (&c.0, &c.1)).collect::<Vec<_>>()
+        );
+        assert_eq!(exp.record.iter().map(|r| &r.0).collect::<Vec<_>>(), base.record.iter().map(|r| &r.0).collect::<Vec<_>>());
+        for (a, b) in exp.fmus.iter().zip(&base.fmus) {
+            assert_eq!(
+                (&a.name, a.starts.iter().map(|s| (&s.0, &s.1)).collect::<Vec<_>>()),
+                (&b.name, b.starts.iter().map(|s| (&s.0, &s.1)).collect::<Vec<_>>())
+            );
+        }
+    }
+}
+
+/// `servo-harness run` (the supervised worker) writes the same CSV for the mixed pair as for
+/// the FMI 2.0 pair.
+#[test]
+fn the_supervised_run_of_the_mixed_pair_writes_the_fmi2_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let dist = common::servo_fmus();
+    let mut csvs = Vec::new();
+    for name in ["identify", "identify_mixed"] {
+        let out = dir.path().join(name);
+        let plant = format!("plant={}", dist.join("ServoPlant.fmu").display());
+        let ident_path = if name == "identify" { dist.join("ServoIdentifier.fmu") } else { dist.join("fmi3/ServoIdentifier.fmu") };
+        let ident = format!("ident={}", ident_path.display());
+        let o = Command::new(EXE)
+            .args(["run".as_ref(), experiment_file(name).as_os_str(), "--out".as_ref(), out.as_os_str()])
+            .args(["--fmu", &plant, "--fmu", &ident])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        csvs.push(std::fs::read(out.join(format!("{name}.csv"))).unwrap());
+    }
+    assert!(csvs[0].len() > 1_000_000);
+    assert!(csvs[0] == csvs[1], "the CSV files differ");
+}
+
+#[test]
+fn info_shows_the_fmi3_declarations() {
+    let fmu = Fmu::load(common::servo_fmus().join("fmi3/ServoIdentifier.fmu")).unwrap();
+    let text = harness::cli::info_text(&fmu);
+    let has = |line: &str| assert!(text.lines().any(|l| l.trim_start().starts_with(line)), "no line {line:?} in\n{text}");
+    has("ServoIdentifier (FMI 3.0, co-simulation)");
+    has(&format!("instantiationToken: {}", fmu.model_description().guid));
+    has("binary:           binaries/x86_64-linux/ServoIdentifier.so (25 of 25 functions resolved)");
+    has("capabilities:     canHandleVariableCommunicationStepSize, canGetAndSetFMUState, canSerializeFMUState");
+    let theta = text.lines().find(|l| l.trim_start().starts_with("theta_hat ")).expect("theta_hat row");
+    assert!(theta.contains("Float64[4]") && theta.contains("output"), "{theta}");
+    let time = text.lines().find(|l| l.trim_start().starts_with("time ")).expect("time row");
+    assert!(time.contains("999") && time.contains("independent"), "{time}");
+    let fmi2 = harness::cli::info_text(&Fmu::load(common::servo_fmus().join("ServoIdentifier.fmu")).unwrap());
+    assert!(fmi2.contains("ServoIdentifier (FMI 2.0, co-simulation)") && fmi2.contains("guid:             {"), "{fmi2}");
+    assert!(fmi2.contains("(34 of 34 functions resolved)"), "{fmi2}");
+}
+
+/// The array `theta_hat` is shown but not connected or recorded; the error names it.
+#[test]
+fn an_array_is_refused_by_name() {
+    let fmu = Fmu::load(common::servo_fmus().join("fmi3/ServoIdentifier.fmu")).unwrap();
+    let e = fmu.real("theta_hat").unwrap_err().to_string();
+    assert!(e.contains("\"theta_hat\" is an FMI 3.0 array (Float64[4]), and only scalars are connected"), "{e}");
+    let mut exp = experiment("identify_fmi3");
+    exp.record.push(("ident.theta_hat".into(), Some(99)));
+    let fmus = exp.load_fmus(&mut FmuCache::new()).unwrap();
+    let e = exp.build(&fmus).err().expect("refused").to_string();
+    assert!(e.contains(":99:") && e.contains("theta_hat"), "{e}");
+}
+
+/// The archive repackaged with another instantiation token in its description: the binary
+/// refuses to instantiate, and the error names the token and the FMU's reason.
+#[test]
+fn an_edited_instantiation_token_is_refused_by_the_fmu() {
+    let dir = tempfile::tempdir().unwrap();
+    let original = common::servo_fmus().join("fmi3/ServoPlant.fmu");
+    let token = Fmu::load(&original).unwrap().model_description().guid.clone();
+    let edited = dir.path().join("ServoPlant.fmu");
+    repackage(&original, &edited, |name, data| {
+        if name == "modelDescription.xml" {
+            let xml = String::from_utf8(data.to_vec()).unwrap();
+            assert!(xml.contains(&token));
+            xml.replace(&token, "{00000000-0000-0000-0000-000000000000}").into_bytes()
+        } else {
+            data.to_vec()
+        }
+    });
+    let fmu = Fmu::load(&edited).unwrap();
+    match fmu.instantiate("plant") {
+        Err(e @ FmiError::InstantiateFailed { .. }) => {
+            let text = e.to_string();
+            assert!(text.contains("fmi3InstantiateCoSimulation returned NULL"), "{text}");
+            assert!(text.contains("instantiation token {00000000-0000-0000-0000-000000000000}"), "{text}");
+            assert!(text.contains("instantiationToken"), "the FMU's reason is shown: {text}");
+        }
+        other => panic!("expected a refused instantiation, got {:?}", other.map(|_| ())),
+    }
+}
+
+/// Copies a zip archive's files, letting `edit` change each file's bytes.
+fn repackage(from: &Path, to: &Path, edit: impl Fn(&str, &[u8]) -> Vec<u8>) {
+    use std::io::Read;
+    let mut zin = zip::ZipArchive::new(std::fs::File::open(from).unwrap()).unwrap();
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    for i in 0..zin.len() {
+        let mut entry = zin.by_index(i).unwrap();
+        if entry.is_dir() {
+            continue;
+        }
+        let name = entry.name().unwrap().into_owned();
+        let mut data = Vec::new();
+        entry.read_to_end(&mut data).unwrap();
+        let edited = edit(&name, &data);
+        files.push((name, edited));
+    }
+    let entries: Vec<(&str, &[u8])> = files.iter().map(|(n, d)| (n.as_str(), d.as_slice())).collect();
+    test_fmus::write_zip(to, &entries);
+}
