@@ -822,7 +822,7 @@ fn hand_made() -> Vec<(&'static str, Vec<u8>, &'static str)> {
         ("truncated", gain_xml(GUID).as_bytes()[..300].to_vec(), "line 5: syntax error: tag not closed: `>` not found before end of input"),
         ("empty", Vec::new(), "line 1: no root element"),
         ("non-UTF-8 (Latin-1)", latin1, "modelDescription.xml is not valid UTF-8 (line 2: first bad byte at offset 143)"),
-        ("UTF-16", utf16, "line 1: the document is UTF-16 (it starts with a UTF-16 byte order mark); FMI 2.0 requires UTF-8"),
+        ("UTF-16", utf16, "line 1: the document is UTF-16 (it starts with a UTF-16 byte order mark); FMI 2.0 and 3.0 require UTF-8"),
     ]
 }
 

@@ -39,14 +39,14 @@ impl ModelDescription {
 
     /// Parses raw bytes, refusing anything that is not UTF-8 (FMI 2.0 requires it).
     pub fn parse_bytes(bytes: &[u8]) -> Result<Self, SchemaError> {
-        Self::parse(utf8_text(bytes, "FMI 2.0")?)
+        Self::parse(utf8_text(bytes)?)
     }
 
     /// Parses an FMI 2.0 or an FMI 3.0 document, by its `fmiVersion` (`3.x` is read as FMI
     /// 3.0, anything else as FMI 2.0, whose reader then refuses a version other than 2.0).
     /// An FMI 3.0 description comes back normalized (see [`fmi3_read`]).
     pub fn parse_any_bytes(bytes: &[u8]) -> Result<Self, SchemaError> {
-        let text = utf8_text(bytes, "FMI")?;
+        let text = utf8_text(bytes)?;
         match declared_version(text) {
             Some(v) if v.trim().starts_with("3.") => fmi3_read::parse(text),
             _ => Self::parse(text),
@@ -82,12 +82,12 @@ impl ModelDescription {
 }
 
 /// The document as text: UTF-8 only (both FMI 2.0 and FMI 3.0 require it), without a byte
-/// order mark. `standard` names the requirement in the error.
-fn utf8_text<'a>(bytes: &'a [u8], standard: &str) -> Result<&'a str, SchemaError> {
+/// order mark.
+fn utf8_text(bytes: &[u8]) -> Result<&str, SchemaError> {
     if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
         return Err(SchemaError::Syntax {
             line: 1,
-            message: format!("the document is UTF-16 (it starts with a UTF-16 byte order mark); {standard} requires UTF-8"),
+            message: "the document is UTF-16 (it starts with a UTF-16 byte order mark); FMI 2.0 and 3.0 require UTF-8".into(),
         });
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
