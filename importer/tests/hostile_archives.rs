@@ -22,11 +22,27 @@ fn case(what: &'static str, entries: Vec<Entry>, error: &str) -> Case {
     Case { what, entries, error: error.to_string(), limits: None, raw: None }
 }
 
-fn good(extra: Vec<Entry>) -> Vec<Entry> {
-    let mut v =
-        vec![Entry::new("modelDescription.xml", gain_xml(GUID)), Entry::new("binaries/linux64/Gain.so", std::fs::read(gain_so()).unwrap())];
-    v.extend(extra);
-    v
+/// The version of the standard the archives are made for: the same cases run for both.
+struct Version {
+    name: &'static str,
+    xml: String,
+    /// Where the binary is in the archive.
+    binary: &'static str,
+    /// The platform folder's name in the errors.
+    platform: &'static str,
+}
+
+fn versions() -> [Version; 2] {
+    [
+        Version { name: "FMI 2.0", xml: gain_xml(GUID), binary: BINARY2, platform: "linux64" },
+        Version { name: "FMI 3.0", xml: gain_xml3(GUID), binary: BINARY3, platform: "x86_64-linux" },
+    ]
+}
+
+fn good(v: &Version, extra: Vec<Entry>) -> Vec<Entry> {
+    let mut entries = vec![Entry::new("modelDescription.xml", &v.xml), Entry::new(v.binary, std::fs::read(gain_so()).unwrap())];
+    entries.extend(extra);
+    entries
 }
 
 fn refused(name: &str, reason: &str) -> String {
@@ -37,23 +53,10 @@ fn entries_in(dir: &Path) -> usize {
     std::fs::read_dir(dir).map(|d| d.count()).unwrap_or(0)
 }
 
-#[test]
-fn hostile_archives_are_refused_and_leave_nothing_behind() {
-    // Compiled first: the test FMU is built in a temporary folder of its own.
+/// The cases for one version, built in `root` (which must stay as it is otherwise).
+fn cases(v: &Version, root: &Path, outside: &Path) -> Vec<Case> {
     let so = std::fs::read(gain_so()).unwrap();
-    let sandbox = tempfile::tempdir().unwrap();
-    let root = sandbox.path().canonicalize().unwrap();
-    let tmp = root.join("tmp");
-    let inbox = root.join("in");
-    std::fs::create_dir(&tmp).unwrap();
-    std::fs::create_dir(&inbox).unwrap();
-    // The importer's default extraction place is the system temporary folder; this process's
-    // is a private one, so every entry in it is the importer's.
-    tempfile::env::override_temp_dir(&tmp).expect("the temporary folder is set once");
-    let archive = inbox.join("hostile.fmu");
-    let outside = PathBuf::from(format!("/tmp/servo-hostile-{}", std::process::id()));
-
-    let xml = gain_xml(GUID);
+    let xml = v.xml.clone();
     let big = 64u32 << 20;
     let mut aarch64 = so.clone();
     aarch64[18] = 183;
@@ -70,16 +73,18 @@ fn hostile_archives_are_refused_and_leave_nothing_behind() {
     };
     let valid_zip = {
         let p = root.join("valid.fmu");
-        write_zip_entries(&p, &good(vec![]));
+        write_zip_entries(&p, &good(v, vec![]));
         let b = std::fs::read(&p).unwrap();
         std::fs::remove_file(&p).unwrap();
         b
     };
     let zeros = deflate(&vec![0u8; big as usize]);
     let huge_deflated = deflate(&huge_xml);
-    let lib = |data: &[u8]| Entry::new("binaries/linux64/Gain.so", data);
+    let lib = |data: &[u8]| Entry::new(v.binary, data);
     let md = || Entry::new("modelDescription.xml", &xml);
-
+    let good = |extra: Vec<Entry>| good(v, extra);
+    let (bin, platform) = (v.binary, v.platform);
+    let not_a_library = |reason: &str| format!("{bin}: not a shared library for this platform: {reason}");
     let mut cases = vec![
         // Not an archive, or an empty one.
         Case {
@@ -148,8 +153,8 @@ fn hostile_archives_are_refused_and_leave_nothing_behind() {
         ),
         case(
             "the binary as a symbolic link",
-            vec![md(), Entry { unix_mode: Some(0o120777), ..Entry::new("binaries/linux64/Gain.so", "/usr/lib/libc.so.6") }],
-            &refused("binaries/linux64/Gain.so", "symbolic link"),
+            vec![md(), Entry { unix_mode: Some(0o120777), ..Entry::new(bin, "/usr/lib/libc.so.6") }],
+            &refused(bin, "symbolic link"),
         ),
         case(
             "a FIFO",
@@ -239,46 +244,78 @@ fn hostile_archives_are_refused_and_leave_nothing_behind() {
             "entry \"modelDescription.xml\" cannot be extracted: File is larger than its declared uncompressed size",
         ),
         // Binaries.
-        case("no binary", vec![md()], "no binary for platform linux64: expected binaries/linux64/Gain.so (the archive has no binaries)"),
+        case("no binary", vec![md()], &format!("no binary for platform {platform}: expected {bin} (the archive has no binaries)")),
         case(
             "only a win64 binary",
             vec![md(), Entry::new("binaries/win64/Gain.dll", "MZ")],
-            "no binary for platform linux64: expected binaries/linux64/Gain.so (the archive has: binaries/win64/Gain.dll)",
+            &format!("no binary for platform {platform}: expected {bin} (the archive has: binaries/win64/Gain.dll)"),
         ),
-        case(
-            "a shell script as the binary",
-            vec![md(), lib(b"#!/bin/sh\necho hi\n")],
-            "binaries/linux64/Gain.so: not a shared library for this platform: not an ELF file",
-        ),
-        case(
-            "a 32-bit ELF",
-            vec![md(), lib(&elf32)],
-            "binaries/linux64/Gain.so: not a shared library for this platform: ELF class 1, expected 2 (linux64)",
-        ),
+        case("a shell script as the binary", vec![md(), lib(b"#!/bin/sh\necho hi\n")], &not_a_library("not an ELF file")),
+        case("a 32-bit ELF", vec![md(), lib(&elf32)], &not_a_library("ELF class 1, expected 2 (linux64)")),
         case(
             "an ELF executable, not a shared object",
             vec![md(), lib(&executable)],
-            "binaries/linux64/Gain.so: not a shared library for this platform: ELF type 2 is not a shared object (3)",
+            &not_a_library("ELF type 2 is not a shared object (3)"),
         ),
-        case("an empty binary", vec![md(), lib(b"")], "binaries/linux64/Gain.so: not a shared library for this platform: not an ELF file"),
+        case("an empty binary", vec![md(), lib(b"")], &not_a_library("not an ELF file")),
     ];
     if cfg!(target_arch = "x86_64") {
-        cases.push(case("an AArch64 binary", vec![md(), lib(&aarch64)], "binaries/linux64/Gain.so: not a shared library for this platform: built for AArch64 (ELF machine 183), this harness runs on x86_64"));
+        cases.push(case(
+            "an AArch64 binary",
+            vec![md(), lib(&aarch64)],
+            &not_a_library("built for AArch64 (ELF machine 183), this harness runs on x86_64"),
+        ));
     }
+    cases
+}
 
+#[test]
+fn hostile_archives_are_refused_and_leave_nothing_behind() {
+    // Compiled first: the test FMU is built in a temporary folder of its own.
+    gain_so();
+    let sandbox = tempfile::tempdir().unwrap();
+    let root = sandbox.path().canonicalize().unwrap();
+    let tmp = root.join("tmp");
+    let inbox = root.join("in");
+    std::fs::create_dir(&tmp).unwrap();
+    std::fs::create_dir(&inbox).unwrap();
+    // The importer's default extraction place is the system temporary folder; this process's
+    // is a private one, so every entry in it is the importer's.
+    tempfile::env::override_temp_dir(&tmp).expect("the temporary folder is set once");
+    let archive = inbox.join("hostile.fmu");
+    let outside = PathBuf::from(format!("/tmp/servo-hostile-{}", std::process::id()));
+    let mut counts = Vec::new();
+    for v in versions() {
+        counts.push(refuse_all(&v, &cases(&v, &root, &outside), &root, &tmp, &archive, &outside));
+        good_archive_is_extracted_and_removed(&v, &tmp, &archive);
+    }
+    let ok: usize = counts.iter().sum();
+    println!(
+        "{ok} hostile or broken archives refused ({} FMI 2.0, {} FMI 3.0); the temporary folder had 0 entries before and after each",
+        counts[0], counts[1]
+    );
+    assert_documented(
+        "docs/reliability.md",
+        &format!("| **{ok}** ({} per version of the standard) | `importer/tests/hostile_archives.rs` |", counts[0]),
+    );
+    assert_documented("importer/README.md", &format!("`tests/hostile_archives.rs`: {ok} hostile or broken archives"));
+}
+
+/// Loads each case's archive; returns how many were refused as expected (all, or the test fails).
+fn refuse_all(v: &Version, cases: &[Case], root: &Path, tmp: &Path, archive: &Path, outside: &Path) -> usize {
     let mut ok = 0;
     let mut wrong = Vec::new();
-    for c in &cases {
+    for c in cases {
         match &c.raw {
-            Some(bytes) => std::fs::write(&archive, bytes).unwrap(),
-            None => write_zip_entries(&archive, &c.entries),
+            Some(bytes) => std::fs::write(archive, bytes).unwrap(),
+            None => write_zip_entries(archive, &c.entries),
         }
-        let before = entries_in(&tmp);
+        let before = entries_in(tmp);
         assert_eq!(before, 0, "{}: the temporary folder is empty before", c.what);
         let opts = LoadOptions { limits: c.limits.unwrap_or_default(), temp_parent: None };
-        let err = match Fmu::load_with(&archive, &opts) {
+        let err = match Fmu::load_with(archive, &opts) {
             Ok(_) => {
-                wrong.push(format!("{}: accepted", c.what));
+                wrong.push(format!("{}: {}: accepted", v.name, c.what));
                 continue;
             }
             Err(e) => e.to_string(),
@@ -288,24 +325,25 @@ fn hostile_archives_are_refused_and_leave_nothing_behind() {
         // The binary errors name the file inside the archive.
         let got = got.strip_prefix(&format!("{}/", archive.display())).unwrap_or(got);
         if got != c.error {
-            wrong.push(format!("{}:\n    got  {got}\n    want {}", c.what, c.error));
+            wrong.push(format!("{}: {}:\n    got  {got}\n    want {}", v.name, c.what, c.error));
         }
-        assert_eq!(entries_in(&tmp), before, "{}: a temporary folder was left behind", c.what);
-        assert_eq!(tree(&root), vec!["in", "in/hostile.fmu", "tmp"], "{}: something was written outside", c.what);
+        assert_eq!(entries_in(tmp), before, "{}: {}: a temporary folder was left behind", v.name, c.what);
+        assert_eq!(tree(root), vec!["in", "in/hostile.fmu", "tmp"], "{}: {}: something was written outside", v.name, c.what);
         assert!(!outside.exists() && !root.parent().unwrap().join("evil").exists(), "{}", c.what);
         ok += 1;
     }
     assert!(wrong.is_empty(), "unexpected errors:\n{}", wrong.join("\n"));
-    println!("{ok} hostile or broken archives refused; the temporary folder had 0 entries before and after each");
-    assert_documented("docs/reliability.md", &format!("| **{ok}** | `importer/tests/hostile_archives.rs` |"));
-    assert_documented("importer/README.md", &format!("`tests/hostile_archives.rs`: {ok} hostile or broken archives"));
+    ok
+}
 
-    // And a good archive through the same path extracts into the temporary folder, which is
-    // removed with the last handle.
-    write_zip_entries(&archive, &good(vec![Entry::new("resources/data.txt", "x")]));
-    let fmu = Fmu::load(&archive).unwrap();
-    assert_eq!(entries_in(&tmp), 1);
-    assert!(fmu.extraction_dir().starts_with(&tmp));
+/// A good archive through the same path extracts into the temporary folder, which is
+/// removed with the last handle.
+fn good_archive_is_extracted_and_removed(v: &Version, tmp: &Path, archive: &Path) {
+    write_zip_entries(archive, &good(v, vec![Entry::new("resources/data.txt", "x")]));
+    let fmu = Fmu::load(archive).unwrap_or_else(|e| panic!("{}: {e}", v.name));
+    assert_eq!(fmu.fmi_version(), &v.xml[v.xml.find("fmiVersion=\"").unwrap() + 12..][..3]);
+    assert_eq!(entries_in(tmp), 1);
+    assert!(fmu.extraction_dir().starts_with(tmp));
     drop(fmu);
-    assert_eq!(entries_in(&tmp), 0);
+    assert_eq!(entries_in(tmp), 0);
 }

@@ -40,6 +40,41 @@ pub fn gain_xml(guid: &str) -> String {
     )
 }
 
+/// The Gain model's FMI 3.0 description (the same variables and value references; the
+/// binary's fmi3 functions), with the given instantiation token.
+pub fn gain_xml3(token: &str) -> String {
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Gain" instantiationToken="{token}" generationTool="harness tests">
+  <CoSimulation modelIdentifier="Gain" canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUState="true" canSerializeFMUState="true"/>
+  <VendorAnnotations><Tool name="x"><Anything goes="here"/></Tool></VendorAnnotations>
+  <ModelVariables>
+    <Float64 name="time" valueReference="100" causality="independent"/>
+    <Float64 name="u" valueReference="0" causality="input" variability="continuous" start="0"/>
+    <Float64 name="y" valueReference="1" causality="output" unit="V"/>
+    <Float64 name="x" valueReference="2" causality="output"/>
+    <Float64 name="k" valueReference="3" causality="parameter" variability="fixed" start="2"/>
+    <Int32 name="mode" valueReference="4" causality="parameter" variability="fixed" start="0"/>
+    <Boolean name="flag" valueReference="5" causality="input" variability="discrete" start="false"/>
+    <Int32 name="count" valueReference="6" causality="output" variability="discrete"/>
+    <String name="label" valueReference="7" causality="parameter" variability="fixed"><Start value="none"/></String>
+    <Float64 name="t_fail" valueReference="8" causality="parameter" variability="fixed" start="0.5"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="1" dependencies="0"/>
+    <Output valueReference="2" dependencies=""/>
+    <Output valueReference="6" dependencies=""/>
+  </ModelStructure>
+</fmiModelDescription>
+"#
+    )
+}
+
+/// Where an FMI 2.0 and an FMI 3.0 archive keep the Linux x86-64 binary.
+pub const BINARY2: &str = "binaries/linux64/Gain.so";
+pub const BINARY3: &str = "binaries/x86_64-linux/Gain.so";
+
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("gain_fmu.c")
 }
@@ -100,6 +135,12 @@ pub fn gain_fmu_with(path: &Path, xml: &str, so: &Path) {
 
 pub fn gain_fmu(path: &Path) {
     gain_fmu_with(path, &gain_xml(GUID), gain_so());
+}
+
+/// The FMI 3.0 Gain FMU at `path`.
+pub fn gain_fmu3(path: &Path) {
+    let lib = std::fs::read(gain_so()).unwrap();
+    write_zip(path, &[("modelDescription.xml", gain_xml3(GUID).as_bytes()), (BINARY3, &lib)]);
 }
 
 fn crc32(data: &[u8]) -> u32 {
