@@ -331,7 +331,7 @@ fn run_body(
     let mut cfg = exp.run_config();
     std::fs::create_dir_all(&out).map_err(|e| CliError::Other(format!("{}: {e}", out.display())))?;
     if let Some(w) = worker {
-        let units = exp.fmus.iter().map(|f| (f.name.clone(), f.path.clone())).collect();
+        let units = exp.fmus.iter().zip(&loaded).map(|(f, fmu)| (f.name.clone(), f.path.clone(), fmu.is_fmi3())).collect();
         let mut rows = w.begin(&out.join(format!("{}.partial.csv", exp.name)), units, sys.recorded_names());
         cfg.activity = Some(w.activity());
         cfg.on_row = Some(Box::new(move |row: &[f64]| rows.push(row)));

@@ -3,7 +3,8 @@
 //! aborts in fmi2GetReal or during initialization, or is interrupted by SIGINT. Each time the
 //! harness names the unit, its archive, the FMI function, the time and the status or signal,
 //! and `<name>.partial.csv` holds exactly the rows of a good run up to that point; a result
-//! file from an earlier run is left as it was, and no temporary file is left behind.
+//! file from an earlier run is left as it was, and no temporary file is left behind. The
+//! failures run twice: with the FMU as an FMI 2.0 and as an FMI 3.0 archive (the same binary).
 
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;
@@ -20,8 +21,16 @@ struct Setup {
 
 impl Setup {
     fn new() -> Self {
+        Self::of_version(false)
+    }
+    /// `Gain.fmu` as an FMI 3.0 archive when `fmi3`, else FMI 2.0.
+    fn of_version(fmi3: bool) -> Self {
         let dir = tempfile::tempdir().unwrap();
-        gain_fmu(&dir.path().join("Gain.fmu"));
+        if fmi3 {
+            gain_fmu3(&dir.path().join("Gain.fmu"))
+        } else {
+            gain_fmu(&dir.path().join("Gain.fmu"))
+        }
         Setup { dir }
     }
     fn path(&self, name: &str) -> PathBuf {
@@ -122,9 +131,23 @@ fn a_good_run_is_the_same_supervised_and_in_process() {
     assert_eq!(tree(&s.path("a")), vec!["crash.csv"]);
 }
 
+/// The FMI 2.0 names of the messages below, as FMI 3.0 names them.
+fn in_version(text: String, fmi3: bool) -> String {
+    if fmi3 { text.replace("fmi2GetReal", "fmi3GetFloat64").replace("fmi2", "fmi3") } else { text }
+}
+
 #[test]
 fn a_failing_fmu_is_reported_and_the_rows_so_far_are_kept() {
-    let s = Setup::new();
+    failing_fmu_is_reported(false);
+}
+
+#[test]
+fn a_failing_fmi3_fmu_is_reported_and_the_rows_so_far_are_kept() {
+    failing_fmu_is_reported(true);
+}
+
+fn failing_fmu_is_reported(fmi3: bool) {
+    let s = Setup::of_version(fmi3);
     let good = run(&s.experiment(0, false), &s.path("good"), &[]);
     assert!(good.status.success(), "{}", text(&good.stderr));
     let good_csv = std::fs::read_to_string(s.path("good/crash.csv")).unwrap();
@@ -182,7 +205,8 @@ fn a_failing_fmu_is_reported_and_the_rows_so_far_are_kept() {
         let o = run(&s.experiment(mode, limit), &out, &[]);
         let err = text(&o.stderr);
         assert_eq!(o.status.code(), Some(status), "mode {mode}: {err}");
-        for line in &says {
+        for line in says {
+            let line = in_version(line, fmi3);
             assert!(err.contains(line.as_str()), "mode {mode}: stderr lacks {line:?}:\n{err}");
         }
         assert!(err.contains(&format!("wrote the {rows} rows recorded before")), "mode {mode}: {err}");
@@ -197,18 +221,22 @@ fn a_failing_fmu_is_reported_and_the_rows_so_far_are_kept() {
 
 #[test]
 fn a_crash_during_initialization_is_reported_without_rows() {
-    let s = Setup::new();
+    for fmi3 in [false, true] {
+        crash_during_initialization(fmi3);
+    }
+}
+
+fn crash_during_initialization(fmi3: bool) {
+    let s = Setup::of_version(fmi3);
     let out = s.path("out");
     let o = run(&s.experiment(9, false), &out, &[]);
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(134), "{err}");
-    assert!(
-        err.contains(&format!(
-            "error: b ({}): the FMU process was killed by signal 6 (SIGABRT, aborted) in fmi2ExitInitializationMode at t = 0 (0 fmi2DoStep calls had returned)",
-            s.path("Gain.fmu").display()
-        )),
-        "{err}"
+    let says = format!(
+        "error: b ({}): the FMU process was killed by signal 6 (SIGABRT, aborted) in fmi2ExitInitializationMode at t = 0 (0 fmi2DoStep calls had returned)",
+        s.path("Gain.fmu").display()
     );
+    assert!(err.contains(&in_version(says, fmi3)), "{err}");
     assert!(err.contains("wrote the 0 rows recorded before the crash"), "{err}");
     assert_eq!(std::fs::read_to_string(out.join("crash.partial.csv")).unwrap(), "time,a.x,b.x,b.count\n");
 }

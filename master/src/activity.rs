@@ -45,7 +45,31 @@ impl Call {
         Self::ALL.get(code as usize).copied()
     }
 
-    /// The FMI function's name (`""` for `None`).
+    /// The FMI function's name in the unit's version of the standard.
+    pub fn function_in(self, fmi3: bool) -> &'static str {
+        if !fmi3 {
+            return self.function();
+        }
+        match self {
+            Call::None => "",
+            // FMI 3.0 has no such call; the importer keeps the values for initialization.
+            Call::SetupExperiment => "the experiment setup",
+            Call::SetReal => "fmi3SetFloat64",
+            Call::SetInteger => "fmi3SetInt32",
+            Call::SetBoolean => "fmi3SetBoolean",
+            Call::SetString => "fmi3SetString",
+            Call::EnterInitializationMode => "fmi3EnterInitializationMode",
+            Call::ExitInitializationMode => "fmi3ExitInitializationMode",
+            Call::GetReal => "fmi3GetFloat64",
+            Call::GetInteger => "fmi3GetInt32",
+            Call::GetBoolean => "fmi3GetBoolean",
+            Call::DoStep => "fmi3DoStep",
+            Call::Terminate => "fmi3Terminate",
+            Call::FreeInstance => "fmi3FreeInstance",
+        }
+    }
+
+    /// The FMI 2.0 function's name (`""` for `None`).
     pub fn function(self) -> &'static str {
         match self {
             Call::None => "",

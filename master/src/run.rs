@@ -104,7 +104,7 @@ impl System {
         let own_activity = Activity::default();
         let act: &Activity = cfg.activity.unwrap_or(&own_activity);
         self.initialize(&cfg, act)?;
-        let names: Vec<String> = self.units.iter().map(|u| u.name.clone()).collect();
+        let names: Vec<(String, bool)> = self.units.iter().map(|u| (u.name.clone(), u.fmu.is_fmi3())).collect();
         let watchdog = Watchdog::new(cfg.step_time_limit, names, cfg.on_hang.clone().unwrap_or_else(crate::watchdog::exit_on_hang));
         let mut run = Loop::new(&mut self, &links, &mut cfg, act);
         let outcome = watchdog.guard(act, || run.communication_points());

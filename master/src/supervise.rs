@@ -79,8 +79,8 @@ impl State {
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Meta {
     partial: PathBuf,
-    /// `(unit, archive)` in the order the master indexes them.
-    units: Vec<(String, PathBuf)>,
+    /// `(unit, archive, whether it is an FMI 3.0 FMU)` in the order the master indexes them.
+    units: Vec<(String, PathBuf, bool)>,
     columns: Vec<String>,
 }
 
@@ -194,7 +194,8 @@ mod imp {
         }
 
         /// Publishes the metadata and returns the sink for the recorded rows.
-        pub fn begin(&self, partial: &Path, units: Vec<(String, PathBuf)>, columns: &[String]) -> RowSink {
+        /// `units`: `(unit, archive, whether it is an FMI 3.0 FMU)`, in the master's order.
+        pub fn begin(&self, partial: &Path, units: Vec<(String, PathBuf, bool)>, columns: &[String]) -> RowSink {
             let page = page_size();
             let partial = std::path::absolute(partial).unwrap_or_else(|_| partial.to_path_buf());
             let meta = serde_json::to_vec(&Meta { partial, units, columns: columns.to_vec() }).unwrap_or_default();
@@ -368,13 +369,26 @@ mod imp {
         found
     }
 
-    /// "in fmi2DoStep from t = 0.35" and the like.
-    fn where_(call: crate::Call, time: f64) -> String {
+    /// "in fmi2DoStep from t = 0.35" and the like, named as in the unit's version.
+    fn where_(found: &Found) -> String {
         use crate::Call;
+        let (unit, call, time) = found.activity;
+        let fmi3 = found.meta.as_ref().and_then(|m| m.units.get(unit)).is_some_and(|u| u.2);
         match call {
             Call::None => "before the first FMU call of the run".into(),
-            Call::DoStep => format!("in fmi2DoStep from t = {time}"),
-            c => format!("in {} at t = {time}", c.function()),
+            Call::DoStep => format!("in {} from t = {time}", call.function_in(fmi3)),
+            c => format!("in {} at t = {time}", c.function_in(fmi3)),
+        }
+    }
+
+    /// "fmi2DoStep", "fmi3DoStep", or "doStep" when the units mix versions: what the step
+    /// count counts.
+    fn steps_of(found: &Found) -> &'static str {
+        let units = found.meta.as_ref().map_or(&[][..], |m| &m.units[..]);
+        match (units.iter().all(|u| !u.2), units.iter().all(|u| u.2)) {
+            (true, _) => "fmi2DoStep",
+            (_, true) => "fmi3DoStep",
+            _ => "doStep",
         }
     }
 
@@ -456,13 +470,12 @@ mod imp {
     fn unit_of(found: &Found) -> String {
         let (unit, _, _) = found.activity;
         match found.meta.as_ref().and_then(|m| m.units.get(unit)) {
-            Some((name, archive)) => format!("{name} ({})", archive.display()),
+            Some((name, archive, _)) => format!("{name} ({})", archive.display()),
             None => "the worker".into(),
         }
     }
 
     fn judge(code: Option<i32>, signal: Option<i32>, found: &Found) -> ExitCode {
-        let (_, call, time) = found.activity;
         let exit = |c: i32| ExitCode::from(c.clamp(1, 255) as u8);
         match (found.state, signal, code) {
             // The worker ended on its own and has said what there was to say.
@@ -490,11 +503,12 @@ mod imp {
             }
             (State::Running, Some(sig), _) => {
                 eprintln!(
-                    "error: {}: the FMU process was killed by signal {sig} ({}) {} ({} fmi2DoStep calls had returned)",
+                    "error: {}: the FMU process was killed by signal {sig} ({}) {} ({} {} calls had returned)",
                     unit_of(found),
                     signal_name(sig),
-                    where_(call, time),
-                    found.steps
+                    where_(found),
+                    found.steps,
+                    steps_of(found)
                 );
                 let why = if sig == libc::SIGINT { "the interruption" } else { "the crash" };
                 if let Some(m) = save_partial(found, why) {
@@ -505,10 +519,11 @@ mod imp {
             (State::Running, None, c) => {
                 let c = c.unwrap_or(1);
                 eprintln!(
-                    "error: {}: the FMU process exited with status {c} {} ({} fmi2DoStep calls had returned), before the run ended",
+                    "error: {}: the FMU process exited with status {c} {} ({} {} calls had returned), before the run ended",
                     unit_of(found),
-                    where_(call, time),
-                    found.steps
+                    where_(found),
+                    found.steps,
+                    steps_of(found)
                 );
                 if let Some(m) = save_partial(found, "the exit") {
                     eprintln!("{m}");

@@ -36,7 +36,8 @@ pub fn exit_on_hang() -> HangHandler {
 /// A watch over one run: set up before the stepping loop, told when it is over.
 pub(crate) struct Watchdog {
     limit: Option<Duration>,
-    units: Vec<String>,
+    /// `(name, whether it is an FMI 3.0 FMU)` by unit index.
+    units: Vec<(String, bool)>,
     handler: HangHandler,
     /// Set when the run is over, so the watching thread stops.
     finished: (Mutex<bool>, Condvar),
@@ -45,7 +46,7 @@ pub(crate) struct Watchdog {
 impl Watchdog {
     /// A watch with `limit` (none: nothing is watched) over units named `units` (in the order
     /// the activity indexes them).
-    pub(crate) fn new(limit: Option<Duration>, units: Vec<String>, handler: HangHandler) -> Self {
+    pub(crate) fn new(limit: Option<Duration>, units: Vec<(String, bool)>, handler: HangHandler) -> Self {
         Watchdog { limit, units, handler, finished: (Mutex::new(false), Condvar::new()) }
     }
 
@@ -83,8 +84,8 @@ impl Watchdog {
                 since = Instant::now();
             } else if since.elapsed() > limit {
                 let (unit, call, time) = act.snapshot();
-                let unit = self.units.get(unit).cloned().unwrap_or_default();
-                (self.handler)(&HangReport { unit, time, limit, function: call.function() });
+                let (unit, fmi3) = self.units.get(unit).cloned().unwrap_or_default();
+                (self.handler)(&HangReport { unit, time, limit, function: call.function_in(fmi3) });
                 return;
             }
         }
