@@ -50,7 +50,7 @@ fn the_fmi3_mixed_and_fmi2_identification_runs_are_bit_identical() {
     let reference = experiment("identify");
     assert_eq!(versions(&reference), ["ServoPlant 2.0", "ServoIdentifier 2.0"]);
     let fmi2 = reference.run(&mut FmuCache::new()).unwrap();
-    assert_eq!(fmi2.rows(), 60_001);
+    assert_eq!((fmi2.rows(), fmi2.names.len() + 1), (60_001, 16), "rows, and columns with time");
     let mut mixed_other_way = experiment("identify");
     mixed_other_way.set_fmu_path("plant", common::servo_fmus().join("fmi3/ServoPlant.fmu")).unwrap();
     let runs = [

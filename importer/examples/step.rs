@@ -1,4 +1,4 @@
-//! Loads any FMI 2.0 co-simulation FMU, steps one instance from 0 to STOP (default 1 s) in
+//! Loads any FMI 2.0 or FMI 3.0 co-simulation FMU, steps one instance from 0 to STOP (default 1 s) in
 //! steps of 1 ms and prints its Real outputs at the end:
 //!
 //! ```sh
