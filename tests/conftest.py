@@ -92,6 +92,10 @@ class ReferenceRun:
     rows: list[tuple]  # every 10 ms over 0..60 s, plus the final row at 60 s
     final: dict[str, float]  # identifier outputs read at 60 s
     wall_time: float  # seconds for the 60 000 steps, state snapshot excluded
+    # Where the loop stood when the fixture ended: tests that rewind `loop` (test_fmu_state.py)
+    # must not change what the others read of the reference run.
+    end_step: int
+    end_time: float
 
     K_SAVE = 30_000
     K_COMPARE_END = 40_000
@@ -125,7 +129,7 @@ def reference_run(plant, identifier):
         raise
     final = {c.removeprefix("identifier."): v for c, v in zip(COLUMNS, last) if c.startswith("identifier.")}
     report.record("fmpy closed loop, 60 000 steps of 1 ms: wall time [s]", wall)
-    yield R(loop, states, serialized, rows_30_40, rows, final, wall)
+    yield R(loop, states, serialized, rows_30_40, rows, final, wall, loop.k, loop.time)
     loop.free_states(states)
     loop.free()
 

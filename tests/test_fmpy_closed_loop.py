@@ -22,8 +22,8 @@ def relative_errors(values: dict[str, float], estimator: str) -> dict[str, float
 
 
 def test_the_run_covers_60_seconds(reference_run):
-    assert reference_run.loop.k == reference_run.K_END
-    assert reference_run.loop.time == pytest.approx(60.0, abs=1e-9)
+    assert reference_run.end_step == reference_run.K_END
+    assert reference_run.end_time == pytest.approx(60.0, abs=1e-9)
     assert reference_run.rows[-1][0] == reference_run.K_END
 
 
