@@ -175,9 +175,18 @@ fn the_output_folder_is_replaced_whole_or_not_at_all() {
     let o = opts(dist, &out, 4, 1, Some(Shard { index: 2, count: 2 }));
     sweep::sweep(&o).unwrap();
     let first = read(&out.join("runs.csv"));
-    // A leftover temporary file of an older writer does not stop the replacement.
+    // A leftover temporary file of an older writer does not stop the replacement, and the
+    // folder a writer killed while filling left beside it (`.shard-2.XXXX.tmp`) is removed.
     std::fs::write(out.join(".runs.csv.x1y2.tmp"), "half").unwrap();
+    let killed = tmp.path().join(".shard-2.k1ll3d.tmp");
+    std::fs::create_dir(&killed).unwrap();
+    std::fs::write(killed.join("runs.csv"), "half a shard").unwrap();
+    let other = tmp.path().join(".shard-22.0ther.tmp");
+    std::fs::create_dir(&other).unwrap();
     sweep::sweep(&o).unwrap();
+    assert!(!killed.exists(), "the killed writer's folder is still there");
+    assert!(other.exists(), "a leftover of another folder (shard-22) was removed");
+    std::fs::remove_dir(&other).unwrap();
     assert_eq!(read(&out.join("runs.csv")), first);
     let mut names: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     names.sort();

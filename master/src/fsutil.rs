@@ -54,7 +54,8 @@ pub fn write_with(path: &Path, fill: impl FnOnce(&mut BufWriter<&mut File>) -> s
 
 /// Creates the folder `path` whole: `fill` writes into a new temporary folder beside it, which
 /// is then renamed to `path`. A process killed while filling leaves the previous folder (and a
-/// hidden `.<name>.*.tmp` folder beside it), never a mix of old and new files. An existing
+/// hidden `.<name>.*.tmp` folder beside it, which the next successful replacement removes),
+/// never a mix of old and new files. An existing
 /// `path` is replaced (moved aside, then removed once the new folder is in place) only if it
 /// is a folder holding nothing but files named in `replaceable` and leftover `.*.tmp` files.
 pub fn replace_dir<T, E>(path: &Path, replaceable: &[&str], fill: impl FnOnce(&Path) -> Result<T, E>) -> Result<T, AtomicError<E>> {
@@ -97,7 +98,26 @@ pub fn replace_dir<T, E>(path: &Path, replaceable: &[&str], fill: impl FnOnce(&P
         let _ = std::fs::remove_dir_all(&fresh);
         return Err(with_path(path, e));
     }
+    remove_leftovers(dir, &name);
     Ok(value)
+}
+
+/// Removes the hidden `.<name>.*.tmp` folders beside `<name>` that writers killed while
+/// filling (a Slurm task cancelled or pre-empted mid-write) left behind. Run once the new
+/// folder is in place, so a leftover is never what a reader sees; two writers of one folder
+/// at once are not supported by [`replace_dir`] anyway (the last rename wins). Best effort: a
+/// leftover that cannot be removed stays, as it did before.
+fn remove_leftovers(dir: &Path, name: &str) {
+    let prefix = format!(".{name}.");
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let file_name = file_name.to_string_lossy();
+        let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+        if is_dir && file_name.starts_with(&prefix) && file_name.ends_with(".tmp") {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
 }
 
 fn with_path<E>(path: &Path, e: std::io::Error) -> AtomicError<E> {
