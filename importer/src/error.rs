@@ -126,7 +126,8 @@ pub enum FmiError {
     },
     #[error("{instance}: {function} returned NULL for model {model:?} with {} {guid}{}",
         if *function == "fmi2Instantiate" { "GUID" } else { "instantiation token" }, fmt_messages(messages))]
-    InstantiateFailed { instance: String, function: &'static str, model: String, guid: String, messages: Vec<String> },
+    /// (`guid` and `messages` boxed: the error stays as small as it was before `function`.)
+    InstantiateFailed { instance: String, function: &'static str, model: String, guid: Box<str>, messages: Box<[String]> },
     #[error("{instance}: the FMU reported a fatal error earlier; no further calls are made to any of its instances")]
     Fatal { instance: String },
     #[error("{fmu}: the FMU declares canBeInstantiatedOnlyOncePerProcess and already has an instance")]

@@ -223,8 +223,8 @@ impl Fmu {
                 instance: name.to_string(),
                 function,
                 model: self.model_name().to_string(),
-                guid: inner.md.guid.clone(),
-                messages: env.recent(),
+                guid: inner.md.guid.as_str().into(),
+                messages: env.recent().into(),
             });
         }
         Ok((comp, callbacks, env, name_c))
