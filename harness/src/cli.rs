@@ -47,7 +47,7 @@ pub fn package(out: &Path, build: bool) -> Result<(), CliError> {
     for p in written {
         let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
         let checked = if p.parent().is_some_and(|d| d.ends_with("fmi3")) {
-            "FMI 3.0, exports all 75 fmi3 functions"
+            "FMI 3.0, exports all 75 fmi3 functions, loads and resolves the 25 of co-simulation"
         } else {
             "FMI 2.0, loads and resolves all 34 functions"
         };

@@ -129,8 +129,8 @@ pub fn package_one_fmi3(root: &Path, name: &str, out: &Path) -> Result<PathBuf, 
     write_fmu(out, name, xml.as_bytes(), &page, FMI3_PLATFORM, &lib)
 }
 
-/// Every function of fmi3Functions.h resolves in the library (the FMI 3.0 importer of the
-/// harness is not there yet; this is the part of "loads" that does not need one).
+/// Every function of fmi3Functions.h resolves in the library (the importer resolves only the
+/// 25 a co-simulation importer calls; other importers may resolve them all).
 fn check_fmi3_exports(lib_path: &Path) -> Result<(), PackageError> {
     let fail = |message: String| PackageError::Fmi3 { path: lib_path.to_path_buf(), message };
     // SAFETY: the library is this project's own build; loading it runs no initialisers
@@ -194,8 +194,8 @@ fn write_fmu(out: &Path, name: &str, xml: &[u8], page: &str, platform: &str, lib
     Ok(target)
 }
 
-/// Builds (unless `build` is false), packages both FMUs into `out` and checks that each loads;
-/// writes their FMI 3.0 versions into `out/fmi3`.
+/// Builds (unless `build` is false), packages both FMUs into `out` and their FMI 3.0 versions
+/// into `out/fmi3`, and checks that each loads.
 pub fn package(out: &Path, build: bool, quiet: bool) -> Result<Vec<PathBuf>, PackageError> {
     let root = workspace_root();
     if build {
@@ -206,7 +206,9 @@ pub fn package(out: &Path, build: bool, quiet: bool) -> Result<Vec<PathBuf>, Pac
         let path = package_one(&root, name, out)?;
         fmi_importer::Fmu::load(&path)?;
         written.push(path);
-        written.push(package_one_fmi3(&root, name, &out.join("fmi3"))?);
+        let fmi3 = package_one_fmi3(&root, name, &out.join("fmi3"))?;
+        fmi_importer::Fmu::load(&fmi3)?;
+        written.push(fmi3);
     }
     Ok(written)
 }
