@@ -263,7 +263,7 @@ pub fn direct_loop() -> Result<ClosedLoop, String> {
 /// Runs the direct path over `hs`; returns (wall seconds, final values in [`FINAL`] order).
 /// Recorded: the 15 identify columns are read at every point, as the master records them
 /// (after propagating the connections, before stepping).
-fn run_direct(hs: &[f64], recorded: bool) -> Result<(f64, [f64; 8]), CliError> {
+pub fn run_direct(hs: &[f64], recorded: bool) -> Result<(f64, [f64; 8]), CliError> {
     let mut cl = direct_loop().map_err(CliError::Other)?;
     let mut rows: Vec<f64> = Vec::with_capacity(if recorded { (hs.len() + 1) * 16 } else { 0 });
     fn point(cl: &mut ClosedLoop, t: f64, recorded: bool, rows: &mut Vec<f64>) {
@@ -348,7 +348,7 @@ fn final_values(rec: &Recording) -> Result<[f64; 8], CliError> {
 
 /// Runs the harness path; returns (wall seconds of the run, wall seconds including building
 /// the system, final values).
-fn run_harness(plant: &Fmu, ident: &Fmu, duration: f64, h: f64, recorded: bool) -> Result<(f64, f64, [f64; 8]), CliError> {
+pub fn run_harness(plant: &Fmu, ident: &Fmu, duration: f64, h: f64, recorded: bool) -> Result<(f64, f64, [f64; 8]), CliError> {
     run_harness_with(plant, ident, duration, h, recorded, &InstanceOptions::default())
 }
 

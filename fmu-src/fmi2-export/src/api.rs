@@ -19,7 +19,7 @@ use fmi2_types::*;
 use crate::Model;
 use crate::instance::{CallResult, Fail, Instance, State, allowed, magic_for, refuse};
 use crate::logger::{Logger, Sink};
-use crate::meta::BaseType;
+use crate::meta::{BaseType, FastCheck};
 use crate::snapshot::Snapshot;
 
 pub(crate) fn status(s: fmi2Status) -> c_int {
@@ -45,15 +45,19 @@ pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 /// SAFETY: `c` is null or a pointer the importer received from `fmi2Instantiate` of this
 /// library (anything else is undefined behaviour in FMI; the magic check catches the
 /// common mistakes, such as passing another FMU's instance).
+#[inline(always)]
 pub(crate) unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
     if c.is_null() || !(c as usize).is_multiple_of(std::mem::align_of::<Instance<M>>()) {
         return None;
     }
     let instance = unsafe { &mut *(c as *mut Instance<M>) };
-    (instance.magic == magic_for(M::GUID)).then_some(instance)
+    (instance.magic == const { magic_for(M::GUID) }).then_some(instance)
 }
 
-/// The frame of every call on an instance.
+/// The frame of every call on an instance: the state check, then `body` inside
+/// `catch_unwind`. Inlined into each exported function, so that a call that succeeds
+/// costs the pointer and state checks and the body; every failure is handled out of line.
+#[inline(always)]
 pub(crate) unsafe fn call<M: Model>(
     c: fmi2Component,
     function: &'static str,
@@ -65,29 +69,42 @@ pub(crate) unsafe fn call<M: Model>(
     };
     instance.logger.call(function);
     if states & instance.clock.state.bit() == 0 {
-        instance.logger.error(&format!("{function}: not allowed in state {}", instance.clock.state.name()));
-        return status(fmi2Error);
+        return not_allowed(instance, function);
     }
-    let outcome = catch_unwind(AssertUnwindSafe(|| body(&mut *instance)));
-    match outcome {
+    match catch_unwind(AssertUnwindSafe(|| body(&mut *instance))) {
         Ok(Ok(s)) => status(s),
-        Ok(Err(Fail::Refused(message))) => {
-            instance.logger.error(&format!("{function}: {message}"));
-            status(fmi2Error)
-        }
-        Ok(Err(Fail::Failed(message))) => {
+        Ok(Err(fail)) => failed(instance, function, fail),
+        Err(payload) => panicked(instance, function, payload),
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn not_allowed<M: Model>(instance: &Instance<M>, function: &str) -> c_int {
+    instance.logger.error(&format!("{function}: not allowed in state {}", instance.clock.state.name()));
+    status(fmi2Error)
+}
+
+/// Logs a refusal or failure; a failure puts the instance into the error state.
+#[cold]
+#[inline(never)]
+fn failed<M: Model>(instance: &mut Instance<M>, function: &str, fail: Fail) -> c_int {
+    match fail {
+        Fail::Refused(message) => instance.logger.error(&format!("{function}: {message}")),
+        Fail::Failed(message) => {
             instance.logger.error(&format!("{function}: {message}; the instance is now in the error state"));
             instance.clock.state = State::Error;
-            status(fmi2Error)
-        }
-        Err(payload) => {
-            instance
-                .logger
-                .error(&format!("{function}: {PANIC_MARK}{}); the instance is now in the error state", panic_message(payload.as_ref())));
-            instance.clock.state = State::Error;
-            status(fmi2Error)
         }
     }
+    status(fmi2Error)
+}
+
+#[cold]
+#[inline(never)]
+fn panicked<M: Model>(instance: &mut Instance<M>, function: &str, payload: Box<dyn std::any::Any + Send>) -> c_int {
+    instance.logger.error(&format!("{function}: {PANIC_MARK}{}); the instance is now in the error state", panic_message(payload.as_ref())));
+    instance.clock.state = State::Error;
+    status(fmi2Error)
 }
 
 /// Borrows `n` elements from a C array, refusing null unless `n == 0`.
@@ -443,9 +460,12 @@ pub(crate) unsafe fn get_string_as<M: Model>(
 }
 
 /// The shared body of the setters: every value is checked before any is applied, so a
-/// refused call changes nothing.
+/// refused call changes nothing. A value the variable's [`Slot`](crate::meta::Slot) accepts (settable in this
+/// state, finite, inside min/max) needs no more; any other goes through `check`, which
+/// refuses it with its reason (or accepts it, should the slot have been stricter).
 #[allow(clippy::too_many_arguments)] // the C arguments, plus the type's check and write
-pub(crate) unsafe fn set<M: Model, T: Copy>(
+#[inline(always)]
+pub(crate) unsafe fn set<M: Model, T: FastCheck>(
     c: fmi2Component,
     function: &'static str,
     ty: BaseType,
@@ -459,10 +479,14 @@ pub(crate) unsafe fn set<M: Model, T: Copy>(
         call::<M>(c, function, allowed::SET, |inst| {
             let refs = array(vr, n, "vr")?;
             let values = array(values, n, "value")?;
+            let state = inst.clock.state.bit();
             for (&r, &x) in refs.iter().zip(values) {
-                let v = inst.variable(ty, r)?;
-                inst.check_settable(v)?;
-                check(inst, v, x)?;
+                let fits = inst.index.slot(ty, r).is_some_and(|s| s.settable & state != 0 && x.fits(s));
+                if !fits {
+                    let v = inst.variable(ty, r)?;
+                    inst.check_settable(v)?;
+                    check(inst, v, x)?;
+                }
             }
             for (&r, &x) in refs.iter().zip(values) {
                 if !write(&mut inst.model, r, x) {

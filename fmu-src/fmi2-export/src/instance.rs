@@ -23,6 +23,8 @@ pub enum State {
 }
 
 impl State {
+    pub const ALL: [State; 5] = [State::Instantiated, State::InitializationMode, State::StepComplete, State::Terminated, State::Error];
+
     pub const fn bit(self) -> u8 {
         1 << (self as u8)
     }
@@ -49,6 +51,24 @@ pub mod allowed {
     pub const TERMINATE: u8 = StepComplete.bit();
     pub const STATUS: u8 = StepComplete.bit() | Terminated.bit();
     pub const FMU_STATE: u8 = ANY;
+}
+
+/// Whether `v` may be set in `state` (FMI 2.0, section 4.2.4, the rules on fmi2SetXXX).
+fn settable_in(state: State, v: &Variable) -> bool {
+    match (state, v.causality, v.variability) {
+        (_, _, Variability::Constant) => false,
+        (_, Causality::Output | Causality::Local | Causality::CalculatedParameter | Causality::Independent, _) => false,
+        (State::Instantiated | State::InitializationMode, _, _) => v.has_start(),
+        (State::StepComplete, Causality::Input, _) => true,
+        (State::StepComplete, Causality::Parameter, Variability::Tunable) => true,
+        _ => false,
+    }
+}
+
+/// The states in which `v` may be set, as a mask of [`State::bit`]s: [`settable_in`]
+/// evaluated once per variable, so that a setter tests one bit.
+fn settable_states(v: &Variable) -> u8 {
+    State::ALL.iter().filter(|s| settable_in(**s, v)).fold(0, |mask, s| mask | s.bit())
 }
 
 /// Refuses a value outside the variable's declared `min`/`max`.
@@ -128,7 +148,7 @@ impl<M: Model> Instance<M> {
             logger,
             clock: Clock::new(),
             model: M::new(),
-            index: VarIndex::new(M::VARIABLES),
+            index: VarIndex::new(M::VARIABLES, settable_states),
             snapshots: Vec::new(),
             strings: Vec::new(),
         };
@@ -173,15 +193,7 @@ impl<M: Model> Instance<M> {
     /// May this variable be set now? (FMI 2.0, section 4.2.4, the rules on fmi2SetXXX.)
     pub fn check_settable(&self, v: &Variable) -> Result<(), Fail> {
         let state = self.clock.state;
-        let ok = match (state, v.causality, v.variability) {
-            (_, _, Variability::Constant) => false,
-            (_, Causality::Output | Causality::Local | Causality::CalculatedParameter | Causality::Independent, _) => false,
-            (State::Instantiated | State::InitializationMode, _, _) => v.has_start(),
-            (State::StepComplete, Causality::Input, _) => true,
-            (State::StepComplete, Causality::Parameter, Variability::Tunable) => true,
-            _ => false,
-        };
-        if ok {
+        if settable_in(state, v) {
             Ok(())
         } else {
             refuse(format!(

@@ -93,33 +93,159 @@ impl Variable {
     }
 }
 
-/// Maps (type, value reference) to the variable's index in the table, built once per
-/// instance so that no call searches the table or compares strings.
-#[derive(Debug, Clone)]
-pub struct VarIndex {
-    by_type: [Vec<u16>; 4],
+/// What a setter needs to know of one value reference, found once per instance so that
+/// accepting a valid value costs a lookup and a few comparisons (no match on the variable's
+/// kind, causality and variability, no `Option` bounds). A refused value is then explained
+/// by the full checks, which give the message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Slot {
+    /// Index in the variable table (`u16::MAX`: no variable of this type has the reference).
+    index: u16,
+    /// The states (bits of `State::bit`) in which the variable may be set; 0 for none.
+    pub settable: u8,
+    /// A Real's declared bounds, within `±f64::MAX`, so that `lo <= x && x <= hi` also
+    /// refuses NaN and the infinities (which no variable accepts).
+    pub lo: f64,
+    pub hi: f64,
+    /// An Integer's declared bounds (the whole range for the other types).
+    pub int_lo: i32,
+    pub int_hi: i32,
 }
 
 const NONE: u16 = u16::MAX;
 
-impl VarIndex {
-    pub fn new(vars: &[Variable]) -> Self {
-        let mut by_type: [Vec<u16>; 4] = Default::default();
-        for (i, v) in vars.iter().enumerate() {
-            let slot = &mut by_type[v.base_type() as usize];
-            let vr = v.vr as usize;
-            if slot.len() <= vr {
-                slot.resize(vr + 1, NONE);
+impl Slot {
+    const EMPTY: Slot = Slot { index: NONE, settable: 0, lo: f64::MAX, hi: -f64::MAX, int_lo: i32::MAX, int_hi: i32::MIN };
+
+    fn of(index: usize, v: &Variable, settable: u8) -> Slot {
+        let (lo, hi, int_lo, int_hi) = match v.kind {
+            Kind::Real { min, max, .. } => {
+                (min.unwrap_or(-f64::MAX).max(-f64::MAX), max.unwrap_or(f64::MAX).min(f64::MAX), i32::MIN, i32::MAX)
             }
-            slot[vr] = i as u16;
+            Kind::Integer { min, max, .. } => (-f64::MAX, f64::MAX, min.unwrap_or(i32::MIN), max.unwrap_or(i32::MAX)),
+            _ => (-f64::MAX, f64::MAX, i32::MIN, i32::MAX),
+        };
+        Slot { index: index as u16, settable, lo, hi, int_lo, int_hi }
+    }
+}
+
+/// A value a setter may accept on the fast path: finite and inside the slot's bounds. It
+/// must never accept a value that the full checks refuse (it may refuse one they accept:
+/// that value then takes the full checks).
+pub trait FastCheck: Copy {
+    fn fits(self, slot: &Slot) -> bool;
+}
+
+impl FastCheck for f64 {
+    #[inline(always)]
+    fn fits(self, slot: &Slot) -> bool {
+        slot.lo <= self && self <= slot.hi
+    }
+}
+
+/// Integers, and FMI 2.0 booleans (a C `int`, every value accepted: a Boolean's slot has
+/// the whole range).
+impl FastCheck for i32 {
+    #[inline(always)]
+    fn fits(self, slot: &Slot) -> bool {
+        slot.int_lo <= self && self <= slot.int_hi
+    }
+}
+
+/// FMI 3.0 booleans: every value is accepted.
+impl FastCheck for u8 {
+    #[inline(always)]
+    fn fits(self, _slot: &Slot) -> bool {
+        true
+    }
+}
+
+/// Maps (type, value reference) to the variable's index in the table and its [`Slot`],
+/// built once per instance so that no call searches the table or compares strings.
+#[derive(Debug, Clone)]
+pub struct VarIndex {
+    by_type: [Vec<Slot>; 4],
+}
+
+impl VarIndex {
+    /// The index of `vars`; `settable(v)` gives the states in which `v` may be set.
+    pub fn new(vars: &[Variable], settable: impl Fn(&Variable) -> u8) -> Self {
+        let mut by_type: [Vec<Slot>; 4] = Default::default();
+        for (i, v) in vars.iter().enumerate() {
+            let slots = &mut by_type[v.base_type() as usize];
+            let vr = v.vr as usize;
+            if slots.len() <= vr {
+                slots.resize(vr + 1, Slot::EMPTY);
+            }
+            slots[vr] = Slot::of(i, v, settable(v));
         }
         VarIndex { by_type }
     }
 
+    #[inline]
     pub fn find(&self, ty: BaseType, vr: u32) -> Option<usize> {
         match self.by_type[ty as usize].get(vr as usize) {
-            Some(&i) if i != NONE => Some(i as usize),
+            Some(s) if s.index != NONE => Some(s.index as usize),
             _ => None,
         }
+    }
+
+    /// The slot of `vr`, or `None` for a reference no variable of this type has.
+    #[inline]
+    pub fn slot(&self, ty: BaseType, vr: u32) -> Option<&Slot> {
+        self.by_type[ty as usize].get(vr as usize).filter(|s| s.index != NONE)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn real(min: Option<f64>, max: Option<f64>) -> Variable {
+        let kind = Kind::Real { start: None, min, max };
+        Variable { name: "x", vr: 3, causality: Causality::Input, variability: Variability::Continuous, kind }
+    }
+
+    /// The fast path may accept only what the full check (finite, inside the declared
+    /// bounds) accepts, and accepts every finite value inside them.
+    #[test]
+    fn a_real_slot_accepts_exactly_the_finite_values_within_the_bounds() {
+        let bounds =
+            [(None, None), (Some(-1.0), Some(2.5)), (Some(0.0), None), (None, Some(-3.0)), (Some(f64::NEG_INFINITY), Some(f64::INFINITY))];
+        let values = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            -f64::MAX,
+            0.0,
+            -0.0,
+            -1.0,
+            2.5,
+            2.5000000000000004,
+            -1.0000000000000002,
+            -3.0,
+            1e-300,
+        ];
+        for (min, max) in bounds {
+            let v = real(min, max);
+            let index = VarIndex::new(std::slice::from_ref(&v), |_| 1);
+            let slot = index.slot(BaseType::Real, 3).expect("the variable's slot");
+            for x in values {
+                let full = x.is_finite() && min.is_none_or(|m| x >= m) && max.is_none_or(|m| x <= m);
+                assert_eq!(x.fits(slot), full, "{x} in [{min:?}, {max:?}]");
+            }
+        }
+    }
+
+    #[test]
+    fn integer_slots_keep_their_bounds_and_unknown_references_have_none() {
+        let kind = Kind::Integer { start: Some(3), min: Some(0), max: Some(20) };
+        let v = Variable { name: "n", vr: 1, causality: Causality::Parameter, variability: Variability::Fixed, kind };
+        let index = VarIndex::new(std::slice::from_ref(&v), |_| 0b11);
+        let slot = index.slot(BaseType::Integer, 1).expect("the variable's slot");
+        assert_eq!((slot.settable, 0.fits(slot), 20.fits(slot), (-1).fits(slot), 21.fits(slot)), (0b11, true, true, false, false));
+        assert!(index.slot(BaseType::Integer, 0).is_none() && index.slot(BaseType::Real, 1).is_none());
+        assert_eq!(index.find(BaseType::Integer, 1), Some(0));
     }
 }
