@@ -579,8 +579,8 @@ pub(crate) fn step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> CallResu
     {
         return refuse(format!("step to {} passes the stopTime {stop}", t + h));
     }
-    inst.model.check_step(h).map_err(Fail::Refused)?;
-    inst.model.do_step(t, h, &inst.logger).map_err(Fail::Failed)?;
+    let checked = inst.model.check_step(h).map_err(Fail::Refused)?;
+    inst.model.do_step(t, h, checked, &inst.logger).map_err(Fail::Failed)?;
     inst.clock.time = t + h;
     Ok(fmi2OK)
 }

@@ -81,15 +81,17 @@ pub trait Model: Clone + Send + serde::Serialize + serde::de::DeserializeOwned +
     /// `fmi2ExitInitializationMode`: check the parameters as a whole and build the run
     /// state. An `Err` refuses the call and leaves the instance in initialization mode.
     fn exit_initialization(&mut self, log: &Logger) -> Result<(), String>;
+    /// What [`Model::check_step`] found out about a step (the servo models: its number of
+    /// RK4 substeps), handed to [`Model::do_step`], so that a step is validated once.
+    type Step: Copy;
     /// Whether a step of size `h` (finite, > 0) can be taken. An `Err` refuses the step and
     /// leaves the instance as it was (for example a step needing absurdly many substeps);
     /// only failures that happen during a step put the instance into the error state.
-    fn check_step(&self, _h: f64) -> Result<(), String> {
-        Ok(())
-    }
-    /// Advance from `time` to `time + h` (`h > 0`, finite, checked by the layer).
-    /// An `Err` puts the instance into the error state.
-    fn do_step(&mut self, time: f64, h: f64, log: &Logger) -> Result<(), String>;
+    fn check_step(&self, h: f64) -> Result<Self::Step, String>;
+    /// Advance from `time` to `time + h` (`h > 0`, finite, checked by the layer). `step` is
+    /// what `check_step(h)` answered just before, nothing having changed in between, so
+    /// `do_step` need not repeat its checks. An `Err` puts the instance into the error state.
+    fn do_step(&mut self, time: f64, h: f64, step: Self::Step, log: &Logger) -> Result<(), String>;
     /// Checks a state read back from bytes (finite numbers, sizes that agree, parameters
     /// in range) before it replaces the live one.
     fn check_restored(&self) -> Result<(), String> {

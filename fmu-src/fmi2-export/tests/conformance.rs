@@ -83,7 +83,11 @@ impl<const FAULT: u8> Model for Pair<FAULT> {
     fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> {
         Ok(())
     }
-    fn do_step(&mut self, _t: f64, _h: f64, _log: &Logger) -> Result<(), String> {
+    type Step = ();
+    fn check_step(&self, _h: f64) -> Result<(), String> {
+        Ok(())
+    }
+    fn do_step(&mut self, _t: f64, _h: f64, _step: (), _log: &Logger) -> Result<(), String> {
         Ok(())
     }
 }

@@ -101,7 +101,11 @@ impl Model for Toy {
     fn exit_initialization(&mut self, _log: &Logger) -> Result<(), String> {
         if self.n > 10 { Err(format!("n = {} is too large for this toy", self.n)) } else { Ok(()) }
     }
-    fn do_step(&mut self, _t: f64, h: f64, _log: &Logger) -> Result<(), String> {
+    type Step = ();
+    fn check_step(&self, _h: f64) -> Result<(), String> {
+        Ok(())
+    }
+    fn do_step(&mut self, _t: f64, h: f64, _step: (), _log: &Logger) -> Result<(), String> {
         if self.u == 13.0 {
             panic!("unlucky input");
         }

@@ -283,19 +283,26 @@ impl Model for ServoIdentifier {
         self.ident().map(|_| ())
     }
 
-    fn check_step(&self, h: f64) -> Result<(), String> {
+    /// The RK4 substeps of the step when the identifier is built and checked all of it;
+    /// `None` when it is not built yet (it then checks the step when it is built and steps).
+    type Step = Option<u64>;
+
+    fn check_step(&self, h: f64) -> Result<Option<u64>, String> {
         match &self.ident {
-            Some(ident) => ident.check_step(h).map(|_| ()),
-            None => servo_models::rk4::substep_count(h, self.params.max_substep).map(|_| ()),
+            Some(ident) => ident.check_step(h).map(Some),
+            None => servo_models::rk4::substep_count(h, self.params.max_substep).map(|_| None),
         }
     }
 
-    fn do_step(&mut self, time: f64, h: f64, log: &Logger) -> Result<(), String> {
+    fn do_step(&mut self, time: f64, h: f64, checked: Option<u64>, log: &Logger) -> Result<(), String> {
         // The switch to tracking depends on time alone: looking for it costs two comparisons,
         // not the computation of an instant, so logging events leaves the step as fast.
         let ident = self.ident()?;
         let was_tracking = ident.tracking();
-        ident.step(h)?;
+        match checked {
+            Some(substeps) => ident.step_checked(h, substeps)?,
+            None => ident.step(h)?,
+        }
         if !was_tracking && ident.tracking() && log.events_enabled() {
             log.event(&format!("t = {} s: estimates frozen, tracking controller in charge", time + h));
         }

@@ -658,9 +658,6 @@ impl Identifier {
         self.dirty = false;
     }
 
-    /// Advance from `t_k` to `t_k + h`: commit the computation of `t_k`, integrate the model
-    /// over the step with `ue_k` and the estimates of `t_k` held, and update the proposed
-    /// estimates by explicit Euler. On error nothing changes.
     /// Whether a step of size `h` can be taken, checked before anything changes, so an
     /// importer's absurd step is refused and the run can go on.
     pub fn check_step(&self, h: f64) -> Result<u64, String> {
@@ -672,8 +669,20 @@ impl Identifier {
         Ok(n)
     }
 
+    /// Advance from `t_k` to `t_k + h`: commit the computation of `t_k`, integrate the model
+    /// over the step with `ue_k` and the estimates of `t_k` held, and update the proposed
+    /// estimates by explicit Euler. On error nothing changes.
     pub fn step(&mut self, h: f64) -> Result<(), String> {
-        let n = self.check_step(h)?;
+        let substeps = self.check_step(h)?;
+        self.step_checked(h, substeps)
+    }
+
+    /// [`Identifier::step`] with the substep count `check_step(h)` gave, nothing having
+    /// changed since (the FMU checks a step before it takes it, and this spares it the
+    /// second check). On error nothing changes.
+    #[inline]
+    pub fn step_checked(&mut self, h: f64, substeps: u64) -> Result<(), String> {
+        let n = substeps;
         self.compute();
         let smp = self.sample;
         let p = &self.params;

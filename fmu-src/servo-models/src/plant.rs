@@ -159,7 +159,21 @@ impl Plant {
     /// Integrate over `h` with `u` and `d` held, then take a new encoder reading.
     /// On error the state is unchanged.
     pub fn step(&mut self, h: f64) -> Result<(), String> {
-        let n = rk4::substep_count(h, self.params.max_substep)?;
+        let substeps = self.check_step(h)?;
+        self.step_checked(h, substeps)
+    }
+
+    /// Whether a step of `h` can be taken: its number of RK4 substeps, or why not.
+    pub fn check_step(&self, h: f64) -> Result<u64, String> {
+        rk4::substep_count(h, self.params.max_substep)
+    }
+
+    /// [`Plant::step`] with the substep count `check_step(h)` gave (the FMU checks a step
+    /// before it takes it, and this spares it the second check). On error the state is
+    /// unchanged.
+    #[inline]
+    pub fn step_checked(&mut self, h: f64, substeps: u64) -> Result<(), String> {
+        let n = substeps;
         if !self.u.is_finite() {
             return Err(format!("input u must be finite, got {}", self.u));
         }

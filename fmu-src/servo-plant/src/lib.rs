@@ -175,12 +175,15 @@ impl Model for ServoPlant {
         self.plant().map(|_| ())
     }
 
-    fn check_step(&self, h: f64) -> Result<(), String> {
-        servo_models::rk4::substep_count(h, self.params.max_substep).map(|_| ())
+    /// The RK4 substeps of the step (from the parameters, which the plant is built from).
+    type Step = u64;
+
+    fn check_step(&self, h: f64) -> Result<u64, String> {
+        servo_models::rk4::substep_count(h, self.params.max_substep)
     }
 
-    fn do_step(&mut self, _time: f64, h: f64, _log: &Logger) -> Result<(), String> {
-        self.plant()?.step(h)
+    fn do_step(&mut self, _time: f64, h: f64, substeps: u64, _log: &Logger) -> Result<(), String> {
+        self.plant()?.step_checked(h, substeps)
     }
 
     fn check_restored(&self) -> Result<(), String> {
