@@ -684,7 +684,7 @@ impl Identifier {
     pub fn step_checked(&mut self, h: f64, substeps: u64) -> Result<(), String> {
         let n = substeps;
         self.compute();
-        let smp = self.sample;
+        let smp = &self.sample;
         let p = &self.params;
 
         // Model: xe'' = -g1 sin xe - g2 xe' + b ue + d with the current estimates, by the same
