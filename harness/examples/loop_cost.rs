@@ -10,7 +10,9 @@
 //!
 //! Paths: `direct`, `direct-recorded` (`servo_models::ClosedLoop`), `harness`,
 //! `harness-recorded` (the packaged FMUs of `dist/` through the importer and the master), each
-//! the same run as `bench`'s, over the given simulated seconds (default 60) at 1 ms steps.
+//! the same run as `bench`'s, over the given simulated seconds (default 60) at 1 ms steps;
+//! `master`: the master with two trivial FMUs (`bench`'s `master_overhead`, the C test FMU
+//! compiled with `cc`).
 //! The toggles count the loop alone, not loading the archives.
 
 use std::path::Path;
@@ -29,7 +31,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let (plant, ident, _) = bench::load_fmus(Path::new("dist"), false)?;
             bench::run_harness(&plant, &ident, duration, h, path == "harness-recorded")?.2
         }
-        other => return Err(format!("unknown path {other:?}: direct, direct-recorded, harness or harness-recorded").into()),
+        "master" => {
+            let dir = tempfile::tempdir()?;
+            let gain = fmi_importer::Fmu::load(harness::bench_latency::build_gain_fmu(dir.path())?)?;
+            harness::bench_latency::run_unrecorded(harness::bench_latency::trivial_system(&gain)?, duration, h)?;
+            [f64::NAN; 8]
+        }
+        other => return Err(format!("unknown path {other:?}: direct, direct-recorded, harness, harness-recorded or master").into()),
     };
     println!("{path}: {} steps, final state {finals:?}", hs.len());
     Ok(())

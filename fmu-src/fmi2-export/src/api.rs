@@ -406,8 +406,8 @@ pub(crate) unsafe fn get_real_as<M: Model>(function: &'static str, c: fmi2Compon
 
 /// Checks every value reference, then lets the model answer the batch.
 pub(crate) fn read_reals<M: Model>(inst: &mut Instance<M>, function: &'static str, refs: &[u32], values: &mut [f64]) -> CallResult {
-    for &r in refs {
-        inst.variable(BaseType::Real, r)?;
+    if let Some(&unknown) = refs.iter().find(|&&r| inst.index.find(BaseType::Real, r).is_none()) {
+        inst.variable(BaseType::Real, unknown)?;
     }
     inst.model.get_reals(refs, values).map_err(|i| match inst.variable(BaseType::Real, refs[i]) {
         Ok(var) => internal(function, var.name),
