@@ -170,14 +170,15 @@ pub struct VarIndex {
 impl VarIndex {
     /// The index of `vars`; `settable(v)` gives the states in which `v` may be set.
     pub fn new(vars: &[Variable], settable: impl Fn(&Variable) -> u8) -> Self {
-        let mut by_type: [Vec<Slot>; 4] = Default::default();
+        // Each table sized once: one allocation per type that has variables.
+        let mut len = [0usize; 4];
+        for v in vars {
+            let l = &mut len[v.base_type() as usize];
+            *l = (*l).max(v.vr as usize + 1);
+        }
+        let mut by_type: [Vec<Slot>; 4] = len.map(|n| vec![Slot::EMPTY; n]);
         for (i, v) in vars.iter().enumerate() {
-            let slots = &mut by_type[v.base_type() as usize];
-            let vr = v.vr as usize;
-            if slots.len() <= vr {
-                slots.resize(vr + 1, Slot::EMPTY);
-            }
-            slots[vr] = Slot::of(i, v, settable(v));
+            by_type[v.base_type() as usize][v.vr as usize] = Slot::of(i, v, settable(v));
         }
         VarIndex { by_type }
     }
