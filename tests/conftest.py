@@ -49,6 +49,14 @@ def runs(ssp_dir, fmu_dir, tmp_path_factory) -> Runs:
 
 
 @pytest.fixture(scope="session")
+def pythonfmu3_plant(tmp_path_factory):
+    """tests/pythonfmu3/PendulumPlant.py built by pythonfmu3 once per session: an FMI 3.0
+    plant from another exporter, for any test that runs it (fmpy here, the harness too)."""
+    return interop.pythonfmu_build(paths.TESTS_DIR / "pythonfmu3" / "PendulumPlant.py", tmp_path_factory.mktemp("pythonfmu3"),
+                                   interop.PENDULUM, tool="pythonfmu3")
+
+
+@pytest.fixture(scope="session")
 def fmus(fmu_dir, tmp_path_factory) -> dict[str, fmutk.FmuInfo]:
     """Both FMUs, extracted once: {"ServoPlant": FmuInfo, "ServoIdentifier": FmuInfo}."""
     root = tmp_path_factory.mktemp("fmus")

@@ -1,8 +1,9 @@
 """FMUs made by another exporter (pythonfmu) in the harness's importer and master.
 
-- PendulumPlant (tests/pythonfmu/PendulumPlant.py): ServoPlant's variables, the RK4 of
-  rk4.rs ported to Python. Under the ServoIdentifier, with ideal sensing on both sides
-  (counts_per_rev = 0, dac_bits = 0), its position must follow ServoPlant's to 1e-12 rad.
+- PendulumPlant (tests/pythonfmu/PendulumPlant.py, the physics in pendulum.py beside it):
+  ServoPlant's variables, the RK4 of rk4.rs ported to Python. Under the ServoIdentifier,
+  with ideal sensing on both sides (counts_per_rev = 0, dac_bits = 0), its position must
+  follow ServoPlant's to 1e-12 rad.
 - Counter (tests/pythonfmu/Counter.py): another shape, only Integer and Boolean signals and a
   String parameter; `info` lists it and `run` connects two of them.
 
@@ -46,7 +47,10 @@ start = {{ dac_bits = 0 }}
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("pythonfmu")
-    return {name: interop.pythonfmu_build(SCRIPTS / f"{name}.py", out) for name in ("PendulumPlant", "Counter")}
+    return {
+        "PendulumPlant": interop.pythonfmu_build(SCRIPTS / "PendulumPlant.py", out, interop.PENDULUM),
+        "Counter": interop.pythonfmu_build(SCRIPTS / "Counter.py", out),
+    }
 
 
 @pytest.fixture(scope="module")

@@ -1,233 +1,48 @@
-"""The servo plant as a pythonfmu FMU: an FMU made by another exporter, with ServoPlant's
-variable names, for checking that the harness imports foreign FMUs correctly.
-
-    x'' = -gamma1 sin(x) - gamma2 x' + b sat(u) + d - coulomb sign(x')
-
-Integrated over each communication step by a line-for-line port of
-``fmu-src/servo-models/src/rk4.rs`` (``integrate`` and ``substep_count``, with its series of
-the stage offsets to 7th order and the default ``max_substep`` of 1 ms), the same floating-point operations in the same order, so with ideal
-sensing (``counts_per_rev = 0``, ``dac_bits = 0``) this plant and ServoPlant follow the same
-trajectory up to the rounding of ``sin``/``cos`` (both call the C library's).
-
-Not ported: measurement noise (``noise_counts``, ``seed``); those parameters are absent.
-Built by ``pythonfmu build -f PendulumPlant.py`` (tests/test_pythonfmu_plant.py does).
+"""The servo plant as a pythonfmu FMU (FMI 2.0): an FMU made by another exporter, with
+ServoPlant's variable names, for checking that the harness imports foreign FMUs correctly.
+The physics and the variables are ``pendulum.py``'s (shared with the pythonfmu3 plant of
+``tests/pythonfmu3/``); built by ``pythonfmu build -f PendulumPlant.py pendulum.py``
+(tests/test_pythonfmu.py does).
 """
-
-import math
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
-MAX_SUBSTEPS = 1e8
-SERIES_MAX_DELTA = 2e-2
-REFRESH_SUBSTEPS = 16
+from pendulum import DEPENDENCIES, VARIABLES, Pendulum
+
+ROLES = {
+    "input": (Fmi2Causality.input, Fmi2Variability.continuous),
+    "output": (Fmi2Causality.output, Fmi2Variability.continuous),
+    "parameter": (Fmi2Causality.parameter, Fmi2Variability.fixed),
+    "counter": (Fmi2Causality.output, Fmi2Variability.discrete),
+}
+TYPES = {float: Real, int: Integer}
 
 
-def round_half_away(v):
-    """Rust's f64::round: halves away from zero."""
-    t = float(math.trunc(v))
-    if abs(v - t) >= 0.5:
-        t += math.copysign(1.0, v)
-    return t
-
-
-def substep_count(h, max_substep):
-    if not (math.isfinite(h) and h > 0.0):
-        raise ValueError(f"step size must be finite and > 0, got {h}")
-    if not (math.isfinite(max_substep) and max_substep > 0.0):
-        raise ValueError(f"max_substep must be finite and > 0, got {max_substep}")
-    ratio = h / max_substep
-    if ratio > MAX_SUBSTEPS:
-        raise ValueError(f"step size {h} needs {ratio:.3e} substeps of at most {max_substep}")
-    nearest = round_half_away(ratio)
-    n = nearest if abs(ratio - nearest) <= 1e-9 * max(nearest, 1.0) else float(math.ceil(ratio))
-    return int(max(n, 1.0))
-
-
-def sin_cosm1_small(d):
-    S3 = -1.0 / 6.0
-    S5 = 1.0 / 120.0
-    S7 = -1.0 / 5040.0
-    C2 = -0.5
-    C4 = 1.0 / 24.0
-    C6 = -1.0 / 720.0
-    d2 = d * d
-    s = d + (d * d2) * (S3 + d2 * (S5 + d2 * S7))
-    cm1 = d2 * (C2 + d2 * (C4 + d2 * C6))
-    return s, cm1
-
-
-def stage_poly(gs, gc, b0, tau_pow):
-    return (
-        b0,
-        gc * tau_pow[1],
-        -gs * tau_pow[2],
-        -gc * tau_pow[3],
-        gs * tau_pow[4],
-        gc * tau_pow[5],
-        -gs * tau_pow[6],
-        -gc * tau_pow[7],
-    )
-
-
-def poly_eval(b, w):
-    w2 = w * w
-    w4 = w2 * w2
-    p01 = b[0] + b[1] * w
-    p23 = b[2] + b[3] * w
-    p45 = b[4] + b[5] * w
-    p67 = b[6] + b[7] * w
-    return (p01 + w2 * p23) + w4 * (p45 + w2 * p67)
-
-
-def sign(v):
-    return float((v > 0.0) - (v < 0.0))
-
-
-def powers(tau):
-    t2 = tau * tau
-    t4 = t2 * t2
-    return (
-        1.0,
-        tau,
-        t2 * 0.5,
-        t2 * tau * (1.0 / 6.0),
-        t4 * (1.0 / 24.0),
-        t4 * tau * (1.0 / 120.0),
-        t4 * t2 * (1.0 / 720.0),
-        t4 * t2 * tau * (1.0 / 5040.0),
-    )
-
-
-def integrate(gamma1, gamma2, b, coulomb, state, u, d, h, n):
-    """rk4::integrate: n equal RK4 substeps over h with u and d held."""
-    dt = h / float(n)
-    half = 0.5 * dt
-    sixth = dt / 6.0
-    drive = b * u + d
-    tau_half, tau_full, tau_unit = powers(half), powers(dt), powers(1.0)
-    w_half, w_full = SERIES_MAX_DELTA / half, SERIES_MAX_DELTA / dt
-
-    def friction(w):
-        return coulomb * sign(w) if coulomb != 0.0 else 0.0
-
-    x, v = state
-    gs, gc = 0.0, 0.0
-    for i in range(n):
-        if i % REFRESH_SUBSTEPS == 0:
-            s, co = math.sin(x), math.cos(x)
-            gs, gc = -gamma1 * s, -gamma1 * co
-        b0 = gs + drive
-        a1 = b0 - gamma2 * v - friction(v)
-        v2 = v + half * a1
-        if abs(v) <= w_half:
-            sd, cdm1 = sin_cosm1_small(half * v)
-            g2 = b0 + (gs * cdm1 + gc * sd)
-        else:
-            g2 = -gamma1 * math.sin(x + half * v) + drive
-        a2 = g2 - gamma2 * v2 - friction(v2)
-        v3 = v + half * a2
-        p_half = stage_poly(gs, gc, b0, tau_half)
-        p_full = stage_poly(gs, gc, b0, tau_full)
-
-        def stage(p, w_max, tau, w_prev, w):
-            if abs(w_prev) <= w_max:
-                g = poly_eval(p, w_prev)
-            else:
-                g = -gamma1 * math.sin(x + tau * w_prev) + drive
-            return g - gamma2 * w - friction(w)
-
-        a3 = stage(p_half, w_half, half, v2, v3)
-        v4 = v + dt * a3
-        a4 = stage(p_full, w_full, dt, v3, v4)
-        dx = dt * v + (sixth * dt) * ((a1 + a2) + a3)
-        nxt = x + dx
-        v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        if abs(dx) <= SERIES_MAX_DELTA:
-            dgs = poly_eval(stage_poly(gs, gc, 0.0, tau_unit), dx)
-            dgc = poly_eval(stage_poly(gc, -gs, 0.0, tau_unit), dx)
-            gs, gc = gs + dgs, gc + dgc
-        else:
-            s, co = math.sin(nxt), math.cos(nxt)
-            gs, gc = -gamma1 * s, -gamma1 * co
-        x = nxt
-    return x, v
-
-
-def dac(u, u_max, bits):
-    """quantize::dac: saturation at +-u_max, then 2**bits levels (bits = 0: saturation only)."""
-    clamped = max(-u_max, min(u_max, u))
-    if bits <= 0:
-        return clamped
-    levels = float(1 << bits)
-    step = 2.0 * u_max / levels
-    half = 0.5 * levels
-    code = max(-half, min(half - 1.0, round_half_away(clamped / step)))
-    return code * step
-
-
-def encoder(x, counts_per_rev):
-    if counts_per_rev <= 0:
-        return x
-    step = (2.0 * math.pi) / float(counts_per_rev)
-    return round_half_away(x / step) * step
-
-
-class PendulumPlant(Fmi2Slave):
+class PendulumPlant(Fmi2Slave, Pendulum):
     author = "servo project tests"
     description = "Servo plant (pendulum) in Python: ServoPlant's variables, RK4 ported from rk4.rs"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.u = 0.0
-        self.d = 0.0
-        self.gamma1 = 26.0
-        self.gamma2 = 10.0
-        self.b = 3.0
-        self.x0 = 0.0
-        self.v0 = 0.0
-        self.u_max = 5.0
-        self.coulomb = 0.0
-        self.max_substep = 1e-3
-        self.counts_per_rev = 10000
-        self.dac_bits = 12
-        self.x_true = 0.0
-        self.v_true = 0.0
-        self.steps = 0
-        inp = dict(causality=Fmi2Causality.input, variability=Fmi2Variability.continuous)
-        out = dict(causality=Fmi2Causality.output, variability=Fmi2Variability.continuous)
-        par = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
-        self.register_variable(Real("x", getter=lambda: encoder(self.x_true, self.counts_per_rev), **out))
-        self.register_variable(Real("x_true", **out))
-        self.register_variable(Real("v_true", **out))
-        self.register_variable(Real("u_applied", getter=lambda: dac(self.u, self.u_max, self.dac_bits), **out))
-        self.register_variable(Real("u", **inp))
-        self.register_variable(Real("d", **inp))
-        for name in ("gamma1", "gamma2", "b", "x0", "v0", "u_max", "coulomb", "max_substep"):
-            self.register_variable(Real(name, **par))
-        for name in ("counts_per_rev", "dac_bits"):
-            self.register_variable(Integer(name, **par))
-        self.register_variable(Integer("steps", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete))
+        self.reset()
+        for name, role, kind in VARIABLES:
+            causality, variability = ROLES[role]
+            self.register_variable(TYPES[kind](name, causality=causality, variability=variability, getter=self.getter(name)))
 
     def to_xml(self, model_options=dict()):
         # pythonfmu lists outputs without dependencies, which FMI 2.0 reads as "depends on
-        # every input": the positions would then depend on u and close an algebraic loop with
-        # the identifier. Declare what this model does: only u_applied depends on u.
+        # every input": declare DEPENDENCIES (ModelStructure indices count from 1).
         root = super().to_xml(model_options)
-        index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
+        variables = list(self.vars.values())
+        index = {v.name: i + 1 for i, v in enumerate(variables)}
         for unknown in root.iter("Unknown"):
-            name = list(self.vars.values())[int(unknown.get("index")) - 1].name
-            unknown.set("dependencies", str(index["u"]) if name == "u_applied" else "")
+            name = variables[int(unknown.get("index")) - 1].name
+            unknown.set("dependencies", " ".join(str(index[d]) for d in DEPENDENCIES[name]))
         return root
 
     def exit_initialization_mode(self):
-        self.x_true = float(self.x0)
-        self.v_true = float(self.v0)
+        self.start()
 
     def do_step(self, current_time, step_size):
-        n = substep_count(step_size, self.max_substep)
-        u = dac(self.u, self.u_max, self.dac_bits)
-        self.x_true, self.v_true = integrate(
-            self.gamma1, self.gamma2, self.b, self.coulomb, (self.x_true, self.v_true), u, self.d, step_size, n
-        )
-        self.steps += 1
+        self.advance(step_size)
         return True

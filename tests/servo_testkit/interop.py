@@ -1,5 +1,5 @@
 """Helpers of the interoperability tests: the harness binary, its CSV files, the pythonfmu
-build, and the libpython that pythonfmu FMUs need in a process that is not Python.
+and pythonfmu3 builds, and the libpython that their FMUs need in a process that is not Python.
 """
 
 from __future__ import annotations
@@ -74,10 +74,15 @@ def libpython() -> Path:
     pytest.fail(f"this Python ({sys.executable}) has no shared libpython ({name}); pythonfmu FMUs need one", pytrace=False)
 
 
-def pythonfmu_build(script: Path, dest: Path) -> Path:
-    """`pythonfmu build -f SCRIPT -d DEST` with this venv's pythonfmu; returns the .fmu."""
+#: The plant's physics and variables, shared by the pythonfmu and pythonfmu3 plants.
+PENDULUM = paths.TESTS_DIR / "pythonfmu" / "pendulum.py"
+
+
+def pythonfmu_build(script: Path, dest: Path, *project_files: Path, tool: str = "pythonfmu") -> Path:
+    """`TOOL build -f SCRIPT -d DEST PROJECT_FILES...` with this venv's pythonfmu (FMI 2.0) or
+    pythonfmu3 (FMI 3.0); returns the .fmu."""
     dest.mkdir(parents=True, exist_ok=True)
-    run([VENV_BIN / "pythonfmu", "build", "-f", script, "-d", dest])
+    run([VENV_BIN / tool, "build", "-f", script, "-d", dest, *project_files])
     fmu = dest / f"{script.stem}.fmu"
-    assert fmu.is_file(), f"pythonfmu build wrote no {fmu.name} in {dest}"
+    assert fmu.is_file(), f"{tool} build wrote no {fmu.name} in {dest}"
     return fmu
