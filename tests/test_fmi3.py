@@ -152,9 +152,9 @@ def attribute(v, name):
 @pytest.mark.parametrize("name", paths.FMU_NAMES)
 def test_the_two_descriptions_agree(name):
     """fmpy reads both files; every FMI 2.0 variable is in FMI 3.0 with the same value
-    reference, causality, variability, initial, start, min, max and unit (FMI 3.0 adds only
-    `time`), and the unit definitions, instantiation token, log categories, default
-    experiment and output dependencies are the same."""
+    reference, causality, variability, initial, start, min, max, unit and display unit
+    (FMI 3.0 adds only `time`), and the unit definitions, instantiation token, log
+    categories, default experiment and output dependencies are the same."""
     md2, v2 = variables(2, name)
     md3, v3 = variables(3, name)
     assert md3.fmiVersion == "3.0" and md3.instantiationToken == md2.guid
@@ -163,7 +163,7 @@ def test_the_two_descriptions_agree(name):
     assert v3["time"].causality == "independent"
     for n, a in v2.items():
         b = v3[n]
-        for attr in ("valueReference", "causality", "variability", "initial", "start", "min", "max", "unit"):
+        for attr in ("valueReference", "causality", "variability", "initial", "start", "min", "max", "unit", "displayUnit"):
             assert attribute(a, attr) == attribute(b, attr), f"{name}.{n}: {attr} {attribute(a, attr)!r} != {attribute(b, attr)!r}"
         assert TYPES[a.type] == b.type, f"{name}.{n}: {a.type} became {b.type}"
     units = lambda md: {u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.A, u.baseUnit.rad)

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use fmi2_schema::ModelDescription;
+use fmi2_schema::docs_page::FmiVersion;
 
 use cosim_master::fsutil::{self, atomic_write};
 
@@ -102,9 +103,14 @@ pub const DOCUMENTATION_ENTRY: &str = "documentation/index.html";
 /// The FMU's `documentation/index.html`: the text of `<root>/modelDescription/<name>.md` with
 /// the tables generated from the model description, so the page lists what the FMU declares.
 pub fn documentation_page(root: &Path, name: &str, md: &ModelDescription) -> Result<String, PackageError> {
+    documentation_page_for(root, name, md, FmiVersion::Fmi2)
+}
+
+/// [`documentation_page`] in the terms of the FMI version of the archive it goes into.
+pub fn documentation_page_for(root: &Path, name: &str, md: &ModelDescription, version: FmiVersion) -> Result<String, PackageError> {
     let path = root.join("modelDescription").join(format!("{name}.md"));
     let prose = fs::read_to_string(&path).map_err(|source| PackageError::Io { path: path.clone(), source })?;
-    fmi2_schema::docs_page::render(md, &prose).map_err(|source| PackageError::Docs { path, source })
+    fmi2_schema::docs_page::render_for(md, &prose, version).map_err(|source| PackageError::Docs { path, source })
 }
 
 /// Writes `<out>/<name>.fmu` from `<root>/modelDescription/<name>.xml`, its documentation
@@ -122,7 +128,8 @@ pub const FMI3_PLATFORM: &str = "x86_64-linux";
 /// functions beside the `fmi2*` ones) with the FMI 3.0 modelDescription.xml derived from
 /// `<root>/modelDescription/<name>.xml`.
 pub fn package_one_fmi3(root: &Path, name: &str, out: &Path) -> Result<PathBuf, PackageError> {
-    let (md, _, page, lib) = sources(root, name)?;
+    let (md, _, _, lib) = sources(root, name)?;
+    let page = documentation_page_for(root, name, &md, FmiVersion::Fmi3)?;
     let xml_path = root.join("modelDescription").join(format!("{name}.xml"));
     let xml = fmi2_schema::fmi3::model_description(&md).map_err(|message| PackageError::Fmi3 { path: xml_path, message })?;
     check_fmi3_exports(&release_dir(root).join(format!("lib{name}.so")))?;

@@ -1,18 +1,27 @@
-//! An FMU's `documentation/index.html` (FMI 2.0, section 2.3), generated from its model
-//! description and a short Markdown text written beside it, so the page cannot drift from
-//! what the FMU declares.
+//! An FMU's `documentation/index.html` (FMI 2.0, section 2.3; FMI 3.0, section 2.5),
+//! generated from its model description and a short Markdown text written beside it, so the
+//! page cannot drift from what the FMU declares.
+//!
+//! One text gives the page of both archives: [`render_for`] writes it in the terms of either
+//! FMI version ([`FmiVersion`]): type names (`Real` or `Float64`), the token (`guid` or
+//! `instantiationToken`), capability flags, function names, and the variables only FMI 3.0
+//! has (`time` and the arrays, see [`crate::fmi3`]), all taken from the FMI 2.0 description.
 //!
 //! The text is CommonMark. Fenced code blocks whose info string is one of these are
-//! replaced by tables generated from the model description:
+//! replaced by what the model description declares:
 //!
 //! - ```` ```summary ````: FMI version, identifiers, default experiment, capabilities and log
 //!   categories;
 //! - ```` ```variables ````: one variable per line, its name and optionally, after
 //!   whitespace, where its default comes from; rendered as a table of name, type, causality
 //!   and variability, start value, unit (and display unit), range and description. Every
-//!   variable of the model description must be listed in exactly one such block;
+//!   variable of the version's description must be listed in exactly one such block; a
+//!   variable only FMI 3.0 has is left out of the FMI 2.0 page;
 //! - ```` ```dependencies ````: the direct feedthrough that ModelStructure declares;
-//! - ```` ```units ````: the unit definitions, their display units and the variables using them.
+//! - ```` ```units ````: the unit definitions, their display units and the variables using them;
+//! - ```` ```calling-sequence ````: its content (a master's loop over the communication points,
+//!   in version-neutral pseudo-code) inside the version's calls before and after it, with the
+//!   start and stop time of the default experiment.
 //!
 //! All text is escaped, the text's own raw HTML included; images and links that leave the
 //! page are refused, so the page is self-contained.
@@ -22,6 +31,7 @@ use std::fmt::Write;
 
 use pulldown_cmark::{CodeBlockKind, CowStr, Event, Options, Parser, Tag, TagEnd};
 
+use crate::fmi3;
 use crate::model::*;
 
 /// A problem with the Markdown text, at a 1-based line of it when one is to blame.
@@ -36,10 +46,111 @@ fn refuse(line: usize, message: String) -> DocsError {
     DocsError { line: Some(line), message }
 }
 
-/// The HTML page for `md`, with `prose` (Markdown, see the module documentation) as its body.
+/// The FMI version whose archive a page goes into.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    Fmi2,
+    Fmi3,
+}
+
+impl FmiVersion {
+    fn number(self) -> &'static str {
+        match self {
+            FmiVersion::Fmi2 => "2.0",
+            FmiVersion::Fmi3 => "3.0",
+        }
+    }
+
+    /// What the model description calls the token an instance must be given back.
+    fn token(self) -> &'static str {
+        match self {
+            FmiVersion::Fmi2 => "GUID",
+            FmiVersion::Fmi3 => "instantiationToken",
+        }
+    }
+
+    fn type_name(self, t: VarType) -> &'static str {
+        match self {
+            FmiVersion::Fmi2 => t.name(),
+            FmiVersion::Fmi3 => fmi3::type_name(t),
+        }
+    }
+
+    /// The functions a master calls around its loop, and the ones it calls in it.
+    fn calls(self) -> [&'static str; 4] {
+        match self {
+            FmiVersion::Fmi2 => [
+                "instantiate both (fmi2Instantiate); fmi2SetupExperiment(start {start}, stop {stop}) on each",
+                "fmi2EnterInitializationMode; set parameters (optional); fmi2ExitInitializationMode",
+                "fmi2Terminate; fmi2FreeInstance",
+                "get, set and doStep are fmi2GetReal (fmi2GetInteger, fmi2GetBoolean), fmi2SetReal, fmi2DoStep",
+            ],
+            FmiVersion::Fmi3 => [
+                "instantiate both (fmi3InstantiateCoSimulation, event mode not used, no early return)",
+                "fmi3EnterInitializationMode(start {start}, stop {stop}); set parameters (optional); fmi3ExitInitializationMode",
+                "fmi3Terminate; fmi3FreeInstance",
+                "get, set and doStep are fmi3GetFloat64 (fmi3GetInt32, fmi3GetBoolean), fmi3SetFloat64, fmi3DoStep",
+            ],
+        }
+    }
+}
+
+/// The HTML page for `md`, with `prose` (Markdown, see the module documentation) as its
+/// body, for the FMI 2.0 archive.
 pub fn render(md: &ModelDescription, prose: &str) -> Result<String, DocsError> {
-    let body = render_body(md, prose)?;
-    Ok(page(md, &body))
+    render_for(md, prose, FmiVersion::Fmi2)
+}
+
+/// The HTML page for the archive of `version` of the FMU that `md` (the FMI 2.0 description)
+/// declares.
+pub fn render_for(md: &ModelDescription, prose: &str, version: FmiVersion) -> Result<String, DocsError> {
+    let arrays = fmi3::arrays(md).map_err(|message| DocsError { line: None, message })?;
+    let ctx = Page { md, version, arrays };
+    let body = render_body(&ctx, prose)?;
+    Ok(page(&ctx, &body))
+}
+
+/// What the page is written from: the FMI 2.0 description, the version, FMI 3.0's arrays.
+struct Page<'a> {
+    md: &'a ModelDescription,
+    version: FmiVersion,
+    arrays: Vec<fmi3::ArrayView<'a>>,
+}
+
+/// Something a variables table can list.
+#[derive(Clone, Copy)]
+enum Item<'a> {
+    Scalar(&'a ScalarVariable),
+    /// FMI 3.0's independent variable.
+    Time,
+    Array(&'a fmi3::ArrayView<'a>),
+}
+
+impl<'a> Page<'a> {
+    fn item(&'a self, name: &str) -> Option<Item<'a>> {
+        if let Some(v) = self.md.variable(name) {
+            return Some(Item::Scalar(v));
+        }
+        if name == fmi3::TIME_NAME {
+            return Some(Item::Time);
+        }
+        self.arrays.iter().find(|a| a.name == name).map(Item::Array)
+    }
+
+    /// Whether the version's description declares `item`.
+    fn declares(&self, item: Item<'_>) -> bool {
+        matches!(item, Item::Scalar(_)) || self.version == FmiVersion::Fmi3
+    }
+
+    /// The names of every variable the version's description declares.
+    fn names(&self) -> Vec<&str> {
+        let mut names: Vec<&str> = self.md.model_variables.variables.iter().map(|v| v.name.as_str()).collect();
+        if self.version == FmiVersion::Fmi3 {
+            names.push(fmi3::TIME_NAME);
+            names.extend(self.arrays.iter().map(|a| a.name));
+        }
+        names
+    }
 }
 
 /// Escapes text for HTML element content and attribute values.
@@ -49,7 +160,8 @@ pub fn escape(text: &str) -> String {
     out
 }
 
-fn page(md: &ModelDescription, body: &str) -> String {
+fn page(ctx: &Page<'_>, body: &str) -> String {
+    let md = ctx.md;
     let name = escape(&md.model_name);
     let mut s = String::new();
     let _ = write!(
@@ -64,9 +176,11 @@ fn page(md: &ModelDescription, body: &str) -> String {
     s.push_str(body);
     let _ = write!(
         s,
-        "<footer>Generated from this FMU's <code>modelDescription.xml</code> (GUID <code>{}</code>) \
+        "<footer>Generated from this FMU's <code>modelDescription.xml</code> (FMI {}, {} <code>{}</code>) \
          and the text kept beside it: every table lists what the model description declares.</footer>\n\
          </main>\n</body>\n</html>\n",
+        ctx.version.number(),
+        ctx.version.token(),
         escape(&md.guid)
     );
     s
@@ -89,7 +203,7 @@ footer { margin-top: 3em; color: #666; font-size: .9em; }
 /// What the variables blocks have placed so far: variable name -> line of the text.
 type Placed = HashMap<String, usize>;
 
-fn render_body(md: &ModelDescription, prose: &str) -> Result<String, DocsError> {
+fn render_body(ctx: &Page<'_>, prose: &str) -> Result<String, DocsError> {
     let options = Options::ENABLE_TABLES | Options::ENABLE_HEADING_ATTRIBUTES;
     let line_of = |offset: usize| prose[..offset.min(prose.len())].matches('\n').count() + 1;
     let mut events: Vec<Event<'_>> = Vec::new();
@@ -102,7 +216,7 @@ fn render_body(md: &ModelDescription, prose: &str) -> Result<String, DocsError> 
             match event {
                 Event::Text(t) => text.push_str(&t),
                 Event::End(TagEnd::CodeBlock) => {
-                    let html = expand(md, name, text, *first, &mut placed)?;
+                    let html = expand(ctx, name, text, *first, &mut placed)?;
                     events.push(Event::Html(CowStr::from(html)));
                     directive = None;
                 }
@@ -125,36 +239,50 @@ fn render_body(md: &ModelDescription, prose: &str) -> Result<String, DocsError> 
             other => events.push(other),
         }
     }
-    check_all_placed(md, &placed)?;
+    check_all_placed(ctx, &placed)?;
     let mut html = String::new();
     pulldown_cmark::html::push_html(&mut html, events.into_iter());
     Ok(html)
 }
 
 fn is_directive(info: &str) -> bool {
-    matches!(info.trim(), "summary" | "variables" | "dependencies" | "units")
+    matches!(info.trim(), "summary" | "variables" | "dependencies" | "units" | "calling-sequence")
 }
 
-fn expand(md: &ModelDescription, directive: &str, text: &str, first: usize, placed: &mut Placed) -> Result<String, DocsError> {
+fn expand(ctx: &Page<'_>, directive: &str, text: &str, first: usize, placed: &mut Placed) -> Result<String, DocsError> {
+    let md = ctx.md;
     let content = text.lines().position(|l| !l.trim().is_empty());
-    if let (false, Some(i)) = (directive == "variables", content) {
+    if let (false, Some(i)) = (matches!(directive, "variables" | "calling-sequence"), content) {
         return Err(refuse(first + i, format!("a ```{directive} block takes no content")));
     }
     Ok(match directive {
-        "summary" => summary_table(md),
+        "summary" => summary_table(ctx),
         "dependencies" => dependencies_table(md),
         "units" => units_table(md),
-        _ => variables_table(md, &variable_entries(md, text, first, placed)?),
+        "calling-sequence" => calling_sequence(ctx, text),
+        _ => variables_table(ctx, &variable_entries(ctx, text, first, placed)?),
     })
+}
+
+/// The loop of a ```calling-sequence block inside the version's calls.
+fn calling_sequence(ctx: &Page<'_>, body: &str) -> String {
+    let [before, init, after, in_loop] = ctx.version.calls();
+    let experiment = ctx.md.default_experiment.as_ref();
+    let time = |t: Option<f64>, default: &str| t.map(number).unwrap_or_else(|| default.into());
+    let start = time(experiment.and_then(|d| d.start_time), "t0");
+    let stop = time(experiment.and_then(|d| d.stop_time), "tEnd");
+    let fill = |line: &str| line.replace("{start}", &start).replace("{stop}", &stop);
+    let text = format!("{}\n{}\n{}{}\n({in_loop})\n", fill(before), fill(init), body, after);
+    format!("<pre><code class=\"language-text\">{}</code></pre>\n", escape(&text))
 }
 
 /// One row of a variables table: the variable and where its default comes from.
 struct Entry<'a> {
-    variable: &'a ScalarVariable,
+    item: Item<'a>,
     source: &'a str,
 }
 
-fn variable_entries<'a>(md: &'a ModelDescription, text: &'a str, first: usize, placed: &mut Placed) -> Result<Vec<Entry<'a>>, DocsError> {
+fn variable_entries<'a>(ctx: &'a Page<'a>, text: &'a str, first: usize, placed: &mut Placed) -> Result<Vec<Entry<'a>>, DocsError> {
     let mut entries = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = first + i;
@@ -163,25 +291,31 @@ fn variable_entries<'a>(md: &'a ModelDescription, text: &'a str, first: usize, p
             continue;
         }
         let (name, source) = raw.split_once(char::is_whitespace).unwrap_or((raw, ""));
-        let Some(variable) = md.variable(name) else {
+        let Some(item) = ctx.item(name) else {
             return Err(refuse(line, format!("no variable named {name:?} in the model description")));
         };
         if let Some(earlier) = placed.insert(name.to_string(), line) {
             return Err(refuse(line, format!("variable {name:?} is listed a second time (first on line {earlier})")));
         }
-        entries.push(Entry { variable, source: source.trim() });
+        if ctx.declares(item) {
+            entries.push(Entry { item, source: source.trim() });
+        }
     }
     Ok(entries)
 }
 
-fn check_all_placed(md: &ModelDescription, placed: &Placed) -> Result<(), DocsError> {
-    let missing: Vec<&str> = md.model_variables.variables.iter().map(|v| v.name.as_str()).filter(|n| !placed.contains_key(*n)).collect();
+fn check_all_placed(ctx: &Page<'_>, placed: &Placed) -> Result<(), DocsError> {
+    let missing: Vec<&str> = ctx.names().into_iter().filter(|n| !placed.contains_key(*n)).collect();
     if missing.is_empty() {
         return Ok(());
     }
     Err(DocsError {
         line: None,
-        message: format!("variables of the model description listed in no ```variables block: {}", missing.join(", ")),
+        message: format!(
+            "variables of the FMI {} model description listed in no ```variables block: {}",
+            ctx.version.number(),
+            missing.join(", ")
+        ),
     })
 }
 
@@ -210,25 +344,20 @@ fn table(class: &str, head: &[&str], rows: &str) -> String {
     s
 }
 
-fn variables_table(md: &ModelDescription, entries: &[Entry<'_>]) -> String {
+fn variables_table(ctx: &Page<'_>, entries: &[Entry<'_>]) -> String {
+    if entries.is_empty() {
+        // A block of FMI 3.0 variables on the FMI 2.0 page.
+        return String::new();
+    }
     let with_sources = entries.iter().any(|e| !e.source.is_empty());
     let mut rows = String::new();
     for e in entries {
-        let v = e.variable;
-        let mut cells = vec![
-            ("name", format!("<code>{}</code>", escape(&v.name))),
-            ("type", escape(v.var_type().map(VarType::name).unwrap_or("?"))),
-            ("kind", format!("{} {}", v.causality.name(), v.variability.name())),
-            ("start", escape(&start_text(md, v))),
-            ("unit", escape(&unit_text(md, v))),
-            ("range", escape(&range_text(v))),
-            ("description", escape(v.description.as_deref().unwrap_or(""))),
-        ];
+        let (name, mut cells) = item_cells(ctx, e.item);
         if with_sources {
             cells.push(("source", escape(e.source)));
         }
         // An id may not contain whitespace; FMI names may.
-        let id = format!("var-{}", v.name.replace(char::is_whitespace, "_"));
+        let id = format!("var-{}", name.replace(char::is_whitespace, "_"));
         rows.push_str(&row_with_id(Some(&id), &cells));
     }
     let mut head = vec!["Variable", "Type", "Causality, variability", "Start", "Unit", "Range", "Description"];
@@ -236,6 +365,74 @@ fn variables_table(md: &ModelDescription, entries: &[Entry<'_>]) -> String {
         head.push("Default from");
     }
     table("variables", &head, &rows)
+}
+
+/// One variable's row, as text (the type cell as HTML).
+struct RowText<'a> {
+    name: &'a str,
+    type_html: String,
+    causality: &'static str,
+    variability: &'static str,
+    start: String,
+    unit: String,
+    range: String,
+    description: &'a str,
+}
+
+fn row_text<'a>(ctx: &Page<'a>, item: Item<'a>) -> RowText<'a> {
+    let code = |name: &str| format!("<code>{}</code>", escape(name));
+    match item {
+        Item::Scalar(v) => RowText {
+            name: &v.name,
+            type_html: escape(v.var_type().map(|t| ctx.version.type_name(t)).unwrap_or("?")),
+            causality: v.causality.name(),
+            variability: v.variability.name(),
+            start: start_text(ctx.md, v),
+            unit: unit_text(ctx.md, v),
+            range: range_text(v),
+            description: v.description.as_deref().unwrap_or(""),
+        },
+        Item::Time => RowText {
+            name: fmi3::TIME_NAME,
+            type_html: "Float64".into(),
+            causality: "independent",
+            variability: "continuous",
+            start: String::new(),
+            unit: String::new(),
+            range: String::new(),
+            description: fmi3::TIME_DESCRIPTION,
+        },
+        Item::Array(a) => {
+            let links: Vec<String> =
+                a.elements.iter().map(|x| format!("<a href=\"#var-{}\">{}</a>", escape(&x.name), code(&x.name))).collect();
+            RowText {
+                name: a.name,
+                type_html: format!("Float64[{}] of {}", a.elements.len(), links.join(", ")),
+                causality: a.elements[0].causality.name(),
+                variability: a.elements[0].variability.name(),
+                // The FMI 3.0 description gives an array no start: an output's is calculated.
+                start: if a.elements[0].causality == Causality::Output { "calculated".into() } else { String::new() },
+                unit: a.unit().unwrap_or("").to_string(),
+                range: String::new(),
+                description: a.description.unwrap_or(""),
+            }
+        }
+    }
+}
+
+/// The item's name and its cells: name, type, causality and variability, start, unit, range, description.
+fn item_cells<'a>(ctx: &Page<'a>, item: Item<'a>) -> (&'a str, Vec<(&'static str, String)>) {
+    let r = row_text(ctx, item);
+    let cells = vec![
+        ("name", format!("<code>{}</code>", escape(r.name))),
+        ("type", r.type_html),
+        ("kind", format!("{} {}", r.causality, r.variability)),
+        ("start", escape(&r.start)),
+        ("unit", escape(&r.unit)),
+        ("range", escape(&r.range)),
+        ("description", escape(r.description)),
+    ];
+    (r.name, cells)
 }
 
 /// The start value as the model description gives it, followed by the same value in the
@@ -296,18 +493,23 @@ fn short(x: f64) -> String {
     if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
 }
 
-fn summary_table(md: &ModelDescription) -> String {
-    let mut rows: Vec<(&str, String)> = vec![("FMI version", md.fmi_version.clone())];
+fn summary_table(ctx: &Page<'_>) -> String {
+    let (md, version) = (ctx.md, ctx.version);
+    let mut rows: Vec<(&str, String)> = vec![("FMI version", version.number().to_string())];
     if let Some(cs) = &md.co_simulation {
         rows.push(("Interface", format!("co-simulation, modelIdentifier {}", cs.model_identifier)));
-        rows.push(("Capabilities", capabilities(cs).join(", ")));
+        rows.push(("Capabilities", capabilities(cs, version).join(", ")));
     }
     if md.model_exchange.is_some() {
         rows.push(("Interface", "model exchange".into()));
     }
-    rows.push(("GUID", md.guid.clone()));
-    if let Some(tool) = &md.generation_tool {
-        rows.push(("Generation tool", tool.clone()));
+    rows.push((version.token(), md.guid.clone()));
+    let tool = match version {
+        FmiVersion::Fmi2 => md.generation_tool.clone(),
+        FmiVersion::Fmi3 => Some(fmi3::GENERATION_TOOL.to_string()),
+    };
+    if let Some(tool) = tool {
+        rows.push(("Generation tool", tool));
     }
     if let Some(d) = &md.default_experiment {
         let f = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_else(|| "not given".into());
@@ -317,11 +519,15 @@ fn summary_table(md: &ModelDescription) -> String {
     for (key, value) in rows {
         let _ = writeln!(html, "<tr><th scope=\"row\">{}</th><td>{}</td></tr>", escape(key), escape(&value));
     }
+    let description = |c: &Category| {
+        let d = c.description.as_deref().unwrap_or("");
+        if version == FmiVersion::Fmi3 { fmi3::category_description(d) } else { d.to_string() }
+    };
     let categories: Vec<String> = md
         .log_categories
         .iter()
         .flat_map(|l| &l.categories)
-        .map(|c| format!("<code>{}</code>: {}", escape(&c.name), escape(c.description.as_deref().unwrap_or(""))))
+        .map(|c| format!("<code>{}</code>: {}", escape(&c.name), escape(&description(c))))
         .collect();
     if !categories.is_empty() {
         let _ = writeln!(html, "<tr><th scope=\"row\">Log categories</th><td>{}</td></tr>", categories.join("<br/>"));
@@ -329,8 +535,12 @@ fn summary_table(md: &ModelDescription) -> String {
     format!("<table class=\"summary\">\n<tbody>\n{html}</tbody>\n</table>\n")
 }
 
-fn capabilities(cs: &CoSimulation) -> Vec<&'static str> {
-    cs.capability_flags().iter().filter(|f| f.1).map(|f| f.0).collect()
+fn capabilities(cs: &CoSimulation, version: FmiVersion) -> Vec<&'static str> {
+    let on = |flags: &[(&'static str, bool)]| flags.iter().filter(|f| f.1).map(|f| f.0).collect();
+    match version {
+        FmiVersion::Fmi2 => on(&cs.capability_flags()),
+        FmiVersion::Fmi3 => on(&fmi3::capability_flags(cs)),
+    }
 }
 
 fn dependencies_table(md: &ModelDescription) -> String {

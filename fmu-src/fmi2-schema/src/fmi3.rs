@@ -3,7 +3,7 @@
 //!
 //! The translation is one to one: `Real` becomes `Float64`, `Integer` becomes `Int32`,
 //! `Boolean` stays; names, value references, causalities, variabilities, `initial`, start
-//! values, min/max, units, log categories and the default experiment are copied; the
+//! values, min/max, units and display units, log categories and the default experiment are copied; the
 //! `ModelStructure`'s 1-based indices become value references. FMI 3.0 adds what it
 //! requires: the independent variable `time` (value reference [`TIME_VALUE_REFERENCE`],
 //! which the FMI 2.0 file must leave free) and the `CoSimulation` capability flags of
@@ -18,6 +18,28 @@ use crate::model::*;
 /// The value reference of the FMI 3.0 independent variable `time` (FMI 2.0 has none).
 /// The export layer answers it from the instance's clock, under the same number.
 pub const TIME_VALUE_REFERENCE: u32 = 999;
+/// The name and description of that variable.
+pub const TIME_NAME: &str = "time";
+pub const TIME_DESCRIPTION: &str = "Simulation time";
+/// The `generationTool` of the derived description.
+pub const GENERATION_TOOL: &str = "servo-id-fmu (derived from the FMI 2.0 modelDescription.xml)";
+
+/// The FMI 3.0 type of an FMI 2.0 variable type.
+pub fn type_name(t: VarType) -> &'static str {
+    match t {
+        VarType::Real => "Float64",
+        VarType::Integer => "Int32",
+        VarType::Boolean => "Boolean",
+        VarType::String => "String",
+        VarType::Enumeration => "Enumeration",
+    }
+}
+
+/// A log category's description in FMI 3.0 terms: the descriptions name the statuses
+/// ("fmi2Warning"), whose FMI 3.0 names differ only in the digit.
+pub fn category_description(description: &str) -> String {
+    description.replace("fmi2", "fmi3")
+}
 
 /// A `name="value"` attribute, escaped; nothing for `None`.
 fn attr(name: &str, value: Option<impl ToString>) -> String {
@@ -40,6 +62,14 @@ pub struct ArrayView<'a> {
     pub value_reference: u32,
     pub description: Option<&'a str>,
     pub elements: Vec<&'a ScalarVariable>,
+}
+
+impl ArrayView<'_> {
+    /// The unit of the array: one only when every element has it (the estimate vectors mix units).
+    pub fn unit(&self) -> Option<&str> {
+        let first = self.elements.first()?.unit()?;
+        self.elements.iter().all(|e| e.unit() == Some(first)).then_some(first)
+    }
 }
 
 /// The FMI 3.0 arrays the FMI 2.0 file declares (`<VendorAnnotations><Tool
@@ -134,7 +164,7 @@ pub fn model_description(md: &ModelDescription) -> Result<String, String> {
         attr("description", md.description.as_ref()),
         attr("author", md.author.as_ref()),
         attr("version", md.version.as_ref()),
-        attr("generationTool", Some("servo-id-fmu (derived from the FMI 2.0 modelDescription.xml)")),
+        attr("generationTool", Some(GENERATION_TOOL)),
         attr("variableNamingConvention", md.variable_naming_convention.as_ref()),
     )
     .unwrap();
@@ -161,24 +191,31 @@ pub fn model_description(md: &ModelDescription) -> Result<String, String> {
 /// FMI 3.0's co-simulation flags: FMI 2.0's where both have them, and `false` for the
 /// features FMI 3.0 added (event mode, intermediate update, early return), which the
 /// export layer refuses.
+pub fn capability_flags(cs: &CoSimulation) -> [(&'static str, bool); 13] {
+    [
+        ("needsExecutionTool", cs.needs_execution_tool),
+        ("canBeInstantiatedOnlyOncePerProcess", cs.can_be_instantiated_only_once_per_process),
+        ("canGetAndSetFMUState", cs.can_get_and_set_fmu_state),
+        ("canSerializeFMUState", cs.can_serialize_fmu_state),
+        ("providesDirectionalDerivatives", cs.provides_directional_derivative),
+        ("providesAdjointDerivatives", false),
+        ("providesPerElementDependencies", false),
+        ("providesIntermediateUpdate", false),
+        ("mightReturnEarlyFromDoStep", false),
+        ("canReturnEarlyAfterIntermediateUpdate", false),
+        ("hasEventMode", false),
+        ("providesEvaluateDiscreteStates", false),
+        ("canHandleVariableCommunicationStepSize", cs.can_handle_variable_communication_step_size),
+    ]
+}
+
 fn co_simulation(w: &mut String, cs: &CoSimulation) {
-    let flag = |b: bool| if b { "true" } else { "false" };
+    let flags: String = capability_flags(cs).iter().map(|(name, on)| format!(" {name}=\"{on}\"")).collect();
     writeln!(
         w,
-        "  <CoSimulation{} needsExecutionTool=\"{}\" canBeInstantiatedOnlyOncePerProcess=\"{}\" \
-         canGetAndSetFMUState=\"{}\" canSerializeFMUState=\"{}\" providesDirectionalDerivatives=\"{}\" \
-         providesAdjointDerivatives=\"false\" providesPerElementDependencies=\"false\" \
-         maxOutputDerivativeOrder=\"{}\" providesIntermediateUpdate=\"false\" mightReturnEarlyFromDoStep=\"false\" \
-         canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\" providesEvaluateDiscreteStates=\"false\" \
-         canHandleVariableCommunicationStepSize=\"{}\"/>",
+        "  <CoSimulation{}{flags} maxOutputDerivativeOrder=\"{}\"/>",
         attr("modelIdentifier", Some(&cs.model_identifier)),
-        flag(cs.needs_execution_tool),
-        flag(cs.can_be_instantiated_only_once_per_process),
-        flag(cs.can_get_and_set_fmu_state),
-        flag(cs.can_serialize_fmu_state),
-        flag(cs.provides_directional_derivative),
         cs.max_output_derivative_order,
-        flag(cs.can_handle_variable_communication_step_size),
     )
     .unwrap();
 }
@@ -209,8 +246,7 @@ fn log_categories(w: &mut String, categories: Option<&LogCategories>) {
     let Some(categories) = categories.filter(|c| !c.categories.is_empty()) else { return };
     writeln!(w, "  <LogCategories>").unwrap();
     for c in &categories.categories {
-        // The descriptions name the statuses ("fmi2Warning"), whose FMI 3.0 names differ only in the digit.
-        let description = c.description.as_ref().map(|d| d.replace("fmi2", "fmi3"));
+        let description = c.description.as_deref().map(category_description);
         writeln!(w, "    <Category{}{}/>", attr("name", Some(&c.name)), attr("description", description)).unwrap();
     }
     writeln!(w, "  </LogCategories>").unwrap();
@@ -220,8 +256,8 @@ fn model_variables(w: &mut String, md: &ModelDescription) -> Result<(), String> 
     writeln!(w, "  <ModelVariables>").unwrap();
     writeln!(
         w,
-        "    <Float64 name=\"time\" valueReference=\"{TIME_VALUE_REFERENCE}\" causality=\"independent\" \
-         variability=\"continuous\" description=\"Simulation time\"/>"
+        "    <Float64 name=\"{TIME_NAME}\" valueReference=\"{TIME_VALUE_REFERENCE}\" causality=\"independent\" \
+         variability=\"continuous\" description=\"{TIME_DESCRIPTION}\"/>"
     )
     .unwrap();
     for v in &md.model_variables.variables {
@@ -229,8 +265,7 @@ fn model_variables(w: &mut String, md: &ModelDescription) -> Result<(), String> 
     }
     for a in arrays(md)? {
         let e = a.elements[0];
-        // One unit only when every element has it (the estimate vectors mix units).
-        let unit = e.unit().filter(|u| a.elements.iter().all(|x| x.unit() == Some(*u)));
+        let unit = a.unit();
         writeln!(
             w,
             "    <Float64{}{}{}{}{}{}><Dimension start=\"{}\"/></Float64>",
@@ -264,8 +299,9 @@ fn variable(v: &ScalarVariable) -> Result<String, String> {
             return Err(format!("variable {:?}: declaredType and derivative are not translated to FMI 3.0", v.name));
         }
         let typed = format!(
-            "{}{}{}{}",
+            "{}{}{}{}{}",
             attr("unit", r.unit.as_ref()),
+            attr("displayUnit", r.display_unit.as_ref()),
             attr("min", r.min.map(real)),
             attr("max", r.max.map(real)),
             attr("start", r.start.map(real)),

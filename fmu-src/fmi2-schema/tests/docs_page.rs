@@ -1,7 +1,7 @@
 //! The documentation page: generated tables, escaping, and the text's mistakes refused with
 //! their line.
 
-use fmi2_schema::docs_page::{DocsError, render};
+use fmi2_schema::docs_page::{DocsError, FmiVersion, render, render_for};
 use fmi2_schema::{ModelDescription, StartValue};
 
 const MD: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
@@ -34,6 +34,7 @@ It multiplies, <b>loudly</b> & quickly; see [the inputs](#inputs).
 
 ```variables
 u
+time
 ```
 
 ### The rest
@@ -137,12 +138,52 @@ fn the_generated_sections_say_what_the_model_description_declares() {
 #[test]
 fn every_variable_must_be_listed_once() {
     let e = refusal(&PROSE.replace("y\nk ", "k "));
-    assert_eq!(e.to_string(), "variables of the model description listed in no ```variables block: y");
+    assert_eq!(e.to_string(), "variables of the FMI 2.0 model description listed in no ```variables block: y");
     let e = refusal(&PROSE.replace("```variables\nu\n", "```variables\nu\nk\n"));
-    assert_eq!(e.to_string(), "line 19: variable \"k\" is listed a second time (first on line 12)");
+    assert_eq!(e.to_string(), "line 20: variable \"k\" is listed a second time (first on line 12)");
     let e = refusal(&PROSE.replace("```variables\nu\n", "```variables\nu\n\n  kk  a note\n"));
     assert_eq!(e.line, Some(13));
     assert_eq!(e.message, "no variable named \"kk\" in the model description");
+}
+
+#[test]
+fn the_fmi3_page_speaks_fmi3() {
+    let page = render_for(&md(), PROSE, FmiVersion::Fmi3).unwrap();
+    assert_well_formed(&page);
+    assert_eq!(row_cells(&page, "var-u")[1], "Float64");
+    assert_eq!(row_cells(&page, "var-k")[1], "Int32");
+    assert_eq!(row_cells(&page, "var-time"), ["time", "Float64", "independent continuous", "", "", "", "Simulation time"]);
+    assert!(page.contains("<tr><th scope=\"row\">FMI version</th><td>3.0</td></tr>"), "{page}");
+    assert!(page.contains("<tr><th scope=\"row\">instantiationToken</th><td>{g}</td></tr>"), "{page}");
+    assert!(page.contains("(FMI 3.0, instantiationToken <code>{g}</code>)"), "{page}");
+    assert!(!page.contains("GUID") && !page.contains("fmi2"), "{page}");
+    let fmi2 = render(&md(), PROSE).unwrap();
+    assert!(fmi2.contains("<tr><th scope=\"row\">GUID</th><td>{g}</td></tr>") && !fmi2.contains("var-time"), "{fmi2}");
+    assert_eq!(row_cells(&fmi2, "var-k")[1], "Integer");
+    // `time` is FMI 3.0's: the FMI 3.0 page needs it listed, the FMI 2.0 page does without.
+    let without = PROSE.replace("u\ntime\n", "u\n");
+    assert!(render(&md(), &without).is_ok());
+    let e = render_for(&md(), &without, FmiVersion::Fmi3).unwrap_err();
+    assert_eq!(e.to_string(), "variables of the FMI 3.0 model description listed in no ```variables block: time");
+}
+
+#[test]
+fn the_calling_sequence_is_framed_by_each_versions_calls() {
+    let prose = PROSE.replace("```dependencies\n", "```calling-sequence\nfor k: plant.doStep(t_k, h) <each>\n```\n\n```dependencies\n");
+    let fmi2 = render(&md(), &prose).unwrap();
+    let fmi3 = render_for(&md(), &prose, FmiVersion::Fmi3).unwrap();
+    for (page, calls) in [
+        (&fmi2, ["fmi2SetupExperiment(start 0, stop 2)", "fmi2Terminate", "fmi2DoStep"]),
+        (&fmi3, ["fmi3EnterInitializationMode(start 0, stop 2)", "fmi3Terminate", "fmi3DoStep"]),
+    ] {
+        let block = &page[page.find("<pre><code class=\"language-text\">").unwrap()..];
+        let block = &block[..block.find("</pre>").unwrap()];
+        assert!(block.contains("for k: plant.doStep(t_k, h) &lt;each&gt;\n"), "{block}");
+        for call in calls {
+            assert!(block.contains(call), "{call} missing: {block}");
+        }
+    }
+    assert!(!fmi3.contains("fmi2") && !fmi2.contains("fmi3"));
 }
 
 #[test]
@@ -152,7 +193,7 @@ fn the_page_stays_self_contained() {
     let e = refusal(&PROSE.replace("(#inputs)", "(https://example.org/)"));
     assert!(e.to_string().starts_with("line 3: link to \"https://example.org/\""), "{e}");
     let e = refusal(&PROSE.replace("```units\n", "```units\nrad\n"));
-    assert_eq!(e.to_string(), "line 25: a ```units block takes no content");
+    assert_eq!(e.to_string(), "line 26: a ```units block takes no content");
 }
 
 /// The start cell against the model description's value, read back as a number: `0.25 (14.32
@@ -174,28 +215,44 @@ fn the_projects_pages_show_every_variable_with_its_unit_start_and_description() 
         let dir = format!("{}/../../modelDescription", env!("CARGO_MANIFEST_DIR"));
         let read = |ext: &str| std::fs::read_to_string(format!("{dir}/{name}.{ext}")).unwrap();
         let md = ModelDescription::parse(&read("xml")).unwrap();
-        let page = render(&md, &read("md")).unwrap();
-        assert_well_formed(&page);
-        let mut with_display_unit = 0;
-        for v in &md.model_variables.variables {
-            let cells = row_cells(&page, &format!("var-{}", v.name));
-            // Variable, type, causality and variability, start, unit, range, description, source.
-            assert_eq!(cells[0], v.name);
-            assert_eq!(cells[2], format!("{} {}", v.causality.name(), v.variability.name()), "{name}.{}", v.name);
-            assert_start(&v.name, &cells[3], v.start());
-            let unit = match (v.unit(), v.display_unit()) {
-                (Some(u), Some(d)) => format!("{u}, shown in {d}"),
-                (Some(u), None) => u.to_string(),
-                (None, _) => String::new(),
-            };
-            assert_eq!(cells[4], unit, "{name}.{}", v.name);
-            assert_eq!(cells[6], v.description.clone().unwrap_or_default(), "{name}.{}", v.name);
-            with_display_unit += usize::from(v.display_unit().is_some());
-        }
-        // The check above covers display units only if some variable has one.
-        assert!(with_display_unit >= 5, "{name}: {with_display_unit} variables with a display unit");
-        for hint in ["<script", "<link", "<img", " src=", "href=\"http", "url("] {
-            assert!(!page.contains(hint), "{name}: the page refers outside itself ({hint})");
+        for version in [FmiVersion::Fmi2, FmiVersion::Fmi3] {
+            let page = render_for(&md, &read("md"), version).unwrap();
+            assert_well_formed(&page);
+            let with_display_unit = check_scalar_rows(name, &md, &page);
+            // The check above covers display units only if some variable has one.
+            assert!(with_display_unit >= 5, "{name}: {with_display_unit} variables with a display unit");
+            for hint in ["<script", "<link", "<img", " src=", "href=\"http", "url("] {
+                assert!(!page.contains(hint), "{name}: the page refers outside itself ({hint})");
+            }
+            let other = if version == FmiVersion::Fmi2 { "fmi3" } else { "fmi2" };
+            assert!(!page.contains(other), "{name} {version:?}: the page names {other} functions");
+            let arrays = fmi2_schema::fmi3::arrays(&md).unwrap();
+            for extra in [fmi2_schema::fmi3::TIME_NAME].into_iter().chain(arrays.iter().map(|a| a.name)) {
+                let shown = page.contains(&format!("<tr id=\"var-{extra}\">"));
+                assert_eq!(shown, version == FmiVersion::Fmi3, "{name} {version:?}: row of {extra}");
+            }
         }
     }
+}
+
+/// Every FMI 2.0 variable's row: name, causality and variability, start, unit, description.
+/// Returns how many have a display unit.
+fn check_scalar_rows(name: &str, md: &ModelDescription, page: &str) -> usize {
+    let mut with_display_unit = 0;
+    for v in &md.model_variables.variables {
+        let cells = row_cells(page, &format!("var-{}", v.name));
+        // Variable, type, causality and variability, start, unit, range, description, source.
+        assert_eq!(cells[0], v.name);
+        assert_eq!(cells[2], format!("{} {}", v.causality.name(), v.variability.name()), "{name}.{}", v.name);
+        assert_start(&v.name, &cells[3], v.start());
+        let unit = match (v.unit(), v.display_unit()) {
+            (Some(u), Some(d)) => format!("{u}, shown in {d}"),
+            (Some(u), None) => u.to_string(),
+            (None, _) => String::new(),
+        };
+        assert_eq!(cells[4], unit, "{name}.{}", v.name);
+        assert_eq!(cells[6], v.description.clone().unwrap_or_default(), "{name}.{}", v.name);
+        with_display_unit += usize::from(v.display_unit().is_some());
+    }
+    with_display_unit
 }

@@ -23,6 +23,9 @@ fn every_variable_keeps_its_attributes() {
             if let Some(unit) = v.unit() {
                 assert!(line.contains(&format!("unit=\"{unit}\"")), "{name}: {line}");
             }
+            if let Some(display) = v.display_unit() {
+                assert!(line.contains(&format!("displayUnit=\"{display}\"")), "{name}: {line}");
+            }
         }
     }
 }

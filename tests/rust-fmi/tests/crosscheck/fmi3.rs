@@ -81,6 +81,7 @@ pub const FMI_SCHEMA_0_8_GAPS: &[(&str, &str, Option<&str>)] = &[
     ("BaseUnit", "A", Some("a")),
     // The crate's Float32/Float64 have min and max but no unit, displayUnit, quantity, ...
     ("Float64", "unit", None),
+    ("Float64", "displayUnit", None),
 ];
 
 /// `xml` with the attributes of `gaps` renamed or dropped, and nothing else changed.
