@@ -61,8 +61,11 @@ def test_fmpy_validates_the_pythonfmu3_plant(pythonfmu3_plant):
 def ideal_runs(pythonfmu3_plant, fmu_dir):
     """The pythonfmu3 plant and ServoPlant (FMI 3.0) in the same loop, with ideal sensing."""
     servo = fmu_dir / "fmi3" / "ServoPlant.fmu"
-    return {name: fmi3loop.closed_loop(Fmi3Unit(path, f"{name}-ideal", IDEAL_PLANT), identifier(fmu_dir, f"ident-{name}", IDEAL_IDENT), STEPS)
-            for name, path in (("pythonfmu3", pythonfmu3_plant), ("servo", servo))}
+    runs = {}
+    for name, path in (("pythonfmu3", pythonfmu3_plant), ("servo", servo)):
+        plant = Fmi3Unit(path, f"{name}-ideal", IDEAL_PLANT)
+        runs[name] = fmi3loop.closed_loop(plant, identifier(fmu_dir, f"ident-{name}", IDEAL_IDENT), STEPS)
+    return runs
 
 
 def test_the_pythonfmu3_plant_identifies_the_servo_within_0_3_percent(pythonfmu3_plant, fmu_dir):

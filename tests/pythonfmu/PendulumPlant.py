@@ -9,12 +9,6 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 
 from pendulum import DEPENDENCIES, VARIABLES, Pendulum
 
-ROLES = {
-    "input": (Fmi2Causality.input, Fmi2Variability.continuous),
-    "output": (Fmi2Causality.output, Fmi2Variability.continuous),
-    "parameter": (Fmi2Causality.parameter, Fmi2Variability.fixed),
-    "counter": (Fmi2Causality.output, Fmi2Variability.discrete),
-}
 TYPES = {float: Real, int: Integer}
 
 
@@ -25,9 +19,10 @@ class PendulumPlant(Fmi2Slave, Pendulum):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.reset()
-        for name, role, kind in VARIABLES:
-            causality, variability = ROLES[role]
-            self.register_variable(TYPES[kind](name, causality=causality, variability=variability, getter=self.getter(name)))
+        for name, causality, variability, kind in VARIABLES:
+            variable = TYPES[kind](name, causality=Fmi2Causality[causality], variability=Fmi2Variability[variability],
+                                   getter=self.getter(name))
+            self.register_variable(variable)
 
     def to_xml(self, model_options=dict()):
         # pythonfmu lists outputs without dependencies, which FMI 2.0 reads as "depends on

@@ -173,20 +173,20 @@ def encoder(x, counts_per_rev):
 
 
 
-#: ServoPlant's variables that this plant has, as (name, role, type), in the order both
-#: FMUs register them. Roles: "input" and "output" (continuous), "parameter" (fixed),
-#: "counter" (a discrete output).
+#: ServoPlant's variables that this plant has, as (name, causality, variability, type), in
+#: the order both FMUs register them; causality and variability are the names FMI 2.0 and
+#: FMI 3.0 share (each exporter's enums have members of these names).
 VARIABLES = (
-    ("x", "output", float),
-    ("x_true", "output", float),
-    ("v_true", "output", float),
-    ("u_applied", "output", float),
-    ("u", "input", float),
-    ("d", "input", float),
-    *((name, "parameter", float) for name in ("gamma1", "gamma2", "b", "x0", "v0", "u_max", "coulomb", "max_substep")),
-    ("counts_per_rev", "parameter", int),
-    ("dac_bits", "parameter", int),
-    ("steps", "counter", int),
+    ("x", "output", "continuous", float),
+    ("x_true", "output", "continuous", float),
+    ("v_true", "output", "continuous", float),
+    ("u_applied", "output", "continuous", float),
+    ("u", "input", "continuous", float),
+    ("d", "input", "continuous", float),
+    *((name, "parameter", "fixed", float) for name in ("gamma1", "gamma2", "b", "x0", "v0", "u_max", "coulomb", "max_substep")),
+    ("counts_per_rev", "parameter", "fixed", int),
+    ("dac_bits", "parameter", "fixed", int),
+    ("steps", "output", "discrete", int),
 )
 
 #: The inputs each output depends on directly (the exporters' default is "every input"):

@@ -8,12 +8,6 @@ from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32
 
 from pendulum import DEPENDENCIES, VARIABLES, Pendulum
 
-ROLES = {
-    "input": (Fmi3Causality.input, Fmi3Variability.continuous),
-    "output": (Fmi3Causality.output, Fmi3Variability.continuous),
-    "parameter": (Fmi3Causality.parameter, Fmi3Variability.fixed),
-    "counter": (Fmi3Causality.output, Fmi3Variability.discrete),
-}
 TYPES = {float: Float64, int: Int32}
 
 
@@ -26,9 +20,10 @@ class PendulumPlant(Fmi3Slave, Pendulum):
         self.time = 0.0
         # FMI 3.0 requires the independent variable.
         self.register_variable(Float64("time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous))
-        for name, role, kind in VARIABLES:
-            causality, variability = ROLES[role]
-            self.register_variable(TYPES[kind](name, causality=causality, variability=variability, getter=self.getter(name)))
+        for name, causality, variability, kind in VARIABLES:
+            variable = TYPES[kind](name, causality=Fmi3Causality[causality], variability=Fmi3Variability[variability],
+                                   getter=self.getter(name))
+            self.register_variable(variable)
 
     def to_xml(self, model_options=dict()):
         # pythonfmu3 writes outputs without dependencies, which FMI 3.0 reads as "depends on
