@@ -138,20 +138,26 @@ fn the_nominal_bench_run_is_identified_validated_and_handed_back() {
     }
     assert!(number(&s, "u_mismatch") < 0.01, "the bench's loop is the identifier's");
     assert_eq!(s["excitation"]["rich_enough"], true);
-    for file in ["summary.md", "estimates.png", "validation.png", "identified.ssv", "ServoPlant-identified.fmu"] {
+    let files =
+        ["summary.md", "estimates.png", "validation.png", "identified.ssv", "ServoPlant-identified.fmu", "fmi3/ServoPlant-identified.fmu"];
+    for file in files {
         assert!(out.join(file).metadata().unwrap().len() > 0, "{file}");
     }
-    // The calibrated plant: its start values and what its binary uses are the chosen estimates.
+    // The calibrated plants of both versions: their start values and what their binary uses are
+    // the chosen estimates.
     let chosen = s["chosen"].as_str().unwrap().to_string();
-    let plant = Fmu::load(out.join("ServoPlant-identified.fmu")).unwrap();
-    let mut inst = plant.instantiate("plant").unwrap();
-    inst.setup_experiment(None, 0.0, None).unwrap();
-    inst.enter_initialization_mode().unwrap();
     let ssv = std::fs::read_to_string(out.join("identified.ssv")).unwrap();
-    for (name, _) in truth {
-        let value = number(&s, &format!("{chosen}.{name}"));
-        assert_eq!(inst.get_real(plant.real(name).unwrap()).unwrap(), value, "{name} in the binary");
-        assert!(ssv.contains(&format!("name=\"{name}\"><ssv:Real value=\"{value:?}\"")), "{name} in the ssv");
+    for (archive, version) in [("ServoPlant-identified.fmu", "2.0"), ("fmi3/ServoPlant-identified.fmu", "3.0")] {
+        let plant = Fmu::load(out.join(archive)).unwrap();
+        assert_eq!(plant.model_description().fmi_version, version, "{archive}");
+        let mut inst = plant.instantiate("plant").unwrap();
+        inst.setup_experiment(None, 0.0, None).unwrap();
+        inst.enter_initialization_mode().unwrap();
+        for (name, _) in truth {
+            let value = number(&s, &format!("{chosen}.{name}"));
+            assert_eq!(inst.get_real(plant.real(name).unwrap()).unwrap(), value, "{name} in the binary of {archive}");
+            assert!(ssv.contains(&format!("name=\"{name}\"><ssv:Real value=\"{value:?}\"")), "{name} in the ssv");
+        }
     }
     let n = |path: &str| number(&s, path);
     test_fmus::assert_documented(

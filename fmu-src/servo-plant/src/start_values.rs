@@ -1,13 +1,13 @@
-//! The parameters' start values from the FMU's own modelDescription.xml.
+//! The parameters' start values from the FMU's own modelDescription.xml (FMI 2.0 or 3.0).
 //!
-//! FMI 2.0 makes the start value of a `fixed`, `exact` parameter the value the FMU uses when
+//! FMI 2.0 (and FMI 3.0 alike) makes the start value of a `fixed`, `exact` parameter the value the FMU uses when
 //! the importer sets none, and importers (fmpy's `simulate_fmu`, the harness) set none. The
 //! compiled defaults equal the packaged description's start values, so for that archive this
 //! changes nothing; an archive whose description carries other start values (the calibrated
 //! plant that `servo-harness identify` writes) runs with those. The description is found
 //! beside the loaded library (`binaries/<platform>/<lib>.so` in the extracted archive, the
 //! description at its root or, as a copy, in `resources/`) and used only when its GUID is
-//! this binary's; otherwise the compiled defaults stand.
+//! this binary's (the GUID, or the instantiation token of an FMI 3.0 archive); otherwise the compiled defaults stand.
 //!
 //! The export layer applies the compiled start values right after `Model::new()` (one set per
 //! parameter); that first set of each parameter is where the description's value is put in
@@ -32,7 +32,9 @@ fn read_parameters(guid: &str) -> Option<Vec<(u32, StartValue)>> {
     // Some importers (fmpy's simulate_fmu) extract only binaries/ and resources/, so an
     // archive with start values of its own carries a copy of its description in resources/.
     let bytes = ["modelDescription.xml", "resources/modelDescription.xml"].iter().find_map(|p| std::fs::read(root.join(p)).ok())?;
-    let md = ModelDescription::parse_bytes(&bytes).ok()?;
+    // The same binary is packaged as an FMI 2.0 and an FMI 3.0 archive: the description is
+    // read in its own version (`guid` is FMI 3.0's instantiationToken).
+    let md = ModelDescription::parse_any_bytes(&bytes).ok()?;
     if md.guid != guid {
         return None;
     }

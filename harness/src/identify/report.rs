@@ -1,5 +1,6 @@
-//! What `identify` writes: summary.json, summary.md, the figures, identified.ssv and
-//! ServoPlant-identified.fmu.
+//! What `identify` writes: summary.json, summary.md, the figures, identified.ssv,
+//! ServoPlant-identified.fmu and (when the FMI 3.0 ServoPlant is packaged) its FMI 3.0 twin
+//! fmi3/ServoPlant-identified.fmu.
 
 use std::fmt::Write as _;
 use std::io::{Read, Write};
@@ -237,7 +238,7 @@ pub fn write(dir: &Path, run: &Run<'_>, summary: &Summary, plant: &Fmu) -> Resul
     let ssv_params: Vec<_> = params.iter().map(|(n, v)| (n.to_string(), cosim_master::ssp::SsvValue::Real(*v))).collect();
     let path = dir.join("identified.ssv");
     std::fs::write(&path, cosim_master::ssp::ssv_text("identified", &ssv_params)).map_err(io(&path))?;
-    identified_fmu(plant.archive_path(), &dir.join("ServoPlant-identified.fmu"), &params)
+    identified_fmus(dir, plant.archive_path(), &params)
 }
 
 fn markdown(run: &Run<'_>, s: &Summary) -> String {
@@ -418,11 +419,48 @@ pub fn with_start_values(xml: &str, values: &[(&str, f64)]) -> Result<String, St
     Ok(out)
 }
 
-/// A copy of the ServoPlant archive whose modelDescription.xml has `values` as start values
-/// (every other entry copied as it is), checked by loading it and reading them back. The
+/// The calibrated plants: a copy of the ServoPlant archive whose modelDescription.xml has
+/// `values` as start values (every other entry copied as it is), and, when the FMI 3.0
+/// ServoPlant is packaged beside it (`DIST/fmi3/ServoPlant.fmu`), the same as an FMI 3.0
+/// archive in `fmi3/`, its description derived from the calibrated FMI 2.0 one as `package`
+/// derives the packaged one. Each is checked by loading it and reading the values back. The
 /// ServoPlant binary takes its parameters' start values from the description it is packaged
-/// with, so the archive runs with them wherever it is loaded.
-fn identified_fmu(source: &Path, target: &Path, values: &[(&str, f64)]) -> Result<(), IdentifyError> {
+/// with (either version), so the archives run with them wherever they are loaded.
+fn identified_fmus(dir: &Path, source: &Path, values: &[(&str, f64)]) -> Result<(), IdentifyError> {
+    let output = |e: String| IdentifyError::Output(format!("{}: {e}", source.display()));
+    let xml = with_start_values(&archive_entry(source, "modelDescription.xml")?, values).map_err(output)?;
+    let target = dir.join("ServoPlant-identified.fmu");
+    with_description(source, &target, &xml, &documentation_page(&xml)?)?;
+    check_start_values(&target, values)?;
+    let fmi3_source = source.parent().unwrap_or(Path::new(".")).join("fmi3").join("ServoPlant.fmu");
+    if !fmi3_source.is_file() {
+        return Ok(());
+    }
+    let md = fmi2_schema::ModelDescription::parse(&xml).map_err(|e| output(e.to_string()))?;
+    let xml3 = fmi2_schema::fmi3::model_description(&md).map_err(output)?;
+    let folder = dir.join("fmi3");
+    std::fs::create_dir(&folder).map_err(|source| IdentifyError::Io { path: folder.clone(), source })?;
+    let target = folder.join("ServoPlant-identified.fmu");
+    with_description(&fmi3_source, &target, &xml3, &documentation_page(&xml)?)?;
+    check_start_values(&target, values)
+}
+
+fn archive_entry(archive: &Path, name: &str) -> Result<String, IdentifyError> {
+    let zip_err = |e: zip::result::ZipError| IdentifyError::Output(format!("{}: {name}: {e}", archive.display()));
+    let file = std::fs::File::open(archive).map_err(|source| IdentifyError::Io { path: archive.to_path_buf(), source })?;
+    let mut zip = zip::ZipArchive::new(file).map_err(zip_err)?;
+    let mut text = String::new();
+    zip.by_name(name)
+        .map_err(zip_err)?
+        .read_to_string(&mut text)
+        .map_err(|source| IdentifyError::Io { path: archive.to_path_buf(), source })?;
+    Ok(text)
+}
+
+/// Copies the archive `source` to `target` with `xml` as its description (at the root and, for
+/// importers that extract only binaries/ and resources/ (fmpy's simulate_fmu), in resources/:
+/// the plant reads its start values from either) and `page` as its documentation page.
+fn with_description(source: &Path, target: &Path, xml: &str, page: &str) -> Result<(), IdentifyError> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| IdentifyError::Io { path, source }
@@ -430,39 +468,23 @@ fn identified_fmu(source: &Path, target: &Path, values: &[(&str, f64)]) -> Resul
     let zip_err = |e: zip::result::ZipError| IdentifyError::Output(format!("{}: {e}", source.display()));
     let mut archive = zip::ZipArchive::new(std::fs::File::open(source).map_err(io(source))?).map_err(zip_err)?;
     let mut writer = zip::ZipWriter::new(std::fs::File::create(target).map_err(io(target))?);
-    let mut page = None;
+    const REWRITTEN: [&str; 3] = ["modelDescription.xml", "resources/modelDescription.xml", crate::package::DOCUMENTATION_ENTRY];
     for i in 0..archive.len() {
-        let mut entry = archive.by_index(i).map_err(zip_err)?;
-        let name = entry.name().map_err(zip_err)?.to_string();
-        if name == crate::package::DOCUMENTATION_ENTRY {
-            continue; // rewritten below, from the new description
-        }
-        if name != "modelDescription.xml" {
+        let entry = archive.by_index(i).map_err(zip_err)?;
+        if !REWRITTEN.contains(&entry.name().map_err(zip_err)?.as_ref()) {
             writer.raw_copy_file(entry).map_err(zip_err)?;
-            continue;
         }
-        let mut xml = String::new();
-        entry.read_to_string(&mut xml).map_err(io(source))?;
-        let xml = with_start_values(&xml, values).map_err(|e| IdentifyError::Output(format!("{}: {e}", source.display())))?;
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default());
-        // The copy in resources/ is for importers that extract only binaries/ and resources/
-        // (fmpy's simulate_fmu): the plant reads its start values from either.
-        for name in ["modelDescription.xml", "resources/modelDescription.xml"] {
-            writer.start_file(name, opts).map_err(zip_err)?;
-            writer.write_all(xml.as_bytes()).map_err(io(target))?;
-        }
-        page = Some(documentation_page(&xml)?);
     }
-    let page = page.ok_or_else(|| IdentifyError::Output(format!("{}: no modelDescription.xml", source.display())))?;
     let opts = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .last_modified_time(zip::DateTime::default());
-    writer.start_file(crate::package::DOCUMENTATION_ENTRY, opts).map_err(zip_err)?;
-    writer.write_all(page.as_bytes()).map_err(io(target))?;
-    writer.finish().map_err(zip_err)?.sync_all().map_err(io(target))?;
-    check_start_values(target, values)
+    for (name, text) in
+        [("modelDescription.xml", xml), ("resources/modelDescription.xml", xml), (crate::package::DOCUMENTATION_ENTRY, page)]
+    {
+        writer.start_file(name, opts).map_err(zip_err)?;
+        writer.write_all(text.as_bytes()).map_err(io(target))?;
+    }
+    writer.finish().map_err(zip_err)?.sync_all().map_err(io(target))
 }
 
 /// The plant's documentation page for the new description (its start values are the
