@@ -430,7 +430,7 @@ fn identified_fmus(dir: &Path, source: &Path, values: &[(&str, f64)]) -> Result<
     let output = |e: String| IdentifyError::Output(format!("{}: {e}", source.display()));
     let xml = with_start_values(&archive_entry(source, "modelDescription.xml")?, values).map_err(output)?;
     let target = dir.join("ServoPlant-identified.fmu");
-    with_description(source, &target, &xml, &documentation_page(&xml)?)?;
+    with_description(source, &target, &xml, &documentation_page(&xml, fmi2_schema::docs_page::FmiVersion::Fmi2)?)?;
     check_start_values(&target, values)?;
     let fmi3_source = source.parent().unwrap_or(Path::new(".")).join("fmi3").join("ServoPlant.fmu");
     if !fmi3_source.is_file() {
@@ -441,7 +441,7 @@ fn identified_fmus(dir: &Path, source: &Path, values: &[(&str, f64)]) -> Result<
     let folder = dir.join("fmi3");
     std::fs::create_dir(&folder).map_err(|source| IdentifyError::Io { path: folder.clone(), source })?;
     let target = folder.join("ServoPlant-identified.fmu");
-    with_description(&fmi3_source, &target, &xml3, &documentation_page(&xml)?)?;
+    with_description(&fmi3_source, &target, &xml3, &documentation_page(&xml, fmi2_schema::docs_page::FmiVersion::Fmi3)?)?;
     check_start_values(&target, values)
 }
 
@@ -487,12 +487,12 @@ fn with_description(source: &Path, target: &Path, xml: &str, page: &str) -> Resu
     writer.finish().map_err(zip_err)?.sync_all().map_err(io(target))
 }
 
-/// The plant's documentation page for the new description (its start values are the
-/// identified ones), from the text the packaged page is made of.
-fn documentation_page(xml: &str) -> Result<String, IdentifyError> {
+/// The plant's documentation page for the new FMI 2.0 description `xml` (its start values are
+/// the identified ones), in the terms of `version`, from the text the packaged page is made of.
+fn documentation_page(xml: &str, version: fmi2_schema::docs_page::FmiVersion) -> Result<String, IdentifyError> {
     const PROSE: &str = include_str!("../../../modelDescription/ServoPlant.md");
     let md = fmi2_schema::ModelDescription::parse(xml).map_err(|e| IdentifyError::Output(e.to_string()))?;
-    fmi2_schema::docs_page::render(&md, PROSE).map_err(|e| IdentifyError::Output(e.to_string()))
+    fmi2_schema::docs_page::render_for(&md, PROSE, version).map_err(|e| IdentifyError::Output(e.to_string()))
 }
 
 fn check_start_values(fmu: &Path, values: &[(&str, f64)]) -> Result<(), IdentifyError> {
