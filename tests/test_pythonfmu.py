@@ -24,26 +24,6 @@ from servo_testkit import interop, paths, report
 
 SCRIPTS = paths.TESTS_DIR / "pythonfmu"
 
-IDEAL = """
-name = "{name}"
-stop = 60.0
-step = 0.001
-connections = ["plant.x -> ident.x", "ident.u -> plant.u"]
-record = ["plant.x", "plant.x_true", "plant.v_true", "plant.u_applied", "ident.u",
-          "ident.gamma1_hat", "ident.gamma2_hat", "ident.b_hat", "ident.gamma1_ls", "ident.gamma2_ls", "ident.b_ls"]
-
-[[fmu]]
-name = "plant"
-path = "{plant}"
-start = {{ counts_per_rev = 0, dac_bits = 0{extra} }}
-
-[[fmu]]
-name = "ident"
-path = "{ident}"
-start = {{ dac_bits = 0 }}
-"""
-
-
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("pythonfmu")
@@ -74,9 +54,7 @@ def test_without_libpython_the_error_names_the_missing_symbol(built):
 
 
 def ideal_run(tmp, name, plant, fmu_dir, env=None, extra=""):
-    toml = tmp / f"{name}.toml"
-    toml.write_text(IDEAL.format(name=name, plant=plant, ident=fmu_dir / "ServoIdentifier.fmu", extra=extra))
-    return interop.harness_run(toml, tmp, env=env)
+    return interop.ideal_run(tmp, name, plant, fmu_dir / "ServoIdentifier.fmu", env=env, extra=extra)
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,8 @@
 """An FMI 3.0 FMU made by another exporter: the plant of tests/pythonfmu3/PendulumPlant.py
 (ServoPlant's variables; the physics of tests/pythonfmu/pendulum.py, shared with the
 pythonfmu FMI 2.0 plant) built by pythonfmu3 (PyPI), validated by fmpy, and run in fmpy's
-FMU3Slave closed loop under this project's FMI 3.0 identifier (dist/fmi3/ServoIdentifier.fmu).
+FMU3Slave closed loop under this project's FMI 3.0 identifier (dist/fmi3/ServoIdentifier.fmu),
+and in the harness's importer and master under the same identifier.
 
 pythonfmu3's FMU is a C++ library that runs the script in the Python interpreter of the
 process that loads it (fmpy's here; a native importer needs libpython preloaded, as for
@@ -22,7 +23,7 @@ from fmpy import read_model_description
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from servo_testkit import fmi3loop, report
+from servo_testkit import fmi3loop, interop, report
 from servo_testkit.fmi3loop import ESTIMATES, Fmi3Unit
 
 TRUTH = {"gamma1": 26.0, "gamma2": 10.0, "b": 3.0}
@@ -101,3 +102,37 @@ def test_a_slightly_different_pythonfmu3_plant_is_seen(pythonfmu3_plant, fmu_dir
     plant = Fmi3Unit(pythonfmu3_plant, "pythonfmu3-off", {**IDEAL_PLANT, "gamma1": 26.000026})
     off = fmi3loop.closed_loop(plant, identifier(fmu_dir, "ident-off", IDEAL_IDENT), STEPS)
     assert float(np.max(np.abs(off.columns["x"] - ideal_runs["servo"].columns["x"]))) > 1e-9
+
+
+# -- the same plant in the harness (its FMI 3.0 import) -----------------------------------
+
+@pytest.fixture(scope="module")
+def preload():
+    return {"LD_PRELOAD": str(interop.libpython())}
+
+
+def test_info_reads_the_pythonfmu3_plant(pythonfmu3_plant, preload):
+    out = interop.harness("info", pythonfmu3_plant, env=preload).stdout
+    assert "(FMI 3.0, co-simulation)" in out.splitlines()[0], out
+    assert "generationTool:   PythonFMU3 0.3.4" in out, out
+    assert "25 of 25 functions resolved" in out, out
+    for line in ("x", "x_true", "v_true", "u_applied", "u", "gamma1", "counts_per_rev", "dac_bits"):
+        assert any(row.split()[:1] == [line] for row in out.splitlines()), f"{line} missing:\n{out}"
+
+
+def test_the_pythonfmu3_plant_follows_servoplant_under_the_harness(pythonfmu3_plant, preload, fmu_dir, tmp_path):
+    """The harness runs the pythonfmu3 plant under the FMI 3.0 identifier as fmpy does: its
+    position follows ServoPlant's (FMI 3.0, same master) to 1e-12 rad, and a plant off by 1e-6
+    in gamma1 is seen (the control)."""
+    ident = fmu_dir / "fmi3" / "ServoIdentifier.fmu"
+    ref = interop.ideal_run(tmp_path / "servo", "ideal", fmu_dir / "fmi3" / "ServoPlant.fmu", ident)
+    py = interop.ideal_run(tmp_path / "py", "ideal", pythonfmu3_plant, ident, env=preload)
+    off = interop.ideal_run(tmp_path / "off", "ideal_off", pythonfmu3_plant, ident, env=preload, extra=", gamma1 = 26.000026")
+    assert len(py["time"]) == len(ref["time"]) == STEPS + 1
+    dx = float(np.max(np.abs(py["plant.x"] - ref["plant.x"])))
+    report.record("pythonfmu3 PendulumPlant vs ServoPlant (FMI 3.0, harness): max |x diff| over 60 s [rad]", dx)
+    assert dx <= 1e-12, f"positions differ by up to {dx} rad"
+    for name in ESTIMATES:
+        a, b = py["ident." + name][-1], ref["ident." + name][-1]
+        assert abs(a - b) <= 1e-9 * abs(b), (name, a, b)
+    assert float(np.max(np.abs(off["plant.x"] - ref["plant.x"]))) > 1e-9

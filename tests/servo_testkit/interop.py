@@ -86,3 +86,34 @@ def pythonfmu_build(script: Path, dest: Path, *project_files: Path, tool: str = 
     fmu = dest / f"{script.stem}.fmu"
     assert fmu.is_file(), f"{tool} build wrote no {fmu.name} in {dest}"
     return fmu
+
+
+# The identification loop with ideal sensing on both sides (counts_per_rev = 0, dac_bits = 0),
+# for comparing a plant of another exporter with ServoPlant under the harness.
+IDEAL_RUN = """
+name = "{name}"
+stop = 60.0
+step = 0.001
+connections = ["plant.x -> ident.x", "ident.u -> plant.u"]
+record = ["plant.x", "plant.x_true", "plant.v_true", "plant.u_applied", "ident.u",
+          "ident.gamma1_hat", "ident.gamma2_hat", "ident.b_hat", "ident.gamma1_ls", "ident.gamma2_ls", "ident.b_ls"]
+
+[[fmu]]
+name = "plant"
+path = "{plant}"
+start = {{ counts_per_rev = 0, dac_bits = 0{extra} }}
+
+[[fmu]]
+name = "ident"
+path = "{ident}"
+start = {{ dac_bits = 0 }}
+"""
+
+
+def ideal_run(tmp: Path, name: str, plant: Path, ident: Path, env: dict | None = None, extra: str = "") -> dict[str, np.ndarray]:
+    """`servo-harness run` of IDEAL_RUN with `plant` under the identifier archive `ident`;
+    `extra` is appended to the plant's start values (", gamma1 = 26.1")."""
+    tmp.mkdir(parents=True, exist_ok=True)
+    toml = tmp / f"{name}.toml"
+    toml.write_text(IDEAL_RUN.format(name=name, plant=plant, ident=ident, extra=extra))
+    return harness_run(toml, tmp, env=env)
