@@ -1,6 +1,6 @@
 //! What a run records: the [`Recording`] it returns, and the plan by which each row is read.
 
-use fmi_importer::{BooleanRef, FmiError, IntegerRef, RealRef, VarRef};
+use fmi_importer::{BooleanRef, FmiError, Instance, IntegerRef, RealRef, VarRef};
 
 use crate::activity::{Activity, Call};
 use crate::system::{Probe, Unit};
@@ -87,25 +87,35 @@ impl<R: Copy> Batch<R> {
         self.refs.push(handle);
         self.columns.push(column);
     }
+
+    /// The first column when the batch's columns follow one another (the values can then be
+    /// read straight into the row, as the probes of one unit usually are).
+    fn consecutive_from(&self) -> Option<usize> {
+        let first = *self.columns.first()?;
+        self.columns.iter().enumerate().all(|(i, &c)| c == first + i).then_some(first)
+    }
 }
 
-/// Per unit, one batched call per type.
+/// Per unit, one batched call per type; `reals_at` is the first column of the Real batch
+/// when its columns follow one another.
 #[derive(Default)]
 struct UnitBatches {
     reals: Batch<RealRef>,
+    reals_at: Option<usize>,
     integers: Batch<IntegerRef>,
     booleans: Batch<BooleanRef>,
 }
 
 /// How a row is read at a recorded communication point: per unit one `fmi2GetReal`,
-/// `fmi2GetInteger` and `fmi2GetBoolean` for all its recorded variables, the values scattered
-/// into the row. The buffers are allocated once, so sampling allocates nothing.
+/// `fmi2GetInteger` and `fmi2GetBoolean` for all its recorded variables. Real values whose
+/// columns follow one another are read straight into the row, the others into a buffer and
+/// scattered. The buffers are allocated once, so sampling allocates nothing.
 pub(crate) struct RecordingPlan {
     units: Vec<UnitBatches>,
+    width: usize,
     reals: Vec<f64>,
     integers: Vec<i32>,
     booleans: Vec<bool>,
-    row: Vec<f64>,
 }
 
 impl RecordingPlan {
@@ -122,47 +132,75 @@ impl RecordingPlan {
                 VarRef::String(_) => unreachable!("refused in System::record"),
             }
         }
+        for b in &mut batches {
+            b.reals_at = b.reals.consecutive_from();
+        }
         let most = batches.iter().map(|b| b.reals.refs.len().max(b.integers.refs.len()).max(b.booleans.refs.len())).max().unwrap_or(0);
         RecordingPlan {
             units: batches,
+            width: probes.len() + 1,
             reals: vec![0.0; most],
             integers: vec![0; most],
             booleans: vec![false; most],
-            row: vec![0.0; probes.len() + 1],
         }
     }
 
-    /// Reads the row of communication point `t` from `units`.
+    /// Appends the row of communication point `t`, read from `units`, to `data`; on an error
+    /// `data` is left as it was.
     #[inline]
-    pub(crate) fn sample(&mut self, t: f64, units: &mut [Unit], act: &Activity) -> Result<&[f64], FmiError> {
-        self.row[0] = t;
-        for (u, (plan, unit)) in self.units.iter().zip(units.iter_mut()).enumerate() {
-            let inst = &mut unit.inst;
-            let n = plan.reals.refs.len();
-            if n > 0 {
-                act.calling(u, Call::GetReal);
-                inst.get_reals(&plan.reals.refs, &mut self.reals[..n])?;
-                for (c, v) in plan.reals.columns.iter().zip(&self.reals[..n]) {
-                    self.row[*c] = *v;
-                }
-            }
-            let n = plan.integers.refs.len();
-            if n > 0 {
-                act.calling(u, Call::GetInteger);
-                inst.get_integers(&plan.integers.refs, &mut self.integers[..n])?;
-                for (c, v) in plan.integers.columns.iter().zip(&self.integers[..n]) {
-                    self.row[*c] = *v as f64;
-                }
-            }
-            let n = plan.booleans.refs.len();
-            if n > 0 {
-                act.calling(u, Call::GetBoolean);
-                inst.get_booleans(&plan.booleans.refs, &mut self.booleans[..n])?;
-                for (c, v) in plan.booleans.columns.iter().zip(&self.booleans[..n]) {
-                    self.row[*c] = if *v { 1.0 } else { 0.0 };
+    pub(crate) fn sample(&mut self, t: f64, units: &mut [Unit], act: &Activity, data: &mut Vec<f64>) -> Result<(), FmiError> {
+        let start = data.len();
+        data.resize(start + self.width, 0.0);
+        let row = &mut data[start..];
+        row[0] = t;
+        let read = self.units.iter().zip(units.iter_mut()).enumerate().try_for_each(|(u, (plan, unit))| {
+            Self::read_unit(plan, u, &mut unit.inst, act, row, (&mut self.reals, &mut self.integers, &mut self.booleans))
+        });
+        if read.is_err() {
+            data.truncate(start);
+        }
+        read
+    }
+
+    /// Reads one unit's recorded values into `row`, through the buffers where needed.
+    #[inline]
+    fn read_unit(
+        plan: &UnitBatches,
+        u: usize,
+        inst: &mut Instance,
+        act: &Activity,
+        row: &mut [f64],
+        (reals, integers, booleans): (&mut [f64], &mut [i32], &mut [bool]),
+    ) -> Result<(), FmiError> {
+        let n = plan.reals.refs.len();
+        if n > 0 {
+            act.calling(u, Call::GetReal);
+            match plan.reals_at {
+                Some(first) => inst.get_reals(&plan.reals.refs, &mut row[first..first + n])?,
+                None => {
+                    inst.get_reals(&plan.reals.refs, &mut reals[..n])?;
+                    for (c, v) in plan.reals.columns.iter().zip(&reals[..n]) {
+                        row[*c] = *v;
+                    }
                 }
             }
         }
-        Ok(&self.row)
+        let n = plan.integers.refs.len();
+        if n > 0 {
+            act.calling(u, Call::GetInteger);
+            inst.get_integers(&plan.integers.refs, &mut integers[..n])?;
+            for (c, v) in plan.integers.columns.iter().zip(&integers[..n]) {
+                row[*c] = *v as f64;
+            }
+        }
+        let n = plan.booleans.refs.len();
+        if n > 0 {
+            act.calling(u, Call::GetBoolean);
+            inst.get_booleans(&plan.booleans.refs, &mut booleans[..n])?;
+            for (c, v) in plan.booleans.columns.iter().zip(&booleans[..n]) {
+                row[*c] = if *v { 1.0 } else { 0.0 };
+            }
+        }
+        Ok(())
     }
 }

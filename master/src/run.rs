@@ -346,13 +346,13 @@ impl<'r, 'c> Loop<'r, 'c> {
         Ok(())
     }
 
-    /// Reads the row of `t`, appends it and hands it to the row hook.
+    /// Appends the row of `t` to the recording and hands it to the row hook.
     #[inline]
     fn record(&mut self, t: f64) -> Result<(), FmiError> {
-        let row = self.plan.sample(t, self.units, self.act)?;
-        self.recording.data.extend_from_slice(row);
+        let start = self.recording.data.len();
+        self.plan.sample(t, self.units, self.act, &mut self.recording.data)?;
         if let Some(f) = self.on_row.as_mut() {
-            f(row);
+            f(&self.recording.data[start..]);
         }
         Ok(())
     }

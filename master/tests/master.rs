@@ -120,6 +120,28 @@ fn record_every_n_steps_keeps_the_last_point() {
     }
 }
 
+/// A unit's Real columns that do not follow one another are read into a buffer and
+/// scattered; the row holds the same values as when they do.
+#[test]
+fn interleaved_columns_record_the_same_values() {
+    let (_d, fmu) = gain();
+    let record = |names: &[&str]| {
+        let mut sys = chain(&fmu);
+        for r in names {
+            sys.record(r).unwrap();
+        }
+        sys.run(cfg(1.0, 0.1)).unwrap()
+    };
+    let grouped = record(&["a.x", "a.u", "c.count", "b.y", "b.u"]);
+    let interleaved = record(&["a.x", "b.y", "c.count", "a.u", "b.u"]);
+    assert_eq!(grouped.rows(), 11);
+    for name in ["time", "a.x", "a.u", "b.y", "b.u", "c.count"] {
+        assert_eq!(grouped.column(name), interleaved.column(name), "{name}");
+    }
+    assert_eq!(interleaved.column("c.count").unwrap()[10], 10.0);
+    assert!(interleaved.column("b.y").unwrap()[10] > 1.9);
+}
+
 #[test]
 fn variable_steps_reach_the_stop_time() {
     let (_d, fmu) = gain();
