@@ -135,12 +135,13 @@ impl ExcitationWindow {
 
     /// Smallest eigenvalue of the normalized integral (of its 3x3 block with the bias off).
     pub fn smallest_eigenvalue(&self) -> f64 {
-        let m = self.normalized();
         if self.dim == 3 {
-            let m3: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
+            // The block alone, each entry the same division as in `normalized`.
+            let scale = self.window.max(self.covered());
+            let m3 = Matrix3::from_fn(|i, j| (self.old[(i, j)] + self.new[(i, j)]) / scale);
             smallest_eigenvalue_sym3(&m3)
         } else {
-            m.symmetric_eigenvalues().min()
+            self.normalized().symmetric_eigenvalues().min()
         }
     }
 }
