@@ -355,6 +355,8 @@ pub struct Identifier {
     dirty: bool,
     sample: Sample,
     outputs: IdentifierOutputs,
+    #[serde(skip)]
+    substeps: rk4::SubstepMemo,
 }
 
 impl Identifier {
@@ -406,6 +408,7 @@ impl Identifier {
                 phi: [0.0; 4],
             },
             outputs: IdentifierOutputs::default(),
+            substeps: rk4::SubstepMemo::default(),
             params,
         };
         ident.compute();
@@ -661,7 +664,7 @@ impl Identifier {
     /// Whether a step of size `h` can be taken, checked before anything changes, so an
     /// importer's absurd step is refused and the run can go on.
     pub fn check_step(&self, h: f64) -> Result<u64, String> {
-        let n = rk4::substep_count(h, self.params.max_substep)?;
+        let n = self.substeps.count(h, self.params.max_substep)?;
         if self.params.reference == 1 && h / self.params.ref_ts > MAX_DRAWS_PER_STEP {
             return Err(format!("step {h} spans more than {MAX_DRAWS_PER_STEP:e} random-step intervals"));
         }

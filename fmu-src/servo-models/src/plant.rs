@@ -100,6 +100,8 @@ pub struct Plant {
     d: f64,
     x_measured: f64,
     noise: NormalRng,
+    #[serde(skip)]
+    substeps: rk4::SubstepMemo,
 }
 
 impl Plant {
@@ -112,6 +114,7 @@ impl Plant {
             d: 0.0,
             x_measured: 0.0,
             noise: NormalRng::from_i32(params.seed),
+            substeps: rk4::SubstepMemo::default(),
             params,
         };
         plant.measure();
@@ -165,7 +168,7 @@ impl Plant {
 
     /// Whether a step of `h` can be taken: its number of RK4 substeps, or why not.
     pub fn check_step(&self, h: f64) -> Result<u64, String> {
-        rk4::substep_count(h, self.params.max_substep)
+        self.substeps.count(h, self.params.max_substep)
     }
 
     /// [`Plant::step`] with the substep count `check_step(h)` gave (the FMU checks a step

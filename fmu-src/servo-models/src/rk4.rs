@@ -60,6 +60,35 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     Ok(n.max(1.0) as u64)
 }
 
+/// The substep count of the last step size asked for, so that a run at a fixed communication
+/// step computes it once ([`substep_count`] rounds twice, about a tenth of a plant step).
+/// Derived data only: it is not serialized, and two memos always compare equal, so a restored
+/// model, whose memo starts empty, steps bit for bit as the one it was saved from.
+#[derive(Clone, Debug, Default)]
+pub struct SubstepMemo(std::cell::Cell<Option<(u64, u64, u64)>>);
+
+impl SubstepMemo {
+    /// [`substep_count`]`(h, max_substep)`, remembered for the last pair (by their bits).
+    #[inline]
+    pub fn count(&self, h: f64, max_substep: f64) -> Result<u64, String> {
+        let key = (h.to_bits(), max_substep.to_bits());
+        match self.0.get() {
+            Some((bits, max_bits, n)) if (bits, max_bits) == key => Ok(n),
+            _ => {
+                let n = substep_count(h, max_substep)?;
+                self.0.set(Some((key.0, key.1, n)));
+                Ok(n)
+            }
+        }
+    }
+}
+
+impl PartialEq for SubstepMemo {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// Largest angle increment for which [`sin_cos_add`] and the stage polynomials use their
 /// series; beyond it, `sin` and `cos` of the new angle are evaluated directly. At the default
 /// substep of 1 ms this covers velocities up to 20 rad/s (the identification run stays below
@@ -283,6 +312,19 @@ mod tests {
             let h = k as f64 * 1e-4;
             assert_eq!(substep_count(h, 1e-4).unwrap(), k, "h = {h}");
         }
+    }
+
+    /// The memo answers as `substep_count` whatever the sequence of step sizes (repeated,
+    /// alternating, a refused one in between, another `max_substep`).
+    #[test]
+    fn the_substep_memo_answers_as_substep_count() {
+        let memo = SubstepMemo::default();
+        let asks =
+            [(1e-3, 1e-4), (1e-3, 1e-4), (0.3, 0.1), (1e-3, 1e-4), (1.0, 1e-9), (1e-3, 1e-4), (1e-3, 3e-4), (0.0, 1e-4), (1e-3, 3e-4)];
+        for (h, max) in asks {
+            assert_eq!(memo.count(h, max), substep_count(h, max), "h = {h}, max_substep = {max}");
+        }
+        assert_eq!(memo, SubstepMemo::default(), "derived data: never part of a model's equality");
     }
 
     #[test]
