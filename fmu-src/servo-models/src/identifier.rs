@@ -624,14 +624,17 @@ impl Identifier {
         // Least squares: z = s^2 F[x] = x - l1 sF[x] - l2 F[x] = theta^T phi_LS.
         let z = x - p.ls_l1 * filters.ls_x[1] - p.ls_l2 * filters.ls_x[0];
         let phi_ls = [-filters.ls_sin_x[0], -filters.ls_x[1], filters.ls_u[0], filters.ls_one[0]];
-        let mut rls = self.rls;
+        // Updated in place in the sample (about 190 bytes: one copy of them less per step).
+        let rls = &mut self.sample.rls;
+        *rls = self.rls;
         // No update at the first instant: its regressor is the assumed rest state, not data.
         if self.stepped && self.adapt && !tracking {
             rls.update(&phi_ls, z);
             rls.theta[2] = rls.theta[2].max(p.b_min);
         }
-
-        self.sample = Sample { filters, rls, steps, theta_bar, tracking, u, ue, commands, s, phi };
+        let smp = &mut self.sample;
+        (smp.filters, smp.steps, smp.theta_bar, smp.tracking) = (filters, steps, theta_bar, tracking);
+        (smp.u, smp.ue, smp.commands, smp.s, smp.phi) = (u, ue, commands, s, phi);
         let th = self.theta_hat;
         let ls_std = self.rls.std();
         self.outputs = IdentifierOutputs {
