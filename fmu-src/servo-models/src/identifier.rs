@@ -355,6 +355,8 @@ pub struct Identifier {
     dirty: bool,
     sample: Sample,
     outputs: IdentifierOutputs,
+    #[serde(skip)]
+    substeps: rk4::SubstepMemo,
 }
 
 impl Identifier {
@@ -406,6 +408,7 @@ impl Identifier {
                 phi: [0.0; 4],
             },
             outputs: IdentifierOutputs::default(),
+            substeps: rk4::SubstepMemo::default(),
             params,
         };
         ident.compute();
@@ -621,14 +624,17 @@ impl Identifier {
         // Least squares: z = s^2 F[x] = x - l1 sF[x] - l2 F[x] = theta^T phi_LS.
         let z = x - p.ls_l1 * filters.ls_x[1] - p.ls_l2 * filters.ls_x[0];
         let phi_ls = [-filters.ls_sin_x[0], -filters.ls_x[1], filters.ls_u[0], filters.ls_one[0]];
-        let mut rls = self.rls;
+        // Updated in place in the sample (about 190 bytes: one copy of them less per step).
+        let rls = &mut self.sample.rls;
+        *rls = self.rls;
         // No update at the first instant: its regressor is the assumed rest state, not data.
         if self.stepped && self.adapt && !tracking {
             rls.update(&phi_ls, z);
             rls.theta[2] = rls.theta[2].max(p.b_min);
         }
-
-        self.sample = Sample { filters, rls, steps, theta_bar, tracking, u, ue, commands, s, phi };
+        let smp = &mut self.sample;
+        (smp.filters, smp.steps, smp.theta_bar, smp.tracking) = (filters, steps, theta_bar, tracking);
+        (smp.u, smp.ue, smp.commands, smp.s, smp.phi) = (u, ue, commands, s, phi);
         let th = self.theta_hat;
         let ls_std = self.rls.std();
         self.outputs = IdentifierOutputs {
@@ -661,7 +667,7 @@ impl Identifier {
     /// Whether a step of size `h` can be taken, checked before anything changes, so an
     /// importer's absurd step is refused and the run can go on.
     pub fn check_step(&self, h: f64) -> Result<u64, String> {
-        let n = rk4::substep_count(h, self.params.max_substep)?;
+        let n = self.substeps.count(h, self.params.max_substep)?;
         if self.params.reference == 1 && h / self.params.ref_ts > MAX_DRAWS_PER_STEP {
             return Err(format!("step {h} spans more than {MAX_DRAWS_PER_STEP:e} random-step intervals"));
         }
