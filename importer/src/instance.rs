@@ -568,11 +568,13 @@ impl Instance {
         .map(drop)
     }
 
+    #[inline]
     pub fn get_real(&mut self, vr: RealRef) -> Result<f64, FmiError> {
         let mut v = [0.0];
         self.get_reals(&[vr], &mut v)?;
         Ok(v[0])
     }
+    #[inline]
     pub fn set_real(&mut self, vr: RealRef, value: f64) -> Result<(), FmiError> {
         self.set_reals(&[vr], &[value])
     }
@@ -620,15 +622,8 @@ impl Instance {
             // SAFETY: live component; scalar arguments only.
             Api::Fmi2(f) => (unsafe { (f.do_step)(self.comp, t, h, no_set_prior as fmi2Boolean) }, false),
             Api::Fmi3(f) => {
-                let (mut event, mut terminate, mut early) = (0u8, 0u8, 0u8);
-                let mut last = f64::NAN;
-                // SAFETY: live instance; the out-arguments are valid for the call.
-                let raw = unsafe { (f.do_step)(self.comp, t, h, no_set_prior as u8, &mut event, &mut terminate, &mut early, &mut last) };
-                self.last_step = StepReport { terminate: terminate != 0, last_successful_time: last };
-                if event != 0 && raw <= fmi2Status::fmi2Warning as c_int {
-                    return Err(self.unsupported("event mode (fmi3DoStep set eventHandlingNeeded, but the instance was made without it)"));
-                }
-                (raw, early != 0)
+                let do_step = f.do_step;
+                self.do_step_fmi3(do_step, t, h, no_set_prior)?
             }
         };
         if raw == fmi2Status::fmi2OK as c_int && !early {
@@ -644,6 +639,22 @@ impl Instance {
         }
         self.time = t + h;
         Ok(if s == fmi2Status::fmi2Warning { StepStatus::Warning } else { StepStatus::Ok })
+    }
+
+    /// `fmi3DoStep` with its out-arguments: the raw status and whether the step returned
+    /// early. Out of line, so that the FMI 2.0 path of `do_step` stays a short function (its
+    /// four out-arguments cost every caller of an inlined `do_step` register saves).
+    #[inline(never)]
+    fn do_step_fmi3(&mut self, do_step: crate::library3::DoStep, t: f64, h: f64, no_set_prior: bool) -> Result<(c_int, bool), FmiError> {
+        let (mut event, mut terminate, mut early) = (0u8, 0u8, 0u8);
+        let mut last = f64::NAN;
+        // SAFETY: live instance; the out-arguments are valid for the call.
+        let raw = unsafe { do_step(self.comp, t, h, no_set_prior as u8, &mut event, &mut terminate, &mut early, &mut last) };
+        self.last_step = StepReport { terminate: terminate != 0, last_successful_time: last };
+        if event != 0 && raw <= fmi2Status::fmi2Warning as c_int {
+            return Err(self.unsupported("event mode (fmi3DoStep set eventHandlingNeeded, but the instance was made without it)"));
+        }
+        Ok((raw, early != 0))
     }
 
     /// `fmi2CancelStep`; FMI 3.0 has no such function.
