@@ -1,6 +1,7 @@
 //! FMI 3.0 FMUs in the harness: the identification experiment with both FMUs in FMI 2.0,
 //! both in FMI 3.0 and mixed gives the same trajectories bit for bit (in process and through
-//! the supervised worker of `servo-harness run`); `info` shows the FMI 3.0 declarations; a
+//! the supervised worker of `servo-harness run`, and from an SSP archive of the FMI 3.0 pair);
+//! `info` shows the FMI 3.0 declarations; a
 //! repackaged archive with an edited instantiation token is refused by the FMU.
 
 mod common;
@@ -62,6 +63,37 @@ fn the_fmi3_mixed_and_fmi2_identification_runs_are_bit_identical() {
         assert_eq!(versions(&exp), declared, "{what}");
         let rec = exp.run(&mut FmuCache::new()).unwrap();
         assert_bit_identical(&fmi2, &rec, what);
+    }
+}
+
+/// An SSP archive of the FMI 3.0 experiment (written by `ssp`, the FMI 3.0 archives inside it,
+/// read back by the harness's SSP reader) runs the FMI 2.0 experiment's trajectories bit for
+/// bit. The SSP lists the recorded variables in its own order, so columns are matched by name.
+#[test]
+fn the_ssp_of_the_fmi3_experiment_runs_the_same_trajectories() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = experiment("identify_fmi3");
+    let fmus = exp.load_fmus(&mut FmuCache::new()).unwrap();
+    let archive = dir.path().join("identify_fmi3.ssp");
+    cosim_master::ssp::write_ssp(&exp, &fmus, &archive).unwrap();
+    let from_ssp = cosim_master::ssp::read_ssp(&archive, None).unwrap();
+    assert_eq!(versions(&from_ssp.experiment), ["ServoPlant 3.0", "ServoIdentifier 3.0"]);
+    let ssp_run = from_ssp.experiment.run(&mut FmuCache::new()).unwrap();
+    let fmi2 = experiment("identify").run(&mut FmuCache::new()).unwrap();
+    let mut names = ssp_run.names.clone();
+    names.sort();
+    let mut expected = fmi2.names.clone();
+    expected.sort();
+    assert_eq!(names, expected);
+    assert_eq!(ssp_run.rows(), fmi2.rows());
+    assert_eq!(ssp_run.time().iter().map(|t| t.to_bits()).collect::<Vec<_>>(), fmi2.time().iter().map(|t| t.to_bits()).collect::<Vec<_>>());
+    // A row is the time, then the recorded values in the order of `names`.
+    for (c, name) in fmi2.names.iter().enumerate() {
+        let k = ssp_run.names.iter().position(|n| n == name).unwrap();
+        for r in 0..fmi2.rows() {
+            let (p, q) = (fmi2.row(r)[c + 1], ssp_run.row(r)[k + 1]);
+            assert_eq!(p.to_bits(), q.to_bits(), "{name}, row {r}: {p} vs {q}");
+        }
     }
 }
 
