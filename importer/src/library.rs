@@ -1,6 +1,6 @@
 //! Loading an FMU's shared library and resolving up front every function the importer
 //! calls: all 34 of FMI 2.0, or the 25 of FMI 3.0 a co-simulation importer uses
-//! ([`Functions3`](crate::library3::Functions3)).
+//! ([`crate::library3::Functions3`]).
 
 use std::ffi::CStr;
 use std::path::{Path, PathBuf};

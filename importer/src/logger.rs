@@ -3,7 +3,7 @@
 //! FMI 2.0 declares the logger C-variadic; `csrc/logger_shim.c` formats the message with
 //! `vsnprintf` and calls `sink_trampoline` through the function pointer stored first in
 //! `LogEnv`, which is what the importer passes as `componentEnvironment`. FMI 3.0's
-//! `fmi3LogMessageCallback` takes the finished text, so [`fmi3_log_message`] is Rust and
+//! `fmi3LogMessageCallback` takes the finished text, so `fmi3_log_message` is Rust and
 //! gets the same `LogEnv` as `instanceEnvironment`.
 
 use std::collections::VecDeque;
