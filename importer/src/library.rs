@@ -148,7 +148,13 @@ fn check_elf(path: &Path) -> Result<(), ImportError> {
     let class = header[4];
     let want_class = if cfg!(target_pointer_width = "64") { 2 } else { 1 };
     if class != want_class {
-        return Err(wrong(format!("ELF class {class}, expected {want_class} ({PLATFORM})")));
+        // Named by width, not by platform folder: FMI 2.0 calls it `linux64`, FMI 3.0 `x86_64-linux`.
+        let bits = |c: u8| match c {
+            1 => "32-bit",
+            2 => "64-bit",
+            _ => "not a valid class",
+        };
+        return Err(wrong(format!("ELF class {class} ({}), expected {want_class} ({})", bits(class), bits(want_class))));
     }
     let little = header[5] == 1;
     let machine = if little { u16::from_le_bytes([header[18], header[19]]) } else { u16::from_be_bytes([header[18], header[19]]) };

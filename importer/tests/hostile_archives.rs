@@ -251,7 +251,7 @@ fn cases(v: &Version, root: &Path, outside: &Path) -> Vec<Case> {
             &format!("no binary for platform {platform}: expected {bin} (the archive has: binaries/win64/Gain.dll)"),
         ),
         case("a shell script as the binary", vec![md(), lib(b"#!/bin/sh\necho hi\n")], &not_a_library("not an ELF file")),
-        case("a 32-bit ELF", vec![md(), lib(&elf32)], &not_a_library("ELF class 1, expected 2 (linux64)")),
+        case("a 32-bit ELF", vec![md(), lib(&elf32)], &not_a_library("ELF class 1 (32-bit), expected 2 (64-bit)")),
         case(
             "an ELF executable, not a shared object",
             vec![md(), lib(&executable)],
