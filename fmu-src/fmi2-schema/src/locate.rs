@@ -2,7 +2,7 @@
 //! and malformed attributes are reported with the element and the line; validation errors are
 //! given the line of the element they name.
 
-use quick_xml::events::{BytesStart, Event};
+use quick_xml::events::{BytesStart, BytesText, Event};
 
 use crate::validate::SchemaError;
 
@@ -408,11 +408,7 @@ pub(crate) fn scan(xml: &str, dialect: &Dialect) -> Result<Positions, SchemaErro
     let mut lines = Lines::new(xml);
     let mut reader = quick_xml::Reader::from_str(xml);
     reader.config_mut().check_end_names = true;
-    let mut stack: Vec<Frame> = Vec::new();
-    // Depth of the outermost open annotation element, if inside one.
-    let mut annotation: Option<usize> = None;
-    let mut pos = Positions::default();
-    let mut seen_root = false;
+    let mut scanner = Scanner { dialect, stack: Vec::new(), annotation: None, pos: Positions::default(), seen_root: false };
     loop {
         let start = reader.buffer_position() as usize;
         let ev = match reader.read_event() {
@@ -426,107 +422,12 @@ pub(crate) fn scan(xml: &str, dialect: &Dialect) -> Result<Positions, SchemaErro
         let offset = bytes.get(start..).and_then(|b| b.iter().position(|&c| c == b'<')).map(|i| start + i).unwrap_or(start);
         let line = lines.line(offset);
         match &ev {
-            Event::Start(e) | Event::Empty(e) => {
-                let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                if name.is_empty() {
-                    return Err(SchemaError::Syntax { line, message: "an element without a name".into() });
-                }
-                if stack.len() >= MAX_DEPTH {
-                    return Err(at(line, &name, SchemaError::Invalid(format!("elements nested more than {MAX_DEPTH} deep"))));
-                }
-                let parent_name = stack.last().map(|p| p.name.clone());
-                let is_variable = annotation.is_none() && (dialect.is_variable)(&name, parent_name.as_deref());
-                let label = label_of(e, &name, is_variable);
-                if stack.is_empty() {
-                    if seen_root {
-                        return Err(SchemaError::Syntax { line, message: "more than one root element".into() });
-                    }
-                    seen_root = true;
-                    if name != "fmiModelDescription" {
-                        return Err(at(line, &name, SchemaError::Invalid("the root element must be fmiModelDescription".into())));
-                    }
-                    pos.root = line;
-                }
-                if annotation.is_none() {
-                    if let Some(p) = stack.last_mut() {
-                        if let Some(items) = (dialect.list_of)(&p.name)
-                            && !items.contains(&name.as_str())
-                        {
-                            let items: Vec<String> = items.iter().map(|i| format!("<{i}>")).collect();
-                            return Err(at(
-                                line,
-                                &label,
-                                SchemaError::Invalid(format!("<{}> may contain only {} elements", p.label, items.join(", "))),
-                            ));
-                        }
-                        if p.name == "Unit" {
-                            check_unit_child(p, &name).map_err(|m| at(line, &label, SchemaError::Invalid(m)))?;
-                        }
-                        if let Some(single) = (dialect.single_children)(&p.name).iter().find(|s| **s == name) {
-                            if p.seen.contains(single) {
-                                return Err(at(line, &label, SchemaError::Invalid(format!("a second <{name}> in <{}>", p.label))));
-                            }
-                            p.seen.push(single);
-                        }
-                    }
-                    check_element(e, &label, line, (dialect.rules)(&name, parent_name.as_deref()))?;
-                    if is_variable {
-                        pos.variables.push((attr(e, "name").unwrap_or_default(), line, label.clone()));
-                    }
-                    if name == "Unit" {
-                        pos.units.push((attr(e, "name").unwrap_or_default(), line));
-                    }
-                    if let Some((list, key)) = (dialect.structure_entry)(&name, parent_name.as_deref())
-                        && let Some(Ok(i)) = attr(e, key).map(|v| v.parse::<usize>())
-                    {
-                        pos.unknowns.push((list, i, line));
-                    }
-                    if is_annotation(&name) && matches!(ev, Event::Start(_)) {
-                        annotation = Some(stack.len());
-                    }
-                } else {
-                    // Inside annotations anything goes that is well-formed XML.
-                    check_attributes(e, &label, line)?;
-                }
-                if matches!(ev, Event::Start(_)) {
-                    stack.push(Frame { name, label, line, seen: Vec::new() });
-                } else if stack.is_empty() {
-                    check_required_children(&Frame { name, label, line, seen: Vec::new() })?;
-                }
-            }
-            Event::End(_) => {
-                if let Some(f) = stack.pop() {
-                    if annotation == Some(stack.len()) {
-                        annotation = None;
-                    }
-                    if stack.is_empty() {
-                        check_required_children(&f)?;
-                    }
-                }
-            }
-            Event::Text(t) if annotation.is_none() => {
-                // No FMI 2.0 element has text content; serde would take it for a value.
-                let raw = String::from_utf8_lossy(t.as_ref());
-                let text = raw.trim_matches(|c| matches!(c, ' ' | '\t' | '\r' | '\n'));
-                if !text.is_empty() {
-                    let line = lines.line(start + raw.find(text).unwrap_or(0));
-                    let shown: String = text.chars().take(40).collect();
-                    let where_ = stack.last().map(|f| f.label.clone()).unwrap_or_else(|| "document".into());
-                    return Err(at(line, &where_, SchemaError::Invalid(format!("unexpected text \"{shown}\""))));
-                }
-            }
-            Event::Text(t) => {
-                // Annotation text is skipped by serde, but unescaped on the way.
-                if let Err(e) = t.unescape() {
-                    let line = lines.line(start);
-                    let where_ = stack.last().map(|f| f.label.clone()).unwrap_or_else(|| "document".into());
-                    return Err(at(line, &where_, SchemaError::Invalid(format!("text: {e}"))));
-                }
-            }
-            Event::CData(_) if annotation.is_none() => {
-                let line = lines.line(start);
-                let where_ = stack.last().map(|f| f.label.clone()).unwrap_or_else(|| "document".into());
-                return Err(at(line, &where_, SchemaError::Invalid("unexpected CDATA section".into())));
+            Event::Start(e) => scanner.open(e, true, line)?,
+            Event::Empty(e) => scanner.open(e, false, line)?,
+            Event::End(_) => scanner.close()?,
+            Event::Text(t) => scanner.text(t, start, &mut lines)?,
+            Event::CData(_) if scanner.annotation.is_none() => {
+                return Err(scanner.error_in_open_element(lines.line(start), "unexpected CDATA section".into()));
             }
             Event::DocType(_) => {
                 return Err(SchemaError::Syntax { line, message: "a DOCTYPE declaration is not allowed in a model description".into() });
@@ -535,14 +436,153 @@ pub(crate) fn scan(xml: &str, dialect: &Dialect) -> Result<Positions, SchemaErro
             _ => {}
         }
     }
-    if !stack.is_empty() {
-        let open: Vec<&str> = stack.iter().map(|f| f.name.as_str()).collect();
-        return Err(SchemaError::Syntax { line: lines.line(xml.len()), message: format!("unclosed element <{}>", open.join("> in <")) });
+    scanner.finish(lines.line(xml.len()))
+}
+
+/// The state of [`scan`]: the open elements, whether inside an annotation, what was found.
+struct Scanner<'a> {
+    dialect: &'a Dialect,
+    stack: Vec<Frame>,
+    /// Depth of the outermost open annotation element, if inside one.
+    annotation: Option<usize>,
+    pos: Positions,
+    seen_root: bool,
+}
+
+impl Scanner<'_> {
+    /// A start tag (`is_start`) or an empty element at `line`.
+    fn open(&mut self, e: &BytesStart<'_>, is_start: bool, line: usize) -> Result<(), SchemaError> {
+        let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+        if name.is_empty() {
+            return Err(SchemaError::Syntax { line, message: "an element without a name".into() });
+        }
+        if self.stack.len() >= MAX_DEPTH {
+            return Err(at(line, &name, SchemaError::Invalid(format!("elements nested more than {MAX_DEPTH} deep"))));
+        }
+        let parent_name = self.stack.last().map(|p| p.name.clone());
+        let is_variable = self.annotation.is_none() && (self.dialect.is_variable)(&name, parent_name.as_deref());
+        let label = label_of(e, &name, is_variable);
+        if self.stack.is_empty() {
+            self.open_root(&name, line)?;
+        }
+        if self.annotation.is_none() {
+            self.check_in_parent(&name, &label, line)?;
+            check_element(e, &label, line, (self.dialect.rules)(&name, parent_name.as_deref()))?;
+            self.record(e, &name, parent_name.as_deref(), is_variable.then_some(&label), line);
+            if is_annotation(&name) && is_start {
+                self.annotation = Some(self.stack.len());
+            }
+        } else {
+            // Inside annotations anything goes that is well-formed XML.
+            check_attributes(e, &label, line)?;
+        }
+        let frame = Frame { name, label, line, seen: Vec::new() };
+        if is_start {
+            self.stack.push(frame);
+        } else if self.stack.is_empty() {
+            check_required_children(&frame)?;
+        }
+        Ok(())
     }
-    if !seen_root {
-        return Err(SchemaError::Syntax { line: 1, message: "no root element".into() });
+
+    fn open_root(&mut self, name: &str, line: usize) -> Result<(), SchemaError> {
+        if self.seen_root {
+            return Err(SchemaError::Syntax { line, message: "more than one root element".into() });
+        }
+        self.seen_root = true;
+        if name != "fmiModelDescription" {
+            return Err(at(line, name, SchemaError::Invalid("the root element must be fmiModelDescription".into())));
+        }
+        self.pos.root = line;
+        Ok(())
     }
-    Ok(pos)
+
+    /// What the open parent allows: the items of a list, the children of a Unit, single
+    /// children at most once.
+    fn check_in_parent(&mut self, name: &str, label: &str, line: usize) -> Result<(), SchemaError> {
+        let Some(p) = self.stack.last_mut() else {
+            return Ok(());
+        };
+        if let Some(items) = (self.dialect.list_of)(&p.name)
+            && !items.contains(&name)
+        {
+            let items: Vec<String> = items.iter().map(|i| format!("<{i}>")).collect();
+            return Err(at(line, label, SchemaError::Invalid(format!("<{}> may contain only {} elements", p.label, items.join(", ")))));
+        }
+        if p.name == "Unit" {
+            check_unit_child(p, name).map_err(|m| at(line, label, SchemaError::Invalid(m)))?;
+        }
+        if let Some(single) = (self.dialect.single_children)(&p.name).iter().find(|s| **s == name) {
+            if p.seen.contains(single) {
+                return Err(at(line, label, SchemaError::Invalid(format!("a second <{name}> in <{}>", p.label))));
+            }
+            p.seen.push(single);
+        }
+        Ok(())
+    }
+
+    /// Notes where a variable (`variable_label` set), a Unit or a ModelStructure entry is.
+    fn record(&mut self, e: &BytesStart<'_>, name: &str, parent: Option<&str>, variable_label: Option<&String>, line: usize) {
+        if let Some(label) = variable_label {
+            self.pos.variables.push((attr(e, "name").unwrap_or_default(), line, label.clone()));
+        }
+        if name == "Unit" {
+            self.pos.units.push((attr(e, "name").unwrap_or_default(), line));
+        }
+        if let Some((list, key)) = (self.dialect.structure_entry)(name, parent)
+            && let Some(Ok(i)) = attr(e, key).map(|v| v.parse::<usize>())
+        {
+            self.pos.unknowns.push((list, i, line));
+        }
+    }
+
+    fn close(&mut self) -> Result<(), SchemaError> {
+        if let Some(f) = self.stack.pop() {
+            if self.annotation == Some(self.stack.len()) {
+                self.annotation = None;
+            }
+            if self.stack.is_empty() {
+                check_required_children(&f)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Text: none outside annotations (no FMI element has text content; serde would take it
+    /// for a value); inside them, skipped by serde but unescaped on the way.
+    fn text(&self, t: &BytesText<'_>, start: usize, lines: &mut Lines<'_>) -> Result<(), SchemaError> {
+        if self.annotation.is_some() {
+            return match t.unescape() {
+                Ok(_) => Ok(()),
+                Err(e) => Err(self.error_in_open_element(lines.line(start), format!("text: {e}"))),
+            };
+        }
+        let raw = String::from_utf8_lossy(t.as_ref());
+        let text = raw.trim_matches(|c| matches!(c, ' ' | '\t' | '\r' | '\n'));
+        if text.is_empty() {
+            return Ok(());
+        }
+        let line = lines.line(start + raw.find(text).unwrap_or(0));
+        let shown: String = text.chars().take(40).collect();
+        Err(self.error_in_open_element(line, format!("unexpected text \"{shown}\"")))
+    }
+
+    fn error_in_open_element(&self, line: usize, message: String) -> SchemaError {
+        let where_ = self.stack.last().map(|f| f.label.clone()).unwrap_or_else(|| "document".into());
+        at(line, &where_, SchemaError::Invalid(message))
+    }
+
+    /// At the end of the document: nothing left open, and a root seen.
+    fn finish(self, last_line: usize) -> Result<Positions, SchemaError> {
+        if !self.stack.is_empty() {
+            let open: Vec<&str> = self.stack.iter().map(|f| f.name.as_str()).collect();
+            return Err(SchemaError::Syntax { line: last_line, message: format!("unclosed element <{}>", open.join("> in <")) });
+        }
+        if !self.seen_root {
+            return Err(SchemaError::Syntax { line: 1, message: "no root element".into() });
+        }
+        Ok(self.pos)
+    }
 }
 
 /// The root must have ModelVariables and ModelStructure.

@@ -541,65 +541,15 @@ impl Identifier {
         if !self.dirty {
             return;
         }
-        let p = &self.params;
         let x = self.x;
         let t = self.t + self.t_compensation;
-        let filters = if !self.stepped {
-            // First instant: start every filter at rest at the current measurement (the plant
-            // is assumed at rest before t0), and the model at the plant's position. Until the
-            // first step this is redone on every recompute, so a master may set x repeatedly.
-            self.model = [x, 0.0];
-            let v = &self.velocity_filter.filter;
-            let f = &self.regressor_filter.filter;
-            FilterStates {
-                velocity_x: v.steady_state(x),
-                velocity_xe: v.steady_state(x),
-                ls_x: f.steady_state(x),
-                ls_sin_x: f.steady_state(x.sin()),
-                // The input before t0 is taken as zero: F[u] starts empty.
-                ls_u: [0.0, 0.0],
-                ls_one: f.steady_state(1.0),
-            }
-        } else {
-            let last = &self.previous;
-            let vd = *self.velocity_filter.get(last.h);
-            let fd = *self.regressor_filter.get(last.h);
-            let l = &last.filters;
-            FilterStates {
-                // FOH: v_k depends directly on x_k, by design (docs/design.md section 2).
-                velocity_x: vd.step_foh(l.velocity_x, last.x, x),
-                velocity_xe: vd.step_foh(l.velocity_xe, last.xe, self.model[0]),
-                ls_x: fd.step_foh(l.ls_x, last.x, x),
-                ls_sin_x: fd.step_foh(l.ls_sin_x, last.sin_x, x.sin()),
-                // ZOH is exact here: the plant held dac(u_{k-1}) over the interval.
-                ls_u: fd.step_zoh(l.ls_u, last.u_applied),
-                ls_one: fd.step_zoh(l.ls_one, 1.0),
-            }
-        };
+        let filters = self.filter_states(x);
         let v = filters.velocity_x[1];
         let ve = filters.velocity_xe[1];
 
         // Mode and reference.
-        let tracking = self.tracking();
-        let theta_bar = if tracking {
-            Some(self.theta_bar.unwrap_or(match p.track {
-                1 => self.theta_hat,
-                2 => self.rls.theta.into(),
-                _ => [p.track_gamma1, p.track_gamma2, p.track_b, 0.0],
-            }))
-        } else {
-            None
-        };
-        let mut steps = self.steps;
-        let r = if tracking {
-            reference::sine(p.ref_amplitude, p.ref_omega, t - p.t_switch)
-        } else {
-            match p.reference {
-                0 => self.external,
-                1 => ReferenceSample { xd: steps.value_at(t), xd_dot: 0.0, xd_ddot: 0.0 },
-                _ => reference::sine(p.ref_amplitude, p.ref_omega, t),
-            }
-        };
+        let (tracking, theta_bar, steps, r) = self.mode_and_reference(t);
+        let p = &self.params;
 
         // Control of the plant.
         let u_command = match theta_bar {
@@ -662,6 +612,71 @@ impl Identifier {
             d_ls_std: ls_std[3],
         };
         self.dirty = false;
+    }
+
+    /// The filter states at the current instant: started at rest at the measurement `x` on
+    /// the first instant (which also puts the model at the plant's position), else advanced
+    /// from the previous instant's over its step.
+    fn filter_states(&mut self, x: f64) -> FilterStates {
+        if !self.stepped {
+            // First instant: start every filter at rest at the current measurement (the plant
+            // is assumed at rest before t0), and the model at the plant's position. Until the
+            // first step this is redone on every recompute, so a master may set x repeatedly.
+            self.model = [x, 0.0];
+            let v = &self.velocity_filter.filter;
+            let f = &self.regressor_filter.filter;
+            FilterStates {
+                velocity_x: v.steady_state(x),
+                velocity_xe: v.steady_state(x),
+                ls_x: f.steady_state(x),
+                ls_sin_x: f.steady_state(x.sin()),
+                // The input before t0 is taken as zero: F[u] starts empty.
+                ls_u: [0.0, 0.0],
+                ls_one: f.steady_state(1.0),
+            }
+        } else {
+            let last = &self.previous;
+            let vd = *self.velocity_filter.get(last.h);
+            let fd = *self.regressor_filter.get(last.h);
+            let l = &last.filters;
+            FilterStates {
+                // FOH: v_k depends directly on x_k, by design (docs/design.md section 2).
+                velocity_x: vd.step_foh(l.velocity_x, last.x, x),
+                velocity_xe: vd.step_foh(l.velocity_xe, last.xe, self.model[0]),
+                ls_x: fd.step_foh(l.ls_x, last.x, x),
+                ls_sin_x: fd.step_foh(l.ls_sin_x, last.sin_x, x.sin()),
+                // ZOH is exact here: the plant held dac(u_{k-1}) over the interval.
+                ls_u: fd.step_zoh(l.ls_u, last.u_applied),
+                ls_one: fd.step_zoh(l.ls_one, 1.0),
+            }
+        }
+    }
+
+    /// Whether the tracking controller is on at `t`, the estimates it uses, the step
+    /// reference's state after `t`, and the reference sample at `t`.
+    fn mode_and_reference(&self, t: f64) -> (bool, Option<[f64; 4]>, RandomSteps, ReferenceSample) {
+        let p = &self.params;
+        let tracking = self.tracking();
+        let theta_bar = if tracking {
+            Some(self.theta_bar.unwrap_or(match p.track {
+                1 => self.theta_hat,
+                2 => self.rls.theta.into(),
+                _ => [p.track_gamma1, p.track_gamma2, p.track_b, 0.0],
+            }))
+        } else {
+            None
+        };
+        let mut steps = self.steps;
+        let r = if tracking {
+            reference::sine(p.ref_amplitude, p.ref_omega, t - p.t_switch)
+        } else {
+            match p.reference {
+                0 => self.external,
+                1 => ReferenceSample { xd: steps.value_at(t), xd_dot: 0.0, xd_ddot: 0.0 },
+                _ => reference::sine(p.ref_amplitude, p.ref_omega, t),
+            }
+        };
+        (tracking, theta_bar, steps, r)
     }
 
     /// Whether a step of size `h` can be taken, checked before anything changes, so an
