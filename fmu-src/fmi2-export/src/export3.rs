@@ -421,230 +421,142 @@ macro_rules! export_fmu3 {
             ) -> c_int {
                 unsafe { api3::do_step::<M>(c, t, h, no_prior, event, terminate, early, last) }
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterEventMode(c: fmi3Instance) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3EnterEventMode", "hasEventMode is not declared") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(c: fmi3Instance, vr: fmi3ValueReference, n: *mut usize) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(c, "fmi3GetNumberOfVariableDependencies", "the dependencies are in modelDescription.xml only")
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetVariableDependencies(
-                c: fmi3Instance,
-                dependent: fmi3ValueReference,
-                ei_dep: *mut usize,
-                independents: *mut fmi3ValueReference,
-                ei_ind: *mut usize,
-                kinds: *mut fmi3DependencyKind,
-                n: usize,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetVariableDependencies", "the dependencies are in modelDescription.xml only") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
-                c: fmi3Instance,
-                unknowns: *const fmi3ValueReference,
-                nu: usize,
-                knowns: *const fmi3ValueReference,
-                nk: usize,
-                seed: *const fmi3Float64,
-                ns: usize,
-                sensitivity: *mut fmi3Float64,
-                nsens: usize,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetDirectionalDerivative", "providesDirectionalDerivatives is not declared") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetAdjointDerivative(
-                c: fmi3Instance,
-                unknowns: *const fmi3ValueReference,
-                nu: usize,
-                knowns: *const fmi3ValueReference,
-                nk: usize,
-                seed: *const fmi3Float64,
-                ns: usize,
-                sensitivity: *mut fmi3Float64,
-                nsens: usize,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetAdjointDerivative", "providesAdjointDerivatives is not declared") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterConfigurationMode(c: fmi3Instance) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3EnterConfigurationMode", "the model has no structural parameters") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3ExitConfigurationMode(c: fmi3Instance) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3ExitConfigurationMode", "the model has no structural parameters") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetIntervalDecimal(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                intervals: *mut fmi3Float64,
-                qualifiers: *mut fmi3IntervalQualifier,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetIntervalDecimal", "the model has no clocks") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetIntervalFraction(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                counters: *mut fmi3UInt64,
-                resolutions: *mut fmi3UInt64,
-                qualifiers: *mut fmi3IntervalQualifier,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetIntervalFraction", "the model has no clocks") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetShiftDecimal(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                shifts: *mut fmi3Float64,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetShiftDecimal", "the model has no clocks") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetShiftFraction(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                counters: *mut fmi3UInt64,
-                resolutions: *mut fmi3UInt64,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetShiftFraction", "the model has no clocks") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetIntervalDecimal(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                intervals: *const fmi3Float64,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3SetIntervalDecimal", "the model has no clocks") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetIntervalFraction(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                counters: *const fmi3UInt64,
-                resolutions: *const fmi3UInt64,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3SetIntervalFraction", "the model has no clocks") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetShiftDecimal(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                shifts: *const fmi3Float64,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3SetShiftDecimal", "the model has no clocks") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetShiftFraction(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                counters: *const fmi3UInt64,
-                resolutions: *const fmi3UInt64,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3SetShiftFraction", "the model has no clocks") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(c: fmi3Instance) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3EvaluateDiscreteStates", "hasEventMode is not declared") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
-                c: fmi3Instance,
-                a: *mut fmi3Boolean,
-                b: *mut fmi3Boolean,
-                d: *mut fmi3Boolean,
-                e: *mut fmi3Boolean,
-                f: *mut fmi3Boolean,
-                t: *mut fmi3Float64,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3UpdateDiscreteStates", "hasEventMode is not declared") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3EnterContinuousTimeMode", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
-                c: fmi3Instance,
-                no_prior: fmi3Boolean,
-                enter: *mut fmi3Boolean,
-                term: *mut fmi3Boolean,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3CompletedIntegratorStep", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, t: fmi3Float64) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3SetTime", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const fmi3Float64, n: usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3SetContinuousStates", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: *mut fmi3Float64, n: usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetContinuousStateDerivatives", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, z: *mut fmi3Float64, n: usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetEventIndicators", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut fmi3Float64, n: usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetContinuousStates", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *mut fmi3Float64, n: usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetNominalsOfContinuousStates", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, n: *mut usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetNumberOfEventIndicators", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: fmi3Instance, n: *mut usize) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetNumberOfContinuousStates", $crate::api3::MODEL_EXCHANGE_ONLY) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(
-                        c,
-                        "fmi3EnterStepMode",
-                        "Step Mode is entered from Event Mode only, and hasEventMode is not declared",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetOutputDerivatives(
-                c: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                n: usize,
-                orders: *const fmi3Int32,
-                v: *mut fmi3Float64,
-                nv: usize,
-            ) -> c_int {
-                unsafe { api3::unsupported::<M>(c, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0") }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3ActivateModelPartition(c: fmi3Instance, clock: fmi3ValueReference, t: fmi3Float64) -> c_int {
-                unsafe {
-                    api3::unsupported::<M>(c, "fmi3ActivateModelPartition", "a Scheduled Execution function; the FMU is co-simulation only")
-                }
+            // Refused: answered with fmi3Error and a log message saying why.
+            $crate::refuse_fmi3! {
+                fmi3EnterEventMode() => "hasEventMode is not declared";
+                fmi3GetNumberOfVariableDependencies(
+                    vr: fmi3ValueReference,
+                    n: *mut usize
+                ) => "the dependencies are in modelDescription.xml only";
+                fmi3GetVariableDependencies(
+                    dependent: fmi3ValueReference,
+                    ei_dep: *mut usize,
+                    independents: *mut fmi3ValueReference,
+                    ei_ind: *mut usize,
+                    kinds: *mut fmi3DependencyKind,
+                    n: usize
+                ) => "the dependencies are in modelDescription.xml only";
+                fmi3GetDirectionalDerivative(
+                    unknowns: *const fmi3ValueReference,
+                    nu: usize,
+                    knowns: *const fmi3ValueReference,
+                    nk: usize,
+                    seed: *const fmi3Float64,
+                    ns: usize,
+                    sensitivity: *mut fmi3Float64,
+                    nsens: usize
+                ) => "providesDirectionalDerivatives is not declared";
+                fmi3GetAdjointDerivative(
+                    unknowns: *const fmi3ValueReference,
+                    nu: usize,
+                    knowns: *const fmi3ValueReference,
+                    nk: usize,
+                    seed: *const fmi3Float64,
+                    ns: usize,
+                    sensitivity: *mut fmi3Float64,
+                    nsens: usize
+                ) => "providesAdjointDerivatives is not declared";
+                fmi3EnterConfigurationMode() => "the model has no structural parameters";
+                fmi3ExitConfigurationMode() => "the model has no structural parameters";
+                fmi3GetIntervalDecimal(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    intervals: *mut fmi3Float64,
+                    qualifiers: *mut fmi3IntervalQualifier
+                ) => "the model has no clocks";
+                fmi3GetIntervalFraction(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    counters: *mut fmi3UInt64,
+                    resolutions: *mut fmi3UInt64,
+                    qualifiers: *mut fmi3IntervalQualifier
+                ) => "the model has no clocks";
+                fmi3GetShiftDecimal(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    shifts: *mut fmi3Float64
+                ) => "the model has no clocks";
+                fmi3GetShiftFraction(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    counters: *mut fmi3UInt64,
+                    resolutions: *mut fmi3UInt64
+                ) => "the model has no clocks";
+                fmi3SetIntervalDecimal(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    intervals: *const fmi3Float64
+                ) => "the model has no clocks";
+                fmi3SetIntervalFraction(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    counters: *const fmi3UInt64,
+                    resolutions: *const fmi3UInt64
+                ) => "the model has no clocks";
+                fmi3SetShiftDecimal(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    shifts: *const fmi3Float64
+                ) => "the model has no clocks";
+                fmi3SetShiftFraction(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    counters: *const fmi3UInt64,
+                    resolutions: *const fmi3UInt64
+                ) => "the model has no clocks";
+                fmi3EvaluateDiscreteStates() => "hasEventMode is not declared";
+                fmi3UpdateDiscreteStates(
+                    a: *mut fmi3Boolean,
+                    b: *mut fmi3Boolean,
+                    d: *mut fmi3Boolean,
+                    e: *mut fmi3Boolean,
+                    f: *mut fmi3Boolean,
+                    t: *mut fmi3Float64
+                ) => "hasEventMode is not declared";
+                fmi3EnterContinuousTimeMode() => api3::MODEL_EXCHANGE_ONLY;
+                fmi3CompletedIntegratorStep(
+                    no_prior: fmi3Boolean,
+                    enter: *mut fmi3Boolean,
+                    term: *mut fmi3Boolean
+                ) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3SetTime(t: fmi3Float64) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3SetContinuousStates(x: *const fmi3Float64, n: usize) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3GetContinuousStateDerivatives(dx: *mut fmi3Float64, n: usize) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3GetEventIndicators(z: *mut fmi3Float64, n: usize) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3GetContinuousStates(x: *mut fmi3Float64, n: usize) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3GetNominalsOfContinuousStates(x: *mut fmi3Float64, n: usize) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3GetNumberOfEventIndicators(n: *mut usize) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3GetNumberOfContinuousStates(n: *mut usize) => api3::MODEL_EXCHANGE_ONLY;
+                fmi3EnterStepMode() => "Step Mode is entered from Event Mode only, and hasEventMode is not declared";
+                fmi3GetOutputDerivatives(
+                    vr: *const fmi3ValueReference,
+                    n: usize,
+                    orders: *const fmi3Int32,
+                    v: *mut fmi3Float64,
+                    nv: usize
+                ) => "maxOutputDerivativeOrder is 0";
+                fmi3ActivateModelPartition(
+                    clock: fmi3ValueReference,
+                    t: fmi3Float64
+                ) => "a Scheduled Execution function; the FMU is co-simulation only";
             }
         };
+    };
+}
+
+/// The functions [`export_fmu3!`] refuses: each `name(arguments after the instance) => why;`
+/// becomes the exported function that answers `fmi3Error` and logs `why`, through the layer's
+/// one `api3::unsupported` (which also checks the instance and its state). Expanded inside
+/// `export_fmu3!`, where `api3`, `M`, `c_int` and the FMI 3.0 types are in scope.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! refuse_fmi3 {
+    ($($name:ident($($arg:ident: $ty:ty),*) => $why:expr;)*) => {
+        $(
+            #[unsafe(no_mangle)]
+            pub unsafe extern "C" fn $name(c: fmi3Instance, $($arg: $ty),*) -> c_int {
+                unsafe { api3::unsupported::<M>(c, stringify!($name), $why) }
+            }
+        )*
     };
 }
