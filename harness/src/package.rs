@@ -178,9 +178,7 @@ fn write_fmu(out: &Path, name: &str, xml: &[u8], page: &str, platform: &str, lib
     atomic_write(&target, |file| {
         let mut zip = zip::ZipWriter::new(file);
         // A fixed timestamp makes the archive a function of its contents.
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default());
+        let opts = cosim_master::fsutil::reproducible_entry();
         zip.start_file("modelDescription.xml", opts.unix_permissions(0o644)).map_err(zip_err(&target))?;
         zip.write_all(xml).map_err(io(&target))?;
         zip.add_directory("binaries/", opts.unix_permissions(0o755)).map_err(zip_err(&target))?;

@@ -33,6 +33,14 @@ pub fn atomic_write<E>(path: &Path, fill: impl FnOnce(&mut File) -> Result<(), E
     Ok(())
 }
 
+/// Options for an archive entry whose bytes depend on its contents only: deflated, with a
+/// fixed timestamp (so `package`, `ssp` and `identify` write the same archive twice alike).
+pub fn reproducible_entry() -> zip::write::SimpleFileOptions {
+    zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .last_modified_time(zip::DateTime::default())
+}
+
 /// Writes bytes (or text) atomically.
 pub fn write_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     atomic_write(path, |f| f.write_all(bytes)).map_err(|e| match e {

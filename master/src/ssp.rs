@@ -423,10 +423,7 @@ pub fn write_ssp(exp: &Experiment, fmus: &[Fmu], out: &Path) -> Result<(), SspEr
     let zip_io = |e: zip::result::ZipError| std::io::Error::other(e.to_string());
     crate::fsutil::atomic_write(out, |file| -> std::io::Result<()> {
         let mut zip = zip::ZipWriter::new(file);
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default())
-            .unix_permissions(0o644);
+        let opts = crate::fsutil::reproducible_entry().unix_permissions(0o644);
         zip.add_directory("resources/", opts.unix_permissions(0o755)).map_err(zip_io)?;
         for (name, bytes) in &entries {
             zip.start_file(name.as_str(), opts).map_err(zip_io)?;

@@ -475,9 +475,7 @@ fn with_description(source: &Path, target: &Path, xml: &str, page: &str) -> Resu
             writer.raw_copy_file(entry).map_err(zip_err)?;
         }
     }
-    let opts = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Deflated)
-        .last_modified_time(zip::DateTime::default());
+    let opts = cosim_master::fsutil::reproducible_entry();
     for (name, text) in
         [("modelDescription.xml", xml), ("resources/modelDescription.xml", xml), (crate::package::DOCUMENTATION_ENTRY, page)]
     {
