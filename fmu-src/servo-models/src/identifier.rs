@@ -315,6 +315,8 @@ struct Sample {
     s: f64,
     /// `[sin xe, xe', -ue, -1]`.
     phi: [f64; 4],
+    /// `cos xe` (with `phi[0]`, where the model's integration starts).
+    cos_xe: f64,
 }
 
 /// The identifier's complete state; serializing and restoring it continues bit for bit.
@@ -406,6 +408,7 @@ impl Identifier {
                 commands: Commands::default(),
                 s: 0.0,
                 phi: [0.0; 4],
+                cos_xe: 1.0,
             },
             outputs: IdentifierOutputs::default(),
             substeps: rk4::SubstepMemo::default(),
@@ -569,7 +572,8 @@ impl Identifier {
         let eps = x - xe;
         // Both velocities went through the same filter, so its lag cancels in v - ve.
         let s = p.mu * eps + (v - ve);
-        let phi = [xe.sin(), xe_dot, -ue, -1.0];
+        let (sin_xe, cos_xe) = xe.sin_cos();
+        let phi = [sin_xe, xe_dot, -ue, -1.0];
 
         // Least squares: z = s^2 F[x] = x - l1 sF[x] - l2 F[x] = theta^T phi_LS.
         let z = x - p.ls_l1 * filters.ls_x[1] - p.ls_l2 * filters.ls_x[0];
@@ -584,7 +588,7 @@ impl Identifier {
         }
         let smp = &mut self.sample;
         (smp.filters, smp.steps, smp.theta_bar, smp.tracking) = (filters, steps, theta_bar, tracking);
-        (smp.u, smp.ue, smp.commands, smp.s, smp.phi) = (u, ue, commands, s, phi);
+        (smp.u, smp.ue, smp.commands, smp.s, smp.phi, smp.cos_xe) = (u, ue, commands, s, phi, cos_xe);
         let th = self.theta_hat;
         let ls_std = self.rls.std();
         self.outputs = IdentifierOutputs {
@@ -712,7 +716,7 @@ impl Identifier {
         // integrator and substep rule as the plant.
         let th = self.theta_hat;
         let c = ServoCoefficients { gamma1: th[0], gamma2: th[1], b: th[2], coulomb: 0.0 };
-        let model = rk4::integrate(&c, self.model, smp.ue, th[3], h, n);
+        let model = rk4::integrate_from(&c, self.model, (smp.phi[0], smp.cos_xe), smp.ue, th[3], h, n);
 
         // Proposed estimator, eq. 5: theta' = -Gamma phi s (docs/design.md section 1 proves this sign;
         // the other one diverges), with b kept >= b_min by projection.

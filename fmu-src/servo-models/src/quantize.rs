@@ -5,6 +5,8 @@
 //! plant's DAC exactly (docs/design.md section 2: the model side must saturate like the plant, otherwise
 //! the estimates are biased by 6-8 %).
 
+use crate::rounding::round;
+
 /// Saturate `u` to `[-u_max, u_max]` and, unless `bits == 0`, quantize it like a `bits`-bit
 /// two's-complement DAC over that range.
 ///
@@ -24,7 +26,7 @@ pub fn dac(u: f64, u_max: f64, bits: i32) -> f64 {
     let levels = if bits < 64 { (1u64 << bits) as f64 } else { (bits as f64).exp2() };
     let step = 2.0 * u_max / levels;
     let half = 0.5 * levels;
-    let code = (clamped / step).round().clamp(-half, half - 1.0);
+    let code = round(clamped / step).clamp(-half, half - 1.0);
     code * step
 }
 
@@ -35,7 +37,7 @@ pub fn encoder(x: f64, counts_per_rev: i32) -> f64 {
         return x;
     }
     let step = std::f64::consts::TAU / counts_per_rev as f64;
-    (x / step).round() * step
+    round(x / step) * step
 }
 
 /// One encoder count in rad (`0` for ideal sensing).

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::rng::NormalRng;
+use crate::rounding;
 
 /// Position, velocity and acceleration of a reference.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -45,7 +46,7 @@ impl RandomSteps {
 
     /// Index of the hold interval containing time `t`.
     pub fn interval_index(&self, t: f64) -> f64 {
-        (t / self.hold + INDEX_TOLERANCE).floor()
+        rounding::floor(t / self.hold + INDEX_TOLERANCE)
     }
 
     /// The reference at time `t`; `t` must not decrease between calls on one value (the

@@ -7,6 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::rounding;
+
 /// Refuse more substeps than this in one communication step (an absurd `h / max_substep` is a
 /// parameter error, and would otherwise hang the caller).
 pub const MAX_SUBSTEPS: f64 = 1e8;
@@ -50,13 +52,18 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     if !(max_substep.is_finite() && max_substep > 0.0) {
         return Err(format!("max_substep must be finite and > 0, got {max_substep}"));
     }
+    if h <= max_substep {
+        // The common case (the default substep is the usual communication step), answered
+        // before the division: the quotient is at most 1, so the rule below gives 1 too.
+        return Ok(1);
+    }
     let ratio = h / max_substep;
     // Finite and positive inputs: the ratio is positive, possibly infinite, never NaN.
     if ratio > MAX_SUBSTEPS {
         return Err(format!("step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"));
     }
-    let nearest = ratio.round();
-    let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
+    let nearest = rounding::round(ratio);
+    let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { rounding::ceil(ratio) };
     Ok(n.max(1.0) as u64)
 }
 
@@ -228,11 +235,29 @@ fn sign_branchless(v: f64) -> f64 {
 /// and shortens the chain of dependent operations from one stage to the next; the results agree
 /// with the classical evaluation to a few units in the last place.
 pub fn integrate(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
-    if c.coulomb == 0.0 { integrate_with::<false>(c, state, u, d, h, n) } else { integrate_with::<true>(c, state, u, d, h, n) }
+    integrate_from(c, state, state[0].sin_cos(), u, d, h, n)
+}
+
+/// [`integrate`] with `sin x` and `cos x` of the start state given (`start_sin_cos`, what
+/// `state[0].sin_cos()` returns): the identifier has them already, for its regressor.
+pub fn integrate_from(c: &ServoCoefficients, state: [f64; 2], start_sin_cos: (f64, f64), u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
+    if c.coulomb == 0.0 {
+        integrate_with::<false>(c, state, start_sin_cos, u, d, h, n)
+    } else {
+        integrate_with::<true>(c, state, start_sin_cos, u, d, h, n)
+    }
 }
 
 #[inline(always)]
-fn integrate_with<const COULOMB: bool>(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
+fn integrate_with<const COULOMB: bool>(
+    c: &ServoCoefficients,
+    state: [f64; 2],
+    start_sin_cos: (f64, f64),
+    u: f64,
+    d: f64,
+    h: f64,
+    n: u64,
+) -> [f64; 2] {
     let dt = h / n as f64;
     let half = 0.5 * dt;
     let sixth = dt / 6.0;
@@ -244,9 +269,10 @@ fn integrate_with<const COULOMB: bool>(c: &ServoCoefficients, state: [f64; 2], u
     let [mut x, mut v] = state;
     // -gamma1 sin x, -gamma1 cos x and the acceleration at zero velocity, -gamma1 sin x + b u + d, at
     // the substep's start (all three carried: the next substep waits for `b0`).
-    let (mut gs, mut gc, mut b0) = (0.0, 0.0, 0.0);
+    let (mut gs, mut gc) = (-c.gamma1 * start_sin_cos.0, -c.gamma1 * start_sin_cos.1);
+    let mut b0 = gs + drive;
     for i in 0..n {
-        if i % REFRESH_SUBSTEPS == 0 {
+        if i % REFRESH_SUBSTEPS == 0 && i > 0 {
             let (s, co) = x.sin_cos();
             (gs, gc) = (-c.gamma1 * s, -c.gamma1 * co);
             b0 = gs + drive;
@@ -306,6 +332,10 @@ mod tests {
         assert_eq!(substep_count(1.05e-3, 1e-4).unwrap(), 11);
         assert_eq!(substep_count(1e-5, 1e-4).unwrap(), 1);
         assert_eq!(substep_count(1e-3, 1e-3).unwrap(), 1);
+        // At and just around the substep (the early answer for h <= max_substep).
+        assert_eq!(substep_count(1e-3f64.next_down(), 1e-3).unwrap(), 1);
+        assert_eq!(substep_count(1e-3f64.next_up(), 1e-3).unwrap(), 1);
+        assert_eq!(substep_count(5e-324, 1e-3).unwrap(), 1);
         // Just above an integer (beyond rounding) needs one more.
         assert_eq!(substep_count(1.0001e-3, 1e-4).unwrap(), 11);
         for k in 1..2000u64 {
