@@ -72,9 +72,22 @@ impl ExcitationWindow {
         }
     }
 
-    fn outer(h: f64, phi: &[f64; 4]) -> Matrix4<f64> {
-        let v = nalgebra::Vector4::from(*phi);
-        v * v.transpose() * h
+    /// `sum += (phi phi^T) w`, entry by entry as `(phi_i phi_j) w` (a subtraction is `w = -h`:
+    /// `a + (p (-h))` is `a - p h` bit for bit), without the temporary matrices of
+    /// `v * v.transpose() * h`.
+    #[inline(always)]
+    fn add_outer(sum: &mut Matrix4<f64>, w: f64, phi: &[f64; 4]) {
+        for (j, &phi_j) in phi.iter().enumerate() {
+            for (i, &phi_i) in phi.iter().enumerate() {
+                sum[(i, j)] += (phi_i * phi_j) * w;
+            }
+        }
+    }
+
+    /// `index` (below twice the capacity) as a position in the ring buffer, without a division.
+    #[inline(always)]
+    fn wrapped(index: usize, capacity: usize) -> usize {
+        if index >= capacity { index - capacity } else { index }
     }
 
     /// Add `phi phi^T h` for a step of length `h`, evicting what falls out of the window.
@@ -84,11 +97,12 @@ impl ExcitationWindow {
             self.grow(h);
         }
         let cap = self.entries.len();
-        let tail = (self.head + self.len) % cap;
+        // head < cap and len < cap here.
+        let tail = Self::wrapped(self.head + self.len, cap);
         self.entries[tail] = [h, phi[0], phi[1], phi[2], phi[3]];
         self.len += 1;
         self.covered_new += h;
-        self.new += Self::outer(h, &phi);
+        Self::add_outer(&mut self.new, h, &phi);
         // Keep the newest entries that fit in the window (at least one).
         while self.len > 1 && self.covered() > self.window * (1.0 + 1e-9) {
             if self.old_len == 0 {
@@ -96,9 +110,9 @@ impl ExcitationWindow {
             }
             let e = self.entries[self.head];
             self.covered_old -= e[0];
-            self.old -= Self::outer(e[0], &[e[1], e[2], e[3], e[4]]);
+            Self::add_outer(&mut self.old, -e[0], &[e[1], e[2], e[3], e[4]]);
             self.old_len -= 1;
-            self.head = (self.head + 1) % cap;
+            self.head = Self::wrapped(self.head + 1, cap);
             self.len -= 1;
         }
         Ok(())
@@ -319,11 +333,28 @@ mod tests {
         let mut fresh = Matrix4::zeros();
         for i in 0..w.len {
             let e = w.entries[(w.head + i) % cap];
-            fresh += ExcitationWindow::outer(e[0], &[e[1], e[2], e[3], e[4]]);
+            let phi = nalgebra::Vector4::new(e[1], e[2], e[3], e[4]);
+            fresh += phi * phi.transpose() * e[0];
         }
         let err = (w.old + w.new - fresh).abs().max();
         assert!(err <= 1e-12 * fresh.abs().max(), "running sum off by {err:e} of {:e}", fresh.abs().max());
         assert!(w.old_len <= w.len && (w.covered() - 1.0).abs() < 1e-9, "{} {}", w.old_len, w.covered());
+    }
+
+    /// The entry-by-entry update adds exactly what `(phi phi^T) h` in nalgebra adds.
+    #[test]
+    fn running_sum_is_the_outer_products_bit_for_bit() {
+        let mut w = ExcitationWindow::new(10.0, 4);
+        let mut expected = Matrix4::zeros();
+        for k in 0..500 {
+            let x = k as f64 * 0.37;
+            let phi = [x.sin(), -x.cos() * 3.0, 1e-3 * x, if k % 7 == 0 { 0.0 } else { -1.0 }];
+            w.push(1e-3, phi).unwrap();
+            let v = nalgebra::Vector4::from(phi);
+            expected += v * v.transpose() * 1e-3;
+        }
+        assert_eq!(w.old_len, 0);
+        assert_eq!(w.new.map(f64::to_bits), expected.map(f64::to_bits));
     }
 
     #[test]

@@ -52,12 +52,13 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     if !(max_substep.is_finite() && max_substep > 0.0) {
         return Err(format!("max_substep must be finite and > 0, got {max_substep}"));
     }
-    if h <= max_substep {
-        // The common case (the default substep is the usual communication step), answered
-        // before the division: the quotient is at most 1, so the rule below gives 1 too.
-        return Ok(1);
-    }
     let ratio = h / max_substep;
+    if ratio < 1.5 {
+        // The common case (the default substep is the usual communication step), which the
+        // rule below answers the same way: the nearest integer is 1 (or 0, which counts as 1),
+        // so one substep unless the quotient exceeds 1 by more than the rounding allowance.
+        return Ok(if ratio - 1.0 > 1e-9 { 2 } else { 1 });
+    }
     // Finite and positive inputs: the ratio is positive, possibly infinite, never NaN.
     if ratio > MAX_SUBSTEPS {
         return Err(format!("step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"));
@@ -304,7 +305,10 @@ fn integrate_with<const COULOMB: bool>(
         let dx = dt * v + (sixth * dt) * ((a1 + a2) + a3);
         let next = x + dx;
         v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
-        if dx.abs() <= SERIES_MAX_DELTA {
+        if i + 1 == n {
+            // The last substep: nothing needs sin and cos at its end (the next step starts
+            // from the exact ones).
+        } else if dx.abs() <= SERIES_MAX_DELTA {
             // -g1 sin and -g1 cos at x + dx by angle addition, as polynomials in dx.
             let dgs = rotation_delta(gs, gc, dx);
             let dgc = rotation_delta(gc, -gs, dx);
@@ -336,6 +340,10 @@ mod tests {
         assert_eq!(substep_count(1e-3f64.next_down(), 1e-3).unwrap(), 1);
         assert_eq!(substep_count(1e-3f64.next_up(), 1e-3).unwrap(), 1);
         assert_eq!(substep_count(5e-324, 1e-3).unwrap(), 1);
+        assert_eq!(substep_count(1.0000000005e-3, 1e-3).unwrap(), 1);
+        assert_eq!(substep_count(1.000000002e-3, 1e-3).unwrap(), 2);
+        assert_eq!(substep_count(1.4999e-3, 1e-3).unwrap(), 2);
+        assert_eq!(substep_count(1.5e-3, 1e-3).unwrap(), 2);
         // Just above an integer (beyond rounding) needs one more.
         assert_eq!(substep_count(1.0001e-3, 1e-4).unwrap(), 11);
         for k in 1..2000u64 {
@@ -346,6 +354,30 @@ mod tests {
 
     /// The memo answers as `substep_count` whatever the sequence of step sizes (repeated,
     /// alternating, a refused one in between, another `max_substep`).
+    /// The early answer below a quotient of 1.5 is the general rule's (the rule as written
+    /// before it, with the standard library's rounding, as the oracle), around every boundary.
+    #[test]
+    fn the_early_answer_is_the_general_rule() {
+        let rule = |ratio: f64| {
+            let nearest = ratio.round();
+            let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
+            n.max(1.0) as u64
+        };
+        let max_substep = 1e-3;
+        let mut ratios: Vec<f64> = (1..15_000).map(|k| k as f64 * 1e-4).collect();
+        for edge in [0.5f64, 1.0, 1.0 + 1e-9, 1.5] {
+            let (mut up, mut down) = (edge, edge);
+            for _ in 0..64 {
+                (up, down) = (up.next_up(), down.next_down());
+                ratios.extend([up, down]);
+            }
+        }
+        for ratio in ratios.into_iter().filter(|&r| r < 1.5) {
+            let h = ratio * max_substep;
+            assert_eq!(substep_count(h, max_substep).unwrap(), rule(h / max_substep), "h = {h:e}");
+        }
+    }
+
     #[test]
     fn the_substep_memo_answers_as_substep_count() {
         let memo = SubstepMemo::default();

@@ -10,6 +10,13 @@
 /// From this magnitude on, every `f64` is an integer.
 const ALL_INTEGERS_FROM: f64 = 4_503_599_627_370_496.0; // 2^52
 
+/// Whether `x` can be other than an integer: false for a NaN, an infinity and every `f64`
+/// from 2^52 on, which the three functions return as they are.
+#[inline(always)]
+fn may_have_fraction(x: f64) -> bool {
+    x.abs() < ALL_INTEGERS_FROM
+}
+
 /// `x` truncated toward zero, for `|x| < 2^52` (exact there: the integer part fits in 52 bits).
 #[inline(always)]
 fn truncated(x: f64) -> f64 {
@@ -19,8 +26,7 @@ fn truncated(x: f64) -> f64 {
 /// `x.round()`: to the nearest integer, halves away from zero.
 #[inline]
 pub fn round(x: f64) -> f64 {
-    // `!(<)` on purpose: NaN takes the exit that returns it unchanged.
-    if !(x.abs() < ALL_INTEGERS_FROM) {
+    if !may_have_fraction(x) {
         return x;
     }
     let t = truncated(x);
@@ -40,7 +46,7 @@ pub fn round(x: f64) -> f64 {
 /// `x.floor()`: the largest integer not above `x`.
 #[inline]
 pub fn floor(x: f64) -> f64 {
-    if !(x.abs() < ALL_INTEGERS_FROM) {
+    if !may_have_fraction(x) {
         return x;
     }
     let t = truncated(x);
@@ -52,7 +58,7 @@ pub fn floor(x: f64) -> f64 {
 /// `x.ceil()`: the smallest integer not below `x`.
 #[inline]
 pub fn ceil(x: f64) -> f64 {
-    if !(x.abs() < ALL_INTEGERS_FROM) {
+    if !may_have_fraction(x) {
         return x;
     }
     let t = truncated(x);
