@@ -72,14 +72,25 @@ impl ExcitationWindow {
         }
     }
 
-    /// `sum += (phi phi^T) w`, entry by entry as `(phi_i phi_j) w` (a subtraction is `w = -h`:
-    /// `a + (p (-h))` is `a - p h` bit for bit), without the temporary matrices of
-    /// `v * v.transpose() * h`.
+    /// `sum += (phi phi^T) w` over the window's `dim` dimensions, entry by entry as
+    /// `(phi_i phi_j) w`, what `v * v.transpose() * w` gives, without its temporary matrices
+    /// (a subtraction is `w = -h`: `a + p (-h)` is `a - p h` bit for bit). The upper triangle
+    /// is computed and mirrored: the two triangles hold the same sums of the same products. With
+    /// the bias off, the fourth row and column stay zero, as the products of its zero
+    /// regressor would have kept them.
     #[inline(always)]
-    fn add_outer(sum: &mut Matrix4<f64>, w: f64, phi: &[f64; 4]) {
-        for (j, &phi_j) in phi.iter().enumerate() {
-            for (i, &phi_i) in phi.iter().enumerate() {
-                sum[(i, j)] += (phi_i * phi_j) * w;
+    fn add_outer(sum: &mut Matrix4<f64>, dim: usize, w: f64, phi: &[f64; 4]) {
+        if dim == 3 { Self::add_outer_in::<3>(sum, w, phi) } else { Self::add_outer_in::<4>(sum, w, phi) }
+    }
+
+    /// [`Self::add_outer`] over `DIM` dimensions (a constant, so the loops unroll).
+    #[inline(always)]
+    fn add_outer_in<const DIM: usize>(sum: &mut Matrix4<f64>, w: f64, phi: &[f64; 4]) {
+        for j in 0..DIM {
+            for i in 0..=j {
+                let entry = sum[(i, j)] + (phi[i] * phi[j]) * w;
+                sum[(i, j)] = entry;
+                sum[(j, i)] = entry;
             }
         }
     }
@@ -102,7 +113,7 @@ impl ExcitationWindow {
         self.entries[tail] = [h, phi[0], phi[1], phi[2], phi[3]];
         self.len += 1;
         self.covered_new += h;
-        Self::add_outer(&mut self.new, h, &phi);
+        Self::add_outer(&mut self.new, self.dim, h, &phi);
         // Keep the newest entries that fit in the window (at least one).
         while self.len > 1 && self.covered() > self.window * (1.0 + 1e-9) {
             if self.old_len == 0 {
@@ -110,7 +121,7 @@ impl ExcitationWindow {
             }
             let e = self.entries[self.head];
             self.covered_old -= e[0];
-            Self::add_outer(&mut self.old, -e[0], &[e[1], e[2], e[3], e[4]]);
+            Self::add_outer(&mut self.old, self.dim, -e[0], &[e[1], e[2], e[3], e[4]]);
             self.old_len -= 1;
             self.head = Self::wrapped(self.head + 1, cap);
             self.len -= 1;
@@ -344,17 +355,21 @@ mod tests {
     /// The entry-by-entry update adds exactly what `(phi phi^T) h` in nalgebra adds.
     #[test]
     fn running_sum_is_the_outer_products_bit_for_bit() {
-        let mut w = ExcitationWindow::new(10.0, 4);
-        let mut expected = Matrix4::zeros();
-        for k in 0..500 {
-            let x = k as f64 * 0.37;
-            let phi = [x.sin(), -x.cos() * 3.0, 1e-3 * x, if k % 7 == 0 { 0.0 } else { -1.0 }];
-            w.push(1e-3, phi).unwrap();
-            let v = nalgebra::Vector4::from(phi);
-            expected += v * v.transpose() * 1e-3;
+        for dim in [3, 4] {
+            let mut w = ExcitationWindow::new(10.0, dim);
+            let mut expected = Matrix4::zeros();
+            for k in 0..500 {
+                let x = k as f64 * 0.37;
+                // With the bias off the identifier pushes a zero fourth regressor.
+                let bias = if dim == 3 || k % 7 == 0 { 0.0 } else { -1.0 };
+                let phi = [x.sin(), -x.cos() * 3.0, 1e-3 * x, bias];
+                w.push(1e-3, phi).unwrap();
+                let v = nalgebra::Vector4::from(phi);
+                expected += v * v.transpose() * 1e-3;
+            }
+            assert_eq!(w.old_len, 0);
+            assert_eq!(w.new.map(f64::to_bits), expected.map(f64::to_bits), "dim {dim}");
         }
-        assert_eq!(w.old_len, 0);
-        assert_eq!(w.new.map(f64::to_bits), expected.map(f64::to_bits));
     }
 
     #[test]

@@ -45,7 +45,35 @@ impl ServoCoefficients {
 /// Number of equal substeps so that none exceeds `max_substep`: `ceil(h / max_substep)`, but
 /// robust to the rounding of the quotient (1e-3 / 1e-4 evaluates to 10.000000000000002, which
 /// must give 10, not 11). A quotient within a relative 1e-9 of an integer counts as that integer.
+///
+/// Inlined for the common case (a step of about the substep, as with the defaults), which
+/// [`general_substep_count`] answers the same way: the nearest integer to a quotient below 1.5
+/// is 1 (or 0, which counts as 1), so one substep unless the quotient exceeds 1 by more than
+/// the rounding allowance.
+#[inline]
 pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
+    match early_substep_count(h, max_substep) {
+        Some(n) => Ok(n),
+        None => general_substep_count(h, max_substep),
+    }
+}
+
+/// The common case of [`substep_count`], or `None` for the general rule.
+#[inline(always)]
+fn early_substep_count(h: f64, max_substep: f64) -> Option<u64> {
+    let ratio = h / max_substep;
+    // A NaN or infinite `h` gives no quotient below 1.5; a positive, finite `max_substep`
+    // needs checking (an infinite one would give 0).
+    if ratio < 1.5 && h > 0.0 && max_substep > 0.0 && max_substep < f64::INFINITY {
+        Some(if ratio - 1.0 > 1e-9 { 2 } else { 1 })
+    } else {
+        None
+    }
+}
+
+/// [`substep_count`] for any input, refusing what is not a step.
+#[inline(never)]
+pub fn general_substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     if !(h.is_finite() && h > 0.0) {
         return Err(format!("step size must be finite and > 0, got {h}"));
     }
@@ -53,12 +81,6 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
         return Err(format!("max_substep must be finite and > 0, got {max_substep}"));
     }
     let ratio = h / max_substep;
-    if ratio < 1.5 {
-        // The common case (the default substep is the usual communication step), which the
-        // rule below answers the same way: the nearest integer is 1 (or 0, which counts as 1),
-        // so one substep unless the quotient exceeds 1 by more than the rounding allowance.
-        return Ok(if ratio - 1.0 > 1e-9 { 2 } else { 1 });
-    }
     // Finite and positive inputs: the ratio is positive, possibly infinite, never NaN.
     if ratio > MAX_SUBSTEPS {
         return Err(format!("step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"));
@@ -69,7 +91,9 @@ pub fn substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
 }
 
 /// The substep count of the last step size asked for, so that a run at a fixed communication
-/// step computes it once ([`substep_count`] rounds twice, about a tenth of a plant step).
+/// step of several substeps computes it once (the general rule rounds twice). A master's
+/// steps often differ in the last bits (`t_{k+1} - t_k`), so the inlined answer for a step of
+/// about one substep comes first.
 /// Derived data only: it is not serialized, and two memos always compare equal, so a restored
 /// model, whose memo starts empty, steps bit for bit as the one it was saved from.
 #[derive(Clone, Debug, Default)]
@@ -79,11 +103,14 @@ impl SubstepMemo {
     /// [`substep_count`]`(h, max_substep)`, remembered for the last pair (by their bits).
     #[inline]
     pub fn count(&self, h: f64, max_substep: f64) -> Result<u64, String> {
+        if let Some(n) = early_substep_count(h, max_substep) {
+            return Ok(n);
+        }
         let key = (h.to_bits(), max_substep.to_bits());
         match self.0.get() {
             Some((bits, max_bits, n)) if (bits, max_bits) == key => Ok(n),
             _ => {
-                let n = substep_count(h, max_substep)?;
+                let n = general_substep_count(h, max_substep)?;
                 self.0.set(Some((key.0, key.1, n)));
                 Ok(n)
             }
@@ -354,15 +381,9 @@ mod tests {
 
     /// The memo answers as `substep_count` whatever the sequence of step sizes (repeated,
     /// alternating, a refused one in between, another `max_substep`).
-    /// The early answer below a quotient of 1.5 is the general rule's (the rule as written
-    /// before it, with the standard library's rounding, as the oracle), around every boundary.
+    /// The inlined answer below a quotient of 1.5 is the general rule's, around every boundary.
     #[test]
     fn the_early_answer_is_the_general_rule() {
-        let rule = |ratio: f64| {
-            let nearest = ratio.round();
-            let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
-            n.max(1.0) as u64
-        };
         let max_substep = 1e-3;
         let mut ratios: Vec<f64> = (1..15_000).map(|k| k as f64 * 1e-4).collect();
         for edge in [0.5f64, 1.0, 1.0 + 1e-9, 1.5] {
@@ -372,9 +393,11 @@ mod tests {
                 ratios.extend([up, down]);
             }
         }
-        for ratio in ratios.into_iter().filter(|&r| r < 1.5) {
-            let h = ratio * max_substep;
-            assert_eq!(substep_count(h, max_substep).unwrap(), rule(h / max_substep), "h = {h:e}");
+        for h in ratios.into_iter().map(|r| r * max_substep).chain([0.0, -1e-3, f64::NAN, f64::INFINITY]) {
+            assert_eq!(substep_count(h, max_substep), general_substep_count(h, max_substep), "h = {h:e}");
+        }
+        for max in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+            assert_eq!(substep_count(1e-3, max), general_substep_count(1e-3, max), "max_substep = {max:e}");
         }
     }
 
