@@ -145,7 +145,7 @@ impl Model for ServoIdentifier {
     const LOG_CATEGORIES: &'static [&'static str] = md::LOG_CATEGORIES;
     const ARRAYS: &'static [fmi2_export::meta::Array] = md::ARRAYS;
     /// 2: the delayed commands of `u_delay`; 3: the excitation window's sum in two epochs;
-    /// 4: the `reset` input and the LS residual sums; 5: `cos xe` in the computed sample.
+    /// 4: the `reset` input and the LS residual sums; 5: `sin x` and `cos xe` in the computed sample.
     const STATE_VERSION: u16 = 5;
 
     fn new() -> Self {

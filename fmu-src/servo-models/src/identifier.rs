@@ -317,6 +317,8 @@ struct Sample {
     phi: [f64; 4],
     /// `cos xe` (with `phi[0]`, where the model's integration starts).
     cos_xe: f64,
+    /// `sin x` of the measurement (the next instant's LS filter input).
+    sin_x: f64,
 }
 
 /// The identifier's complete state; serializing and restoring it continues bit for bit.
@@ -409,6 +411,7 @@ impl Identifier {
                 s: 0.0,
                 phi: [0.0; 4],
                 cos_xe: 1.0,
+                sin_x: 0.0,
             },
             outputs: IdentifierOutputs::default(),
             substeps: rk4::SubstepMemo::default(),
@@ -546,7 +549,9 @@ impl Identifier {
         }
         let x = self.x;
         let t = self.t + self.t_compensation;
-        let filters = self.filter_states(x);
+        // sin x once: the LS filter, the tracking law and the next instant's filter need it.
+        let sin_x = x.sin();
+        let filters = self.filter_states(x, sin_x);
         let v = filters.velocity_x[1];
         let ve = filters.velocity_xe[1];
 
@@ -558,7 +563,7 @@ impl Identifier {
         let u_command = match theta_bar {
             // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
             // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.
-            Some(tb) => (tb[0] * x.sin() + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x)) / tb[2],
+            Some(tb) => (tb[0] * sin_x + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x)) / tb[2],
             None => p.kp * (r.xd - x) - p.kd * v,
         };
 
@@ -588,7 +593,7 @@ impl Identifier {
         }
         let smp = &mut self.sample;
         (smp.filters, smp.steps, smp.theta_bar, smp.tracking) = (filters, steps, theta_bar, tracking);
-        (smp.u, smp.ue, smp.commands, smp.s, smp.phi, smp.cos_xe) = (u, ue, commands, s, phi, cos_xe);
+        (smp.u, smp.ue, smp.commands, smp.s, smp.phi, smp.cos_xe, smp.sin_x) = (u, ue, commands, s, phi, cos_xe, sin_x);
         let th = self.theta_hat;
         let ls_std = self.rls.std();
         self.outputs = IdentifierOutputs {
@@ -621,7 +626,7 @@ impl Identifier {
     /// The filter states at the current instant: started at rest at the measurement `x` on
     /// the first instant (which also puts the model at the plant's position), else advanced
     /// from the previous instant's over its step.
-    fn filter_states(&mut self, x: f64) -> FilterStates {
+    fn filter_states(&mut self, x: f64, sin_x: f64) -> FilterStates {
         if !self.stepped {
             // First instant: start every filter at rest at the current measurement (the plant
             // is assumed at rest before t0), and the model at the plant's position. Until the
@@ -633,7 +638,7 @@ impl Identifier {
                 velocity_x: v.steady_state(x),
                 velocity_xe: v.steady_state(x),
                 ls_x: f.steady_state(x),
-                ls_sin_x: f.steady_state(x.sin()),
+                ls_sin_x: f.steady_state(sin_x),
                 // The input before t0 is taken as zero: F[u] starts empty.
                 ls_u: [0.0, 0.0],
                 ls_one: f.steady_state(1.0),
@@ -648,7 +653,7 @@ impl Identifier {
                 velocity_x: vd.step_foh(l.velocity_x, last.x, x),
                 velocity_xe: vd.step_foh(l.velocity_xe, last.xe, self.model[0]),
                 ls_x: fd.step_foh(l.ls_x, last.x, x),
-                ls_sin_x: fd.step_foh(l.ls_sin_x, last.sin_x, x.sin()),
+                ls_sin_x: fd.step_foh(l.ls_sin_x, last.sin_x, sin_x),
                 // ZOH is exact here: the plant held dac(u_{k-1}) over the interval.
                 ls_u: fd.step_zoh(l.ls_u, last.u_applied),
                 ls_one: fd.step_zoh(l.ls_one, 1.0),
@@ -746,7 +751,7 @@ impl Identifier {
 
         self.previous = PreviousSample {
             x: self.x,
-            sin_x: self.x.sin(),
+            sin_x: smp.sin_x,
             xe: self.model[0],
             u_applied: quantize::dac(smp.u, p.u_max, p.dac_bits),
             h,
