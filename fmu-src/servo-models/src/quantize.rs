@@ -21,9 +21,10 @@ pub fn dac(u: f64, u_max: f64, bits: i32) -> f64 {
     if bits <= 0 {
         return clamped;
     }
-    // 2^bits, exactly (what `exp2` returns for an integer, without the library call):
-    // `bits` is at most 31 by the parameter checks, far inside the exponent range.
-    let levels = if bits < 64 { (1u64 << bits) as f64 } else { (bits as f64).exp2() };
+    // 2^bits, exactly (what `exp2` returns for an integer), built from its exponent field:
+    // neither a library call nor an unsigned conversion, which x86-64 lacks. `bits` is at most
+    // 31 by the parameter checks; beyond the exponent range 2^bits is infinite, as from `exp2`.
+    let levels = if bits <= 1023 { f64::from_bits(((1023 + bits) as u64) << 52) } else { f64::INFINITY };
     let step = 2.0 * u_max / levels;
     let half = 0.5 * levels;
     let code = round(clamped / step).clamp(-half, half - 1.0);
@@ -86,6 +87,20 @@ mod tests {
                     u += u_max * 0.000913;
                 }
             }
+        }
+    }
+
+    /// The levels built from the exponent are `2^bits` for every `bits`, including those
+    /// the parameter checks refuse.
+    #[test]
+    fn dac_levels_are_powers_of_two() {
+        for bits in [1, 2, 12, 31, 52, 63, 64, 100, 1023, 1024, 5000] {
+            let u_max = 5.0;
+            let levels = (bits as f64).exp2();
+            let (step, half) = (2.0 * u_max / levels, 0.5 * levels);
+            let expected = (0.3 / step).round().clamp(-half, half - 1.0) * step;
+            let got = dac(0.3, u_max, bits);
+            assert!(got.to_bits() == expected.to_bits() || (got.is_nan() && expected.is_nan()), "bits {bits}: {got} vs {expected}");
         }
     }
 
