@@ -30,17 +30,13 @@ pub fn round(x: f64) -> f64 {
         return x;
     }
     let t = truncated(x);
-    // Exact: `t` and `x` share sign and integer part.
+    // Exact: `t` and `x` share sign and integer part. The fraction of a quantized signal is
+    // as good as random, so the step away from zero is computed, not branched on (a
+    // mispredicted branch costs more than the whole function).
     let fraction = x - t;
-    let r = if fraction >= 0.5 {
-        t + 1.0
-    } else if fraction <= -0.5 {
-        t - 1.0
-    } else {
-        t
-    };
+    let away = ((fraction.abs() >= 0.5) as u8 as f64).copysign(x);
     // A zero result keeps the sign of `x` (`(-0.3f64).round()` is -0.0); any other result has it.
-    r.copysign(x)
+    (t + away).copysign(x)
 }
 
 /// `x.floor()`: the largest integer not above `x`.
@@ -50,7 +46,7 @@ pub fn floor(x: f64) -> f64 {
         return x;
     }
     let t = truncated(x);
-    let r = if t > x { t - 1.0 } else { t };
+    let r = t - (t > x) as u8 as f64;
     // Only -0.0 floors to a zero of the other sign than the truncation gives.
     r.copysign(x)
 }
@@ -62,7 +58,7 @@ pub fn ceil(x: f64) -> f64 {
         return x;
     }
     let t = truncated(x);
-    let r = if t < x { t + 1.0 } else { t };
+    let r = t + (t < x) as u8 as f64;
     // (-0.3f64).ceil() is -0.0, as is (-0.0f64).ceil().
     r.copysign(x)
 }
