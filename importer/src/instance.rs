@@ -279,7 +279,14 @@ impl Instance {
 
     #[inline]
     fn guard(&self) -> Result<(), FmiError> {
-        if self.fmu.inner.fatal.load(Ordering::Relaxed) { Err(FmiError::Fatal { instance: self.name.clone() }) } else { Ok(()) }
+        if self.fmu.inner.fatal.load(Ordering::Relaxed) { Err(self.fatal_error()) } else { Ok(()) }
+    }
+
+    /// Out of line, so that a call's checks cost no register saves for their messages.
+    #[cold]
+    #[inline(never)]
+    fn fatal_error(&self) -> FmiError {
+        FmiError::Fatal { instance: self.name.clone() }
     }
 
     #[inline]
@@ -288,6 +295,7 @@ impl Instance {
     }
 
     #[cold]
+    #[inline(never)]
     fn check_slow(&mut self, function: &'static str, raw: c_int) -> Result<fmi2Status, FmiError> {
         let fmi3 = matches!(self.api, Api::Fmi3(_));
         let status = match fmi2Status::from_raw(raw) {
@@ -424,8 +432,17 @@ impl Instance {
         FmiError::Unsupported { instance: self.name.clone(), capability }
     }
 
-    fn lengths(&self, function: &'static str, count: usize, values: usize) -> Result<(), FmiError> {
-        if count == values { Ok(()) } else { Err(FmiError::LengthMismatch { instance: self.name.clone(), function, count, values }) }
+    /// Refuses `count` value references with `values` values; `function` is named by
+    /// version ([`Instance::name_of`]) only when it does.
+    #[inline]
+    fn lengths(&self, function: (&'static str, &'static str), count: usize, values: usize) -> Result<(), FmiError> {
+        if count == values { Ok(()) } else { Err(self.length_mismatch(function, count, values)) }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn length_mismatch(&self, (fmi2, fmi3): (&'static str, &'static str), count: usize, values: usize) -> FmiError {
+        FmiError::LengthMismatch { instance: self.name.clone(), function: self.name_of(fmi2, fmi3), count, values }
     }
 
     /// The function name of a getter or setter in this instance's version.
@@ -433,8 +450,9 @@ impl Instance {
         if matches!(self.api, Api::Fmi3(_)) { fmi3 } else { fmi2 }
     }
 
+    #[inline]
     pub fn get_reals(&mut self, vrs: &[RealRef], out: &mut [f64]) -> Result<(), FmiError> {
-        self.lengths(self.name_of("fmi2GetReal", "fmi3GetFloat64"), vrs.len(), out.len())?;
+        self.lengths(("fmi2GetReal", "fmi3GetFloat64"), vrs.len(), out.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
@@ -446,8 +464,9 @@ impl Instance {
         .map(drop)
     }
 
+    #[inline]
     pub fn set_reals(&mut self, vrs: &[RealRef], values: &[f64]) -> Result<(), FmiError> {
-        self.lengths(self.name_of("fmi2SetReal", "fmi3SetFloat64"), vrs.len(), values.len())?;
+        self.lengths(("fmi2SetReal", "fmi3SetFloat64"), vrs.len(), values.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
@@ -460,7 +479,7 @@ impl Instance {
     }
 
     pub fn get_integers(&mut self, vrs: &[IntegerRef], out: &mut [i32]) -> Result<(), FmiError> {
-        self.lengths(self.name_of("fmi2GetInteger", "fmi3GetInt32"), vrs.len(), out.len())?;
+        self.lengths(("fmi2GetInteger", "fmi3GetInt32"), vrs.len(), out.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
@@ -473,7 +492,7 @@ impl Instance {
     }
 
     pub fn set_integers(&mut self, vrs: &[IntegerRef], values: &[i32]) -> Result<(), FmiError> {
-        self.lengths(self.name_of("fmi2SetInteger", "fmi3SetInt32"), vrs.len(), values.len())?;
+        self.lengths(("fmi2SetInteger", "fmi3SetInt32"), vrs.len(), values.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
@@ -486,7 +505,7 @@ impl Instance {
     }
 
     pub fn get_booleans(&mut self, vrs: &[BooleanRef], out: &mut [bool]) -> Result<(), FmiError> {
-        self.lengths(self.name_of("fmi2GetBoolean", "fmi3GetBoolean"), vrs.len(), out.len())?;
+        self.lengths(("fmi2GetBoolean", "fmi3GetBoolean"), vrs.len(), out.len())?;
         let mut buf2 = [0 as fmi2Boolean; BOOL_CHUNK];
         let mut buf3 = [0u8; BOOL_CHUNK];
         for (vr, o) in vrs.chunks(BOOL_CHUNK).zip(out.chunks_mut(BOOL_CHUNK)) {
@@ -506,7 +525,7 @@ impl Instance {
     }
 
     pub fn set_booleans(&mut self, vrs: &[BooleanRef], values: &[bool]) -> Result<(), FmiError> {
-        self.lengths(self.name_of("fmi2SetBoolean", "fmi3SetBoolean"), vrs.len(), values.len())?;
+        self.lengths(("fmi2SetBoolean", "fmi3SetBoolean"), vrs.len(), values.len())?;
         let mut buf2 = [0 as fmi2Boolean; BOOL_CHUNK];
         let mut buf3 = [0u8; BOOL_CHUNK];
         for (vr, v) in vrs.chunks(BOOL_CHUNK).zip(values.chunks(BOOL_CHUNK)) {
@@ -549,8 +568,8 @@ impl Instance {
     }
 
     pub fn set_strings(&mut self, vrs: &[StringRef], values: &[&str]) -> Result<(), FmiError> {
+        self.lengths(("fmi2SetString", "fmi3SetString"), vrs.len(), values.len())?;
         let function = self.name_of("fmi2SetString", "fmi3SetString");
-        self.lengths(function, vrs.len(), values.len())?;
         if vrs.is_empty() {
             return Ok(());
         }
@@ -615,6 +634,7 @@ impl Instance {
     /// so does an FMI 3.0 early return (`earlyReturn`), which the importer never allows but
     /// an FMU might still report. FMI 3.0's `eventHandlingNeeded` is refused: instances are
     /// made without event mode.
+    #[inline]
     pub fn do_step(&mut self, t: f64, h: f64, no_set_prior: bool) -> Result<StepStatus, FmiError> {
         self.guard()?;
         self.time = t;
@@ -630,6 +650,14 @@ impl Instance {
             self.time = t + h;
             return Ok(StepStatus::Ok);
         }
+        self.step_outcome(raw, early, t + h)
+    }
+
+    /// What a step that did not simply succeed means: a discard, a warning (the instance
+    /// then at `end`), or an error. Out of line: the master's loop inlines `do_step`.
+    #[cold]
+    #[inline(never)]
+    fn step_outcome(&mut self, raw: c_int, early: bool, end: f64) -> Result<StepStatus, FmiError> {
         if raw == fmi2Status::fmi2Discard as c_int {
             return Ok(StepStatus::Discard);
         }
@@ -637,7 +665,7 @@ impl Instance {
         if early {
             return Ok(StepStatus::Discard);
         }
-        self.time = t + h;
+        self.time = end;
         Ok(if s == fmi2Status::fmi2Warning { StepStatus::Warning } else { StepStatus::Ok })
     }
 
