@@ -107,30 +107,40 @@ fn panicked<M: Model>(instance: &mut Instance<M>, function: &str, payload: Box<d
     status(fmi2Error)
 }
 
+/// A refusal on a call's fast path: the message is formatted out of line, only when the
+/// call is refused, so that the checks of a call that succeeds cost no stack setup for it.
+#[cold]
+#[inline(never)]
+pub(crate) fn refused(message: impl FnOnce() -> String) -> Fail {
+    Fail::Refused(message())
+}
+
 /// Borrows `n` elements from a C array, refusing null unless `n == 0`.
+#[inline(always)]
 pub(crate) unsafe fn array<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], Fail> {
     if n == 0 {
         return Ok(&[]);
     }
     if ptr.is_null() {
-        return refuse(format!("{what} is NULL but {n} elements were announced"));
+        return Err(refused(move || format!("{what} is NULL but {n} elements were announced")));
     }
     Ok(unsafe { slice::from_raw_parts(ptr, n) })
 }
 
+#[inline(always)]
 pub(crate) unsafe fn array_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], Fail> {
     if n == 0 {
         return Ok(&mut []);
     }
     if ptr.is_null() {
-        return refuse(format!("{what} is NULL but {n} elements were announced"));
+        return Err(refused(move || format!("{what} is NULL but {n} elements were announced")));
     }
     Ok(unsafe { slice::from_raw_parts_mut(ptr, n) })
 }
 
 pub(crate) unsafe fn out<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T, Fail> {
     if ptr.is_null() {
-        return refuse(format!("{what} is NULL"));
+        return Err(refused(move || format!("{what} is NULL")));
     }
     Ok(unsafe { &mut *ptr })
 }
@@ -566,18 +576,18 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: fmi2Real, h: fmi2Real, _no_
 /// One communication step from `t` to `t + h`, after checking both against the clock.
 pub(crate) fn step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> CallResult {
     if !h.is_finite() || h <= 0.0 {
-        return refuse(format!("communicationStepSize {h} must be finite and > 0"));
+        return Err(refused(move || format!("communicationStepSize {h} must be finite and > 0")));
     }
     let now = inst.clock.time;
     // Tolerate the round-off of a master that accumulates t += h.
     let tolerance = 1e-9 * now.abs().max(1.0);
     if !t.is_finite() || (t - now).abs() > tolerance {
-        return refuse(format!("currentCommunicationPoint {t} differs from the FMU's time {now}"));
+        return Err(refused(move || format!("currentCommunicationPoint {t} differs from the FMU's time {now}")));
     }
     if let Some(stop) = inst.clock.stop_time
         && t + h > stop + 1e-9 * stop.abs().max(1.0)
     {
-        return refuse(format!("step to {} passes the stopTime {stop}", t + h));
+        return Err(refused(move || format!("step to {} passes the stopTime {stop}", t + h)));
     }
     let checked = inst.model.check_step(h).map_err(Fail::Refused)?;
     inst.model.do_step(t, h, checked, &inst.logger).map_err(Fail::Failed)?;
