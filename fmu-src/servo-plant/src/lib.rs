@@ -16,6 +16,18 @@ mod md {
 }
 use md::vr;
 
+/// The Real output `vr` of `plant` (`None` for any other variable).
+#[inline]
+fn output_real(plant: &Plant, vr: u32) -> Option<f64> {
+    Some(match vr {
+        vr::x => plant.x_measured(),
+        vr::x_true => plant.x_true(),
+        vr::v_true => plant.v_true(),
+        vr::u_applied => plant.u_applied(),
+        _ => return None,
+    })
+}
+
 #[derive(Clone, Serialize, Deserialize)]
 pub struct ServoPlant {
     params: PlantParams,
@@ -92,14 +104,8 @@ impl Model for ServoPlant {
 
     fn get_real(&mut self, vr: u32) -> Option<f64> {
         // The outputs first: they are what a master reads at every communication point.
-        if let Some(plant) = &self.plant {
-            match vr {
-                vr::x => return Some(plant.x_measured()),
-                vr::x_true => return Some(plant.x_true()),
-                vr::v_true => return Some(plant.v_true()),
-                vr::u_applied => return Some(plant.u_applied()),
-                _ => {}
-            }
+        if let Some(x) = self.plant.as_ref().and_then(|plant| output_real(plant, vr)) {
+            return Some(x);
         }
         match vr {
             vr::u => return Some(self.u),
@@ -109,14 +115,19 @@ impl Model for ServoPlant {
         if let Some(p) = self.param_real(vr) {
             return Some(*p);
         }
-        let plant = self.plant().ok()?;
-        match vr {
-            vr::x => Some(plant.x_measured()),
-            vr::x_true => Some(plant.x_true()),
-            vr::v_true => Some(plant.v_true()),
-            vr::u_applied => Some(plant.u_applied()),
-            _ => None,
+        output_real(self.plant().ok()?, vr)
+    }
+
+    /// A batch of outputs (what a master records) from the built plant, without a call per
+    /// value; anything else as `get_real` answers it.
+    fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), usize> {
+        for (i, (&vr, v)) in vrs.iter().zip(values.iter_mut()).enumerate() {
+            *v = match self.plant.as_ref().and_then(|plant| output_real(plant, vr)) {
+                Some(x) => x,
+                None => self.get_real(vr).ok_or(i)?,
+            };
         }
+        Ok(())
     }
 
     fn set_real(&mut self, vr: u32, value: f64) -> bool {
