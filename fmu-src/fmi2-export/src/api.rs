@@ -414,16 +414,28 @@ pub(crate) unsafe fn get_real_as<M: Model>(function: &'static str, c: fmi2Compon
     }
 }
 
-/// Checks every value reference, then lets the model answer the batch.
+/// Checks every value reference, then lets the model answer the batch. Inlined into the
+/// getters (a master calls them at every step); both failures are worded out of line.
+#[inline(always)]
 pub(crate) fn read_reals<M: Model>(inst: &mut Instance<M>, function: &'static str, refs: &[u32], values: &mut [f64]) -> CallResult {
     if let Some(&unknown) = refs.iter().find(|&&r| inst.index.find(BaseType::Real, r).is_none()) {
-        inst.variable(BaseType::Real, unknown)?;
+        return Err(real_failure(inst, function, unknown));
     }
-    inst.model.get_reals(refs, values).map_err(|i| match inst.variable(BaseType::Real, refs[i]) {
+    match inst.model.get_reals(refs, values) {
+        Ok(()) => Ok(fmi2OK),
+        Err(i) => Err(real_failure(inst, function, refs[i])),
+    }
+}
+
+/// Why `vr` could not be read: no Real variable has it (refused), or the model did not
+/// answer a variable of its table (an internal error).
+#[cold]
+#[inline(never)]
+fn real_failure<M: Model>(inst: &Instance<M>, function: &str, vr: u32) -> Fail {
+    match inst.variable(BaseType::Real, vr) {
         Ok(var) => internal(function, var.name),
         Err(e) => e,
-    })?;
-    Ok(fmi2OK)
+    }
 }
 
 pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *mut i32) -> c_int {
