@@ -41,6 +41,27 @@ fn output_real(o: &servo_models::IdentifierOutputs, vr: u32) -> Option<f64> {
     })
 }
 
+/// Answers a batch made of outputs and at most one `excitation` from the outputs in place,
+/// computed once; `false`, with `values` partly written, when it holds anything else.
+#[inline]
+fn read_outputs(ident: &mut Identifier, vrs: &[u32], values: &mut [f64]) -> bool {
+    let o = ident.outputs();
+    let mut excitation_at = None;
+    for (i, (&vr, v)) in vrs.iter().zip(values.iter_mut()).enumerate() {
+        match output_real(o, vr) {
+            Some(x) => *v = x,
+            None if vr == vr::excitation && excitation_at.is_none() => excitation_at = Some(i),
+            None => return false,
+        }
+    }
+    // After the outputs, whose borrow it needs (it does not depend on the inputs they are
+    // computed from).
+    if let Some(i) = excitation_at {
+        values[i] = ident.excitation();
+    }
+    true
+}
+
 #[derive(Clone, Serialize, Deserialize)]
 pub struct ServoIdentifier {
     params: IdentifierParams,
@@ -178,17 +199,13 @@ impl Model for ServoIdentifier {
 
     /// The outputs are computed (if an input changed) once for the whole batch.
     fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), usize> {
-        if let ([vr], [v]) = (vrs, &mut *values) {
-            *v = self.get_real(*vr).ok_or(0usize)?;
+        if let Some(ident) = self.ident.as_mut()
+            && read_outputs(ident, vrs, values)
+        {
             return Ok(());
         }
-        let outputs = self.ident.as_mut().map(|i| *i.outputs());
         for (i, (&vr, v)) in vrs.iter().zip(values.iter_mut()).enumerate() {
-            if let Some(x) = outputs.as_ref().and_then(|o| output_real(o, vr)) {
-                *v = x;
-            } else {
-                *v = self.get_real(vr).ok_or(i)?;
-            }
+            *v = self.get_real(vr).ok_or(i)?;
         }
         Ok(())
     }
