@@ -226,13 +226,41 @@ struct Loop<'r, 'c> {
     stepper: Stepper,
     start: f64,
     stop: f64,
-    record_every: u64,
+    /// Which communication points are recorded (every N-th, the first among them).
+    record_at: Every,
     plan: RecordingPlan,
     recording: Recording,
     on_row: Option<RowHook<'c>>,
     progress: Option<Box<dyn FnMut(f64) + Send + 'c>>,
-    progress_every: u64,
+    /// When progress is reported: about every 1 % of the estimated steps.
+    progress_at: Every,
     held: Vec<Held>,
+}
+
+/// Every `n`-th of a sequence of points, counted down: no division per point.
+struct Every {
+    n: u64,
+    /// Points to pass before the next one that is due.
+    left: u64,
+}
+
+impl Every {
+    /// Every `n`-th point (`n` ≥ 1), the first due after `skip` points.
+    fn new(n: u64, skip: u64) -> Self {
+        Every { n, left: skip }
+    }
+
+    /// Whether the next point is due; asked once per point.
+    #[inline]
+    fn due(&mut self) -> bool {
+        if self.left == 0 {
+            self.left = self.n - 1;
+            true
+        } else {
+            self.left -= 1;
+            false
+        }
+    }
 }
 
 impl<'r, 'c> Loop<'r, 'c> {
@@ -240,6 +268,7 @@ impl<'r, 'c> Loop<'r, 'c> {
         let estimated_steps = ((cfg.stop - cfg.start) / cfg.step.nominal_step()).ceil() as u64 + 1;
         let record_every = cfg.record_every.max(1);
         let estimated_rows = (estimated_steps / record_every + 2) as usize;
+        let progress_every = (estimated_steps / 100).max(1);
         let names = std::mem::take(&mut sys.names);
         Loop {
             plan: RecordingPlan::new(sys.units.len(), &sys.probes),
@@ -251,10 +280,11 @@ impl<'r, 'c> Loop<'r, 'c> {
             stepper: Stepper::new(&cfg.step, cfg.start, cfg.stop),
             start: cfg.start,
             stop: cfg.stop,
-            record_every,
+            record_at: Every::new(record_every, 0),
             on_row: cfg.on_row.take(),
             progress: cfg.progress.take(),
-            progress_every: (estimated_steps / 100).max(1),
+            // Reported after the steps k = n, 2n, ... (the first report after step 1).
+            progress_at: Every::new(progress_every, progress_every - 1),
             held: Vec::with_capacity(links.len()),
         }
     }
@@ -267,7 +297,7 @@ impl<'r, 'c> Loop<'r, 'c> {
             self.act.at(t);
             self.exchange(k)?;
             let last = t >= self.stop;
-            if last || k.is_multiple_of(self.record_every) {
+            if last || self.record_at.due() {
                 self.record(t)?;
             }
             if last {
@@ -277,7 +307,7 @@ impl<'r, 'c> Loop<'r, 'c> {
             self.step(t, next - t)?;
             t = next;
             k += 1;
-            self.report_progress(k, t);
+            self.report_progress(t);
         }
     }
 
@@ -373,11 +403,30 @@ impl<'r, 'c> Loop<'r, 'c> {
     }
 
     #[inline]
-    fn report_progress(&mut self, k: u64, t: f64) {
+    fn report_progress(&mut self, t: f64) {
         if let Some(p) = self.progress.as_mut()
-            && k.is_multiple_of(self.progress_every)
+            && self.progress_at.due()
         {
             p(((t - self.start) / (self.stop - self.start)).min(1.0));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Every;
+
+    /// The countdown gives the points the divisions gave: recording at k = 0, n, 2n, ...,
+    /// progress after the steps k = n, 2n, ... (k counted from 1).
+    #[test]
+    fn every_is_due_where_the_division_was() {
+        for n in 1..=7u64 {
+            let mut record = Every::new(n, 0);
+            let recorded: Vec<u64> = (0..40).filter(|_| record.due()).collect();
+            assert_eq!(recorded, (0..40).filter(|k| k % n == 0).collect::<Vec<_>>(), "record every {n}");
+            let mut progress = Every::new(n, n - 1);
+            let reported: Vec<u64> = (1..40).filter(|_| progress.due()).collect();
+            assert_eq!(reported, (1..40).filter(|k| k % n == 0).collect::<Vec<_>>(), "progress every {n}");
         }
     }
 }
