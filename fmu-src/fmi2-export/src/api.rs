@@ -587,7 +587,9 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: fmi2Real, h: fmi2Real, _no_
 
 /// One communication step from `t` to `t + h`, after checking both against the clock.
 pub(crate) fn step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> CallResult {
-    if !h.is_finite() || h <= 0.0 {
+    // `0 < h < inf` refuses NaN too: two comparisons, where `!h.is_finite() || h <= 0.0`
+    // compiles to a classification of the bits.
+    if !(h > 0.0 && h < f64::INFINITY) {
         return Err(refused(move || format!("communicationStepSize {h} must be finite and > 0")));
     }
     let now = inst.clock.time;
