@@ -586,6 +586,8 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: fmi2Real, h: fmi2Real, _no_
 }
 
 /// One communication step from `t` to `t + h`, after checking both against the clock.
+/// Inlined into `fmi2DoStep` and `fmi3DoStep`: its result then stays in registers.
+#[inline(always)]
 pub(crate) fn step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> CallResult {
     // `0 < h < inf` refuses NaN too: two comparisons, where `!h.is_finite() || h <= 0.0`
     // compiles to a classification of the bits.
