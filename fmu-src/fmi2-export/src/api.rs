@@ -419,22 +419,11 @@ pub(crate) unsafe fn get_real_as<M: Model>(function: &'static str, c: fmi2Compon
 #[inline(always)]
 pub(crate) fn read_reals<M: Model>(inst: &mut Instance<M>, function: &'static str, refs: &[u32], values: &mut [f64]) -> CallResult {
     if let Some(&unknown) = refs.iter().find(|&&r| inst.index.find(BaseType::Real, r).is_none()) {
-        return Err(real_failure(inst, function, unknown));
+        return Err(unhandled(inst, function, BaseType::Real, unknown));
     }
     match inst.model.get_reals(refs, values) {
         Ok(()) => Ok(fmi2OK),
-        Err(i) => Err(real_failure(inst, function, refs[i])),
-    }
-}
-
-/// Why `vr` could not be read: no Real variable has it (refused), or the model did not
-/// answer a variable of its table (an internal error).
-#[cold]
-#[inline(never)]
-fn real_failure<M: Model>(inst: &Instance<M>, function: &str, vr: u32) -> Fail {
-    match inst.variable(BaseType::Real, vr) {
-        Ok(var) => internal(function, var.name),
-        Err(e) => e,
+        Err(i) => Err(unhandled(inst, function, BaseType::Real, refs[i])),
     }
 }
 
@@ -505,18 +494,43 @@ pub(crate) unsafe fn set<M: Model, T: FastCheck>(
             for (&r, &x) in refs.iter().zip(values) {
                 let fits = inst.index.slot(ty, r).is_some_and(|s| s.settable & state != 0 && x.fits(s));
                 if !fits {
-                    let v = inst.variable(ty, r)?;
-                    inst.check_settable(v)?;
-                    check(inst, v, x)?;
+                    full_check(inst, ty, r, x, &check)?;
                 }
             }
             for (&r, &x) in refs.iter().zip(values) {
                 if !write(&mut inst.model, r, x) {
-                    return Err(internal(function, inst.variable(ty, r)?.name));
+                    return Err(unhandled(inst, function, ty, r));
                 }
             }
             Ok(fmi2OK)
         })
+    }
+}
+
+/// The full checks of a value the slot did not accept: they refuse it with the reason (or
+/// accept it). Out of line, so that a setter whose values all fit keeps no room for them.
+#[cold]
+#[inline(never)]
+fn full_check<M: Model, T>(
+    inst: &Instance<M>,
+    ty: BaseType,
+    vr: u32,
+    x: T,
+    check: &impl Fn(&Instance<M>, &crate::meta::Variable, T) -> Result<(), Fail>,
+) -> Result<(), Fail> {
+    let v = inst.variable(ty, vr)?;
+    inst.check_settable(v)?;
+    check(inst, v, x)
+}
+
+/// Why `vr` could not be read or written: no variable of type `ty` has it (refused), or
+/// the model did not handle a variable of its table (an internal error).
+#[cold]
+#[inline(never)]
+fn unhandled<M: Model>(inst: &Instance<M>, function: &str, ty: BaseType, vr: u32) -> Fail {
+    match inst.variable(ty, vr) {
+        Ok(var) => internal(function, var.name),
+        Err(e) => e,
     }
 }
 
