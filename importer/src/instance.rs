@@ -450,7 +450,7 @@ impl Instance {
         if matches!(self.api, Api::Fmi3(_)) { fmi3 } else { fmi2 }
     }
 
-    #[inline]
+    #[inline(always)]
     pub fn get_reals(&mut self, vrs: &[RealRef], out: &mut [f64]) -> Result<(), FmiError> {
         self.lengths(("fmi2GetReal", "fmi3GetFloat64"), vrs.len(), out.len())?;
         if vrs.is_empty() {
