@@ -107,30 +107,40 @@ fn panicked<M: Model>(instance: &mut Instance<M>, function: &str, payload: Box<d
     status(fmi2Error)
 }
 
+/// A refusal on a call's fast path: the message is formatted out of line, only when the
+/// call is refused, so that the checks of a call that succeeds cost no stack setup for it.
+#[cold]
+#[inline(never)]
+pub(crate) fn refused(message: impl FnOnce() -> String) -> Fail {
+    Fail::Refused(message())
+}
+
 /// Borrows `n` elements from a C array, refusing null unless `n == 0`.
+#[inline(always)]
 pub(crate) unsafe fn array<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], Fail> {
     if n == 0 {
         return Ok(&[]);
     }
     if ptr.is_null() {
-        return refuse(format!("{what} is NULL but {n} elements were announced"));
+        return Err(refused(move || format!("{what} is NULL but {n} elements were announced")));
     }
     Ok(unsafe { slice::from_raw_parts(ptr, n) })
 }
 
+#[inline(always)]
 pub(crate) unsafe fn array_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Result<&'a mut [T], Fail> {
     if n == 0 {
         return Ok(&mut []);
     }
     if ptr.is_null() {
-        return refuse(format!("{what} is NULL but {n} elements were announced"));
+        return Err(refused(move || format!("{what} is NULL but {n} elements were announced")));
     }
     Ok(unsafe { slice::from_raw_parts_mut(ptr, n) })
 }
 
 pub(crate) unsafe fn out<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T, Fail> {
     if ptr.is_null() {
-        return refuse(format!("{what} is NULL"));
+        return Err(refused(move || format!("{what} is NULL")));
     }
     Ok(unsafe { &mut *ptr })
 }
@@ -404,16 +414,17 @@ pub(crate) unsafe fn get_real_as<M: Model>(function: &'static str, c: fmi2Compon
     }
 }
 
-/// Checks every value reference, then lets the model answer the batch.
+/// Checks every value reference, then lets the model answer the batch. Inlined into the
+/// getters (a master calls them at every step); both failures are worded out of line.
+#[inline(always)]
 pub(crate) fn read_reals<M: Model>(inst: &mut Instance<M>, function: &'static str, refs: &[u32], values: &mut [f64]) -> CallResult {
     if let Some(&unknown) = refs.iter().find(|&&r| inst.index.find(BaseType::Real, r).is_none()) {
-        inst.variable(BaseType::Real, unknown)?;
+        return Err(unhandled(inst, function, BaseType::Real, unknown));
     }
-    inst.model.get_reals(refs, values).map_err(|i| match inst.variable(BaseType::Real, refs[i]) {
-        Ok(var) => internal(function, var.name),
-        Err(e) => e,
-    })?;
-    Ok(fmi2OK)
+    match inst.model.get_reals(refs, values) {
+        Ok(()) => Ok(fmi2OK),
+        Err(i) => Err(unhandled(inst, function, BaseType::Real, refs[i])),
+    }
 }
 
 pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v: *mut i32) -> c_int {
@@ -483,18 +494,43 @@ pub(crate) unsafe fn set<M: Model, T: FastCheck>(
             for (&r, &x) in refs.iter().zip(values) {
                 let fits = inst.index.slot(ty, r).is_some_and(|s| s.settable & state != 0 && x.fits(s));
                 if !fits {
-                    let v = inst.variable(ty, r)?;
-                    inst.check_settable(v)?;
-                    check(inst, v, x)?;
+                    full_check(inst, ty, r, x, &check)?;
                 }
             }
             for (&r, &x) in refs.iter().zip(values) {
                 if !write(&mut inst.model, r, x) {
-                    return Err(internal(function, inst.variable(ty, r)?.name));
+                    return Err(unhandled(inst, function, ty, r));
                 }
             }
             Ok(fmi2OK)
         })
+    }
+}
+
+/// The full checks of a value the slot did not accept: they refuse it with the reason (or
+/// accept it). Out of line, so that a setter whose values all fit keeps no room for them.
+#[cold]
+#[inline(never)]
+fn full_check<M: Model, T>(
+    inst: &Instance<M>,
+    ty: BaseType,
+    vr: u32,
+    x: T,
+    check: &impl Fn(&Instance<M>, &crate::meta::Variable, T) -> Result<(), Fail>,
+) -> Result<(), Fail> {
+    let v = inst.variable(ty, vr)?;
+    inst.check_settable(v)?;
+    check(inst, v, x)
+}
+
+/// Why `vr` could not be read or written: no variable of type `ty` has it (refused), or
+/// the model did not handle a variable of its table (an internal error).
+#[cold]
+#[inline(never)]
+fn unhandled<M: Model>(inst: &Instance<M>, function: &str, ty: BaseType, vr: u32) -> Fail {
+    match inst.variable(ty, vr) {
+        Ok(var) => internal(function, var.name),
+        Err(e) => e,
     }
 }
 
@@ -564,20 +600,24 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: fmi2Real, h: fmi2Real, _no_
 }
 
 /// One communication step from `t` to `t + h`, after checking both against the clock.
+/// Inlined into `fmi2DoStep` and `fmi3DoStep`: its result then stays in registers.
+#[inline(always)]
 pub(crate) fn step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> CallResult {
-    if !h.is_finite() || h <= 0.0 {
-        return refuse(format!("communicationStepSize {h} must be finite and > 0"));
+    // `0 < h < inf` refuses NaN too: two comparisons, where `!h.is_finite() || h <= 0.0`
+    // compiles to a classification of the bits.
+    if !(h > 0.0 && h < f64::INFINITY) {
+        return Err(refused(move || format!("communicationStepSize {h} must be finite and > 0")));
     }
     let now = inst.clock.time;
     // Tolerate the round-off of a master that accumulates t += h.
     let tolerance = 1e-9 * now.abs().max(1.0);
     if !t.is_finite() || (t - now).abs() > tolerance {
-        return refuse(format!("currentCommunicationPoint {t} differs from the FMU's time {now}"));
+        return Err(refused(move || format!("currentCommunicationPoint {t} differs from the FMU's time {now}")));
     }
     if let Some(stop) = inst.clock.stop_time
         && t + h > stop + 1e-9 * stop.abs().max(1.0)
     {
-        return refuse(format!("step to {} passes the stopTime {stop}", t + h));
+        return Err(refused(move || format!("step to {} passes the stopTime {stop}", t + h)));
     }
     let checked = inst.model.check_step(h).map_err(Fail::Refused)?;
     inst.model.do_step(t, h, checked, &inst.logger).map_err(Fail::Failed)?;
