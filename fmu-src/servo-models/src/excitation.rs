@@ -161,10 +161,10 @@ impl ExcitationWindow {
     /// Smallest eigenvalue of the normalized integral (of its 3x3 block with the bias off).
     pub fn smallest_eigenvalue(&self) -> f64 {
         if self.dim == 3 {
-            // The block alone, each entry the same division as in `normalized`.
+            // The block alone, its eigenvalue scaled (one division instead of nine).
             let scale = self.window.max(self.covered());
-            let m3 = Matrix3::from_fn(|i, j| (self.old[(i, j)] + self.new[(i, j)]) / scale);
-            smallest_eigenvalue_sym3(&m3)
+            let m3 = Matrix3::from_fn(|i, j| self.old[(i, j)] + self.new[(i, j)]);
+            smallest_eigenvalue_sym3(&m3) / scale
         } else {
             self.normalized().symmetric_eigenvalues().min()
         }
@@ -192,12 +192,13 @@ impl ExcitationWindow {
     }
 }
 
-/// Smallest eigenvalue of a symmetric 3x3 matrix in closed form (the trigonometric solution of
-/// the characteristic cubic), polished by Newton steps on `det(A - λI)`. About a fifth of the
-/// cost of an iterative decomposition; it runs on every step whose excitation is read, and the
-/// result agrees with `symmetric_eigenvalues().min()` to about 1e-15 of the matrix's norm.
-/// When the two smallest eigenvalues (nearly) coincide (a rank-deficient window, as at the
-/// start of a run), it falls back to the iterative decomposition.
+/// Smallest eigenvalue of a symmetric 3x3 matrix in closed form, the trigonometric solution
+/// of the characteristic cubic with its cosine root taken from a polynomial
+/// ([`smallest_cosine_root`]), polished by a Newton step on `det(A - λI)`. It runs on every
+/// step whose excitation is read, where `acos` and `cos` in a row were the longest chain of
+/// the step; the result agrees with `symmetric_eigenvalues().min()` to about 1e-15 of the
+/// matrix's norm. When the two smallest eigenvalues (nearly) coincide (a rank-deficient
+/// window, as at the start of a run), it falls back to the iterative decomposition.
 // `!(x > 0.0)` on purpose: NaN takes the same exit as zero.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn smallest_eigenvalue_sym3(m: &Matrix3<f64>) -> f64 {
@@ -217,28 +218,57 @@ pub fn smallest_eigenvalue_sym3(m: &Matrix3<f64>) -> f64 {
     let det = aq * (bq * cq - e * e) - d * (d * cq - e * f) + f * (d * e - bq * f);
     let r = (det / (2.0 * p * p * p)).clamp(-1.0, 1.0);
     if r > 1.0 - 1e-6 {
-        // The two smallest eigenvalues (nearly) coincide, where `acos` turns the rounding of
-        // `r` into an error of about 1e-8 p: decompose iteratively instead.
+        // The two smallest eigenvalues (nearly) coincide, where the cosine root is
+        // ill-conditioned (an error of about 1e-8 p): decompose iteratively instead.
         return m.symmetric_eigenvalues().min();
     }
-    let phi = r.acos() / 3.0;
-    let mut lambda = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
-    // Newton on g(λ) = det(A - λI); only small corrections are taken (near a double root the
-    // derivative vanishes and the closed form is already as good as the data allow).
-    for _ in 0..2 {
-        let (x, y, z) = (a - lambda, b - lambda, c - lambda);
-        let g = x * (y * z - e * e) - d * (d * z - e * f) + f * (d * e - y * f);
-        let dg = -((y * z - e * e) + (x * z - f * f) + (x * y - d * d));
-        if !(dg.abs() > 0.0) {
-            break;
-        }
-        let step = g / dg;
-        if !(step.abs() <= 1e-6 * p) {
-            break;
-        }
-        lambda -= step;
-    }
-    lambda
+    let lambda = q + 2.0 * p * smallest_cosine_root(r);
+    // Newton on g(λ) = det(A - λI). The root is within 6e-13 p; the second smallest
+    // eigenvalue is at least 1.6e-3 p above it (r <= 1 - 1e-6), so one step leaves an error
+    // of at most 3e-22 p, below the rounding of g. Only a small correction is taken (near a
+    // double root the derivative vanishes and the closed form is already as good as the data
+    // allow).
+    let (x, y, z) = (a - lambda, b - lambda, c - lambda);
+    let g = x * (y * z - e * e) - d * (d * z - e * f) + f * (d * e - y * f);
+    let dg = -((y * z - e * e) + (x * z - f * f) + (x * y - d * d));
+    let step = g / dg;
+    if dg.abs() > 0.0 && step.abs() <= 1e-6 * p { lambda - step } else { lambda }
+}
+
+/// Coefficients of [`smallest_cosine_root`] in `x = sqrt(2) sqrt(1 - r) - 1`, from
+/// `scripts/fit_excitation_root.py` (Chebyshev interpolation of degree 13; largest error of
+/// the float64 evaluation 2.8e-13 over the whole range).
+const SMALLEST_COSINE_ROOT: [f64; 14] = [
+    -0.7660444431187792,
+    -0.24740906632291382,
+    0.015509188417026426,
+    -0.002466352809208234,
+    0.0005041250009004247,
+    -0.00011642554632729524,
+    2.8918095510024572e-05,
+    -7.540524037979716e-06,
+    2.041042173757539e-06,
+    -5.657088181011828e-07,
+    1.5218004541495552e-07,
+    -4.364321184587587e-08,
+    1.8382904400712453e-08,
+    -5.445417430355359e-09,
+];
+
+/// The smallest root of `4c³ - 3c = r` for `r` in `[-1, 1]`: `cos((acos r + 2π) / 3)`, to
+/// 3e-13. In `s = sqrt(1 - r)` the root is smooth over the whole range (the double root at
+/// `r = 1` unfolds), so a polynomial in `s` replaces the two library calls; evaluated in
+/// Estrin's scheme, whose chain of dependent operations is 5 deep instead of Horner's 13.
+#[inline]
+fn smallest_cosine_root(r: f64) -> f64 {
+    let x = (1.0 - r).sqrt() * std::f64::consts::SQRT_2 - 1.0;
+    let k = &SMALLEST_COSINE_ROOT;
+    let (x2, pair) = (x * x, |i: usize| k[i] + k[i + 1] * x);
+    let (x4, quad) = (x2 * x2, |i: usize| pair(i) + pair(i + 2) * x2);
+    let x8 = x4 * x4;
+    let low = quad(0) + quad(4) * x4;
+    let high = quad(8) + pair(12) * x4;
+    low + high * x8
 }
 
 #[cfg(test)]
@@ -252,6 +282,7 @@ mod tests {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
+        let mut largest = 0.0f64;
         for case in 0..3000 {
             // Sums of outer products, some nearly rank-deficient, some with scaled columns.
             let mut m = Matrix3::<f64>::zeros();
@@ -268,10 +299,27 @@ mod tests {
             let got = smallest_eigenvalue_sym3(&m);
             let norm = m.norm();
             assert!((got - expected).abs() <= 1e-13 * norm, "case {case}: {got} vs {expected} (norm {norm})");
+            largest = largest.max((got - expected).abs() / norm);
         }
+        println!("largest difference from the decomposition: {largest:.1e} of the norm");
         assert_eq!(smallest_eigenvalue_sym3(&Matrix3::zeros()), 0.0);
         assert_eq!(smallest_eigenvalue_sym3(&Matrix3::from_diagonal(&nalgebra::Vector3::new(3.0, 1.0, 2.0))), 1.0);
         assert!((smallest_eigenvalue_sym3(&(Matrix3::identity() * 2.0)) - 2.0).abs() < 1e-15);
+    }
+
+    /// The polynomial root against the trigonometric formula over the whole range, densest
+    /// near the double root at r = 1.
+    #[test]
+    fn cosine_root_matches_the_trigonometric_formula() {
+        let mut largest = 0.0f64;
+        for k in 0..=200_000 {
+            let u = k as f64 / 200_000.0;
+            for r in [2.0 * u - 1.0, 1.0 - u.powi(4)] {
+                let expected = ((r.acos() + 2.0 * std::f64::consts::PI) / 3.0).cos();
+                largest = largest.max((smallest_cosine_root(r) - expected).abs());
+            }
+        }
+        assert!(largest <= 4e-13, "largest error {largest:e}");
     }
 
     #[test]
