@@ -59,7 +59,7 @@ impl ExcitationWindow {
 
     /// Entries needed for a window at step size `h` (with a margin for rounding).
     fn needed(&self, h: f64) -> f64 {
-        crate::rounding::ceil(self.window / h) + 2.0
+        (self.window / h).ceil() + 2.0
     }
 
     /// Fails (without changing anything) if `pe_window / h` would need more than

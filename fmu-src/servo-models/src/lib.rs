@@ -18,7 +18,6 @@ pub mod reference;
 pub mod rk4;
 pub mod rls;
 pub mod rng;
-pub mod rounding;
 
 pub use closed_loop::ClosedLoop;
 pub use identifier::{Identifier, IdentifierOutputs, IdentifierParams};

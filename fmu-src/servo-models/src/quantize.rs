@@ -5,8 +5,6 @@
 //! plant's DAC exactly (docs/design.md section 2: the model side must saturate like the plant, otherwise
 //! the estimates are biased by 6-8 %).
 
-use crate::rounding::round;
-
 /// Saturate `u` to `[-u_max, u_max]` and, unless `bits == 0`, quantize it like a `bits`-bit
 /// two's-complement DAC over that range.
 ///
@@ -27,7 +25,7 @@ pub fn dac(u: f64, u_max: f64, bits: i32) -> f64 {
     let levels = if bits <= 1023 { f64::from_bits(((1023 + bits) as u64) << 52) } else { f64::INFINITY };
     let step = 2.0 * u_max / levels;
     let half = 0.5 * levels;
-    let code = round(clamped / step).clamp(-half, half - 1.0);
+    let code = (clamped / step).round().clamp(-half, half - 1.0);
     code * step
 }
 
@@ -38,7 +36,7 @@ pub fn encoder(x: f64, counts_per_rev: i32) -> f64 {
         return x;
     }
     let step = std::f64::consts::TAU / counts_per_rev as f64;
-    round(x / step) * step
+    (x / step).round() * step
 }
 
 /// One encoder count in rad (`0` for ideal sensing).

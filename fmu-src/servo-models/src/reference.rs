@@ -3,7 +3,6 @@
 use serde::{Deserialize, Serialize};
 
 use crate::rng::NormalRng;
-use crate::rounding;
 
 /// Position, velocity and acceleration of a reference.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -46,7 +45,7 @@ impl RandomSteps {
 
     /// Index of the hold interval containing time `t`.
     pub fn interval_index(&self, t: f64) -> f64 {
-        rounding::floor(t / self.hold + INDEX_TOLERANCE)
+        (t / self.hold + INDEX_TOLERANCE).floor()
     }
 
     /// The reference at time `t`; `t` must not decrease between calls on one value (the

@@ -7,8 +7,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::rounding;
-
 /// Refuse more substeps than this in one communication step (an absurd `h / max_substep` is a
 /// parameter error, and would otherwise hang the caller).
 pub const MAX_SUBSTEPS: f64 = 1e8;
@@ -85,8 +83,8 @@ pub fn general_substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     if ratio > MAX_SUBSTEPS {
         return Err(format!("step size {h} needs {ratio:.3e} substeps of at most {max_substep} (limit {MAX_SUBSTEPS:e})"));
     }
-    let nearest = rounding::round(ratio);
-    let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { rounding::ceil(ratio) };
+    let nearest = ratio.round();
+    let n = if (ratio - nearest).abs() <= 1e-9 * nearest.max(1.0) { nearest } else { ratio.ceil() };
     Ok(n.max(1.0) as u64)
 }
 
