@@ -998,12 +998,12 @@ pub struct MergeArgs {
 fn print_done(what: &str, out: &Path, r: &SweepResult) {
     let failed: usize = r.summary.conditions.iter().map(|c| c.failed).sum();
     let cpu = r.meta.cpu_s.map(|c| format!(", {c:.2} s CPU")).unwrap_or_default();
+    let threads = if r.meta.threads == 1 { "1 thread".to_string() } else { format!("{} threads", r.meta.threads) };
     println!(
-        "{what}: {} runs ({} failed) in {:.2} s wall{cpu} on {} threads ({:.1} runs/s); wrote {}",
+        "{what}: {} runs ({} failed) in {:.2} s wall{cpu} on {threads} ({:.1} runs/s); wrote {}",
         r.rows.len(),
         failed,
         r.meta.wall_s,
-        r.meta.threads,
         r.meta.throughput,
         out.display()
     );
