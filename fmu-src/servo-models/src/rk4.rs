@@ -71,7 +71,7 @@ fn early_substep_count(h: f64, max_substep: f64) -> Option<u64> {
 
 /// [`substep_count`] for any input, refusing what is not a step.
 #[inline(never)]
-pub fn general_substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
+fn general_substep_count(h: f64, max_substep: f64) -> Result<u64, String> {
     if !(h.is_finite() && h > 0.0) {
         return Err(format!("step size must be finite and > 0, got {h}"));
     }
@@ -266,7 +266,15 @@ pub fn integrate(c: &ServoCoefficients, state: [f64; 2], u: f64, d: f64, h: f64,
 
 /// [`integrate`] with `sin x` and `cos x` of the start state given (`start_sin_cos`, what
 /// `state[0].sin_cos()` returns): the identifier has them already, for its regressor.
-pub fn integrate_from(c: &ServoCoefficients, state: [f64; 2], start_sin_cos: (f64, f64), u: f64, d: f64, h: f64, n: u64) -> [f64; 2] {
+pub(crate) fn integrate_from(
+    c: &ServoCoefficients,
+    state: [f64; 2],
+    start_sin_cos: (f64, f64),
+    u: f64,
+    d: f64,
+    h: f64,
+    n: u64,
+) -> [f64; 2] {
     if c.coulomb == 0.0 {
         integrate_with::<false>(c, state, start_sin_cos, u, d, h, n)
     } else {
