@@ -16,7 +16,9 @@
 //!   whitespace, where its default comes from; rendered as a table of name, type, causality
 //!   and variability, start value, unit (and display unit), range and description. Every
 //!   variable of the version's description must be listed in exactly one such block; a
-//!   variable only FMI 3.0 has is left out of the FMI 2.0 page;
+//!   variable only FMI 3.0 has is left out of the FMI 2.0 page. A first line `### heading`
+//!   (levels 2 to 6) is the block's own heading, shown with its table and left out with it
+//!   (a block of FMI 3.0's `time` alone is absent from the FMI 2.0 page);
 //! - ```` ```dependencies ````: the direct feedthrough that ModelStructure declares;
 //! - ```` ```units ````: the unit definitions, their display units and the variables using them;
 //! - ```` ```calling-sequence ````: its content (a master's loop over the communication points,
@@ -260,7 +262,10 @@ fn expand(ctx: &Page<'_>, directive: &str, text: &str, first: usize, placed: &mu
         "dependencies" => dependencies_table(md),
         "units" => units_table(md),
         "calling-sequence" => calling_sequence(ctx, text),
-        _ => variables_table(ctx, &variable_entries(ctx, text, first, placed)?),
+        _ => {
+            let (heading, entries) = variable_entries(ctx, text, first, placed)?;
+            variables_section(ctx, heading, &entries)
+        }
     })
 }
 
@@ -282,14 +287,40 @@ struct Entry<'a> {
     source: &'a str,
 }
 
-fn variable_entries<'a>(ctx: &'a Page<'a>, text: &'a str, first: usize, placed: &mut Placed) -> Result<Vec<Entry<'a>>, DocsError> {
+/// A ```variables block's own heading (`### Independent variable` as its first line): shown
+/// with the table, and left out with it on a version's page that declares none of the block's
+/// variables (FMI 3.0's `time` on the FMI 2.0 page).
+struct BlockHeading<'a> {
+    level: usize,
+    text: &'a str,
+}
+
+type Heading<'a> = Option<BlockHeading<'a>>;
+
+fn variable_entries<'a>(
+    ctx: &'a Page<'a>,
+    text: &'a str,
+    first: usize,
+    placed: &mut Placed,
+) -> Result<(Heading<'a>, Vec<Entry<'a>>), DocsError> {
     let mut entries = Vec::new();
+    let mut heading = None;
+    let mut content_seen = false;
     for (i, raw) in text.lines().enumerate() {
         let line = first + i;
         let raw = raw.trim();
         if raw.is_empty() {
             continue;
         }
+        if raw.starts_with('#') {
+            if content_seen {
+                return Err(refuse(line, "a heading must be the first line of its ```variables block".into()));
+            }
+            heading = Some(block_heading(raw, line)?);
+            content_seen = true;
+            continue;
+        }
+        content_seen = true;
         let (name, source) = raw.split_once(char::is_whitespace).unwrap_or((raw, ""));
         let Some(item) = ctx.item(name) else {
             return Err(refuse(line, format!("no variable named {name:?} in the model description")));
@@ -301,7 +332,26 @@ fn variable_entries<'a>(ctx: &'a Page<'a>, text: &'a str, first: usize, placed: 
             entries.push(Entry { item, source: source.trim() });
         }
     }
-    Ok(entries)
+    Ok((heading, entries))
+}
+
+/// `### text` (two to six `#`, as Markdown's headings below the page's title).
+fn block_heading(raw: &str, line: usize) -> Result<BlockHeading<'_>, DocsError> {
+    let level = raw.chars().take_while(|&c| c == '#').count();
+    let text = raw[level..].trim();
+    if !(2..=6).contains(&level) || text.is_empty() || !raw[level..].starts_with(' ') {
+        return Err(refuse(line, format!("{raw:?} is not a heading of level 2 to 6 (\"## text\" to \"###### text\")")));
+    }
+    Ok(BlockHeading { level, text })
+}
+
+/// The block's heading and table, or nothing when the version declares none of its variables.
+fn variables_section(ctx: &Page<'_>, heading: Heading<'_>, entries: &[Entry<'_>]) -> String {
+    let table = variables_table(ctx, entries);
+    match heading {
+        Some(h) if !table.is_empty() => format!("<h{0}>{1}</h{0}>\n{table}", h.level, escape(h.text)),
+        _ => table,
+    }
 }
 
 fn check_all_placed(ctx: &Page<'_>, placed: &Placed) -> Result<(), DocsError> {

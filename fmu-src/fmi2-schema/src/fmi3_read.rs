@@ -3,7 +3,7 @@
 //! The document goes through the same two passes as an FMI 2.0 one: the position-aware
 //! scan of `locate` (syntax, required attributes, attribute values, element structure; every
 //! error with its line and element), then serde types of the FMI 3.0 elements. It is then
-//! checked ([`check`]: names, value references, dimensions, ModelStructure references) and
+//! checked (`check`: names, value references, dimensions, ModelStructure references) and
 //! *normalized* into the FMI 2.0 structures the importer and the master use: `Float64`
 //! becomes `Real`, `Int32` `Integer`, `Boolean`, `String` and `Enumeration` stay, the
 //! instantiation token is kept as the `guid`, and the `ModelStructure`'s value references

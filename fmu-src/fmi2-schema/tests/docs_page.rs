@@ -167,6 +167,29 @@ fn the_fmi3_page_speaks_fmi3() {
     assert_eq!(e.to_string(), "variables of the FMI 3.0 model description listed in no ```variables block: time");
 }
 
+/// A block's own heading comes and goes with its table: FMI 3.0's `time` under its heading on
+/// the FMI 3.0 page, neither on the FMI 2.0 page.
+#[test]
+fn a_block_heading_is_shown_with_its_table_only() {
+    let prose =
+        PROSE.replace("u\ntime\n", "u\n").replace("### The rest", "```variables\n### Independent variable\ntime\n```\n\n### The rest");
+    let fmi3 = render_for(&md(), &prose, FmiVersion::Fmi3).unwrap();
+    assert_well_formed(&fmi3);
+    let heading = "<h3>Independent variable</h3>\n<table";
+    assert!(fmi3.contains(heading) && fmi3.find(heading) < fmi3.find("id=\"var-time\""), "{fmi3}");
+    let fmi2 = render(&md(), &prose).unwrap();
+    assert_well_formed(&fmi2);
+    assert!(!fmi2.contains("Independent variable") && !fmi2.contains("var-time"), "{fmi2}");
+    for (block, message) in [
+        ("time\n### Late", "a heading must be the first line of its ```variables block"),
+        ("# Title\ntime", "\"# Title\" is not a heading of level 2 to 6 (\"## text\" to \"###### text\")"),
+        ("###\ntime", "\"###\" is not a heading of level 2 to 6 (\"## text\" to \"###### text\")"),
+    ] {
+        let bad = PROSE.replace("u\ntime\n", &format!("u\n```\n\n```variables\n{block}\n"));
+        assert!(refusal(&bad).message.ends_with(message), "{block:?}: {}", refusal(&bad));
+    }
+}
+
 #[test]
 fn the_calling_sequence_is_framed_by_each_versions_calls() {
     let prose = PROSE.replace("```dependencies\n", "```calling-sequence\nfor k: plant.doStep(t_k, h) <each>\n```\n\n```dependencies\n");
