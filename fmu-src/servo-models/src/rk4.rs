@@ -369,7 +369,7 @@ mod tests {
         assert_eq!(substep_count(1.05e-3, 1e-4).unwrap(), 11);
         assert_eq!(substep_count(1e-5, 1e-4).unwrap(), 1);
         assert_eq!(substep_count(1e-3, 1e-3).unwrap(), 1);
-        // At and just around the substep (the early answer for h <= max_substep).
+        // At and just around the substep, and up to a quotient of 1.5 (the inlined answer).
         assert_eq!(substep_count(1e-3f64.next_down(), 1e-3).unwrap(), 1);
         assert_eq!(substep_count(1e-3f64.next_up(), 1e-3).unwrap(), 1);
         assert_eq!(substep_count(5e-324, 1e-3).unwrap(), 1);
