@@ -17,7 +17,7 @@ use fmi2_types::fmi2Status::*;
 use fmi2_types::*;
 
 use crate::Model;
-use crate::instance::{CallResult, Fail, Instance, State, allowed, magic_for, refuse};
+use crate::instance::{CallResult, Fail, Instance, State, allowed, magic_for, refusal, refuse};
 use crate::logger::{Logger, Sink};
 use crate::meta::{BaseType, FastCheck};
 use crate::snapshot::Snapshot;
@@ -107,14 +107,6 @@ fn panicked<M: Model>(instance: &mut Instance<M>, function: &str, payload: Box<d
     status(fmi2Error)
 }
 
-/// A refusal on a call's fast path: the message is formatted out of line, only when the
-/// call is refused, so that the checks of a call that succeeds cost no stack setup for it.
-#[cold]
-#[inline(never)]
-pub(crate) fn refused(message: impl FnOnce() -> String) -> Fail {
-    Fail::Refused(message())
-}
-
 /// Borrows `n` elements from a C array, refusing null unless `n == 0`.
 #[inline(always)]
 pub(crate) unsafe fn array<'a, T>(ptr: *const T, n: usize, what: &str) -> Result<&'a [T], Fail> {
@@ -122,7 +114,7 @@ pub(crate) unsafe fn array<'a, T>(ptr: *const T, n: usize, what: &str) -> Result
         return Ok(&[]);
     }
     if ptr.is_null() {
-        return Err(refused(move || format!("{what} is NULL but {n} elements were announced")));
+        return Err(refusal(move || format!("{what} is NULL but {n} elements were announced")));
     }
     Ok(unsafe { slice::from_raw_parts(ptr, n) })
 }
@@ -133,14 +125,14 @@ pub(crate) unsafe fn array_mut<'a, T>(ptr: *mut T, n: usize, what: &str) -> Resu
         return Ok(&mut []);
     }
     if ptr.is_null() {
-        return Err(refused(move || format!("{what} is NULL but {n} elements were announced")));
+        return Err(refusal(move || format!("{what} is NULL but {n} elements were announced")));
     }
     Ok(unsafe { slice::from_raw_parts_mut(ptr, n) })
 }
 
 pub(crate) unsafe fn out<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T, Fail> {
     if ptr.is_null() {
-        return Err(refused(move || format!("{what} is NULL")));
+        return Err(refusal(move || format!("{what} is NULL")));
     }
     Ok(unsafe { &mut *ptr })
 }
@@ -606,18 +598,18 @@ pub(crate) fn step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> CallResu
     // `0 < h < inf` refuses NaN too: two comparisons, where `!h.is_finite() || h <= 0.0`
     // compiles to a classification of the bits.
     if !(h > 0.0 && h < f64::INFINITY) {
-        return Err(refused(move || format!("communicationStepSize {h} must be finite and > 0")));
+        return Err(refusal(move || format!("communicationStepSize {h} must be finite and > 0")));
     }
     let now = inst.clock.time;
     // Tolerate the round-off of a master that accumulates t += h.
     let tolerance = 1e-9 * now.abs().max(1.0);
     if !t.is_finite() || (t - now).abs() > tolerance {
-        return Err(refused(move || format!("currentCommunicationPoint {t} differs from the FMU's time {now}")));
+        return Err(refusal(move || format!("currentCommunicationPoint {t} differs from the FMU's time {now}")));
     }
     if let Some(stop) = inst.clock.stop_time
         && t + h > stop + 1e-9 * stop.abs().max(1.0)
     {
-        return Err(refused(move || format!("step to {} passes the stopTime {stop}", t + h)));
+        return Err(refusal(move || format!("step to {} passes the stopTime {stop}", t + h)));
     }
     let checked = inst.model.check_step(h).map_err(Fail::Refused)?;
     inst.model.do_step(t, h, checked, &inst.logger).map_err(Fail::Failed)?;

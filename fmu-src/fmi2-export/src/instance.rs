@@ -96,6 +96,15 @@ pub fn refuse<T>(message: impl Into<String>) -> Result<T, Fail> {
     Err(Fail::Refused(message.into()))
 }
 
+/// The refusal of [`refuse`] for a call's fast path: the message is formatted out of line,
+/// only when the call is refused, so that the checks of a call that succeeds cost no stack
+/// setup for it. (A `Fail`, not a `Result`: returned through registers.)
+#[cold]
+#[inline(never)]
+pub fn refusal(message: impl FnOnce() -> String) -> Fail {
+    Fail::Refused(message())
+}
+
 /// Distinguishes our instances from foreign pointers (and a ServoPlant instance from a
 /// ServoIdentifier one): a hash of the GUID, checked on every call.
 pub const fn magic_for(guid: &str) -> u64 {
