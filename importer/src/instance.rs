@@ -673,7 +673,7 @@ impl Instance {
     /// early. Out of line, so that the FMI 2.0 path of `do_step` stays a short function (its
     /// four out-arguments cost every caller of an inlined `do_step` register saves).
     #[inline(never)]
-    fn do_step_fmi3(&mut self, do_step: crate::library3::DoStep, t: f64, h: f64, no_set_prior: bool) -> Result<(c_int, bool), FmiError> {
+    fn do_step_fmi3(&mut self, do_step: fmi3_types::fmi3DoStepTYPE, t: f64, h: f64, no_set_prior: bool) -> Result<(c_int, bool), FmiError> {
         let (mut event, mut terminate, mut early) = (0u8, 0u8, 0u8);
         let mut last = f64::NAN;
         // SAFETY: live instance; the out-arguments are valid for the call.

@@ -148,7 +148,7 @@ unsafe extern "C" fn sink_trampoline(
 }
 
 /// The `fmi3LogMessageCallback` this importer passes to `fmi3InstantiateCoSimulation`
-/// (the status as the `int` it is; see `library3`).
+/// (the status as the `int` it is, as `fmi3-types` declares it).
 pub(crate) unsafe extern "C" fn fmi3_log_message(env: *mut c_void, status: c_int, category: *const c_char, message: *const c_char) {
     if env.is_null() {
         return;

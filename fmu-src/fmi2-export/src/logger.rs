@@ -3,7 +3,7 @@
 //! FMI 2.0 and FMI 3.0 differ only in the callback's signature ([`Sink`]); categories,
 //! masks and the rule that errors and warnings always go out are one.
 
-use std::ffi::{CStr, CString, c_char};
+use std::ffi::{CStr, CString, c_char, c_int};
 
 use fmi2_types::*;
 use fmi3_types::{fmi3InstanceEnvironment, fmi3LogMessageCallback, fmi3Status};
@@ -118,7 +118,7 @@ impl Logger {
             Sink::Fmi3(Some(callback), env) => {
                 // SAFETY: as below; the fmi3 statuses OK..Fatal have the fmi2 numbers.
                 let status = fmi3_status(status);
-                unsafe { callback(env, status, category.as_ptr(), message.as_ptr()) };
+                unsafe { callback(env, status as c_int, category.as_ptr(), message.as_ptr()) };
                 return;
             }
             _ => return,

@@ -4,10 +4,14 @@
 //! One deliberate difference from the header: `fmi3Boolean` is C `bool`, but an importer
 //! can pass any byte; reading a byte other than 0 or 1 as a Rust `bool` is undefined
 //! behaviour, so the type is declared here as the `u8` it is in memory and read as
-//! `!= 0`.
+//! `!= 0`. And as in `fmi2-types`, statuses crossing the boundary (the functions' returns,
+//! the log callback's argument) are declared as the C `int` they are in memory: a binary may
+//! hand back any `int`, and a Rust enum holding a value outside its variants is undefined
+//! behaviour, so the receiver reads the number and converts it with
+//! [`fmi3Status::from_raw`].
 #![allow(non_camel_case_types, non_upper_case_globals, non_snake_case)]
 
-use std::ffi::{c_char, c_void};
+use std::ffi::{c_char, c_int, c_void};
 
 pub type fmi3Instance = *mut c_void;
 pub type fmi3InstanceEnvironment = *mut c_void;
@@ -50,13 +54,38 @@ pub enum fmi3Status {
     fmi3Fatal = 4,
 }
 
+impl fmi3Status {
+    /// Converts a raw status returned by foreign code; unknown values map to `None`.
+    pub fn from_raw(raw: c_int) -> Option<Self> {
+        Some(match raw {
+            0 => Self::fmi3OK,
+            1 => Self::fmi3Warning,
+            2 => Self::fmi3Discard,
+            3 => Self::fmi3Error,
+            4 => Self::fmi3Fatal,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::fmi3OK => "fmi3OK",
+            Self::fmi3Warning => "fmi3Warning",
+            Self::fmi3Discard => "fmi3Discard",
+            Self::fmi3Error => "fmi3Error",
+            Self::fmi3Fatal => "fmi3Fatal",
+        }
+    }
+}
+
 /// `fmi3DependencyKind`, an `int`-sized C enum.
 pub type fmi3DependencyKind = i32;
 /// `fmi3IntervalQualifier`, an `int`-sized C enum.
 pub type fmi3IntervalQualifier = i32;
 
+/// The status is an `fmi3Status`, kept as the raw `int` (see the crate's documentation).
 pub type fmi3LogMessageCallback =
-    Option<unsafe extern "C" fn(env: fmi3InstanceEnvironment, status: fmi3Status, category: fmi3String, message: fmi3String)>;
+    Option<unsafe extern "C" fn(env: fmi3InstanceEnvironment, status: c_int, category: fmi3String, message: fmi3String)>;
 pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(env: fmi3InstanceEnvironment)>;
 pub type fmi3IntermediateUpdateCallback = Option<
     unsafe extern "C" fn(
@@ -74,8 +103,10 @@ pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
 pub type fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
 
 // ---- function types (fmi3FunctionTypes.h), for importers and ABI tests ----
+// Status returns are `c_int` (an `fmi3Status` in C), so that an importer never materialises an
+// out-of-range enum from a misbehaving binary; see `fmi3Status::from_raw`.
 
-type Status = fmi3Status;
+type Status = c_int;
 type Vr = *const fmi3ValueReference;
 
 pub type fmi3GetVersionTYPE = unsafe extern "C" fn() -> *const c_char;
@@ -225,3 +256,19 @@ pub const FUNCTIONS: [&str; 75] = [
     "fmi3DoStep",
     "fmi3ActivateModelPartition",
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn from_raw_reads_exactly_the_five_statuses() {
+        for s in [fmi3Status::fmi3OK, fmi3Status::fmi3Warning, fmi3Status::fmi3Discard, fmi3Status::fmi3Error, fmi3Status::fmi3Fatal] {
+            assert_eq!(fmi3Status::from_raw(s as c_int), Some(s));
+            assert_eq!(s.name(), format!("{s:?}"));
+        }
+        for raw in [-1, 5, 6, c_int::MIN, c_int::MAX] {
+            assert_eq!(fmi3Status::from_raw(raw), None, "{raw}");
+        }
+    }
+}

@@ -77,12 +77,12 @@ impl Log3 {
 /// # Safety
 ///
 /// `env` is the [`Log3`] the instance was made with; the strings are NULL or NUL-terminated.
-pub unsafe extern "C" fn log_message(env: fmi3InstanceEnvironment, status: fmi3Status, category: fmi3String, message: fmi3String) {
+pub unsafe extern "C" fn log_message(env: fmi3InstanceEnvironment, status: c_int, category: fmi3String, message: fmi3String) {
     let log = unsafe { &*(env as *const Log3) };
     let text = |p: fmi3String| {
         if p.is_null() { String::new() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned() }
     };
-    log.0.lock().unwrap().push((status as c_int, text(category), text(message)));
+    log.0.lock().unwrap().push((status, text(category), text(message)));
 }
 
 /// `fmi3InstantiateCoSimulation` with the given token and flags, logging into `log`.
@@ -127,12 +127,12 @@ impl<'a> Raw3<'a> {
 
     pub fn enter_init(&self) -> c_int {
         let f: fmi3EnterInitializationModeTYPE = unsafe { self.fmu.f("fmi3EnterInitializationMode") };
-        unsafe { f(self.c, fmi3False, 0.0, 0.0, fmi3False, 0.0) as c_int }
+        unsafe { f(self.c, fmi3False, 0.0, 0.0, fmi3False, 0.0) }
     }
 
     pub fn only(&self, function: &str) -> c_int {
         let f: fmi3InstanceOnlyTYPE = unsafe { self.fmu.f(function) };
-        unsafe { f(self.c) as c_int }
+        unsafe { f(self.c) }
     }
 
     pub fn init(&self) {
@@ -144,7 +144,7 @@ impl<'a> Raw3<'a> {
         let f: fmi3GetFloat64TYPE = unsafe { self.fmu.f("fmi3GetFloat64") };
         let vr = self.fmu.vr(name);
         let mut v = f64::NAN;
-        match unsafe { f(self.c, &vr, 1, &mut v, 1) } as c_int {
+        match unsafe { f(self.c, &vr, 1, &mut v, 1) } {
             OK => Ok(v),
             _ => Err(self.log.last_error()),
         }
@@ -153,13 +153,13 @@ impl<'a> Raw3<'a> {
     pub fn set(&self, name: &str, value: f64) -> c_int {
         let f: fmi3SetFloat64TYPE = unsafe { self.fmu.f("fmi3SetFloat64") };
         let vr = self.fmu.vr(name);
-        unsafe { f(self.c, &vr, 1, &value, 1) as c_int }
+        unsafe { f(self.c, &vr, 1, &value, 1) }
     }
 
     pub fn step(&self, t: f64, h: f64) -> c_int {
         let f: fmi3DoStepTYPE = unsafe { self.fmu.f("fmi3DoStep") };
         let (mut event, mut terminate, mut early, mut last) = (1u8, 1u8, 1u8, f64::NAN);
-        let status = unsafe { f(self.c, t, h, fmi3True, &mut event, &mut terminate, &mut early, &mut last) as c_int };
+        let status = unsafe { f(self.c, t, h, fmi3True, &mut event, &mut terminate, &mut early, &mut last) };
         if status == OK {
             assert_eq!((event, terminate, early, last), (0, 0, 0, t + h), "{}: doStep's out-arguments", self.fmu.name);
         }
@@ -175,11 +175,11 @@ impl<'a> Raw3<'a> {
             let free: fmi3FreeFMUStateTYPE = self.fmu.f("fmi3FreeFMUState");
             let mut state: fmi3FMUState = std::ptr::null_mut();
             let mut size = 0;
-            assert_eq!(get(self.c, &mut state) as c_int, OK);
-            assert_eq!(size_of(self.c, state, &mut size) as c_int, OK);
+            assert_eq!(get(self.c, &mut state), OK);
+            assert_eq!(size_of(self.c, state, &mut size), OK);
             let mut buf = vec![0u8; size];
-            assert_eq!(serialize(self.c, state, buf.as_mut_ptr(), size) as c_int, OK);
-            assert_eq!(free(self.c, &mut state) as c_int, OK);
+            assert_eq!(serialize(self.c, state, buf.as_mut_ptr(), size), OK);
+            assert_eq!(free(self.c, &mut state), OK);
             buf
         }
     }
@@ -192,12 +192,12 @@ impl<'a> Raw3<'a> {
             let set: fmi3SetFMUStateTYPE = self.fmu.f("fmi3SetFMUState");
             let free: fmi3FreeFMUStateTYPE = self.fmu.f("fmi3FreeFMUState");
             let mut state: fmi3FMUState = std::ptr::null_mut();
-            let status = deserialize(self.c, bytes.as_ptr(), bytes.len(), &mut state) as c_int;
+            let status = deserialize(self.c, bytes.as_ptr(), bytes.len(), &mut state);
             if status != OK {
                 return status;
             }
-            let status = set(self.c, state) as c_int;
-            assert_eq!(free(self.c, &mut state) as c_int, OK);
+            let status = set(self.c, state);
+            assert_eq!(free(self.c, &mut state), OK);
             status
         }
     }

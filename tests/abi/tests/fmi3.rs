@@ -163,7 +163,7 @@ fn call(r: &Raw3<'_>, function: &str, serialized: &[u8]) -> c_int {
     unsafe {
         let values = |f: &str, vr: &u32, n: usize, ptr: *mut c_void| fmu.f::<Values>(f)(c, vr, n, ptr, n);
         match function {
-            "fmi3SetDebugLogging" => fmu.f::<fmi3SetDebugLoggingTYPE>(function)(c, fmi3False, 0, std::ptr::null()) as c_int,
+            "fmi3SetDebugLogging" => fmu.f::<fmi3SetDebugLoggingTYPE>(function)(c, fmi3False, 0, std::ptr::null()),
             "fmi3EnterInitializationMode" => r.enter_init(),
             "fmi3ExitInitializationMode"
             | "fmi3EnterEventMode"
@@ -225,9 +225,9 @@ unsafe fn special(r: &Raw3<'_>, f: &str, serialized: &[u8], b: &mut Buffers, out
             }
             "fmi3DeserializeFMUState" => {
                 let mut state: fmi3FMUState = std::ptr::null_mut();
-                let status = fmu.f::<fmi3DeserializeFMUStateTYPE>(f)(c, serialized.as_ptr(), serialized.len(), &mut state) as c_int;
+                let status = fmu.f::<fmi3DeserializeFMUStateTYPE>(f)(c, serialized.as_ptr(), serialized.len(), &mut state);
                 if status == OK {
-                    assert_eq!(fmu.f::<fmi3FreeFMUStateTYPE>("fmi3FreeFMUState")(c, &mut state) as c_int, OK);
+                    assert_eq!(fmu.f::<fmi3FreeFMUStateTYPE>("fmi3FreeFMUState")(c, &mut state), OK);
                 }
                 status
             }
@@ -294,25 +294,25 @@ unsafe fn fmu_state(r: &Raw3<'_>, function: &str) -> c_int {
     let (fmu, c) = (r.fmu, r.c);
     unsafe {
         let mut state: fmi3FMUState = std::ptr::null_mut();
-        let got = fmu.f::<fmi3GetFMUStateTYPE>("fmi3GetFMUState")(c, &mut state) as c_int;
+        let got = fmu.f::<fmi3GetFMUStateTYPE>("fmi3GetFMUState")(c, &mut state);
         if function == "fmi3GetFMUState" || got != OK {
             if got == OK {
-                assert_eq!(fmu.f::<fmi3FreeFMUStateTYPE>("fmi3FreeFMUState")(c, &mut state) as c_int, OK);
+                assert_eq!(fmu.f::<fmi3FreeFMUStateTYPE>("fmi3FreeFMUState")(c, &mut state), OK);
             }
             return got;
         }
         let mut size = 0usize;
         let status = match function {
-            "fmi3SetFMUState" => fmu.f::<fmi3SetFMUStateTYPE>(function)(c, state) as c_int,
-            "fmi3SerializedFMUStateSize" => fmu.f::<fmi3SerializedFMUStateSizeTYPE>(function)(c, state, &mut size) as c_int,
+            "fmi3SetFMUState" => fmu.f::<fmi3SetFMUStateTYPE>(function)(c, state),
+            "fmi3SerializedFMUStateSize" => fmu.f::<fmi3SerializedFMUStateSizeTYPE>(function)(c, state, &mut size),
             "fmi3SerializeFMUState" => {
                 fmu.f::<fmi3SerializedFMUStateSizeTYPE>("fmi3SerializedFMUStateSize")(c, state, &mut size);
                 let mut buf = vec![0u8; size];
-                fmu.f::<fmi3SerializeFMUStateTYPE>(function)(c, state, buf.as_mut_ptr(), size) as c_int
+                fmu.f::<fmi3SerializeFMUStateTYPE>(function)(c, state, buf.as_mut_ptr(), size)
             }
             _ => OK,
         };
-        let freed = fmu.f::<fmi3FreeFMUStateTYPE>("fmi3FreeFMUState")(c, &mut state) as c_int;
+        let freed = fmu.f::<fmi3FreeFMUStateTYPE>("fmi3FreeFMUState")(c, &mut state);
         if function == "fmi3FreeFMUState" { freed } else { status }
     }
 }
@@ -551,11 +551,11 @@ fn refused_calls_in_a_run_change_nothing() {
                     ("inf", Box::new(|| d.set(input, f64::INFINITY))),
                     ("fixed parameter", Box::new(|| d.set(parameter, 1.0))),
                     ("time", Box::new(|| d.set("time", 1.0))),
-                    ("unknown Float64", Box::new(|| get64(d.c, &12345, 1, v, 1) as c_int)),
-                    ("Float64 as Int32", Box::new(|| get32(d.c, &out_vr, 1, &mut 0, 1) as c_int)),
-                    ("NULL vr", Box::new(|| get64(d.c, std::ptr::null(), 1, v, 1) as c_int)),
-                    ("NULL values", Box::new(|| set64(d.c, &in_vr, 1, std::ptr::null(), 1) as c_int)),
-                    ("nValues", Box::new(|| get64(d.c, &out_vr, 1, v, 2) as c_int)),
+                    ("unknown Float64", Box::new(|| get64(d.c, &12345, 1, v, 1))),
+                    ("Float64 as Int32", Box::new(|| get32(d.c, &out_vr, 1, &mut 0, 1))),
+                    ("NULL vr", Box::new(|| get64(d.c, std::ptr::null(), 1, v, 1))),
+                    ("NULL values", Box::new(|| set64(d.c, &in_vr, 1, std::ptr::null(), 1))),
+                    ("nValues", Box::new(|| get64(d.c, &out_vr, 1, v, 2))),
                     ("h = 0", Box::new(|| d.step(t, 0.0))),
                     ("h < 0", Box::new(|| d.step(t, -1e-3))),
                     ("h NaN", Box::new(|| d.step(t, f64::NAN))),
@@ -563,8 +563,8 @@ fn refused_calls_in_a_run_change_nothing() {
                     ("h 1e12", Box::new(|| d.step(t, 1e12))),
                     ("wrong t", Box::new(|| d.step(t + 0.5, 1e-3))),
                     ("t NaN", Box::new(|| d.step(f64::NAN, 1e-3))),
-                    ("NULL eventHandlingNeeded", Box::new(|| do_step(d.c, t, 1e-3, 1, std::ptr::null_mut(), flag, flag, last) as c_int)),
-                    ("NULL lastSuccessfulTime", Box::new(|| do_step(d.c, t, 1e-3, 1, flag, flag, flag, std::ptr::null_mut()) as c_int)),
+                    ("NULL eventHandlingNeeded", Box::new(|| do_step(d.c, t, 1e-3, 1, std::ptr::null_mut(), flag, flag, last))),
+                    ("NULL lastSuccessfulTime", Box::new(|| do_step(d.c, t, 1e-3, 1, flag, flag, flag, std::ptr::null_mut()))),
                     ("event mode", Box::new(|| d.only("fmi3EnterEventMode"))),
                 ]
             };
