@@ -7,6 +7,11 @@
 //! alone (in closed loop the controller would react to it). Scenarios: the identification run
 //! of the paper, the same with the constant disturbance 0.5, and with Coulomb friction 0.5.
 //!
+//! A second table tries schemes of fewer stages than RK4, at one step per 1 ms communication
+//! step (the fewest any integrator can take there, since the input changes at every point):
+//! the explicit midpoint rule (2 stages) and Kutta's third-order rule (3 stages). Fewer stages
+//! would be cheaper only if the accuracy held.
+//!
 //! `cargo run --release -p servo-models --example integration_budget` prints the table;
 //! `... -- --loop SUBSTEP` runs only the 60 s closed loop with `max_substep = SUBSTEP` on both
 //! sides (for `valgrind --tool=callgrind`, whose instruction counts do not depend on the load).
@@ -85,6 +90,64 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Explicit Runge–Kutta schemes with fewer stages than RK4, written out plainly (each stage
+/// evaluates `sin`): only their accuracy is in question.
+#[derive(Clone, Copy)]
+enum FewerStages {
+    /// The explicit midpoint rule, second order.
+    Midpoint,
+    /// Kutta's third-order rule.
+    Kutta3,
+}
+
+impl FewerStages {
+    fn name(self) -> &'static str {
+        match self {
+            FewerStages::Midpoint => "midpoint (2 stages, order 2)",
+            FewerStages::Kutta3 => "Kutta (3 stages, order 3)",
+        }
+    }
+
+    /// One step of `h` from `[x, v]` with `u` and `d` held.
+    fn step(self, c: &ServoCoefficients, [x, v]: [f64; 2], u: f64, d: f64, h: f64) -> [f64; 2] {
+        let f = |x: f64, v: f64| [v, c.acceleration(x, v, u, d)];
+        let k1 = f(x, v);
+        let k2 = f(x + 0.5 * h * k1[0], v + 0.5 * h * k1[1]);
+        match self {
+            FewerStages::Midpoint => [x + h * k2[0], v + h * k2[1]],
+            FewerStages::Kutta3 => {
+                let k3 = f(x + h * (2.0 * k2[0] - k1[0]), v + h * (2.0 * k2[1] - k1[1]));
+                [x + h / 6.0 * (k1[0] + 4.0 * k2[0] + k3[0]), v + h / 6.0 * (k1[1] + 4.0 * k2[1] + k3[1])]
+            }
+        }
+    }
+}
+
+/// The largest position and velocity errors of a run against the reference.
+fn max_errors(run: impl Iterator<Item = [f64; 2]>, reference: &[[f64; 2]]) -> (f64, f64) {
+    run.zip(reference).fold((0.0f64, 0.0f64), |(ex, ev), (a, r)| (ex.max((a[0] - r[0]).abs()), ev.max((a[1] - r[1]).abs())))
+}
+
+fn fewer_stages_table() {
+    println!("\nSchemes with fewer stages, one step per 1 ms communication step");
+    println!("\n| scenario | scheme | max |x - x_ref| (rad) | max |v - v_ref| (rad/s) |");
+    println!("|---|---|---|---|");
+    for s in &SCENARIOS {
+        let voltages = record_voltages(s);
+        let reference = replay(s, &voltages, REFERENCE_SUBSTEP);
+        let c = plant_params(s, H).coefficients();
+        for scheme in [FewerStages::Midpoint, FewerStages::Kutta3] {
+            let mut state = [0.0, 0.0];
+            let run = voltages.iter().map(|&u| {
+                state = scheme.step(&c, state, u, s.d, H);
+                state
+            });
+            let (ex, ev) = max_errors(run, &reference);
+            println!("| {} | {} | {ex:.2e} | {ev:.2e} |", s.name, scheme.name());
+        }
+    }
+}
+
 fn accuracy_table() {
     println!("| scenario | max_substep | max |x - x_ref| (rad) | max |v - v_ref| (rad/s) | max |v| |");
     println!("|---|---|---|---|---|");
@@ -93,12 +156,7 @@ fn accuracy_table() {
         let reference = replay(s, &voltages, REFERENCE_SUBSTEP);
         let v_max = reference.iter().fold(0.0f64, |m, r| m.max(r[1].abs()));
         for &m in &CANDIDATES {
-            let run = replay(s, &voltages, m);
-            let (mut ex, mut ev) = (0.0f64, 0.0f64);
-            for (a, r) in run.iter().zip(&reference) {
-                ex = ex.max((a[0] - r[0]).abs());
-                ev = ev.max((a[1] - r[1]).abs());
-            }
+            let (ex, ev) = max_errors(replay(s, &voltages, m).into_iter(), &reference);
             println!("| {} | {m:e} | {ex:.2e} | {ev:.2e} | {v_max:.2} |", s.name);
         }
     }
@@ -139,6 +197,7 @@ fn main() {
         [flag, m] if flag == "--loop" => closed_loop(m.parse().expect("--loop SUBSTEP")),
         [] => {
             accuracy_table();
+            fewer_stages_table();
             cost_table(&SCENARIOS[0], 7);
             cost_table(&SCENARIOS[3], 7);
         }
