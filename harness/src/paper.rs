@@ -414,13 +414,27 @@ impl Runs<'_> {
     }
 }
 
+/// The worst relative error of `p` against `truth`, over the three parameters.
+fn worst_error(p: &Params, truth: &Params) -> f64 {
+    p.arr().iter().zip(&truth.arr()).map(|(e, t)| rel(*e, *t).abs()).fold(0.0, f64::max)
+}
+
+/// The paper's five claims, each with its verdict and what was measured.
 fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &PaperGamma, pg_stop: f64) -> Vec<Claim> {
-    let mut out = Vec::new();
+    vec![
+        identification_claim(truth, id),
+        tracking_claim(tr),
+        ls_disturbance_claim(truth, di),
+        proposed_disturbance_claim(truth, di),
+        paper_gamma_claim(truth, pg, pg_stop),
+    ]
+}
+
+fn identification_claim(truth: &Params, id: &Estimates) -> Claim {
     let t = truth.arr();
-    let worst = |p: &Params| p.arr().iter().zip(&t).map(|(e, t)| rel(*e, *t).abs()).fold(0.0, f64::max);
-    let (wl, wp) = (worst(&id.ls), worst(&id.proposed));
+    let (wl, wp) = (worst_error(&id.ls, truth), worst_error(&id.proposed, truth));
     let between = id.ls.arr().iter().zip(id.proposed.arr()).zip(&t).map(|((a, b), t)| ((a - b) / t).abs()).fold(0.0, f64::max);
-    out.push(Claim {
+    Claim {
         claim: "Without disturbance both algorithms identify the servo and give similar results (sec. 3.1, Fig. 4).".into(),
         reproduced: wl < 0.01 && wp < 0.01,
         detail: format!(
@@ -431,10 +445,13 @@ fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &
             pct(wp),
             pct(between)
         ),
-    });
+    }
+}
+
+fn tracking_claim(tr: &Tracking) -> Claim {
     let (rl, rp) = (tr.rms_ls / tr.rms_true, tr.rms_proposed / tr.rms_true);
     let (sl, sp) = (tr.rms_steady_ls / tr.rms_steady_true, tr.rms_steady_proposed / tr.rms_steady_true);
-    out.push(Claim {
+    Claim {
         claim: "Tracking with either set of estimates gives low, similar tracking errors (sec. 3.2, Fig. 5).".into(),
         reproduced: rl <= 1.3 && rp <= 1.3 && sl <= 1.3 && sp <= 1.3,
         detail: format!(
@@ -455,9 +472,11 @@ fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &
             tr.rms_steady_proposed * 1e3,
             sp
         ),
-    });
-    let ratio = di.ls_spread.gamma1 / di.proposed_spread.gamma1;
-    out.push(Claim {
+    }
+}
+
+fn ls_disturbance_claim(truth: &Params, di: &Disturbance) -> Claim {
+    Claim {
         claim: "Under the constant disturbance the least-squares estimates move far from the undisturbed values (sec. 3.3, Fig. 6).".into(),
         reproduced: di.ls_spread.gamma1 > 0.2,
         detail: format!(
@@ -470,10 +489,16 @@ fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &
             di.ls.gamma1,
             truth.gamma1
         ),
-    });
+    }
+}
+
+fn proposed_disturbance_claim(truth: &Params, di: &Disturbance) -> Claim {
+    let ratio = di.ls_spread.gamma1 / di.proposed_spread.gamma1;
     let near = di.proposed_spread.gamma1 < 0.05 && di.proposed_spread.gamma2 < 0.05 && di.proposed_spread.b < 0.05;
-    out.push(Claim {
-        claim: "Under the disturbance the proposed algorithm still gives reasonable estimates, near the undisturbed values (sec. 3.3, Fig. 6).".into(),
+    Claim {
+        claim:
+            "Under the disturbance the proposed algorithm still gives reasonable estimates, near the undisturbed values (sec. 3.3, Fig. 6)."
+                .into(),
         reproduced: near,
         detail: format!(
             "{} The proposed estimates vary {:.1} times less than LS in gamma1, but over {}-{} s gamma1 still spans {} of its truth (about ±{:.0} %), \
@@ -494,9 +519,12 @@ fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &
             truth.gamma2,
             truth.b
         ),
-    });
-    let diverged = pg.b_hat_at_floor_from.is_some() || worst(&pg.final_proposed) > 0.5;
-    out.push(Claim {
+    }
+}
+
+fn paper_gamma_claim(truth: &Params, pg: &PaperGamma, pg_stop: f64) -> Claim {
+    let diverged = pg.b_hat_at_floor_from.is_some() || worst_error(&pg.final_proposed, truth) > 0.5;
+    Claim {
         claim: "The paper's adaptation gains Gamma = diag(500, 15000, 10000) make the proposed method converge (sec. 3.1).".into(),
         reproduced: !diverged,
         detail: format!(
@@ -514,57 +542,69 @@ fn claims(truth: &Params, id: &Estimates, tr: &Tracking, di: &Disturbance, pg: &
             pg.final_ls.gamma2,
             pg.final_ls.b
         ),
-    });
-    out
+    }
 }
 
+/// Figures 4, 5 and 6 of the paper, from the runs' recordings.
 fn figures(out: &Path, truth: &Params, recs: &[Recording], t_switch: f64, t_stop: f64) -> Result<(), CliError> {
     let by = |n: &str| &recs[EXPERIMENTS.iter().position(|e| e.0 == n).expect("listed")];
+    estimates_figure(by("identify"), truth, &out.join("fig4_estimates.png"), "Fig. 4 — parameter estimates, no disturbance")?;
+    estimates_figure(
+        by("disturbance"),
+        truth,
+        &out.join("fig6_disturbance.png"),
+        "Fig. 6 — parameter estimates under the disturbance d = 0.5",
+    )?;
+    let tracking = [by("tracking_true"), by("tracking_ls"), by("tracking_proposed")];
+    tracking_figure(&out.join("fig5_tracking.png"), tracking, t_switch, t_stop)
+}
+
+/// Figs. 4 and 6: the least-squares and proposed estimates of each parameter beside its truth.
+fn estimates_figure(rec: &Recording, truth: &Params, path: &Path, title: &str) -> Result<(), CliError> {
     let names = ["gamma1", "gamma2", "b"];
     let colors = [plot::BLUE, plot::ORANGE, plot::GREEN];
     let tv = truth.arr();
-    let estimates_figure = |rec: &Recording, path: &Path, title: &str| -> Result<(), CliError> {
-        let t = col(rec, "time")?;
-        let stop = t.last().copied().unwrap_or(1.0);
-        let mut cols: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
-        for n in names {
-            cols.push((col(rec, &format!("ident.{n}_ls"))?, col(rec, &format!("ident.{n}_hat"))?));
+    let t = col(rec, "time")?;
+    let stop = t.last().copied().unwrap_or(1.0);
+    let mut cols: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+    for n in names {
+        cols.push((col(rec, &format!("ident.{n}_ls"))?, col(rec, &format!("ident.{n}_hat"))?));
+    }
+    let flat: Vec<Vec<f64>> = tv.iter().map(|v| vec![*v; t.len()]).collect();
+    let mut panels = Vec::new();
+    for (i, n) in names.iter().enumerate() {
+        let (ls, hat) = &cols[i];
+        // One y range per row so LS and proposed compare at a glance.
+        let lo = ls.iter().chain(hat.iter()).filter(|v| v.is_finite()).fold(f64::INFINITY, |a, b| a.min(*b));
+        let hi = ls.iter().chain(hat.iter()).filter(|v| v.is_finite()).fold(f64::NEG_INFINITY, |a, b| a.max(*b));
+        let (lo, hi) = (lo.min(tv[i]), hi.max(tv[i]));
+        let cap = tv[i].abs() * 2.5;
+        let range = ((lo.max(tv[i] - cap)) - 0.05 * (hi - lo), (hi.min(tv[i] + cap)) + 0.05 * (hi - lo));
+        for (label, data) in [("least squares", ls), ("proposed", hat)] {
+            panels.push(Panel {
+                title: format!("{} — {n}", if label == "proposed" { "(b) proposed" } else { "(a) least squares" }),
+                x_label: "t [s]".into(),
+                y_label: n.to_string(),
+                x_range: (0.0, stop),
+                y_range: Some(range),
+                lines: vec![
+                    Line { label: format!("{n} estimate"), x: &t, y: data, color: colors[i], dashed: false, width: 2 },
+                    Line { label: format!("truth {}", tv[i]), x: &t, y: &flat[i], color: plot::DARK, dashed: true, width: 1 },
+                ],
+            });
         }
-        let flat: Vec<Vec<f64>> = tv.iter().map(|v| vec![*v; t.len()]).collect();
-        let mut panels = Vec::new();
-        for (i, n) in names.iter().enumerate() {
-            let (ls, hat) = &cols[i];
-            // One y range per row so LS and proposed compare at a glance.
-            let lo = ls.iter().chain(hat.iter()).filter(|v| v.is_finite()).fold(f64::INFINITY, |a, b| a.min(*b));
-            let hi = ls.iter().chain(hat.iter()).filter(|v| v.is_finite()).fold(f64::NEG_INFINITY, |a, b| a.max(*b));
-            let (lo, hi) = (lo.min(tv[i]), hi.max(tv[i]));
-            let cap = tv[i].abs() * 2.5;
-            let range = ((lo.max(tv[i] - cap)) - 0.05 * (hi - lo), (hi.min(tv[i] + cap)) + 0.05 * (hi - lo));
-            for (label, data) in [("least squares", ls), ("proposed", hat)] {
-                panels.push(Panel {
-                    title: format!("{} — {n}", if label == "proposed" { "(b) proposed" } else { "(a) least squares" }),
-                    x_label: "t [s]".into(),
-                    y_label: n.to_string(),
-                    x_range: (0.0, stop),
-                    y_range: Some(range),
-                    lines: vec![
-                        Line { label: format!("{n} estimate"), x: &t, y: data, color: colors[i], dashed: false, width: 2 },
-                        Line { label: format!("truth {}", tv[i]), x: &t, y: &flat[i], color: plot::DARK, dashed: true, width: 1 },
-                    ],
-                });
-            }
-        }
-        plot::draw(path, title, &panels, 3, 2, (1400, 1100)).map_err(CliError::Other)
-    };
-    estimates_figure(by("identify"), &out.join("fig4_estimates.png"), "Fig. 4 — parameter estimates, no disturbance")?;
-    estimates_figure(by("disturbance"), &out.join("fig6_disturbance.png"), "Fig. 6 — parameter estimates under the disturbance d = 0.5")?;
+    }
+    plot::draw(path, title, &panels, 3, 2, (1400, 1100)).map_err(CliError::Other)
+}
 
-    // Fig. 5: tracking error over the tracking phase, in mrad, with the true-parameter run as reference.
-    let tt = col(by("tracking_true"), "time")?;
-    let mrad = |n: &str| -> Result<Vec<f64>, CliError> { Ok(col(by(n), "ident.e")?.into_iter().map(|e| e * 1e3).collect()) };
-    let (et, el, ep) = (mrad("tracking_true")?, mrad("tracking_ls")?, mrad("tracking_proposed")?);
-    let tl = col(by("tracking_ls"), "time")?;
-    let tp = col(by("tracking_proposed"), "time")?;
+/// Fig. 5: the tracking error over the tracking phase, in mrad, of the runs with the LS and the
+/// proposed estimates (`[true, ls, proposed]`), with the true-parameter run as reference.
+fn tracking_figure(path: &Path, [truth, ls, proposed]: [&Recording; 3], t_switch: f64, t_stop: f64) -> Result<(), CliError> {
+    let tt = col(truth, "time")?;
+    let mrad = |r: &Recording| -> Result<Vec<f64>, CliError> { Ok(col(r, "ident.e")?.into_iter().map(|e| e * 1e3).collect()) };
+    let (et, el, ep) = (mrad(truth)?, mrad(ls)?, mrad(proposed)?);
+    let tl = col(ls, "time")?;
+    let tp = col(proposed, "time")?;
     let steady = t_switch + STEADY_AFTER_SWITCH;
     let lim = |v: &[f64], t: &[f64]| t.iter().zip(v).filter(|(t, _)| **t >= steady).map(|(_, e)| e.abs()).fold(0.0, f64::max) * 1.3;
     let full = |v: &[f64], t: &[f64]| t.iter().zip(v).filter(|(t, _)| **t >= t_switch).map(|(_, e)| e.abs()).fold(0.0, f64::max) * 1.1;
@@ -599,15 +639,8 @@ fn figures(out: &Path, truth: &Params, recs: &[Recording], t_switch: f64, t_stop
         });
     }
     // Row-major grid: the whole phase on top, the steady state below.
-    plot::draw(
-        &out.join("fig5_tracking.png"),
-        "Fig. 5 — tracking error with frozen estimates, reference 0.25 rad sin(4 t)",
-        &panels,
-        2,
-        2,
-        (1400, 900),
-    )
-    .map_err(CliError::Other)
+    plot::draw(path, "Fig. 5 — tracking error with frozen estimates, reference 0.25 rad sin(4 t)", &panels, 2, 2, (1400, 900))
+        .map_err(CliError::Other)
 }
 
 fn summary_md(s: &Summary) -> String {
