@@ -88,6 +88,98 @@ pub struct FmuEntry {
     pub line: Option<usize>,
 }
 
+/// The text of an experiment file being parsed, and its path, for the errors' lines.
+struct Source<'a> {
+    text: &'a str,
+    file: &'a Path,
+}
+
+impl Source<'_> {
+    fn err(&self, line: Option<usize>, message: String) -> ExperimentError {
+        ExperimentError { file: self.file.to_path_buf(), line, message }
+    }
+
+    /// The line where a value of the file starts.
+    fn line<T>(&self, value: &Spanned<T>) -> Option<usize> {
+        Some(line_of(self.text, value.span().start))
+    }
+
+    /// `step`: a size in seconds, or a table (`{ size }`, `{ size, jitter, seed }`, `{ schedule }`).
+    fn step(&self, raw: Spanned<toml::Value>) -> Result<StepPlan, ExperimentError> {
+        let line = self.line(&raw);
+        let step = match raw.into_inner() {
+            toml::Value::Float(h) => StepPlan::Fixed(h),
+            toml::Value::Integer(h) => StepPlan::Fixed(h as f64),
+            toml::Value::Table(t) => {
+                let t: StepTable = t.try_into().map_err(|e: toml::de::Error| self.err(line, format!("step: {}", e.message())))?;
+                match (t.size, t.jitter, t.schedule) {
+                    (Some(h), None, None) => StepPlan::Fixed(h),
+                    (Some(h), Some(rel), None) => StepPlan::Jitter { h, rel, seed: t.seed.unwrap_or(1) },
+                    (None, None, Some(s)) => StepPlan::Schedule(s),
+                    _ => return Err(self.err(line, "step: give `size`, `size` and `jitter`, or `schedule`".into())),
+                }
+            }
+            other => {
+                return Err(self.err(
+                    line,
+                    format!("step: {other} is neither a step size in seconds nor a table ({{ size, jitter, seed }} or {{ schedule }})"),
+                ));
+            }
+        };
+        step.validate().map_err(|e| self.err(line, format!("step: {e}")))?;
+        Ok(step)
+    }
+
+    /// The `[[fmu]]` tables, with the line of each start value.
+    fn fmus(&self, raw: Vec<Spanned<FmuToml>>) -> Result<Vec<FmuEntry>, ExperimentError> {
+        let base = self.file.parent().map(Path::to_path_buf).unwrap_or_default();
+        // Start tables have no span per key: a key is looked for between this [[fmu]] and the next.
+        let starts_at: Vec<usize> = raw.iter().map(|f| f.span().start).collect();
+        let mut fmus = Vec::new();
+        for (i, f) in raw.into_iter().enumerate() {
+            let line = self.line(&f);
+            let span = starts_at[i]..starts_at.get(i + 1).copied().unwrap_or(self.text.len());
+            let f = f.into_inner();
+            let name = f.name.into_inner();
+            if name.is_empty() || name.contains('.') {
+                return Err(self.err(line, format!("fmu name {name:?} must be non-empty and contain no '.'")));
+            }
+            let p = PathBuf::from(f.path.into_inner());
+            let path = if p.is_absolute() { p } else { base.join(p) };
+            let mut starts: Vec<_> = f
+                .start
+                .into_iter()
+                .map(|(k, v)| {
+                    let l = key_line(self.text, span.clone(), &k);
+                    (k, v, l)
+                })
+                .collect();
+            starts.sort_by_key(|s| s.2.unwrap_or(usize::MAX));
+            fmus.push(FmuEntry { name, path, starts, line });
+        }
+        Ok(fmus)
+    }
+
+    /// `"unit.output -> unit.input"` as `(from, to, line)`.
+    fn connection(&self, raw: Spanned<String>) -> Result<(String, String, Option<usize>), ExperimentError> {
+        let line = self.line(&raw);
+        let s = raw.into_inner();
+        let (a, b) = s
+            .split_once("->")
+            .ok_or_else(|| self.err(line, format!("connection {s:?} is not of the form \"unit.output -> unit.input\"")))?;
+        Ok((a.trim().to_string(), b.trim().to_string(), line))
+    }
+
+    fn step_time_limit(&self, raw: Spanned<f64>) -> Result<Duration, ExperimentError> {
+        let (line, s) = (self.line(&raw), raw.into_inner());
+        if s.is_finite() && s > 0.0 && s < 1e9 {
+            Ok(Duration::from_secs_f64(s))
+        } else {
+            Err(self.err(line, format!("step_time_limit {s} must be a positive number of seconds")))
+        }
+    }
+}
+
 /// A parsed experiment file.
 #[derive(Debug, Clone)]
 pub struct Experiment {
@@ -147,78 +239,21 @@ impl Experiment {
 
     /// Parses `text`; relative FMU paths are taken relative to `file`'s folder.
     pub fn parse(text: &str, file: &Path) -> Result<Experiment, ExperimentError> {
-        let err = |line: Option<usize>, message: String| ExperimentError { file: file.to_path_buf(), line, message };
+        let src = Source { text, file };
         let raw: FileToml = toml::from_str(text).map_err(|e| {
             let line = e.span().map(|s| line_of(text, s.start));
-            err(line, e.message().to_string())
+            src.err(line, e.message().to_string())
         })?;
-        let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
-        let step_line = Some(line_of(text, raw.step.span().start));
-        let step = match raw.step.into_inner() {
-            toml::Value::Float(h) => StepPlan::Fixed(h),
-            toml::Value::Integer(h) => StepPlan::Fixed(h as f64),
-            toml::Value::Table(t) => {
-                let t: StepTable = t.try_into().map_err(|e: toml::de::Error| err(step_line, format!("step: {}", e.message())))?;
-                match (t.size, t.jitter, t.schedule) {
-                    (Some(h), None, None) => StepPlan::Fixed(h),
-                    (Some(h), Some(rel), None) => StepPlan::Jitter { h, rel, seed: t.seed.unwrap_or(1) },
-                    (None, None, Some(s)) => StepPlan::Schedule(s),
-                    _ => return Err(err(step_line, "step: give `size`, `size` and `jitter`, or `schedule`".into())),
-                }
-            }
-            other => {
-                return Err(err(
-                    step_line,
-                    format!("step: {other} is neither a step size in seconds nor a table ({{ size, jitter, seed }} or {{ schedule }})"),
-                ));
-            }
-        };
-        step.validate().map_err(|e| err(step_line, format!("step: {e}")))?;
-        let stop_line = Some(line_of(text, raw.stop.span().start));
+        let step = src.step(raw.step)?;
+        let stop_line = src.line(&raw.stop);
         let stop = raw.stop.into_inner();
         if stop.partial_cmp(&raw.start) != Some(std::cmp::Ordering::Greater) {
-            return Err(err(stop_line, format!("stop ({stop}) must be after start ({})", raw.start)));
+            return Err(src.err(stop_line, format!("stop ({stop}) must be after start ({})", raw.start)));
         }
-        let mut fmus = Vec::new();
-        // Start tables have no span per key: a key is looked for between this [[fmu]] and the next.
-        let starts_at: Vec<usize> = raw.fmu.iter().map(|f| f.span().start).collect();
-        for (i, f) in raw.fmu.into_iter().enumerate() {
-            let line = Some(line_of(text, f.span().start));
-            let span = starts_at[i]..starts_at.get(i + 1).copied().unwrap_or(text.len());
-            let f = f.into_inner();
-            let name = f.name.into_inner();
-            if name.is_empty() || name.contains('.') {
-                return Err(err(line, format!("fmu name {name:?} must be non-empty and contain no '.'")));
-            }
-            let p = PathBuf::from(f.path.into_inner());
-            let path = if p.is_absolute() { p } else { base.join(p) };
-            let starts = f
-                .start
-                .into_iter()
-                .map(|(k, v)| {
-                    let l = key_line(text, span.clone(), &k);
-                    (k, v, l)
-                })
-                .collect::<Vec<_>>();
-            let mut starts = starts;
-            starts.sort_by_key(|s| s.2.unwrap_or(usize::MAX));
-            fmus.push(FmuEntry { name, path, starts, line });
-        }
-        let mut connections = Vec::new();
-        for c in raw.connections {
-            let line = Some(line_of(text, c.span().start));
-            let s = c.into_inner();
-            let (a, b) = s
-                .split_once("->")
-                .ok_or_else(|| err(line, format!("connection {s:?} is not of the form \"unit.output -> unit.input\"")))?;
-            connections.push((a.trim().to_string(), b.trim().to_string(), line));
-        }
-        let record = raw.record.into_iter().map(|r| (r.get_ref().clone(), Some(line_of(text, r.span().start)))).collect();
-        let step_time_limit = match raw.step_time_limit.map(|s| (line_of(text, s.span().start), s.into_inner())) {
-            Some((_, s)) if s.is_finite() && s > 0.0 && s < 1e9 => Some(Duration::from_secs_f64(s)),
-            Some((line, s)) => return Err(err(Some(line), format!("step_time_limit {s} must be a positive number of seconds"))),
-            None => None,
-        };
+        let fmus = src.fmus(raw.fmu)?;
+        let connections = raw.connections.into_iter().map(|c| src.connection(c)).collect::<Result<_, _>>()?;
+        let record = raw.record.into_iter().map(|r| (r.get_ref().clone(), src.line(&r))).collect();
+        let step_time_limit = raw.step_time_limit.map(|s| src.step_time_limit(s)).transpose()?;
         let name =
             raw.name.unwrap_or_else(|| file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "experiment".into()));
         Ok(Experiment {

@@ -134,6 +134,12 @@ const MAX_DRAWS_PER_STEP: f64 = 1e6;
 
 impl IdentifierParams {
     pub fn validate(&self) -> Result<(), String> {
+        self.check_reals()?;
+        self.check_choices()
+    }
+
+    /// Every real parameter finite, and those with a sign or a range inside it.
+    fn check_reals(&self) -> Result<(), String> {
         let finite = [
             ("kp", self.kp),
             ("kd", self.kd),
@@ -206,6 +212,11 @@ impl IdentifierParams {
         if self.ls_lambda > 1.0 {
             return Err(format!("ls_lambda must be in (0, 1], got {}", self.ls_lambda));
         }
+        Ok(())
+    }
+
+    /// The integer choices, and what the tracking controllers need of the real parameters.
+    fn check_choices(&self) -> Result<(), String> {
         if !(0..=31).contains(&self.dac_bits) {
             return Err(format!("dac_bits must be in 0..=31, got {}", self.dac_bits));
         }
