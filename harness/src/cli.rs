@@ -310,19 +310,7 @@ fn run_body(
 ) -> Result<(), CliError> {
     use cosim_master::experiment::FmuCache;
     // The SSP's extraction folder lives until the FMUs are loaded (they are extracted again).
-    let (mut exp, _ssp_dir) = if cosim_master::ssp::is_ssp(experiment) {
-        let s = cosim_master::ssp::read_ssp(experiment, opts.step)?;
-        (s.experiment, Some(s.dir))
-    } else {
-        (Experiment::from_file(experiment)?, None)
-    };
-    if let Some(h) = opts.step {
-        exp.step = cosim_master::StepPlan::Fixed(h);
-    }
-    for spec in fmus {
-        let (name, path) = spec.split_once('=').ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
-        exp.set_fmu_path(name, path.into())?;
-    }
+    let (exp, _ssp_dir) = read_experiment(experiment, fmus, opts)?;
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| Path::new("results").join(&exp.name));
     let mut cache = FmuCache::new();
     let loaded = exp.load_fmus(&mut cache)?;
@@ -344,24 +332,48 @@ fn run_body(
     let result = sys.run(cfg);
     let wall = t0.elapsed();
     bar.finish_and_clear();
+    let rec = result.map_err(|e| {
+        write_partial(&e, &out.join(format!("{}.partial.csv", exp.name)));
+        e
+    })?;
     let csv = out.join(format!("{}.csv", exp.name));
-    let rec = match result {
-        Ok(rec) => rec,
-        Err(e) => {
-            let partial = match &e {
-                cosim_master::MasterError::Failed { partial, .. } | cosim_master::MasterError::Discarded { partial, .. } => Some(partial),
-                _ => None,
-            };
-            if let Some(p) = partial {
-                let path = out.join(format!("{}.partial.csv", exp.name));
-                if p.write_csv(&path).is_ok() {
-                    eprintln!("wrote the {} rows recorded before the failure to {}", p.rows(), path.display());
-                }
-            }
-            return Err(e.into());
-        }
-    };
     rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
+    print_run(&exp, &rec, wall, &csv);
+    Ok(())
+}
+
+/// The experiment file or SSP archive, with `--step` and `--fmu` applied; for an SSP also the
+/// folder it was extracted to, which must live until its FMUs are loaded.
+fn read_experiment(experiment: &Path, fmus: &[String], opts: &RunOptions) -> Result<(Experiment, Option<tempfile::TempDir>), CliError> {
+    let (mut exp, dir) = if cosim_master::ssp::is_ssp(experiment) {
+        let s = cosim_master::ssp::read_ssp(experiment, opts.step)?;
+        (s.experiment, Some(s.dir))
+    } else {
+        (Experiment::from_file(experiment)?, None)
+    };
+    if let Some(h) = opts.step {
+        exp.step = cosim_master::StepPlan::Fixed(h);
+    }
+    for spec in fmus {
+        let (name, path) = spec.split_once('=').ok_or_else(|| CliError::Other(format!("--fmu {spec:?}: expected NAME=PATH")))?;
+        exp.set_fmu_path(name, path.into())?;
+    }
+    Ok((exp, dir))
+}
+
+/// After a failed or discarded step, the rows recorded before it, to `path`.
+fn write_partial(e: &cosim_master::MasterError, path: &Path) {
+    let partial = match e {
+        cosim_master::MasterError::Failed { partial, .. } | cosim_master::MasterError::Discarded { partial, .. } => partial,
+        _ => return,
+    };
+    if partial.write_csv(path).is_ok() {
+        eprintln!("wrote the {} rows recorded before the failure to {}", partial.rows(), path.display());
+    }
+}
+
+/// What a finished run prints: its time, rows and file, and the final values.
+fn print_run(exp: &Experiment, rec: &cosim_master::Recording, wall: std::time::Duration, csv: &Path) {
     let steps = ((exp.stop - exp.start)
         / match &exp.step {
             cosim_master::StepPlan::Fixed(h) | cosim_master::StepPlan::Jitter { h, .. } => *h,
@@ -384,7 +396,6 @@ fn run_body(
             println!("  {n:<22} {v}");
         }
     }
-    Ok(())
 }
 
 pub fn paper(out: &Path, dist: &Path, build: bool, threads: Option<usize>) -> Result<(), CliError> {
