@@ -332,10 +332,7 @@ fn run_body(
     let result = sys.run(cfg);
     let wall = t0.elapsed();
     bar.finish_and_clear();
-    let rec = result.map_err(|e| {
-        write_partial(&e, &out.join(format!("{}.partial.csv", exp.name)));
-        e
-    })?;
+    let rec = result.inspect_err(|e| write_partial(e, &out.join(format!("{}.partial.csv", exp.name))))?;
     let csv = out.join(format!("{}.csv", exp.name));
     rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
     print_run(&exp, &rec, wall, &csv);
