@@ -655,6 +655,27 @@ fn summary_md(s: &Summary) -> String {
          Plant truth gamma1 = {}, gamma2 = {}, b = {}. Wall time after packaging: {:.0} ms on {} thread(s).\n",
         t[0], t[1], t[2], s.run.wall_ms, s.run.threads
     );
+    identification_md(w, s);
+    tracking_md(w, &s.tracking);
+    disturbance_md(w, s);
+    let _ = writeln!(w, "\n## The paper's claims, checked\n");
+    for c in &s.claims {
+        let _ = writeln!(w, "- **{}** {}\n  {}", if c.reproduced { "Reproduced:" } else { "Not reproduced:" }, c.claim, c.detail);
+    }
+    let _ = writeln!(w, "\n## Files\n");
+    let _ = writeln!(
+        w,
+        "`identify.csv`, `tracking_true.csv`, `tracking_ls.csv`, `tracking_proposed.csv`, `disturbance.csv`, `identify_paper_gamma.csv` \
+         (every communication point), `fig4_estimates.png`, `fig5_tracking.png`, `fig6_disturbance.png`, `summary.json`. \
+         The experiment files are in `harness/experiments/`."
+    );
+    m
+}
+
+/// summary.md's section on the identification without disturbance.
+fn identification_md(w: &mut String, s: &Summary) {
+    use std::fmt::Write;
+    let t = s.plant.arr();
     let _ = writeln!(w, "## Identification without disturbance (Fig. 4)\n");
     let _ = writeln!(w, "Means over the last 10 s of the 60 s run; error relative to the truth.\n");
     let _ = writeln!(w, "| parameter | truth | least squares | error | proposed | error | paper LS | paper proposed |");
@@ -673,7 +694,11 @@ fn summary_md(s: &Summary) -> String {
             PAPER_PROPOSED[i]
         );
     }
-    let tr = &s.tracking;
+}
+
+/// summary.md's section on tracking with the frozen estimates.
+fn tracking_md(w: &mut String, tr: &Tracking) {
+    use std::fmt::Write;
     let _ = writeln!(w, "\n## Tracking with frozen estimates (Fig. 5)\n");
     let _ = writeln!(
         w,
@@ -691,6 +716,12 @@ fn summary_md(s: &Summary) -> String {
     ] {
         let _ = writeln!(w, "| {n} | {:.4} | {:.3} | {:.4} | {:.3} |", a * 1e3, a / tr.rms_true, b * 1e3, b / tr.rms_steady_true);
     }
+}
+
+/// summary.md's section on the identification under the disturbance.
+fn disturbance_md(w: &mut String, s: &Summary) {
+    use std::fmt::Write;
+    let t = s.plant.arr();
     let d = &s.disturbance;
     let _ = writeln!(w, "\n## Identification under the disturbance d = {} (Fig. 6)\n", d.d);
     let _ = writeln!(w, "Means over the last 10 s; spread = (max - min) / truth over {}–{} s.\n", d.spread_window[0], d.spread_window[1]);
@@ -708,18 +739,6 @@ fn summary_md(s: &Summary) -> String {
             d.ls_spread.arr()[i] / d.proposed_spread.arr()[i]
         );
     }
-    let _ = writeln!(w, "\n## The paper's claims, checked\n");
-    for c in &s.claims {
-        let _ = writeln!(w, "- **{}** {}\n  {}", if c.reproduced { "Reproduced:" } else { "Not reproduced:" }, c.claim, c.detail);
-    }
-    let _ = writeln!(w, "\n## Files\n");
-    let _ = writeln!(
-        w,
-        "`identify.csv`, `tracking_true.csv`, `tracking_ls.csv`, `tracking_proposed.csv`, `disturbance.csv`, `identify_paper_gamma.csv` \
-         (every communication point), `fig4_estimates.png`, `fig5_tracking.png`, `fig6_disturbance.png`, `summary.json`. \
-         The experiment files are in `harness/experiments/`."
-    );
-    m
 }
 
 /// The table printed at the end of `paper`.

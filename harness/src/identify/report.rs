@@ -258,6 +258,14 @@ fn markdown(run: &Run<'_>, s: &Summary) -> String {
         if d.part_starts.len() > 1 { "last part of the " } else { "" },
         d.tail_start
     );
+    estimates_md(&mut m, s);
+    fit_md(&mut m, s);
+    checks_md(&mut m, run, s);
+    m
+}
+
+/// summary.md's table of the estimates, their standard deviations and spreads.
+fn estimates_md(m: &mut String, s: &Summary) {
     let _ = writeln!(m, "| | gamma1 [1/s2] | gamma2 [1/s] | b [rad/(V s2)] |{}", if s.ls.d.is_some() { " d [rad/s2] |" } else { "" });
     let _ = writeln!(m, "|---|---:|---:|---:|{}", if s.ls.d.is_some() { "---:|" } else { "" });
     let row = |m: &mut String, label: &str, p: [f64; 4], fmt: &dyn Fn(f64) -> String| {
@@ -271,11 +279,15 @@ fn markdown(run: &Run<'_>, s: &Summary) -> String {
     let percent = |x: f64| format!("{:.2} %", 100.0 * x);
     let four = |e: &Estimator| [e.gamma1, e.gamma2, e.b, e.d.unwrap_or(0.0)];
     let four_p = |p: &Parameters| [p.gamma1, p.gamma2, p.b, p.d.unwrap_or(0.0)];
-    row(&mut m, "LS", four(&s.ls), &value);
-    row(&mut m, "LS standard deviation (from the RLS covariance)", four_p(s.ls.std.as_ref().expect("LS has std")), &|x| format!("{x:.2e}"));
-    row(&mut m, "LS spread over the tail", four_p(&s.ls.spread), &percent);
-    row(&mut m, "proposed", four(&s.proposed), &value);
-    row(&mut m, "proposed spread over the tail", four_p(&s.proposed.spread), &percent);
+    row(m, "LS", four(&s.ls), &value);
+    row(m, "LS standard deviation (from the RLS covariance)", four_p(s.ls.std.as_ref().expect("LS has std")), &|x| format!("{x:.2e}"));
+    row(m, "LS spread over the tail", four_p(&s.ls.spread), &percent);
+    row(m, "proposed", four(&s.proposed), &value);
+    row(m, "proposed spread over the tail", four_p(&s.proposed.spread), &percent);
+}
+
+/// summary.md's closed-loop validation fit and the excitation verdict.
+fn fit_md(m: &mut String, s: &Summary) {
     let _ = writeln!(m, "\n## How well the identified model reproduces the measurement\n");
     let _ = writeln!(
         m,
@@ -291,6 +303,10 @@ fn markdown(run: &Run<'_>, s: &Summary) -> String {
         s.chosen
     );
     let _ = writeln!(m, "## Was the data rich enough?\n\n{}.\n", capitalize(&s.excitation.verdict));
+}
+
+/// summary.md's checks of the data and settings, and where the figures are.
+fn checks_md(m: &mut String, run: &Run<'_>, s: &Summary) {
     let _ = writeln!(m, "## Checks\n");
     match (&s.u_mismatch, &s.u_warning) {
         (_, Some(w)) => {
@@ -319,7 +335,6 @@ fn markdown(run: &Run<'_>, s: &Summary) -> String {
         "\nFigures: `estimates.png` (estimates over time), `validation.png` (measured against simulated position). Run: `servo-harness identify {}`.",
         run.args.data.display()
     );
-    m
 }
 
 fn capitalize(s: &str) -> String {
