@@ -811,8 +811,10 @@ impl Identifier {
         if self.params.reference == 1 {
             // After a step of h the index may lag t by h / ref_ts intervals, which
             // `check_step` bounds by MAX_DRAWS_PER_STEP.
-            self.steps.check_consistent(&fresh.steps, self.t, MAX_DRAWS_PER_STEP)?;
-            self.sample.steps.check_consistent(&fresh.steps, self.t, MAX_DRAWS_PER_STEP)?;
+            // Against the compensated time the computation draws to, not the bare sum: a
+            // crafted compensation must not make it draw for hours.
+            self.steps.check_consistent(&fresh.steps, self.time(), MAX_DRAWS_PER_STEP)?;
+            self.sample.steps.check_consistent(&fresh.steps, self.time(), MAX_DRAWS_PER_STEP)?;
         }
         self.window.check_consistent(self.params.pe_window, if self.params.bias { 4 } else { 3 })?;
         if self.theta_hat[2] < self.params.b_min || self.rls.theta[2] < self.params.b_min {
@@ -823,6 +825,87 @@ impl Identifier {
         {
             return Err("frozen b estimate is not positive".into());
         }
+        self.check_cached()
+    }
+
+    /// The values the state holds only to save work equal what the rest of it derives: `sin x`
+    /// of the previous instant; the current instant's computation when it is held (not
+    /// dirty: the sample, with its `sin x` and `sin`/`cos xe`, and the outputs); the excitation
+    /// eigenvalue when it is held. A crafted state must not make the identifier answer or step
+    /// from values that no run could hold.
+    fn check_cached(&self) -> Result<(), String> {
+        if self.previous.sin_x.to_bits() != self.previous.x.sin().to_bits() {
+            return Err("sin x of the previous instant differs from its position".into());
+        }
+        if !self.dirty {
+            let mut fresh = self.clone();
+            fresh.dirty = true;
+            fresh.compute();
+            if fresh.sample != self.sample || fresh.outputs != self.outputs {
+                return Err("the held computation of the current instant differs from a fresh one".into());
+            }
+        }
+        if let Some(e) = self.excitation
+            && e.to_bits() != self.window.smallest_eigenvalue().to_bits()
+        {
+            return Err("the held excitation differs from the window's".into());
+        }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An identifier of the defaults after `steps` steps of 1 ms at a fixed measurement, its
+    /// current instant computed and its excitation read.
+    fn stepped(steps: usize) -> Identifier {
+        let mut ident = Identifier::new(IdentifierParams::default(), 0.0).unwrap();
+        for k in 0..steps {
+            ident.set_x(0.01 * k as f64);
+            ident.step(1e-3).unwrap();
+        }
+        ident.set_x(0.3);
+        ident.outputs();
+        ident.excitation();
+        ident
+    }
+
+    #[test]
+    fn a_state_whose_caches_disagree_with_it_is_refused() {
+        let good = stepped(50);
+        assert!(!good.dirty && good.excitation.is_some());
+        good.check_state().unwrap();
+        let nudge = |v: &mut f64| *v = f64::from_bits(v.to_bits() ^ 1);
+        type Field = fn(&mut Identifier) -> &mut f64;
+        let cases: [(&str, Field); 5] = [
+            ("previous sin x", |i| &mut i.previous.sin_x),
+            ("sample sin x", |i| &mut i.sample.sin_x),
+            ("sample cos xe", |i| &mut i.sample.cos_xe),
+            ("output u", |i| &mut i.outputs.u),
+            ("excitation", |i| i.excitation.as_mut().unwrap()),
+        ];
+        for (what, field) in cases {
+            let mut bad = good.clone();
+            nudge(field(&mut bad));
+            let err = bad.check_state().expect_err(what);
+            assert!(err.contains("differs"), "{what}: {err}");
+        }
+        // A compensation of the clock far from the rounding of its sum would make the next
+        // computation draw random steps for hours (the reference of `stepped` is the random
+        // one). Dirty, so that nothing but this check stands between the state and that
+        // computation.
+        assert_eq!(good.params.reference, 1);
+        let mut late = good.clone();
+        late.set_x(0.31);
+        late.t_compensation = 1e9;
+        let err = late.check_state().expect_err("a compensation of 1e9 s");
+        assert!(err.contains("does not belong to time"), "{err}");
+        // A dirty instant's sample is recomputed before use: its contents are not checked.
+        let mut dirty = good.clone();
+        dirty.set_x(0.4);
+        nudge(&mut dirty.sample.sin_x);
+        dirty.check_state().unwrap();
     }
 }
