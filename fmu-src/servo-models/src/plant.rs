@@ -205,13 +205,20 @@ impl Plant {
 }
 
 impl Plant {
-    /// A restored plant is one `Plant::new` could have made and stepped: valid parameters
-    /// and the coefficients derived from them. (Finiteness of every number is checked
-    /// generically by the export layer.)
+    /// A restored plant is one `Plant::new` could have made and stepped: valid parameters,
+    /// the coefficients derived from them, and an encoder reading the encoder could give: that
+    /// of the true position without noise, a whole number of counts with it. (Finiteness of
+    /// every number is checked generically by the export layer.)
     pub fn check_state(&self) -> Result<(), String> {
         self.params.validate()?;
         if self.coefficients != self.params.coefficients() {
             return Err("plant coefficients differ from the parameters".into());
+        }
+        let cpr = self.params.counts_per_rev;
+        let noisy = quantize::encoder_step(cpr) > 0.0 && self.params.noise_counts > 0.0;
+        let reading = quantize::encoder(if noisy { self.x_measured } else { self.state[0] }, cpr);
+        if reading.to_bits() != self.x_measured.to_bits() {
+            return Err(format!("encoder reading {} is not one the encoder gives for position {}", self.x_measured, self.state[0]));
         }
         Ok(())
     }
@@ -227,6 +234,26 @@ mod tests {
         assert_eq!((p.gamma1, p.gamma2, p.b), (26.0, 10.0, 3.0));
         assert_eq!((p.counts_per_rev, p.dac_bits, p.seed), (10000, 12, 1));
         assert_eq!((p.u_max, p.max_substep, p.noise_counts, p.coulomb), (5.0, 1e-3, 0.0, 0.0));
+    }
+
+    #[test]
+    fn a_state_with_a_reading_the_encoder_cannot_give_is_refused() {
+        for noise_counts in [0.0, 2.0] {
+            let mut plant = Plant::new(PlantParams { noise_counts, ..Default::default() }).unwrap();
+            plant.set_u(1.0);
+            for _ in 0..200 {
+                plant.step(1e-3).unwrap();
+            }
+            plant.check_state().unwrap();
+            let count = quantize::encoder_step(plant.params.counts_per_rev);
+            let mut half = plant.clone();
+            half.x_measured += 0.5 * count;
+            assert!(half.check_state().unwrap_err().contains("encoder reading"), "noise {noise_counts}");
+            // Another whole count is a reading noise could give, but not the noiseless encoder.
+            let mut other = plant.clone();
+            other.x_measured = quantize::encoder(other.x_measured + count, other.params.counts_per_rev);
+            assert_eq!(other.check_state().is_ok(), noise_counts > 0.0, "noise {noise_counts}");
+        }
     }
 
     #[test]
