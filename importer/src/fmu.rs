@@ -91,43 +91,9 @@ impl Fmu {
         let extracted = archive::extract(archive, opts.temp_parent.as_deref(), &opts.limits)?;
         let md = ModelDescription::parse_any_bytes(&extracted.model_description)
             .map_err(|source| ImportError::Schema { archive: archive.to_path_buf(), source })?;
-        let cs = md.co_simulation.as_ref().ok_or_else(|| ImportError::NotCoSimulation { archive: archive.to_path_buf() })?;
-        let id = cs.model_identifier.clone();
-        let platform = if md.is_fmi3() { PLATFORM3 } else { PLATFORM };
-        let rel = format!("binaries/{platform}/{id}{LIB_SUFFIX}");
-        if id.is_empty() || id.contains(['/', '\\', '\0']) || !extracted.files.contains(&rel) {
-            return Err(ImportError::NoBinary {
-                archive: archive.to_path_buf(),
-                platform,
-                expected: rel,
-                found: extracted.files.iter().filter(|f| f.starts_with("binaries/")).cloned().collect(),
-            });
-        }
-        let binary = extracted.dir.path().join(&rel);
-        // Errors name the binary inside the archive, not the temporary copy.
-        let inside = archive.join(&rel);
-        let library = Library::load(&binary, md.is_fmi3()).map_err(|e| match e {
-            ImportError::Io { source, .. } => ImportError::Io { path: inside, source },
-            ImportError::WrongPlatform { reason, .. } => ImportError::WrongPlatform { path: inside, reason },
-            ImportError::Load { source, .. } => ImportError::Load { path: inside, source },
-            ImportError::MissingSymbol { name, source, .. } => ImportError::MissingSymbol { path: inside, name, source },
-            ImportError::Version { function, found, expected, .. } => ImportError::Version { path: inside, function, found, expected },
-            e => e,
-        })?;
-
-        let vars = &md.model_variables.variables;
-        let index = vars.iter().enumerate().map(|(i, v)| (v.name.clone(), i)).collect();
-        // Default `None`: an output ModelStructure does not list depends on all inputs.
-        let mut output_deps = vec![None; vars.len()];
-        if let Some(outputs) = &md.model_structure.outputs {
-            for u in &outputs.unknowns {
-                // Indices were range-checked by validation.
-                if let Some(Ok(deps)) = u.dependency_indices() {
-                    output_deps[u.index - 1] =
-                        Some(deps.into_iter().map(|d| d - 1).filter(|&d| vars[d].causality == Causality::Input).collect());
-                }
-            }
-        }
+        let library = load_binary(archive, &md, &extracted)?;
+        let index = md.model_variables.variables.iter().enumerate().map(|(i, v)| (v.name.clone(), i)).collect();
+        let output_deps = output_dependencies(&md);
         let resources = extracted.dir.path().join("resources");
         let to_c = |s: String| {
             CString::new(s).map_err(|_| ImportError::Schema {
@@ -309,4 +275,49 @@ impl Fmu {
             None => self.variables().get(input).is_some_and(|v| v.causality == Causality::Input),
         }
     }
+}
+
+/// The archive's binary for this platform, loaded with every function resolved; errors name
+/// the binary inside the archive, not its temporary copy.
+fn load_binary(archive: &Path, md: &ModelDescription, extracted: &archive::Extracted) -> Result<Library, ImportError> {
+    let cs = md.co_simulation.as_ref().ok_or_else(|| ImportError::NotCoSimulation { archive: archive.to_path_buf() })?;
+    let id = cs.model_identifier.clone();
+    let platform = if md.is_fmi3() { PLATFORM3 } else { PLATFORM };
+    let rel = format!("binaries/{platform}/{id}{LIB_SUFFIX}");
+    if id.is_empty() || id.contains(['/', '\\', '\0']) || !extracted.files.contains(&rel) {
+        return Err(ImportError::NoBinary {
+            archive: archive.to_path_buf(),
+            platform,
+            expected: rel,
+            found: extracted.files.iter().filter(|f| f.starts_with("binaries/")).cloned().collect(),
+        });
+    }
+    let binary = extracted.dir.path().join(&rel);
+    // Errors name the binary inside the archive, not the temporary copy.
+    let inside = archive.join(&rel);
+    Library::load(&binary, md.is_fmi3()).map_err(|e| match e {
+        ImportError::Io { source, .. } => ImportError::Io { path: inside, source },
+        ImportError::WrongPlatform { reason, .. } => ImportError::WrongPlatform { path: inside, reason },
+        ImportError::Load { source, .. } => ImportError::Load { path: inside, source },
+        ImportError::MissingSymbol { name, source, .. } => ImportError::MissingSymbol { path: inside, name, source },
+        ImportError::Version { function, found, expected, .. } => ImportError::Version { path: inside, function, found, expected },
+        e => e,
+    })
+}
+
+/// For each variable, the inputs an output depends on directly (`None`: not listed, so all).
+fn output_dependencies(md: &ModelDescription) -> Vec<Option<Vec<usize>>> {
+    let vars = &md.model_variables.variables;
+    // Default `None`: an output ModelStructure does not list depends on all inputs.
+    let mut output_deps = vec![None; vars.len()];
+    if let Some(outputs) = &md.model_structure.outputs {
+        for u in &outputs.unknowns {
+            // Indices were range-checked by validation.
+            if let Some(Ok(deps)) = u.dependency_indices() {
+                output_deps[u.index - 1] =
+                    Some(deps.into_iter().map(|d| d - 1).filter(|&d| vars[d].causality == Causality::Input).collect());
+            }
+        }
+    }
+    output_deps
 }

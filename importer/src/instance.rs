@@ -15,6 +15,7 @@ use fmi2_types::*;
 use super::error::{FmiError, ReturnedStatus};
 use super::fmu::Fmu;
 use super::library::{Api, Functions};
+use super::library3::Functions3;
 use super::logger::{LogEnv, LogSink, StdLogSink, fmi_importer_fmi2_logger, fmi3_log_message};
 use super::vars::*;
 
@@ -174,49 +175,10 @@ impl Fmu {
         let env_ptr = &*env as *const LogEnv as *mut c_void;
         let (comp, callbacks) = match inner.library.api {
             Api::Fmi2(f) => {
-                // The C shim has exactly the FMI 2.0 logger signature.
-                let callbacks = Box::new(fmi2CallbackFunctions {
-                    logger: Some(fmi_importer_fmi2_logger),
-                    allocateMemory: Some(allocate_memory),
-                    freeMemory: Some(free_memory),
-                    stepFinished: None,
-                    componentEnvironment: env_ptr,
-                });
-                // SAFETY: all strings are NUL-terminated and outlive the call; `callbacks` and
-                // `env` live in boxes owned by the returned instance, which frees the component first.
-                let comp = unsafe {
-                    (f.instantiate)(
-                        name_c.as_ptr(),
-                        fmi2CoSimulation,
-                        inner.guid.as_ptr(),
-                        inner.resource_location.as_ptr(),
-                        &*callbacks,
-                        opts.visible as fmi2Boolean,
-                        opts.logging_on as fmi2Boolean,
-                    )
-                };
+                let (comp, callbacks) = self.instantiate_fmi2(&f, &name_c, env_ptr, opts);
                 (comp, Some(callbacks))
             }
-            // SAFETY: as above; `env` is the instance environment the log callback receives.
-            Api::Fmi3(f) => (
-                unsafe {
-                    (f.instantiate_co_simulation)(
-                        name_c.as_ptr(),
-                        inner.guid.as_ptr(),
-                        inner.resource_location.as_ptr(),
-                        opts.visible as u8,
-                        opts.logging_on as u8,
-                        0,
-                        0,
-                        std::ptr::null(),
-                        0,
-                        env_ptr,
-                        Some(fmi3_log_message),
-                        None,
-                    )
-                },
-                None,
-            ),
+            Api::Fmi3(f) => (self.instantiate_fmi3(&f, &name_c, env_ptr, opts), None),
         };
         if comp.is_null() {
             return Err(FmiError::InstantiateFailed {
@@ -228,6 +190,63 @@ impl Fmu {
             });
         }
         Ok((comp, callbacks, env, name_c))
+    }
+
+    /// `fmi2Instantiate` for co-simulation, logging through the C shim into `env`; the
+    /// callbacks must outlive the component.
+    fn instantiate_fmi2(
+        &self,
+        f: &Functions,
+        name: &CString,
+        env: *mut c_void,
+        opts: &InstanceOptions,
+    ) -> (*mut c_void, Box<fmi2CallbackFunctions>) {
+        let inner = &self.inner;
+        // The C shim has exactly the FMI 2.0 logger signature.
+        let callbacks = Box::new(fmi2CallbackFunctions {
+            logger: Some(fmi_importer_fmi2_logger),
+            allocateMemory: Some(allocate_memory),
+            freeMemory: Some(free_memory),
+            stepFinished: None,
+            componentEnvironment: env,
+        });
+        // SAFETY: all strings are NUL-terminated and outlive the call; `callbacks` and `env`
+        // live in boxes owned by the returned instance, which frees the component first.
+        let comp = unsafe {
+            (f.instantiate)(
+                name.as_ptr(),
+                fmi2CoSimulation,
+                inner.guid.as_ptr(),
+                inner.resource_location.as_ptr(),
+                &*callbacks,
+                opts.visible as fmi2Boolean,
+                opts.logging_on as fmi2Boolean,
+            )
+        };
+        (comp, callbacks)
+    }
+
+    /// `fmi3InstantiateCoSimulation` without event mode, early return or intermediate updates,
+    /// `env` the instance environment the log callback receives.
+    fn instantiate_fmi3(&self, f: &Functions3, name: &CString, env: *mut c_void, opts: &InstanceOptions) -> *mut c_void {
+        let inner = &self.inner;
+        // SAFETY: as for FMI 2.0; `env` lives in a box owned by the returned instance.
+        unsafe {
+            (f.instantiate_co_simulation)(
+                name.as_ptr(),
+                inner.guid.as_ptr(),
+                inner.resource_location.as_ptr(),
+                opts.visible as u8,
+                opts.logging_on as u8,
+                0,
+                0,
+                std::ptr::null(),
+                0,
+                env,
+                Some(fmi3_log_message),
+                None,
+            )
+        }
     }
 }
 
