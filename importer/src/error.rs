@@ -1,9 +1,11 @@
 //! Typed errors of the importer: loading an archive, and calling into an instance.
 
+use std::ffi::c_int;
 use std::path::PathBuf;
 
 use fmi2_schema::SchemaError;
 use fmi2_types::fmi2Status;
+use fmi3_types::fmi3Status;
 
 /// Everything that can go wrong between an `.fmu` file on disk and a loaded, checked binary.
 #[derive(Debug, thiserror::Error)]
@@ -102,7 +104,11 @@ impl std::fmt::Display for ReturnedStatus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ReturnedStatus::Known(s) => f.write_str(s.name()),
-            ReturnedStatus::Fmi3(s) => f.write_str(&s.name().replacen("fmi2", "fmi3", 1)),
+            // The same number under its FMI 3.0 name (`Fmi3` never holds `fmi2Pending`).
+            ReturnedStatus::Fmi3(s) => match fmi3Status::from_raw(*s as c_int) {
+                Some(s3) => f.write_str(s3.name()),
+                None => write!(f, "an invalid status ({})", *s as c_int),
+            },
             ReturnedStatus::Invalid(raw) => write!(f, "an invalid status ({raw})"),
         }
     }
@@ -160,5 +166,30 @@ fn fmt_messages(messages: &[String]) -> String {
             s.push_str(m);
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_returned_status_is_named_in_its_version() {
+        let all = [
+            fmi2Status::fmi2OK,
+            fmi2Status::fmi2Warning,
+            fmi2Status::fmi2Discard,
+            fmi2Status::fmi2Error,
+            fmi2Status::fmi2Fatal,
+            fmi2Status::fmi2Pending,
+        ];
+        for s in all {
+            assert_eq!(ReturnedStatus::Known(s).to_string(), s.name());
+        }
+        let fmi3 = ["fmi3OK", "fmi3Warning", "fmi3Discard", "fmi3Error", "fmi3Fatal"];
+        for (s, name) in all.iter().zip(fmi3) {
+            assert_eq!(ReturnedStatus::Fmi3(*s).to_string(), name);
+        }
+        assert_eq!(ReturnedStatus::Invalid(7).to_string(), "an invalid status (7)");
     }
 }
