@@ -208,6 +208,13 @@ pub fn smallest_eigenvalue_sym3(m: &Matrix3<f64>) -> f64 {
     if off == 0.0 {
         return a.min(b).min(c);
     }
+    // det(A - sI) and its derivative in s: at q for the cubic's angle, at the root's estimate
+    // for the Newton step.
+    let shifted = |s: f64| {
+        let (x, y, z) = (a - s, b - s, c - s);
+        let det = x * (y * z - e * e) - d * (d * z - e * f) + f * (d * e - y * f);
+        (det, -((y * z - e * e) + (x * z - f * f) + (x * y - d * d)))
+    };
     let q = (a + b + c) / 3.0;
     let (aq, bq, cq) = (a - q, b - q, c - q);
     let p = ((aq * aq + bq * bq + cq * cq + 2.0 * off) / 6.0).sqrt();
@@ -215,7 +222,7 @@ pub fn smallest_eigenvalue_sym3(m: &Matrix3<f64>) -> f64 {
         return q;
     }
     // det((A - qI) / p) / 2, the cosine of three times the angle of the eigenvalues.
-    let det = aq * (bq * cq - e * e) - d * (d * cq - e * f) + f * (d * e - bq * f);
+    let (det, _) = shifted(q);
     let r = (det / (2.0 * p * p * p)).clamp(-1.0, 1.0);
     if r > 1.0 - 1e-6 {
         // The two smallest eigenvalues (nearly) coincide, where the cosine root is
@@ -228,9 +235,7 @@ pub fn smallest_eigenvalue_sym3(m: &Matrix3<f64>) -> f64 {
     // of at most 3e-22 p, below the rounding of g. Only a small correction is taken (near a
     // double root the derivative vanishes and the closed form is already as good as the data
     // allow).
-    let (x, y, z) = (a - lambda, b - lambda, c - lambda);
-    let g = x * (y * z - e * e) - d * (d * z - e * f) + f * (d * e - y * f);
-    let dg = -((y * z - e * e) + (x * z - f * f) + (x * y - d * d));
+    let (g, dg) = shifted(lambda);
     let step = g / dg;
     if dg.abs() > 0.0 && step.abs() <= 1e-6 * p { lambda - step } else { lambda }
 }
