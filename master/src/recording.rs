@@ -3,7 +3,7 @@
 use fmi_importer::{BooleanRef, FmiError, Instance, IntegerRef, RealRef, VarRef};
 
 use crate::activity::{Activity, Call};
-use crate::system::{Probe, Unit};
+use crate::system::{Link, LinkKind, Probe, Unit};
 
 /// What was recorded: one row per recorded communication point, `time` first.
 #[derive(Debug, Clone, Default)]
@@ -104,12 +104,17 @@ struct UnitBatches {
     reals_at: Option<usize>,
     integers: Batch<IntegerRef>,
     booleans: Batch<BooleanRef>,
+    /// The connection whose output read also reads the Real batch (see
+    /// [`RecordingPlan::fold_into_links`]): `[its output, the batch...]`.
+    folded: Option<(usize, Vec<RealRef>)>,
 }
 
 /// How a row is read at a recorded communication point: per unit one `fmi2GetReal`,
 /// `fmi2GetInteger` and `fmi2GetBoolean` for all its recorded variables. Real values whose
 /// columns follow one another are read straight into the row, the others into a buffer and
-/// scattered. The buffers are allocated once, so sampling allocates nothing.
+/// scattered. A unit's Real batch may instead ride on the read of one of its connected
+/// outputs ([`RecordingPlan::fold_into_links`]). The buffers are allocated once, so sampling
+/// allocates nothing.
 pub(crate) struct RecordingPlan {
     units: Vec<UnitBatches>,
     width: usize,
@@ -135,7 +140,9 @@ impl RecordingPlan {
         for b in &mut batches {
             b.reals_at = b.reals.consecutive_from();
         }
-        let most = batches.iter().map(|b| b.reals.refs.len().max(b.integers.refs.len()).max(b.booleans.refs.len())).max().unwrap_or(0);
+        // One more Real for a connected output read with the batch.
+        let most =
+            batches.iter().map(|b| (b.reals.refs.len() + 1).max(b.integers.refs.len()).max(b.booleans.refs.len())).max().unwrap_or(0);
         RecordingPlan {
             units: batches,
             width: probes.len() + 1,
@@ -145,24 +152,82 @@ impl RecordingPlan {
         }
     }
 
-    /// Appends the row of communication point `t`, read from `units`, to `data`; on an error
-    /// `data` is left as it was.
-    #[inline]
-    pub(crate) fn sample(&mut self, t: f64, units: &mut [Unit], act: &Activity, data: &mut Vec<f64>) -> Result<(), FmiError> {
-        let start = data.len();
-        data.resize(start + self.width, 0.0);
-        let row = &mut data[start..];
-        row[0] = t;
-        let read = self.units.iter().zip(units.iter_mut()).enumerate().try_for_each(|(u, (plan, unit))| {
-            Self::read_unit(plan, u, &mut unit.inst, act, row, (&mut self.reals, &mut self.integers, &mut self.booleans))
-        });
-        if read.is_err() {
-            data.truncate(start);
+    /// Lets the read of a connected Real output also read its unit's recorded Reals, where
+    /// that gives the values a read after the exchange would: the last output of the unit
+    /// read in `links` (in propagation order) after which no link sets an input of the same
+    /// unit. Its outputs cannot change between that read and the end of the exchange, so the
+    /// batch read there is the batch read after it, one `fmi2GetReal` fewer per unit and
+    /// recorded point. Only an exchange in link order ([`Self::link_read`]) uses it.
+    pub(crate) fn fold_into_links(&mut self, links: &[Link]) {
+        for (u, plan) in self.units.iter_mut().enumerate() {
+            if plan.reals.refs.is_empty() {
+                continue;
+            }
+            let inputs_after = |i: usize| links[i + 1..].iter().any(|l| l.to_unit == u);
+            plan.folded = links.iter().enumerate().rev().find_map(|(i, l)| match l.kind {
+                LinkKind::Real(output, _) if l.from_unit == u && !inputs_after(i) => {
+                    Some((i, std::iter::once(output).chain(plan.reals.refs.iter().copied()).collect()))
+                }
+                _ => None,
+            });
         }
-        read
     }
 
-    /// Reads one unit's recorded values into `row`, through the buffers where needed.
+    /// The value of link `link`'s Real output `output` of `unit` at a recorded point, read
+    /// together with the unit's recorded Reals into `row` if that link carries them.
+    #[inline]
+    pub(crate) fn link_read(
+        &mut self,
+        link: usize,
+        unit: usize,
+        output: RealRef,
+        inst: &mut Instance,
+        row: &mut [f64],
+    ) -> Result<f64, FmiError> {
+        let plan = &self.units[unit];
+        match &plan.folded {
+            Some((at, refs)) if *at == link => match plan.reals_at {
+                // Straight into the row, the connected output into the cell before the batch
+                // (column 0 is the time, so there is one), whose value is put back.
+                Some(first) => {
+                    let before = row[first - 1];
+                    let read = inst.get_reals(refs, &mut row[first - 1..first + plan.reals.refs.len()]);
+                    let value = std::mem::replace(&mut row[first - 1], before);
+                    read.map(|()| value)
+                }
+                None => {
+                    let values = &mut self.reals[..refs.len()];
+                    inst.get_reals(refs, values)?;
+                    plan.reals.columns.iter().zip(&values[1..]).for_each(|(c, v)| row[*c] = *v);
+                    Ok(values[0])
+                }
+            },
+            _ => inst.get_real(output),
+        }
+    }
+
+    /// Starts the row of communication point `t` at the end of `data`: `t` and room for the
+    /// values. Returns where it starts.
+    #[inline]
+    pub(crate) fn begin_row(&self, t: f64, data: &mut Vec<f64>) -> usize {
+        let start = data.len();
+        data.resize(start + self.width, 0.0);
+        data[start] = t;
+        start
+    }
+
+    /// Reads the rest of a row begun by [`Self::begin_row`] from `units`: everything but the
+    /// Real batches read with the links if `folded` (the exchange read them).
+    #[inline]
+    pub(crate) fn finish_row(&mut self, units: &mut [Unit], act: &Activity, row: &mut [f64], folded: bool) -> Result<(), FmiError> {
+        self.units.iter().zip(units.iter_mut()).enumerate().try_for_each(|(u, (plan, unit))| {
+            let reals_read = folded && plan.folded.is_some();
+            Self::read_unit(plan, u, &mut unit.inst, act, row, reals_read, (&mut self.reals, &mut self.integers, &mut self.booleans))
+        })
+    }
+
+    /// Reads one unit's recorded values into `row`, through the buffers where needed (its
+    /// Reals unless `reals_read`).
     #[inline]
     fn read_unit(
         plan: &UnitBatches,
@@ -170,10 +235,11 @@ impl RecordingPlan {
         inst: &mut Instance,
         act: &Activity,
         row: &mut [f64],
+        reals_read: bool,
         (reals, integers, booleans): (&mut [f64], &mut [i32], &mut [bool]),
     ) -> Result<(), FmiError> {
         let n = plan.reals.refs.len();
-        if n > 0 {
+        if n > 0 && !reals_read {
             act.calling(u, Call::GetReal);
             match plan.reals_at {
                 Some(first) => inst.get_reals(&plan.reals.refs, &mut row[first..first + n])?,

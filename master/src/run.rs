@@ -270,8 +270,10 @@ impl<'r, 'c> Loop<'r, 'c> {
         let estimated_rows = (estimated_steps / record_every + 2) as usize;
         let progress_every = (estimated_steps / 100).max(1);
         let names = std::mem::take(&mut sys.names);
+        let mut plan = RecordingPlan::new(sys.units.len(), &sys.probes);
+        plan.fold_into_links(links);
         Loop {
-            plan: RecordingPlan::new(sys.units.len(), &sys.probes),
+            plan,
             recording: Recording::with_capacity(names, estimated_rows),
             units: &mut sys.units,
             links,
@@ -295,10 +297,11 @@ impl<'r, 'c> Loop<'r, 'c> {
         let (mut t, mut k) = (self.start, 0u64);
         loop {
             self.act.at(t);
-            self.exchange(k)?;
             let last = t >= self.stop;
             if last || self.record_at.due() {
-                self.record(t)?;
+                self.exchange_and_record(t, k)?;
+            } else {
+                self.exchange(k, None)?;
             }
             if last {
                 return Ok(());
@@ -312,24 +315,51 @@ impl<'r, 'c> Loop<'r, 'c> {
     }
 
     /// Propagates the connections at the `k`-th communication point, as `propagation` says.
-    #[inline]
-    fn exchange(&mut self, k: u64) -> Result<(), FmiError> {
+    /// With `row` (a recorded point), returns whether the exchange read the Real batches that
+    /// ride on link reads into it (see [`RecordingPlan::fold_into_links`]). Inlined into
+    /// both of its callers: as a call of its own it cost the unrecorded loop 55 instructions
+    /// per point (of 446 with two trivial FMUs).
+    #[inline(always)]
+    fn exchange(&mut self, k: u64, row: Option<&mut [f64]>) -> Result<bool, FmiError> {
         match (self.propagation, k) {
-            (Propagation::JacobiStartValues, 0) => Ok(()),
-            (Propagation::Sequential, _) | (Propagation::Jacobi, 0) => self.propagate_in_order(),
-            (Propagation::Jacobi | Propagation::JacobiStartValues, _) => self.propagate_jacobi(),
+            (Propagation::JacobiStartValues, 0) => Ok(false),
+            (Propagation::Sequential, _) | (Propagation::Jacobi, 0) => self.propagate_in_order(row),
+            (Propagation::Jacobi | Propagation::JacobiStartValues, _) => self.propagate_jacobi().map(|()| false),
         }
     }
 
-    /// Each connection in dependency order: get the output, set the input.
+    /// The exchange and the row of a recorded point `t`, appended to the recording and
+    /// handed to the row hook; on an error the recording is left as it was.
     #[inline]
-    fn propagate_in_order(&mut self) -> Result<(), FmiError> {
+    fn exchange_and_record(&mut self, t: f64, k: u64) -> Result<(), FmiError> {
+        let mut data = std::mem::take(&mut self.recording.data);
+        let start = self.plan.begin_row(t, &mut data);
+        let read = self
+            .exchange(k, Some(&mut data[start..]))
+            .and_then(|folded| self.plan.finish_row(self.units, self.act, &mut data[start..], folded));
+        if read.is_err() {
+            data.truncate(start);
+        } else if let Some(f) = self.on_row.as_mut() {
+            f(&data[start..]);
+        }
+        self.recording.data = data;
+        read
+    }
+
+    /// Each connection in dependency order: get the output, set the input. Returns whether
+    /// `row` got the Real batches that ride on link reads.
+    #[inline(always)]
+    fn propagate_in_order(&mut self, mut row: Option<&mut [f64]>) -> Result<bool, FmiError> {
         let (units, act) = (&mut *self.units, self.act);
-        for l in self.links {
+        for (i, l) in self.links.iter().enumerate() {
             match l.kind {
                 LinkKind::Real(a, b) => {
                     act.calling(l.from_unit, Call::GetReal);
-                    let v = units[l.from_unit].inst.get_real(a)?;
+                    let inst = &mut units[l.from_unit].inst;
+                    let v = match row.as_deref_mut() {
+                        None => inst.get_real(a)?,
+                        Some(row) => self.plan.link_read(i, l.from_unit, a, inst, row)?,
+                    };
                     act.calling(l.to_unit, Call::SetReal);
                     units[l.to_unit].inst.set_real(b, v)?;
                 }
@@ -347,7 +377,7 @@ impl<'r, 'c> Loop<'r, 'c> {
                 }
             }
         }
-        Ok(())
+        Ok(row.is_some())
     }
 
     /// Every connected output read first, then every input set (see [`Propagation::Jacobi`]).
@@ -372,17 +402,6 @@ impl<'r, 'c> Loop<'r, 'c> {
                 (LinkKind::Boolean(_, b), Held::Boolean(v)) => inst.set_boolean(*b, *v),
                 _ => unreachable!("held in link order"),
             }?;
-        }
-        Ok(())
-    }
-
-    /// Appends the row of `t` to the recording and hands it to the row hook.
-    #[inline]
-    fn record(&mut self, t: f64) -> Result<(), FmiError> {
-        let start = self.recording.data.len();
-        self.plan.sample(t, self.units, self.act, &mut self.recording.data)?;
-        if let Some(f) = self.on_row.as_mut() {
-            f(&self.recording.data[start..]);
         }
         Ok(())
     }

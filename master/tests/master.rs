@@ -4,7 +4,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use cosim_master::{HangReport, MasterError, RunConfig, StepPlan, System};
+use cosim_master::{HangReport, MasterError, Propagation, RunConfig, StepPlan, System};
 use fmi_importer::{Fmu, Value};
 use test_fmus::*;
 
@@ -140,6 +140,54 @@ fn interleaved_columns_record_the_same_values() {
     }
     assert_eq!(interleaved.column("c.count").unwrap()[10], 10.0);
     assert!(interleaved.column("b.y").unwrap()[10] > 1.9);
+}
+
+/// Every recorded value is the one after the exchange of its point, whichever way the master
+/// reads it. `a` is read (its state `x`) before its input is set (from `c.x`), so `a.u` and
+/// `a.y` (feedthrough of `u`) must be recorded after that set; `c` is read last and never set,
+/// so its recorded Reals are read together with its connected output. Columns in three
+/// orders (read straight into the row after the time or after another unit's, or scattered),
+/// and both propagations.
+#[test]
+fn recorded_values_are_those_after_the_exchange() {
+    let (_d, fmu) = gain();
+    for propagation in [Propagation::Sequential, Propagation::Jacobi] {
+        let orders = [
+            ["c.x", "c.y", "a.x", "a.u", "a.y", "b.u"],
+            ["a.x", "a.u", "a.y", "b.u", "c.x", "c.y"],
+            ["c.y", "a.u", "b.u", "c.x", "a.x", "a.y"],
+        ];
+        for names in orders {
+            let mut sys = System::new();
+            for unit in ["a", "b", "c"] {
+                sys.add_unit(unit, &fmu).unwrap();
+            }
+            sys.connect("a.x", "b.u").unwrap();
+            sys.connect("c.x", "a.u").unwrap();
+            sys.set_start("c.u", Value::Real(3.0)).unwrap();
+            sys.set_propagation(propagation);
+            assert_eq!(sys.propagation_order().unwrap(), vec!["a.x -> b.u", "c.x -> a.u"]);
+            for r in names {
+                sys.record(r).unwrap();
+            }
+            let rec = sys.run(cfg(1.0, 0.1)).unwrap();
+            let col = |name: &str| rec.column(name).unwrap();
+            let (ax, au, ay, bu, cx, cy) = (col("a.x"), col("a.u"), col("a.y"), col("b.u"), col("c.x"), col("c.y"));
+            assert_eq!(rec.rows(), 11);
+            let time = rec.time();
+            for i in 0..rec.rows() {
+                let t = i as f64 * 0.1;
+                assert!((time[i] - t).abs() < 1e-12, "{propagation:?} {names:?} row {i}: time {}", time[i]);
+                assert!((cx[i] - 3.0 * t).abs() < 1e-12, "{propagation:?} {names:?} row {i}: c.x = 3 t");
+                assert_eq!(cy[i], 6.0, "c.y = k c.u");
+                // Jacobi reads every output before it sets any input: the same values here,
+                // since no connected output has feedthrough.
+                assert_eq!((au[i], ay[i]), (cx[i], 2.0 * cx[i]), "{propagation:?} {names:?} row {i}: a after its input was set");
+                assert_eq!(bu[i], ax[i], "{propagation:?} {names:?} row {i}");
+            }
+            assert!(ax[10] > 1.2, "a.x integrates c.x: {}", ax[10]);
+        }
+    }
 }
 
 #[test]
