@@ -2,10 +2,9 @@
 //! writes a CSV per run, the three figures and `summary.md` / `summary.json`.
 
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::error::CliError;
@@ -176,56 +175,47 @@ struct Job {
 /// Runs `jobs` on `threads` worker threads, writing each CSV as soon as its run finishes.
 type JobResult = Result<(Recording, Duration), CliError>;
 
+/// The workers are a rayon pool of their own, so that the parallel formatting of each CSV
+/// (`Recording::write_csv`) runs on the same threads as the experiments, instead of doubling
+/// the threads on the cores.
 fn run_all(jobs: &[Job], out: &Path, threads: usize) -> Vec<JobResult> {
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<JobResult>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
     let multi = indicatif::MultiProgress::new();
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1).min(jobs.len()) {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(job) = jobs.get(i) else { break };
-                    let bar = multi.add(crate::progress::progress_bar(1000, &job.exp.name));
-                    let b = bar.clone();
-                    let t0 = Instant::now();
-                    let r = (|| -> JobResult {
-                        let sys = job.exp.build(&job.fmus)?;
-                        let mut cfg = job.exp.run_config();
-                        cfg.progress = Some(Box::new(move |f| b.set_position((f * 1000.0) as u64)));
-                        let rec = sys.run(cfg)?;
-                        let wall = t0.elapsed();
-                        let csv = out.join(format!("{}.csv", job.exp.name));
-                        rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
-                        Ok((rec, wall))
-                    })();
-                    let line = match &r {
-                        Ok((rec, wall)) => {
-                            let msg = format!("{} rows, {:.0} ms", rec.rows(), wall.as_secs_f64() * 1e3);
-                            bar.finish_and_clear();
-                            format!("{:>22}  {} s simulated: {msg}", job.exp.name, job.exp.stop - job.exp.start)
-                        }
-                        Err(_) => {
-                            bar.finish_and_clear();
-                            format!("{:>22}  failed", job.exp.name)
-                        }
-                    };
-                    if multi.is_hidden() {
-                        eprintln!("{line}");
-                    } else {
-                        let _ = multi.println(line);
-                    }
-                    results.lock().unwrap_or_else(|p| p.into_inner())[i] = Some(r);
-                }
-            });
+    let run = || jobs.par_iter().with_max_len(1).map(|job| run_job(job, out, &multi)).collect();
+    match rayon::ThreadPoolBuilder::new().num_threads(threads.max(1).min(jobs.len().max(1))).build() {
+        Ok(pool) => pool.install(run),
+        Err(e) => jobs.iter().map(|_| Err(CliError::Other(format!("cannot start {threads} worker threads: {e}")))).collect(),
+    }
+}
+
+/// One experiment: run, write its CSV, report the line.
+fn run_job(job: &Job, out: &Path, multi: &indicatif::MultiProgress) -> JobResult {
+    let bar = multi.add(crate::progress::progress_bar(1000, &job.exp.name));
+    let b = bar.clone();
+    let t0 = Instant::now();
+    let r = (|| -> JobResult {
+        let sys = job.exp.build(&job.fmus)?;
+        let mut cfg = job.exp.run_config();
+        cfg.progress = Some(Box::new(move |f| b.set_position((f * 1000.0) as u64)));
+        let rec = sys.run(cfg)?;
+        let wall = t0.elapsed();
+        let csv = out.join(format!("{}.csv", job.exp.name));
+        rec.write_csv(&csv).map_err(|e| CliError::Other(format!("{}: {e}", csv.display())))?;
+        Ok((rec, wall))
+    })();
+    bar.finish_and_clear();
+    let line = match &r {
+        Ok((rec, wall)) => {
+            let msg = format!("{} rows, {:.0} ms", rec.rows(), wall.as_secs_f64() * 1e3);
+            format!("{:>22}  {} s simulated: {msg}", job.exp.name, job.exp.stop - job.exp.start)
         }
-    });
-    results
-        .into_inner()
-        .unwrap_or_else(|p| p.into_inner())
-        .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(CliError::Other("not run".into()))))
-        .collect()
+        Err(_) => format!("{:>22}  failed", job.exp.name),
+    };
+    if multi.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        let _ = multi.println(line);
+    }
+    r
 }
 
 /// Everything `paper` does after packaging; returns the summary it wrote.

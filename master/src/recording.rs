@@ -54,18 +54,8 @@ impl Recording {
     /// Writes `time,<names...>` and one line per row, each number in its shortest form that
     /// reads back to the same f64 (`NaN`, `inf`, `-inf` for the non-finite). Atomic: a reader never sees a half-written file.
     pub fn write_csv(&self, path: &std::path::Path) -> std::io::Result<()> {
-        use std::io::Write;
         let header = std::iter::once("time").chain(self.names.iter().map(String::as_str));
-        crate::table::write_csv(path, header, |w| {
-            let mut buf = ryu::Buffer::new();
-            let mut line = Vec::with_capacity(32 * self.width());
-            for row in self.data.chunks_exact(self.width()) {
-                line.clear();
-                crate::table::push_numbers(&mut line, &mut buf, row);
-                w.write_all(&line)?;
-            }
-            Ok(())
-        })
+        crate::table::write_csv(path, header, |w| crate::table::write_number_rows(w, &self.data, self.width()))
     }
 }
 

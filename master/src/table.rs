@@ -48,6 +48,40 @@ pub fn write_csv<S: AsRef<[u8]>>(
     })
 }
 
+/// Rows per block that one thread formats at a time in [`write_number_rows`]: about 600 kB of
+/// text for the identification run's 16 columns.
+const BLOCK_ROWS: usize = 2048;
+
+/// Writes the rows of `data` (`width` numbers each) as [`push_numbers`] lines, formatted in
+/// blocks of [`BLOCK_ROWS`] rows on the threads of rayon's pool and written in order, a few
+/// blocks per thread at a time so the text held stays bounded. Formatting is most of writing a
+/// recording (the shortest round-trip form of every number), and it parallelizes.
+pub fn write_number_rows(w: &mut RowWriter<'_>, data: &[f64], width: usize) -> std::io::Result<()> {
+    use rayon::prelude::*;
+    use std::io::Write;
+    let block = BLOCK_ROWS * width.max(1);
+    let window = block * 2 * rayon::current_num_threads();
+    for rows in data.chunks(window) {
+        let texts: Vec<Vec<u8>> = rows.par_chunks(block).map(|rows| format_rows(rows, width)).collect();
+        for text in texts {
+            w.write_all(&text)?;
+        }
+    }
+    Ok(())
+}
+
+/// The lines of `rows` (`width` numbers each), one buffer.
+fn format_rows(rows: &[f64], width: usize) -> Vec<u8> {
+    let mut buf = ryu::Buffer::new();
+    // At most 24 bytes a number and its separator (ryu's longest form is 24 characters, the
+    // identification run's average is 19): the buffer does not grow while it is filled.
+    let mut text = Vec::with_capacity(rows.len() * 25);
+    for row in rows.chunks_exact(width.max(1)) {
+        push_numbers(&mut text, &mut buf, row);
+    }
+    text
+}
+
 /// Appends one row of numbers, comma-separated, to `line` (numbers never need quoting).
 pub fn push_numbers(line: &mut Vec<u8>, buf: &mut ryu::Buffer, row: &[f64]) {
     for (i, v) in row.iter().enumerate() {
@@ -72,5 +106,31 @@ mod tests {
         }
         assert!(parse_number(format_number(&mut buf, f64::NAN)).unwrap().is_nan());
         assert!(parse_number("x").is_err());
+    }
+
+    /// Rows formatted in parallel blocks come out as the lines of one sequential pass, in
+    /// order, for a table of many windows of blocks and a ragged last block.
+    #[test]
+    fn parallel_blocks_write_the_lines_in_order() {
+        let width = 7;
+        let rows = 5 * BLOCK_ROWS * 2 * rayon::current_num_threads() + 123;
+        let data: Vec<f64> = (0..rows * width).map(|i| (i as f64).sqrt() * if i % 3 == 0 { -1.0 } else { 1e-3 }).collect();
+        let mut expected = Vec::new();
+        let mut buf = ryu::Buffer::new();
+        for row in data.chunks_exact(width) {
+            push_numbers(&mut expected, &mut buf, row);
+        }
+        let mut file = tempfile::tempfile().unwrap();
+        {
+            let mut w = RowWriter::new(&mut file);
+            write_number_rows(&mut w, &data, width).unwrap();
+            std::io::Write::flush(&mut w).unwrap();
+        }
+        use std::io::{Read, Seek};
+        let mut written = Vec::new();
+        file.seek(std::io::SeekFrom::Start(0)).unwrap();
+        file.read_to_end(&mut written).unwrap();
+        assert_eq!(written.len(), expected.len());
+        assert!(written == expected, "the lines differ");
     }
 }
