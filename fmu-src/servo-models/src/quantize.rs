@@ -25,28 +25,8 @@ pub fn dac(u: f64, u_max: f64, bits: i32) -> f64 {
     let levels = if bits <= 1023 { f64::from_bits(((1023 + bits) as u64) << 52) } else { f64::INFINITY };
     let step = 2.0 * u_max / levels;
     let half = 0.5 * levels;
-    let code = round_half_away(clamped / step).clamp(-half, half - 1.0);
+    let code = (clamped / step).round().clamp(-half, half - 1.0);
     code * step
-}
-
-/// `v.round()`, half away from zero, bit for bit (signed zeros, NaN and infinities included),
-/// without a call: x86-64's baseline has no rounding instruction, so `f64::round` is a library
-/// call of about 25 instructions, made by both converters at every step. Below 2^52 in
-/// magnitude the truncation through `i64` is exact and so is `v - trunc(v)` (Sterbenz: both
-/// have the same sign and `|v| / 2 <= |trunc(v)|` once `|v| >= 1`); from 2^52 on every `f64`
-/// is an integer already. The adjustment is branch-free: a DAC's fractions are data.
-#[inline(always)]
-pub fn round_half_away(v: f64) -> f64 {
-    const INTEGERS_FROM: f64 = 4_503_599_627_370_496.0; // 2^52
-    if v.abs() < INTEGERS_FROM {
-        let truncated = v as i64;
-        let fraction = v - truncated as f64;
-        let rounded = truncated + (fraction >= 0.5) as i64 - (fraction <= -0.5) as i64;
-        // The sign of a zero result is the input's, as from `round` (-0.3 gives -0.0).
-        (rounded as f64).copysign(v)
-    } else {
-        v
-    }
 }
 
 /// Quantize an angle to the encoder's resolution of `counts_per_rev` counts per revolution
@@ -56,7 +36,7 @@ pub fn encoder(x: f64, counts_per_rev: i32) -> f64 {
         return x;
     }
     let step = std::f64::consts::TAU / counts_per_rev as f64;
-    round_half_away(x / step) * step
+    (x / step).round() * step
 }
 
 /// One encoder count in rad (`0` for ideal sensing).
@@ -119,40 +99,6 @@ mod tests {
             let expected = (0.3 / step).round().clamp(-half, half - 1.0) * step;
             let got = dac(0.3, u_max, bits);
             assert!(got.to_bits() == expected.to_bits() || (got.is_nan() && expected.is_nan()), "bits {bits}: {got} vs {expected}");
-        }
-    }
-
-    /// Every class of input rounds as `f64::round` does, to the bit: ties both ways, the
-    /// neighbours of ties, signed zeros, the edges of the exact range, non-finite values and a
-    /// million values spread over all magnitudes.
-    #[test]
-    fn round_half_away_is_f64_round_bit_for_bit() {
-        let two52 = 4_503_599_627_370_496.0f64;
-        let mut cases = vec![0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994, -0.49999999999999994];
-        cases.extend([f64::MIN_POSITIVE, -f64::MIN_POSITIVE, 5e-324, -5e-324, f64::MAX, f64::MIN, f64::INFINITY, f64::NEG_INFINITY]);
-        for base in [two52, 0.5 * two52, 2.0 * two52, 1.0, 1e6 + 0.5, 2047.5, 2048.5] {
-            let mut x = base;
-            for _ in 0..4 {
-                x = x.next_up();
-                cases.extend([x, -x, x.next_down().next_down(), -(x.next_down().next_down())]);
-            }
-        }
-        // Quarters (ties among them) and their neighbours, as a DAC's quotients come.
-        for i in -100_000..100_000 {
-            let x = i as f64 * 0.25;
-            cases.extend([x, x.next_up(), x.next_down()]);
-        }
-        // A small xorshift over the bit patterns: every exponent and sign.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        for _ in 0..1_000_000 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            cases.push(f64::from_bits(state));
-        }
-        for x in cases {
-            let (got, want) = (round_half_away(x), x.round());
-            assert!(got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()), "{x:e} ({:#x}): {got:e} vs {want:e}", x.to_bits());
         }
     }
 
