@@ -188,6 +188,24 @@ impl ExcitationWindow {
         if self.covered() < 0.0 {
             return Err("excitation window covers negative time".into());
         }
+        self.check_current_epoch()
+    }
+
+    /// The current epoch's sums are those of its entries (the newest `len - old_len`), to the
+    /// bit: they were built by the same additions from zero in the same order, so a restored
+    /// state whose sums disagree with its entries would report an excitation no run gives. The
+    /// previous epoch's sums cannot be checked so: they have lost the entries evicted since.
+    fn check_current_epoch(&self) -> Result<(), String> {
+        // head < capacity and len <= capacity (checked before), so head + i < 2 capacity.
+        let (mut sum, mut covered) = (Matrix4::zeros(), 0.0);
+        for i in self.old_len..self.len {
+            let e = self.entries[Self::wrapped(self.head + i, self.entries.len())];
+            covered += e[0];
+            Self::add_outer(&mut sum, self.dim, e[0], &[e[1], e[2], e[3], e[4]]);
+        }
+        if covered.to_bits() != self.covered_new.to_bits() || sum.map(f64::to_bits) != self.new.map(f64::to_bits) {
+            return Err(format!("excitation window: the sums of the current epoch disagree with its {} entries", self.len - self.old_len));
+        }
         Ok(())
     }
 }
@@ -422,6 +440,28 @@ mod tests {
             }
             assert_eq!(w.old_len, 0);
             assert_eq!(w.new.map(f64::to_bits), expected.map(f64::to_bits), "dim {dim}");
+        }
+    }
+
+    /// The current epoch's sums are checked against its entries to the bit, before and after
+    /// the epochs turn over (and with the buffer wrapped); one flipped bit is refused.
+    #[test]
+    fn a_window_whose_current_sums_disagree_with_its_entries_is_refused() {
+        for (steps, dim) in [(3, 3), (700, 4), (2_345, 3)] {
+            let mut w = ExcitationWindow::new(1.0, dim);
+            for k in 0..steps {
+                let x = k as f64 * 0.01;
+                w.push(1e-3, [x.sin(), x.cos(), 0.1 * x, if dim == 4 { -1.0 } else { 0.0 }]).unwrap();
+            }
+            w.check_consistent(1.0, dim).unwrap();
+            for (i, j) in [(0, 0), (0, 2), (2, 1)] {
+                let mut bad = w.clone();
+                bad.new[(i, j)] = f64::from_bits(bad.new[(i, j)].to_bits() ^ 1);
+                assert!(bad.check_consistent(1.0, dim).unwrap_err().contains("current epoch"), "{steps} steps, ({i}, {j})");
+            }
+            let mut bad = w.clone();
+            bad.covered_new = f64::from_bits(bad.covered_new.to_bits() ^ 1);
+            assert!(bad.check_consistent(1.0, dim).is_err(), "{steps} steps, covered");
         }
     }
 
