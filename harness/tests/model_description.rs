@@ -24,6 +24,7 @@ use fmi_importer::{Fmu, ImportError, LoadOptions};
 use fmi2_schema::{ModelDescription, SchemaError};
 use servo_models::rng::SplitMix64;
 use test_fmus::*;
+use test_support::StallWatch;
 
 /// The fuzzer's deterministic generator: the models' SplitMix64, so a seed names one
 /// sequence of cases on every machine.
@@ -502,7 +503,17 @@ fn fuzz_the_model_description_parser() {
     let mut corpus: Vec<Vec<Vec<u8>>> = vec![Vec::new(); seeds.len()];
     let quiet_panics = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
+    // A case that never returns (a parser loop) ends the test naming its seed and index.
+    let names: Vec<String> = seeds.iter().map(|(n, _)| n.clone()).collect();
+    const STALL_WALL: Duration = Duration::from_secs(20);
+    let watch = StallWatch::start(STALL_WALL, move |_, case| {
+        let name = &names[case % names.len()];
+        format!(
+            "{name}: fuzz case {case} (MD_FUZZ_SEED={seed}) has run for more than {STALL_WALL:?}: a mutant stalls the parser or the importer"
+        )
+    });
     for case in 0..iterations {
+        watch.case("modelDescription", case);
         let which = case % seeds.len();
         let (name, base) = &seeds[which];
         // Half the cases build on an earlier accepted mutant, to get past the first checks.

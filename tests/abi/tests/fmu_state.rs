@@ -4,11 +4,11 @@
 //! never crashes the FMU and never installs a state the model cannot continue from.
 
 use std::ffi::c_char;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use fmu_abi_tests::*;
 use servo_models::rng::SplitMix64;
+use test_support::StallWatch;
 
 fn serialize(r: &Raw<'_>) -> Vec<u8> {
     r.serialize_state()
@@ -190,43 +190,11 @@ fn thread_cpu_time() -> Duration {
 /// minutes). The slowest release-build case takes a few ms of CPU.
 const STALL_LIMIT: Duration = Duration::from_millis(if cfg!(debug_assertions) { 1000 } else { 50 });
 
-/// The longest a fuzz case may run in wall time before the test gives up on it. `STALL_LIMIT`
-/// catches a slow case when it returns; a case that does not return (a crafted state that
-/// makes the model compute for hours) would otherwise hang the test until the CI's timeout.
+/// The longest a fuzz case may run in wall time before the test gives up on it
+/// ([`StallWatch`]). `STALL_LIMIT` catches a slow case when it returns; a case that does not
+/// return (a crafted state that makes the model compute for hours) would otherwise hang the
+/// test until the CI's timeout.
 const STALL_WALL: Duration = Duration::from_secs(20);
-
-/// A thread that ends the test process, naming the FMU and the case (the seed and the case
-/// index reproduce it), when one case has run for longer than [`STALL_WALL`]: a call stuck
-/// inside an FMU cannot be interrupted.
-struct StallWatch(Arc<Mutex<Option<RunningCase>>>);
-
-/// The FMU, the index and the start of the case in progress.
-type RunningCase = (&'static str, usize, Instant);
-
-impl StallWatch {
-    fn start() -> Self {
-        let current: Arc<Mutex<Option<RunningCase>>> = Arc::default();
-        let watched = Arc::downgrade(&current);
-        std::thread::spawn(move || {
-            while let Some(current) = watched.upgrade() {
-                if let Some((fmu, case, since)) = *current.lock().unwrap()
-                    && since.elapsed() > STALL_WALL
-                {
-                    eprintln!("{fmu}: fuzz case {case} (seed 0x5eed) has run for more than {STALL_WALL:?}: a mutated state stalls the FMU");
-                    std::process::exit(101);
-                }
-                drop(current);
-                std::thread::sleep(Duration::from_millis(100));
-            }
-        });
-        StallWatch(current)
-    }
-
-    /// Case `case` of `fmu` starts now.
-    fn case(&self, fmu: &'static str, case: usize) {
-        *self.0.lock().unwrap() = Some((fmu, case, Instant::now()));
-    }
-}
 
 /// What a fuzz case did to the instance.
 #[derive(Debug, PartialEq)]
@@ -267,7 +235,9 @@ fn fuzz_the_state_decoder() {
     run_loop(&mut l, 1500);
     let start = Instant::now();
     let mut rng = Rng(SplitMix64::new(0x5eed));
-    let watch = StallWatch::start();
+    let watch = StallWatch::start(STALL_WALL, |fmu, case| {
+        format!("{fmu}: fuzz case {case} (seed 0x5eed) has run for more than {STALL_WALL:?}: a mutated state stalls the FMU")
+    });
     for r in [&l.plant, &l.ident] {
         let good = serialize(r);
         let (mut accepted, mut refused) = (0, 0);
