@@ -354,6 +354,12 @@ mod imp {
             return found;
         }
         found.meta = serde_json::from_slice(&meta).ok();
+        // Only a run that did not end (a hang, a crash, an exit) leaves rows to save: a run
+        // that ended wrote its own results, and copying its rows here cost 10 ms of the 60 s
+        // experiment's 120.
+        if !matches!(state, State::Running | State::Hung) {
+            return found;
+        }
         let width = header.width.load(Ordering::Relaxed) as usize;
         let rows = header.rows.load(Ordering::Acquire) as usize;
         let data_offset = header.data_offset.load(Ordering::Relaxed) as usize;
