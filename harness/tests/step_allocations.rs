@@ -116,6 +116,12 @@ fn harness_run(plant: &Fmu, ident: &Fmu, steps: u64) {
     bench_latency::run_unrecorded(sys, steps as f64 * H, H).unwrap();
 }
 
+/// The same, recording the identify experiment's 15 columns at every step (the recording's
+/// room is reserved once, from the run's length; the identifier's batch rides on its `u`).
+fn recorded_run(plant: &Fmu, ident: &Fmu, steps: u64) {
+    bench::run_harness(plant, ident, steps as f64 * H, H, true).unwrap();
+}
+
 fn latency_loop(plant: &Fmu, ident: &Fmu, steps: u64) {
     let p = bench_latency::initialized(plant, "plant", &[("gamma1", 26.0)], &[]).unwrap();
     let i = bench_latency::initialized(ident, "ident", &[], &[("reference", 1)]).unwrap();
@@ -166,9 +172,10 @@ fn no_allocation_per_communication_step() {
     assert_eq!(in_fmu, 1, "the trivial FMU's fmi2Instantiate (one calloc) was not counted once");
 
     type Run<'a> = Box<dyn Fn(u64) + 'a>;
-    let cases: [(&str, Run); 4] = [
+    let cases: [(&str, Run); 5] = [
         ("servo_models::ClosedLoop", Box::new(direct)),
         ("both FMUs, importer and master", Box::new(|n| harness_run(&plant, &ident, n))),
+        ("the same, 15 columns recorded every step", Box::new(|n| recorded_run(&plant, &ident, n))),
         ("bench latency loop", Box::new(|n| latency_loop(&plant, &ident, n))),
         ("master with two trivial FMUs", Box::new(|n| trivial_run(&gain, n))),
     ];
