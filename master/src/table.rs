@@ -53,7 +53,7 @@ pub fn write_csv<S: AsRef<[u8]>>(
 const BLOCK_ROWS: usize = 2048;
 
 /// Writes the rows of `data` (`width` numbers each) as [`push_numbers`] lines, formatted in
-/// blocks of [`BLOCK_ROWS`] rows on the threads of rayon's pool and written in order, a few
+/// blocks of `BLOCK_ROWS` (2 048) rows on the threads of rayon's pool and written in order, a few
 /// blocks per thread at a time so the text held stays bounded. Formatting is most of writing a
 /// recording (the shortest round-trip form of every number), and it parallelizes.
 pub fn write_number_rows(w: &mut RowWriter<'_>, data: &[f64], width: usize) -> std::io::Result<()> {
