@@ -668,6 +668,18 @@ fn fmt_opt(v: Option<f64>, digits: usize) -> String {
 /// The table `bench` prints without `--json`.
 pub fn report_text(r: &BenchReport) -> String {
     use std::fmt::Write;
+    let mut s = paths_text(r);
+    s.push_str(&ratios_text(r));
+    s.push_str(&latency_text(r));
+    if let Some(n) = &r.fmpy_note {
+        let _ = writeln!(s, "fmpy: {n}");
+    }
+    s
+}
+
+/// The table of the paths' costs per step, under the run's heading.
+fn paths_text(r: &BenchReport) -> String {
+    use std::fmt::Write;
     let mut s = String::new();
     let spread = |xs: &[f64]| {
         if xs.is_empty() {
@@ -699,6 +711,13 @@ pub fn report_text(r: &BenchReport) -> String {
         let _ =
             writeln!(s, "{:<28} {:>12} {:>16} {:>14}", name, fmt_opt(ns, 0), fmt_opt(ns.map(|x| x / r.step_s * 1e-6), 3), spread(samples));
     }
+    s
+}
+
+/// The ratios, the 60 s run, the bit-for-bit check and the cost of logging.
+fn ratios_text(r: &BenchReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "harness / direct:            {:.3} (fastest repeats: {:.3})",
@@ -725,10 +744,6 @@ pub fn report_text(r: &BenchReport) -> String {
         "loggingOn = fmi2True: {:.0} ns per step against {:.0} off ({:.3}), {} messages per run",
         l.on_ns_per_step, l.off_ns_per_step, l.on_over_off, l.messages_per_run
     );
-    s.push_str(&latency_text(r));
-    if let Some(n) = &r.fmpy_note {
-        let _ = writeln!(s, "fmpy: {n}");
-    }
     s
 }
 

@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -72,6 +73,51 @@ fn data_range(panel: &Panel<'_>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// One panel of [`draw`]: its axes, its lines (thinned, clamped to the view) and its legend.
+fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel<'_>) -> Result<(), String> {
+    let (y0, y1) = panel.y_range.unwrap_or_else(|| data_range(panel));
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 17))
+        .margin(10)
+        .x_label_area_size(38)
+        .y_label_area_size(62)
+        .build_cartesian_2d(panel.x_range.0..panel.x_range.1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .label_style(("sans-serif", 13))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for l in &panel.lines {
+        let pts: Vec<(f64, f64)> =
+            thin(l.x, l.y, panel.x_range, 4000).into_iter().map(|(x, y)| (x, y.clamp(y0 - (y1 - y0), y1 + (y1 - y0)))).collect();
+        let style = l.color.stroke_width(l.width);
+        let color = l.color;
+        let anno = if l.dashed {
+            chart.draw_series(DashedLineSeries::new(pts, 8, 5, style)).map_err(|e| e.to_string())?
+        } else {
+            chart.draw_series(LineSeries::new(pts, style)).map_err(|e| e.to_string())?
+        };
+        if !l.label.is_empty() {
+            anno.label(&l.label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+        }
+    }
+    if panel.lines.iter().any(|l| !l.label.is_empty()) {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(GREY)
+            .label_font(("sans-serif", 13))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 /// Draws `panels` in a grid of `rows` x `cols` under a title, written atomically as PNG.
 pub fn draw(path: &Path, title: &str, panels: &[Panel<'_>], rows: usize, cols: usize, size: (u32, u32)) -> Result<(), String> {
     register_fonts();
@@ -87,48 +133,8 @@ pub fn draw(path: &Path, title: &str, panels: &[Panel<'_>], rows: usize, cols: u
         let root = BitMapBackend::new(&tmp_path, size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let root = root.titled(title, ("sans-serif", 24).into_font().color(&DARK)).map_err(|e| e.to_string())?;
-        let areas = root.split_evenly((rows, cols));
-        for (area, panel) in areas.iter().zip(panels) {
-            let (y0, y1) = panel.y_range.unwrap_or_else(|| data_range(panel));
-            let mut chart = ChartBuilder::on(area)
-                .caption(&panel.title, ("sans-serif", 17))
-                .margin(10)
-                .x_label_area_size(38)
-                .y_label_area_size(62)
-                .build_cartesian_2d(panel.x_range.0..panel.x_range.1, y0..y1)
-                .map_err(|e| e.to_string())?;
-            chart
-                .configure_mesh()
-                .x_desc(&panel.x_label)
-                .y_desc(&panel.y_label)
-                .label_style(("sans-serif", 13))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(|e| e.to_string())?;
-            for l in &panel.lines {
-                let pts: Vec<(f64, f64)> =
-                    thin(l.x, l.y, panel.x_range, 4000).into_iter().map(|(x, y)| (x, y.clamp(y0 - (y1 - y0), y1 + (y1 - y0)))).collect();
-                let style = l.color.stroke_width(l.width);
-                let color = l.color;
-                let anno = if l.dashed {
-                    chart.draw_series(DashedLineSeries::new(pts, 8, 5, style)).map_err(|e| e.to_string())?
-                } else {
-                    chart.draw_series(LineSeries::new(pts, style)).map_err(|e| e.to_string())?
-                };
-                if !l.label.is_empty() {
-                    anno.label(&l.label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
-                }
-            }
-            if panel.lines.iter().any(|l| !l.label.is_empty()) {
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(GREY)
-                    .label_font(("sans-serif", 13))
-                    .position(SeriesLabelPosition::UpperRight)
-                    .draw()
-                    .map_err(|e| e.to_string())?;
-            }
+        for (area, panel) in root.split_evenly((rows, cols)).iter().zip(panels) {
+            draw_panel(area, panel)?;
         }
         root.present().map_err(|e| e.to_string())?;
     }
