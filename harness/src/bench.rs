@@ -174,6 +174,35 @@ pub struct BenchReport {
     pub fmpy_python: Option<String>,
     /// Why fmpy was not measured, or what it reported as unusual.
     pub fmpy_note: Option<String>,
+    /// What the figures were measured on: they move with the processor and the load.
+    pub machine: Machine,
+}
+
+/// The processor, its cores and how busy the machine was when the bench started.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Machine {
+    /// `model name` of `/proc/cpuinfo` (else the architecture).
+    pub cpu: String,
+    /// Cores this process may use.
+    pub cores: usize,
+    /// The 1-minute load average when the bench started (`/proc/loadavg`), if known.
+    pub load_1min_at_start: Option<f64>,
+}
+
+impl Machine {
+    /// Read now, from `/proc` where there is one.
+    pub fn now() -> Self {
+        let cpu = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|info| {
+                let line = info.lines().find(|l| l.starts_with("model name"))?;
+                Some(line.split_once(':')?.1.trim().to_string())
+            })
+            .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+        let load_1min_at_start =
+            std::fs::read_to_string("/proc/loadavg").ok().and_then(|l| l.split_whitespace().next().and_then(|x| x.parse().ok()));
+        Machine { cpu, cores: std::thread::available_parallelism().map_or(1, |n| n.get()), load_1min_at_start }
+    }
 }
 
 /// The master's own cost: the same system shape (two units, two connections, two steps per
@@ -560,6 +589,7 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
     if !(opts.duration.is_finite() && opts.duration > 0.0 && opts.step.is_finite() && opts.step > 0.0) {
         return Err(CliError::Other(format!("duration {} and step {} must be positive", opts.duration, opts.step)));
     }
+    let machine = Machine::now();
     let repeats = opts.repeats.max(1);
     let (plant, ident, load) = load_fmus(&opts.dist, opts.build)?;
     let (gain, master_overhead_note) = match load_gain_fmu() {
@@ -594,6 +624,7 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
     report.master_overhead_note = master_overhead_note;
     report.fmpy_python = fmpy_python;
     report.fmpy_note = fmpy_note;
+    report.machine = machine;
     Ok(report)
 }
 
@@ -658,6 +689,7 @@ fn report_from(opts: &BenchOptions, s: Samples, f: Figures) -> BenchReport {
         master_overhead_note: None,
         fmpy_python: None,
         fmpy_note: None,
+        machine: Machine::default(),
     }
 }
 
@@ -690,6 +722,9 @@ fn paths_text(r: &BenchReport) -> String {
             format!("{lo:.0}..{hi:.0}")
         }
     };
+    let m = &r.machine;
+    let load = m.load_1min_at_start.map(|l| format!(", 1-minute load {l:.2} at the start")).unwrap_or_default();
+    let _ = writeln!(s, "machine: {}, {} cores{load}", m.cpu, m.cores);
     let _ = writeln!(
         s,
         "identification run: {} s simulated, step {} s ({} steps), median of {} repeats (fmpy: {})",

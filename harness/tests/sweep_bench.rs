@@ -285,6 +285,10 @@ fn bench_runs_and_reports_every_figure() {
     }
     assert!(json["fmpy_ns_per_step"].is_null());
     assert!(bench::report_text(&r).contains("harness / direct"));
+    // What it was measured on: the processor's name (this CI runs on Linux), its cores.
+    let cpu = json["machine"]["cpu"].as_str().unwrap_or_default();
+    assert!(!cpu.is_empty() && json["machine"]["cores"].as_u64() >= Some(1), "{}", json["machine"]);
+    assert!(bench::report_text(&r).contains(&format!("machine: {cpu}")));
 
     // The latency distributions: every unit's fmi2DoStep and the whole step, in order, and the
     // whole step at least as long as either unit's step in every percentile.
