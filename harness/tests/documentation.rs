@@ -67,3 +67,33 @@ fn the_packaged_fmu_carries_the_page() {
         assert!(info.contains("1 rad = 57.29577951308232 deg"), "{info}");
     }
 }
+
+/// The tables of docs/interface.md section 1 are the model descriptions', row for row (the
+/// model descriptions are the one source of truth for names, types, start values, units and
+/// descriptions). `SERVO_WRITE_DOCS=1` rewrites them from the model descriptions instead.
+#[test]
+fn the_interface_tables_are_generated_from_the_model_descriptions() {
+    let root = package::workspace_root();
+    let path = root.join("docs/interface.md");
+    let mut doc = std::fs::read_to_string(&path).unwrap();
+    let mut stale = Vec::new();
+    for (name, _) in package::FMUS {
+        let heading = format!("### `{name}`\n\n");
+        let start = doc.find(&heading).unwrap_or_else(|| panic!("docs/interface.md has no heading {heading:?}")) + heading.len();
+        let end = start + doc[start..].find("\n\n").map_or(doc.len() - start, |i| i + 1);
+        let generated = fmi2_schema::docs_page::interface_table(&model_description(&root, name));
+        if doc[start..end] != generated {
+            stale.push(name);
+            doc.replace_range(start..end, &generated);
+        }
+    }
+    if std::env::var_os("SERVO_WRITE_DOCS").is_some() {
+        std::fs::write(&path, doc).unwrap();
+    } else {
+        assert!(
+            stale.is_empty(),
+            "docs/interface.md: the table of {stale:?} differs from modelDescription/; rewrite it with \
+             SERVO_WRITE_DOCS=1 cargo test -p harness --test documentation interface_tables"
+        );
+    }
+}

@@ -485,6 +485,33 @@ fn item_cells<'a>(ctx: &Page<'a>, item: Item<'a>) -> (&'a str, Vec<(&'static str
     (r.name, cells)
 }
 
+/// The variable table of the project's interface document for `md`: a Markdown table with
+/// one row per variable in the model description's order (name, type, causality, start,
+/// unit, meaning), so the document can be checked against, and regenerated from, the model
+/// description it describes.
+pub fn interface_table(md: &ModelDescription) -> String {
+    let cell = |text: &str| text.replace('|', "\\|");
+    let mut table = String::from("| name | type | causality | start | unit | meaning |\n|---|---|---|---|---|---|\n");
+    for v in &md.model_variables.variables {
+        let start = match v.start() {
+            Some(StartValue::Real(x)) => number(x),
+            Some(StartValue::Integer(i)) => i.to_string(),
+            Some(StartValue::Boolean(b)) => b.to_string(),
+            Some(StartValue::String(s)) => format!("{s:?}"),
+            None => String::new(),
+        };
+        let unit = match (v.unit(), md.display_unit_of(v)) {
+            (Some(unit), Some(du)) => format!("{unit} (shown in {})", du.name),
+            (Some(unit), None) => unit.to_string(),
+            _ => String::new(),
+        };
+        let ty = v.var_type().map_or("", |t| t.name());
+        let row = [ty, v.causality.name(), &start, &unit, v.description.as_deref().unwrap_or("")].map(cell);
+        table.push_str(&format!("| `{}` | {} |\n", v.name, row.join(" | ")));
+    }
+    table
+}
+
 /// The start value as the model description gives it, followed by the same value in the
 /// display unit when the variable names one (`0.25 (14.3239 deg)`); `calculated` for
 /// variables the FMU computes.
