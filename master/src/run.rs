@@ -138,7 +138,7 @@ impl System {
     }
 
     /// `fmi2SetupExperiment` on every unit, the start values in the order given, then
-    /// initialization mode entered and left, unit by unit.
+    /// initialization mode entered on every unit, then left on every unit.
     fn initialize(&mut self, cfg: &RunConfig<'_>, act: &Activity) -> Result<(), FmiError> {
         act.at(cfg.start);
         for (i, u) in self.units.iter_mut().enumerate() {

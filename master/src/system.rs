@@ -10,7 +10,8 @@
 //! 1. `fmi2Instantiate` every unit, in the order they were added;
 //! 2. `fmi2SetupExperiment(tolerance, start, stop)` on every unit;
 //! 3. the start values, in the order given;
-//! 4. `fmi2EnterInitializationMode`, then `fmi2ExitInitializationMode`, unit by unit;
+//! 4. `fmi2EnterInitializationMode` on every unit, then `fmi2ExitInitializationMode` on every
+//!    unit, each in file order;
 //! 5. at every communication point `t_k` (including `t_0` and the final one):
 //!    propagate the connections in dependency order (get the output, set the input), then
 //!    record; then, unless `t_k` is the stop time, `fmi2DoStep(t_k, h_k, fmi2True)` on every

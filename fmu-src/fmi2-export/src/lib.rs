@@ -1,9 +1,10 @@
-//! One FMI 2.0 co-simulation export layer, generic over [`Model`].
+//! One FMI co-simulation export layer, generic over [`Model`], for FMI 2.0 and FMI 3.0.
 //!
 //! The layer owns everything an importer can get wrong: the state machine, pointer and
 //! argument checks, value-reference lookup, logging, FMU state snapshots and their byte
 //! format, and panics (caught at the C boundary). A model only knows its variables and its
-//! maths; [`export_fmu!`] turns it into the 34 exported `fmi2*` functions.
+//! maths; [`export_fmu!`] turns it into the 34 exported `fmi2*` functions, and `export_fmu3!`
+//! into the 75 `fmi3*` functions of FMI 3.0 over the same instance and state machine.
 //!
 //! Nothing is global: every piece of state lives in the instance, so any number of
 //! instances may run in any number of threads (one thread per instance at a time, as FMI
