@@ -2,7 +2,8 @@
 //! over a 60 s identification run against a 1 µs reference, and the integrator's cost per 1 ms
 //! step.
 //!
-//! The voltages a closed-loop run applies are recorded once (default substep) and replayed
+//! The voltages a closed-loop run applies are recorded once (with 0.1 ms substeps, the default
+//! when the budget was first measured) and replayed
 //! open loop, so every candidate integrates the same input and the error is the integrator's
 //! alone (in closed loop the controller would react to it). Scenarios: the identification run
 //! of the paper, the same with the constant disturbance 0.5, and with Coulomb friction 0.5.
