@@ -214,6 +214,10 @@ pub struct MasterOverhead {
     pub ns_per_step: f64,
     pub min_ns_per_step: f64,
     pub samples: Vec<f64>,
+    /// `ns_per_step` over the direct path's: what the master and the importer alone (with FMUs
+    /// that do almost nothing) add to the models' own cost. harness / direct cannot come
+    /// closer to 1 than about this, whatever the FMUs' own layers cost.
+    pub over_direct: f64,
     /// The latency loop on the trivial pair, over `latency_steps` steps: a whole step, and
     /// each unit's `fmi2DoStep`.
     pub loop_latency_ns: Latency,
@@ -536,14 +540,16 @@ fn servo_latency(plant: &Fmu, ident: &Fmu, h: f64, steps: u64) -> Result<(StepLa
     Ok((StepLatency { plant: l.a, identifier: l.b, whole_step: l.whole_step }, l.clock_ns))
 }
 
-/// The latency loop on the trivial pair: `a.x -> b.u`, `b.y -> a.u`.
-fn trivial_latency(gain: &Fmu, h: f64, steps: u64, samples: Vec<f64>) -> Result<MasterOverhead, CliError> {
+/// The latency loop on the trivial pair: `a.x -> b.u`, `b.y -> a.u`; `samples` are the
+/// trivial runs' ns per step, compared with the direct path's median.
+fn trivial_latency(gain: &Fmu, h: f64, steps: u64, samples: Vec<f64>, direct_ns_per_step: f64) -> Result<MasterOverhead, CliError> {
     let a = bench_latency::initialized(gain, "a", &[], &[])?;
     let b = bench_latency::initialized(gain, "b", &[], &[])?;
     let l = bench_latency::latency_of((a, gain, "x", "u"), (b, gain, "y", "u"), h, steps)?;
     Ok(MasterOverhead {
         ns_per_step: median(&samples),
         min_ns_per_step: min_of(&samples),
+        over_direct: median(&samples) / direct_ns_per_step,
         samples,
         loop_latency_ns: l.whole_step,
         do_step_latency_ns: [l.a, l.b],
@@ -611,7 +617,7 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
     progress(&format!("step latency ({} steps per system)", opts.latency_steps));
     let (step_latency_ns, latency_clock_ns) = servo_latency(&plant, &ident, opts.step, opts.latency_steps)?;
     let master_overhead = match &gain {
-        Some(g) => Some(trivial_latency(g, opts.step, opts.latency_steps, trivial)?),
+        Some(g) => Some(trivial_latency(g, opts.step, opts.latency_steps, trivial, median(&s.direct))?),
         None => None,
     };
     let (fmpy_python, fmpy_note) = measure_fmpy(opts, &hs, &mut s, &mut progress)?;
@@ -803,8 +809,8 @@ fn latency_text(r: &BenchReport) -> String {
         row("trivial pair: whole step", &m.loop_latency_ns);
         let _ = writeln!(
             s,
-            "master with two trivial FMUs (System::run): {:.0} ns per step (fastest repeat {:.0})",
-            m.ns_per_step, m.min_ns_per_step
+            "master with two trivial FMUs (System::run): {:.0} ns per step (fastest repeat {:.0}), {:.3} of the direct path",
+            m.ns_per_step, m.min_ns_per_step, m.over_direct
         );
     }
     if let Some(n) = &r.master_overhead_note {

@@ -304,6 +304,7 @@ fn bench_runs_and_reports_every_figure() {
     // The master with two trivial FMUs (the C test FMU is compiled by the bench).
     let m = r.master_overhead.as_ref().unwrap_or_else(|| panic!("{:?}", r.master_overhead_note));
     assert!(m.ns_per_step > 0.0 && m.samples.len() == 2 && m.loop_latency_ns.p50 > 0, "{m:?}");
+    assert_eq!(m.over_direct, m.ns_per_step / r.direct_ns_per_step);
     assert!(bench::report_text(&r).contains("trivial pair"));
 
     // An interpreter without fmpy: reported as null with the reason, not an error.
