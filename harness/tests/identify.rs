@@ -178,6 +178,10 @@ fn the_nominal_bench_run_is_identified_validated_and_handed_back() {
     test_fmus::assert_documented("README.md", &std);
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("LS standard deviation") && md.contains("| LS |") && md.contains("fit"), "{md}");
+    // The command it names gives these results again: the options that change them included.
+    let a = args(&data("bench/nominal.csv"), &out, &[]);
+    assert!(md.contains(&format!("Run: `servo-harness {}`", a.command_line())), "{md}");
+    assert!(a.command_line().contains("--counts-per-rev 10000"), "{}", a.command_line());
 }
 
 #[test]

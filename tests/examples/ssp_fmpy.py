@@ -25,10 +25,13 @@ for component in ssd.system.elements:
 result = simulate_ssp(args.ssp, stop_time=60.0, step_size=1e-3,
                       parameter_set=None if args.no_parameter_set else parameters)
 
-# Each row holds the connector values after the step that starts at its "time".
+# Each row holds the connector values after the step that starts at its "time". fmpy's summed
+# time falls short of the stop time by 5e-11 s, so it takes one step more, from 60 s: the
+# values at t = 60 s are those of the row before.
 print("rows", len(result), "last step from", result["time"][-1])
+print("at t = 60 s (after the step from", result["time"][-2], "s):")
 for name in ["gamma1_hat", "gamma2_hat", "b_hat", "gamma1_ls", "gamma2_ls", "b_ls"]:
-    print(f"{name:10s} {result['ident.' + name][-1]:.17g}")
+    print(f"{name:10s} {result['ident.' + name][-2]:.17g}")
 if args.csv:
     np.savetxt(args.csv, np.array(result.tolist()), delimiter=",", fmt="%.17g",
                header=",".join(result.dtype.names), comments="")

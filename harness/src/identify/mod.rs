@@ -62,6 +62,31 @@ pub struct IdentifyArgs {
     pub min_excitation: f64,
 }
 
+impl IdentifyArgs {
+    /// The command that gives these results again: the data and every option that changes
+    /// them (not `--out`), as given.
+    pub fn command_line(&self) -> String {
+        let mut words = vec!["identify".to_string(), self.data.display().to_string()];
+        words.extend(self.sets.iter().map(|s| format!("--set {s}")));
+        if let Some(n) = self.counts_per_rev {
+            words.push(format!("--counts-per-rev {n}"));
+        }
+        if self.max_gap != 10.0 {
+            words.push(format!("--max-gap {}", self.max_gap));
+        }
+        if self.split_gaps {
+            words.push("--split-gaps".into());
+        }
+        if self.dist != std::path::Path::new("dist") {
+            words.push(format!("--dist {}", self.dist.display()));
+        }
+        if self.min_excitation != report::DEFAULT_MIN_EXCITATION {
+            words.push(format!("--min-excitation {}", self.min_excitation));
+        }
+        words.join(" ")
+    }
+}
+
 fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, IdentifyError> {
     sets.iter()
         .map(|s| match s.split_once('=') {

@@ -332,8 +332,8 @@ fn checks_md(m: &mut String, run: &Run<'_>, s: &Summary) {
     );
     let _ = writeln!(
         m,
-        "\nFigures: `estimates.png` (estimates over time), `validation.png` (measured against simulated position). Run: `servo-harness identify {}`.",
-        run.args.data.display()
+        "\nFigures: `estimates.png` (estimates over time), `validation.png` (measured against simulated position). Run: `servo-harness {}`.",
+        run.args.command_line()
     );
 }
 
