@@ -1043,8 +1043,24 @@ pub fn main(args: &SweepArgs) -> Result<(), CliError> {
 
 pub fn merge_main(args: &MergeArgs) -> Result<(), CliError> {
     let r = merge(&args.dirs, &args.out, args.allow_partial)?;
-    print_done("merge", &args.out, &r);
+    print_merged(&args.out, &r);
     Ok(())
+}
+
+/// A merge's line: its own time, and the shards' wall and CPU time summed (a merged
+/// `sweep.json`'s `wall_s` and `cpu_s`), which is not how long anything waited.
+fn print_merged(out: &Path, r: &SweepResult) {
+    let failed: usize = r.summary.conditions.iter().map(|c| c.failed).sum();
+    let cpu = r.meta.cpu_s.map(|c| format!(", {c:.2} s CPU")).unwrap_or_default();
+    println!(
+        "merge: {} runs ({} failed) from {} shards in {:.2} s (the shards' runs: {:.2} s wall{cpu} in all); wrote {}",
+        r.rows.len(),
+        failed,
+        r.meta.merged_from.len(),
+        r.meta.setup_s.unwrap_or(0.0),
+        r.meta.wall_s,
+        out.display()
+    );
 }
 
 #[cfg(test)]
