@@ -80,7 +80,10 @@ def test_the_readme_table_is_what_the_masters_give(runs: Runs):
         estimates = get(runs)
         *values, worst = cells
         for name, text in zip(ESTIMATES, values, strict=True):
-            assert docs.rounds_to(estimates[name], text), f"{label} ({master}): {name} is {estimates[name]}, the README says {text}"
+            # The fmpy loop prints 6 decimals (tests/examples/fmpy_loop.py); the table gives the
+            # value at full precision rounded, which the printed digits may round differently.
+            agrees = docs.rounds_to_printed(estimates[name], 6, text) if master.startswith("fmpy loop") else docs.rounds_to(estimates[name], text)
+            assert agrees, f"{label} ({master}): {name} is {estimates[name]}, the README says {text}"
         measured = 100 * max(relative_error(n, v) for n, v in estimates.items())
         assert docs.rounds_to(measured, worst.removesuffix(" %")), f"{label}: worst error {measured} %, the README says {worst}"
 

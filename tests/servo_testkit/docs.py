@@ -30,6 +30,15 @@ def rounds_to(value: float, text: str) -> bool:
     return math.isclose(round(value, decimals), float(text), rel_tol=0.0, abs_tol=10.0 ** -(decimals + 6))
 
 
+def rounds_to_printed(printed: float, printed_decimals: int, text: str) -> bool:
+    """Whether ``text`` is the rounding of some value that prints as ``printed`` with
+    ``printed_decimals`` decimals: the check for a document that gives fewer digits than a
+    script prints (25.997115 may be 25.99711 or 25.99712 at five decimals)."""
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    slack = 0.5 * 10.0 ** -decimals + 0.5 * 10.0 ** -printed_decimals
+    return abs(printed - float(text)) <= slack * (1 + 1e-9)
+
+
 def assert_states(doc: Path, text: str) -> None:
     """Fails unless the document, read with line breaks as spaces, contains ``text``."""
     flat = " ".join(doc.read_text(encoding="utf-8").split())
