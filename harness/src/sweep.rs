@@ -995,9 +995,14 @@ pub struct MergeArgs {
     pub allow_partial: bool,
 }
 
+/// The failed runs of `r`, and its CPU time as the printed lines give it.
+fn failed_and_cpu(r: &SweepResult) -> (usize, String) {
+    let failed = r.summary.conditions.iter().map(|c| c.failed).sum();
+    (failed, r.meta.cpu_s.map(|c| format!(", {c:.2} s CPU")).unwrap_or_default())
+}
+
 fn print_done(what: &str, out: &Path, r: &SweepResult) {
-    let failed: usize = r.summary.conditions.iter().map(|c| c.failed).sum();
-    let cpu = r.meta.cpu_s.map(|c| format!(", {c:.2} s CPU")).unwrap_or_default();
+    let (failed, cpu) = failed_and_cpu(r);
     let threads = if r.meta.threads == 1 { "1 thread".to_string() } else { format!("{} threads", r.meta.threads) };
     println!(
         "{what}: {} runs ({} failed) in {:.2} s wall{cpu} on {threads} ({:.1} runs/s); wrote {}",
@@ -1050,8 +1055,7 @@ pub fn merge_main(args: &MergeArgs) -> Result<(), CliError> {
 /// A merge's line: its own time, and the shards' wall and CPU time summed (a merged
 /// `sweep.json`'s `wall_s` and `cpu_s`), which is not how long anything waited.
 fn print_merged(out: &Path, r: &SweepResult) {
-    let failed: usize = r.summary.conditions.iter().map(|c| c.failed).sum();
-    let cpu = r.meta.cpu_s.map(|c| format!(", {c:.2} s CPU")).unwrap_or_default();
+    let (failed, cpu) = failed_and_cpu(r);
     println!(
         "merge: {} runs ({} failed) from {} shards in {:.2} s (the shards' runs: {:.2} s wall{cpu} in all); wrote {}",
         r.rows.len(),

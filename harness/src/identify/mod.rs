@@ -35,6 +35,10 @@ pub enum IdentifyError {
     Output(String),
 }
 
+/// `--max-gap` and `--dist` when not given (also what [`IdentifyArgs::command_line`] leaves out).
+pub const DEFAULT_MAX_GAP: f64 = 10.0;
+pub const DEFAULT_DIST: &str = "dist";
+
 #[derive(Debug, Clone, Args)]
 pub struct IdentifyArgs {
     /// CSV with columns t [s], x [rad], xd [rad] and optionally u [V].
@@ -49,13 +53,13 @@ pub struct IdentifyArgs {
     #[arg(long)]
     pub counts_per_rev: Option<f64>,
     /// Largest step accepted, in median steps.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = DEFAULT_MAX_GAP)]
     pub max_gap: f64,
     /// Identify the parts between larger gaps separately instead of refusing the file.
     #[arg(long)]
     pub split_gaps: bool,
     /// Where ServoIdentifier.fmu and ServoPlant.fmu are (`servo-harness package` writes them).
-    #[arg(long, default_value = "dist")]
+    #[arg(long, default_value = DEFAULT_DIST)]
     pub dist: PathBuf,
     /// Smallest excitation (the identifier's output, mean over the tail) called rich enough.
     #[arg(long, default_value_t = report::DEFAULT_MIN_EXCITATION)]
@@ -71,13 +75,13 @@ impl IdentifyArgs {
         if let Some(n) = self.counts_per_rev {
             words.push(format!("--counts-per-rev {n}"));
         }
-        if self.max_gap != 10.0 {
+        if self.max_gap != DEFAULT_MAX_GAP {
             words.push(format!("--max-gap {}", self.max_gap));
         }
         if self.split_gaps {
             words.push("--split-gaps".into());
         }
-        if self.dist != std::path::Path::new("dist") {
+        if self.dist != std::path::Path::new(DEFAULT_DIST) {
             words.push(format!("--dist {}", self.dist.display()));
         }
         if self.min_excitation != report::DEFAULT_MIN_EXCITATION {
