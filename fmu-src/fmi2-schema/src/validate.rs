@@ -57,6 +57,16 @@ impl ModelDescription {
         if self.fmi_version.trim() != "2.0" {
             return Err(SchemaError::Version { found: self.fmi_version.clone(), expected: "\"2.0\"" });
         }
+        self.validate_variables()?;
+        self.validate_units()?;
+        self.validate_display_units()?;
+        self.validate_structure()?;
+        self.validate_outputs_listed("ModelStructure/Outputs")
+    }
+
+    /// Every variable: a name of its own, one type element, no settable alias, and start and
+    /// range that fit its type.
+    fn validate_variables(&self) -> Result<(), SchemaError> {
         let vars = &self.model_variables.variables;
         let mut names = HashSet::new();
         let mut refs: HashMap<(u32, &'static str), &str> = HashMap::new();
@@ -92,8 +102,13 @@ impl ModelDescription {
             }
             check_start_and_range(v)?;
         }
-        self.validate_units()?;
-        self.validate_display_units()?;
+        Ok(())
+    }
+
+    /// Every index in ModelStructure names a variable (an output where the list is Outputs),
+    /// and so does every dependency.
+    fn validate_structure(&self) -> Result<(), SchemaError> {
+        let vars = &self.model_variables.variables;
         let n = vars.len();
         let lists = [
             ("Outputs", &self.model_structure.outputs),
@@ -117,7 +132,7 @@ impl ModelDescription {
                 }
             }
         }
-        self.validate_outputs_listed("ModelStructure/Outputs")
+        Ok(())
     }
 
     /// Every output is listed in ModelStructure (`list` names it in the error). For an FMI

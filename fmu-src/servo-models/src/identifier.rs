@@ -132,6 +132,14 @@ impl Default for IdentifierParams {
 /// restored state's reference may lag its time, so no state can stall the next step.
 const MAX_DRAWS_PER_STEP: f64 = 1e6;
 
+/// The first `(name, value)` for which `bad` holds, as the error "`name` `rule`, got `value`".
+fn refuse_any<const N: usize>(values: [(&str, f64); N], bad: impl Fn(f64) -> bool, rule: &str) -> Result<(), String> {
+    match values.into_iter().find(|&(_, value)| bad(value)) {
+        Some((name, value)) => Err(format!("{name} {rule}, got {value}")),
+        None => Ok(()),
+    }
+}
+
 impl IdentifierParams {
     pub fn validate(&self) -> Result<(), String> {
         self.check_reals()?;
@@ -140,7 +148,18 @@ impl IdentifierParams {
 
     /// Every real parameter finite, and those with a sign or a range inside it.
     fn check_reals(&self) -> Result<(), String> {
-        let finite = [
+        refuse_any(self.real_parameters(), |v| !v.is_finite(), "must be finite")?;
+        refuse_any(self.positive_parameters(), |v| v <= 0.0, "must be > 0")?;
+        refuse_any(self.non_negative_parameters(), |v| v < 0.0, "must be >= 0")?;
+        if self.ls_lambda > 1.0 {
+            return Err(format!("ls_lambda must be in (0, 1], got {}", self.ls_lambda));
+        }
+        Ok(())
+    }
+
+    /// Every real parameter, by its name in the model description.
+    fn real_parameters(&self) -> [(&'static str, f64); 31] {
+        [
             ("kp", self.kp),
             ("kd", self.kd),
             ("u_max", self.u_max),
@@ -172,13 +191,12 @@ impl IdentifierParams {
             ("k2", self.k2),
             ("pe_window", self.pe_window),
             ("max_substep", self.max_substep),
-        ];
-        for (name, value) in finite {
-            if !value.is_finite() {
-                return Err(format!("{name} must be finite, got {value}"));
-            }
-        }
-        let positive = [
+        ]
+    }
+
+    /// The real parameters that must be > 0.
+    fn positive_parameters(&self) -> [(&'static str, f64); 9] {
+        [
             ("u_max", self.u_max),
             ("filter_a1", self.filter_a1),
             ("filter_a0", self.filter_a0),
@@ -188,13 +206,12 @@ impl IdentifierParams {
             ("ref_ts", self.ref_ts),
             ("pe_window", self.pe_window),
             ("max_substep", self.max_substep),
-        ];
-        for (name, value) in positive {
-            if value <= 0.0 {
-                return Err(format!("{name} must be > 0, got {value}"));
-            }
-        }
-        let non_negative = [
+        ]
+    }
+
+    /// The real parameters that must be >= 0.
+    fn non_negative_parameters(&self) -> [(&'static str, f64); 8] {
+        [
             ("mu", self.mu),
             ("Gamma_gamma1", self.gamma_gamma1),
             ("Gamma_gamma2", self.gamma_gamma2),
@@ -203,16 +220,7 @@ impl IdentifierParams {
             ("b_min", self.b_min),
             ("ls_p0", self.ls_p0),
             ("ref_power", self.ref_power),
-        ];
-        for (name, value) in non_negative {
-            if value < 0.0 {
-                return Err(format!("{name} must be >= 0, got {value}"));
-            }
-        }
-        if self.ls_lambda > 1.0 {
-            return Err(format!("ls_lambda must be in (0, 1], got {}", self.ls_lambda));
-        }
-        Ok(())
+        ]
     }
 
     /// The integer choices, and what the tracking controllers need of the real parameters.
@@ -307,6 +315,16 @@ struct PreviousSample {
 struct Commands {
     u: f64,
     ue: f64,
+}
+
+/// The positions and filtered velocity of one instant: the plant's measured `x` and `v`, the
+/// model's `xe`, and the output error `eps = x - xe`.
+#[derive(Clone, Copy)]
+struct Sensed {
+    x: f64,
+    v: f64,
+    xe: f64,
+    eps: f64,
 }
 
 /// The computation of instant `t_k`, not yet committed.
@@ -569,19 +587,8 @@ impl Identifier {
         // Mode and reference.
         let (tracking, theta_bar, steps, r) = self.mode_and_reference(t);
         let p = &self.params;
-
-        // Control of the plant.
-        let u_command = match theta_bar {
-            // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
-            // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.
-            Some(tb) => (tb[0] * sin_x + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x)) / tb[2],
-            None => p.kp * (r.xd - x) - p.kd * v,
-        };
-
-        // The model's loop, saturated and quantized exactly like the plant's (docs/design.md section 2).
+        let commands = self.commands(x, sin_x, [v, ve], theta_bar, &r);
         let [xe, xe_dot] = self.model;
-        let ue_command = quantize::dac(p.kp * (r.xd - xe) - p.kd * ve, p.u_max, p.dac_bits);
-        let commands = Commands { u: u_command, ue: ue_command };
         // With u_delay = 1 the plant gets the previous instant's command: the model gets
         // its own previous command too, and phi carries what the model really got.
         let Commands { u, ue } = if p.u_delay == 1 { self.delayed } else { commands };
@@ -605,16 +612,43 @@ impl Identifier {
         let smp = &mut self.sample;
         (smp.filters, smp.steps, smp.theta_bar, smp.tracking) = (filters, steps, theta_bar, tracking);
         (smp.u, smp.ue, smp.commands, smp.s, smp.phi, smp.cos_xe, smp.sin_x) = (u, ue, commands, s, phi, cos_xe, sin_x);
+        self.outputs = self.outputs_of(Sensed { x, v, xe, eps }, Commands { u, ue }, r.xd, tracking);
+        self.dirty = false;
+    }
+
+    /// The plant's command at instant `t_k` (PD, or the tracking law once the estimates are in
+    /// charge) and the model's, from its own PD loop saturated and quantized exactly like the
+    /// plant's (docs/design.md section 2). `velocities` are the filtered `[v, ve]`.
+    #[inline(always)]
+    fn commands(&self, x: f64, sin_x: f64, velocities: [f64; 2], theta_bar: Option<[f64; 4]>, r: &ReferenceSample) -> Commands {
+        let p = &self.params;
+        let [v, ve] = velocities;
+        let u = match theta_bar {
+            // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
+            // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.
+            Some(tb) => (tb[0] * sin_x + tb[1] * v - tb[3] + r.xd_ddot + p.k1 * (r.xd_dot - v) + p.k2 * (r.xd - x)) / tb[2],
+            None => p.kp * (r.xd - x) - p.kd * v,
+        };
+        let xe = self.model[0];
+        let ue = quantize::dac(p.kp * (r.xd - xe) - p.kd * ve, p.u_max, p.dac_bits);
+        Commands { u, ue }
+    }
+
+    /// The outputs of instant `t_k`, from what was sensed and applied and the committed
+    /// estimates.
+    #[inline(always)]
+    fn outputs_of(&self, sensed: Sensed, applied: Commands, xd: f64, tracking: bool) -> IdentifierOutputs {
+        let Sensed { x, v, xe, eps } = sensed;
         let th = self.theta_hat;
         let ls_std = self.rls.std();
-        self.outputs = IdentifierOutputs {
-            u,
-            xd: r.xd,
+        IdentifierOutputs {
+            u: applied.u,
+            xd,
             v,
             xe,
             eps,
-            ue,
-            e: r.xd - x,
+            ue: applied.ue,
+            e: xd - x,
             tracking,
             gamma1_hat: th[0],
             gamma2_hat: th[1],
@@ -630,8 +664,7 @@ impl Identifier {
             gamma2_ls_std: ls_std[1],
             b_ls_std: ls_std[2],
             d_ls_std: ls_std[3],
-        };
-        self.dirty = false;
+        }
     }
 
     /// The filter states at the current instant: started at rest at the measurement `x` on
