@@ -493,17 +493,11 @@ pub fn interface_table(md: &ModelDescription) -> String {
     let cell = |text: &str| text.replace('|', "\\|");
     let mut table = String::from("| name | type | causality | start | unit | meaning |\n|---|---|---|---|---|---|\n");
     for v in &md.model_variables.variables {
-        let start = match v.start() {
-            Some(StartValue::Real(x)) => number(x),
-            Some(StartValue::Integer(i)) => i.to_string(),
-            Some(StartValue::Boolean(b)) => b.to_string(),
-            Some(StartValue::String(s)) => format!("{s:?}"),
+        let start = declared_start(v).unwrap_or_default();
+        let unit = match unit_and_display(md, v) {
+            Some((unit, Some(display))) => format!("{unit} (shown in {display})"),
+            Some((unit, None)) => unit.to_string(),
             None => String::new(),
-        };
-        let unit = match (v.unit(), md.display_unit_of(v)) {
-            (Some(unit), Some(du)) => format!("{unit} (shown in {})", du.name),
-            (Some(unit), None) => unit.to_string(),
-            _ => String::new(),
         };
         let ty = v.var_type().map_or("", |t| t.name());
         let row = [ty, v.causality.name(), &start, &unit, v.description.as_deref().unwrap_or("")].map(cell);
@@ -516,28 +510,37 @@ pub fn interface_table(md: &ModelDescription) -> String {
 /// display unit when the variable names one (`0.25 (14.3239 deg)`); `calculated` for
 /// variables the FMU computes.
 pub fn start_text(md: &ModelDescription, v: &ScalarVariable) -> String {
-    match v.start() {
-        Some(StartValue::Real(x)) => match md.display_unit_of(v) {
-            Some(du) if x != 0.0 => format!("{} ({} {})", number(x), short(du.convert(x)), du.name),
-            _ => number(x),
-        },
-        Some(StartValue::Integer(i)) => i.to_string(),
-        Some(StartValue::Boolean(b)) => b.to_string(),
-        Some(StartValue::String(s)) => format!("{s:?}"),
-        None => match v.effective_initial() {
-            Some(Initial::Calculated) => "calculated".into(),
-            _ => String::new(),
-        },
+    let Some(start) = declared_start(v) else {
+        return if matches!(v.effective_initial(), Some(Initial::Calculated)) { "calculated".into() } else { String::new() };
+    };
+    match (v.start(), md.display_unit_of(v)) {
+        (Some(StartValue::Real(x)), Some(du)) if x != 0.0 => format!("{start} ({} {})", short(du.convert(x)), du.name),
+        _ => start,
     }
+}
+
+/// The start value as the model description declares it (`1e-9`, `3`, `true`, `"text"`).
+fn declared_start(v: &ScalarVariable) -> Option<String> {
+    Some(match v.start()? {
+        StartValue::Real(x) => number(x),
+        StartValue::Integer(i) => i.to_string(),
+        StartValue::Boolean(b) => b.to_string(),
+        StartValue::String(s) => format!("{s:?}"),
+    })
 }
 
 /// The unit, with the display unit a tool shows it in (`rad, shown in deg`).
 pub fn unit_text(md: &ModelDescription, v: &ScalarVariable) -> String {
-    match (v.unit(), md.display_unit_of(v)) {
-        (Some(unit), Some(du)) => format!("{unit}, shown in {}", du.name),
-        (Some(unit), None) => unit.to_string(),
-        _ => String::new(),
+    match unit_and_display(md, v) {
+        Some((unit, Some(display))) => format!("{unit}, shown in {display}"),
+        Some((unit, None)) => unit.to_string(),
+        None => String::new(),
     }
+}
+
+/// The variable's unit and the name of the display unit it is shown in, if it names one.
+fn unit_and_display<'a>(md: &'a ModelDescription, v: &'a ScalarVariable) -> Option<(&'a str, Option<&'a str>)> {
+    Some((v.unit()?, md.display_unit_of(v).map(|du| du.name.as_str())))
 }
 
 fn range_text(v: &ScalarVariable) -> String {
