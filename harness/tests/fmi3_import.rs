@@ -1,7 +1,7 @@
 //! FMI 3.0 FMUs in the harness: the identification experiment with both FMUs in FMI 2.0,
 //! both in FMI 3.0 and mixed gives the same trajectories bit for bit (in process and through
 //! the supervised worker of `servo-harness run`, and from an SSP archive of the FMI 3.0 pair);
-//! `info` shows the FMI 3.0 declarations; a
+//! `info` shows the FMI 3.0 declarations; a `Float64` array is recorded element by element; a
 //! repackaged archive with an edited instantiation token is refused by the FMU.
 
 mod common;
@@ -161,17 +161,93 @@ fn info_shows_the_fmi3_declarations() {
     assert!(fmi2.contains("(34 of 34 functions resolved)"), "{fmi2}");
 }
 
-/// The array `theta_hat` is shown but not connected or recorded; the error names it.
+/// The array `theta_hat` cannot be connected, nor written to an SSP archive as a recorded
+/// variable: the errors name it, and the line. Asked for as an array, a scalar is refused with what it is; an instance reads
+/// `theta_ls` into four values (its scalars, bit for bit) and refuses room for three.
 #[test]
-fn an_array_is_refused_by_name() {
+fn an_array_is_not_connected_and_a_scalar_is_not_an_array() {
     let fmu = Fmu::load(common::servo_fmus().join("fmi3/ServoIdentifier.fmu")).unwrap();
     let e = fmu.real("theta_hat").unwrap_err().to_string();
     assert!(e.contains("\"theta_hat\" is an FMI 3.0 array (Float64[4]), and only scalars are connected"), "{e}");
+    let e = fmu.real_array("gamma1_hat").unwrap_err().to_string();
+    assert!(e.contains("\"gamma1_hat\" is not an array this importer reads: it is a scalar (Float64)"), "{e}");
+    let (array, dims) = fmu.real_array("theta_ls").unwrap();
+    assert_eq!((array.vr.vr(), array.len, dims), (201, 4, vec![4]));
+    let mut inst = fmu.instantiate("arrays").unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let e = inst.get_real_array(array, &mut [0.0; 3]).unwrap_err().to_string();
+    assert!(e.contains("the array of value reference 201 has 4 elements, but room for 3 was given"), "{e}");
+    let mut theta_ls = [f64::NAN; 4];
+    inst.get_real_array(array, &mut theta_ls).unwrap();
+    let scalars = ["gamma1_ls", "gamma2_ls", "b_ls", "d_ls"].map(|n| inst.get_real(fmu.real(n).unwrap()).unwrap());
+    assert_eq!(theta_ls.map(f64::to_bits), scalars.map(f64::to_bits));
     let mut exp = experiment("identify_fmi3");
-    exp.record.push(("ident.theta_hat".into(), Some(99)));
+    exp.connections.push(("ident.theta_hat".into(), "plant.u".into(), Some(77)));
     let fmus = exp.load_fmus(&mut FmuCache::new()).unwrap();
     let e = exp.build(&fmus).err().expect("refused").to_string();
-    assert!(e.contains(":99:") && e.contains("theta_hat"), "{e}");
+    assert!(e.contains(":77:") && e.contains("theta_hat") && e.contains("only scalars are connected"), "{e}");
+    // Recorded, it has no SSP 1.0 connector: `ssp` refuses it rather than leave it out.
+    let mut exp = experiment("identify_fmi3");
+    exp.record.push(("ident.theta_hat".into(), Some(88)));
+    let dir = tempfile::tempdir().unwrap();
+    let e = cosim_master::ssp::write_ssp(&exp, &fmus, &dir.path().join("arrays.ssp")).expect_err("refused").to_string();
+    assert!(e.contains(":88:") && e.contains("ident.theta_hat is an FMI 3.0 array (Float64[4]): SSP 1.0 connectors are scalars"), "{e}");
+    assert!(!dir.path().join("arrays.ssp").exists());
+}
+
+/// Recorded, an FMI 3.0 array gives a column per element (`ident.theta_hat[1]` to `[4]`),
+/// each equal at every row, bit for bit, to the scalar output it mirrors; in process and in
+/// the CSV of `servo-harness run`'s supervised worker alike.
+#[test]
+fn an_array_is_recorded_element_by_element() {
+    let mirrors = [("theta_hat", ["gamma1_hat", "gamma2_hat", "b_hat", "d_hat"]), ("theta_ls", ["gamma1_ls", "gamma2_ls", "b_ls", "d_ls"])];
+    let mut exp = experiment("identify_fmi3");
+    exp.stop = 5.0;
+    // With the disturbance estimated too, so that all eight elements move.
+    let ident = exp.fmus.iter_mut().find(|f| f.name == "ident").unwrap();
+    ident.starts.push(("bias".into(), toml::Value::Boolean(true), None));
+    for port in ["ident.theta_hat", "ident.theta_ls", "ident.d_hat", "ident.d_ls"] {
+        exp.record.push((port.into(), None));
+    }
+    let rec = exp.run(&mut FmuCache::new()).unwrap();
+    assert_eq!(rec.names.len(), 15 + 2 + 8);
+    for (array, scalars) in mirrors {
+        for (i, scalar) in scalars.iter().enumerate() {
+            let name = format!("ident.{array}[{}]", i + 1);
+            let element = rec.column(&name).unwrap_or_else(|| panic!("no column {name} in {:?}", rec.names));
+            let mirrored = rec.column(&format!("ident.{scalar}")).unwrap();
+            assert_ne!(mirrored[0].to_bits(), mirrored[rec.rows() - 1].to_bits(), "{scalar} never moved");
+            for (r, (p, q)) in element.iter().zip(&mirrored).enumerate() {
+                assert_eq!(p.to_bits(), q.to_bits(), "{name} against {scalar}, row {r}: {p} vs {q}");
+            }
+        }
+    }
+
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(experiment_file("identify_fmi3")).unwrap();
+    let with_arrays =
+        text.replace("stop = 60.0", "stop = 5.0").replace("\"ident.excitation\",", "\"ident.excitation\", \"ident.theta_hat\",");
+    let file = dir.path().join("arrays.toml");
+    std::fs::write(&file, with_arrays).unwrap();
+    let dist = common::servo_fmus();
+    let out = dir.path().join("out");
+    let o = Command::new(EXE)
+        .args(["run".as_ref(), file.as_os_str(), "--out".as_ref(), out.as_os_str()])
+        .args(["--fmu", &format!("plant={}", dist.join("fmi3/ServoPlant.fmu").display())])
+        .args(["--fmu", &format!("ident={}", dist.join("fmi3/ServoIdentifier.fmu").display())])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("identify_fmi3.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"));
+    let (g1, e1, b, e3) = (at("ident.gamma1_hat"), at("ident.theta_hat[1]"), at("ident.b_hat"), at("ident.theta_hat[3]"));
+    assert_eq!(header.len(), 16 + 4);
+    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 5001);
+    assert!(rows.iter().all(|r| r[g1] == r[e1] && r[b] == r[e3]), "theta_hat[1] or [3] differs from gamma1_hat or b_hat in the CSV");
 }
 
 /// The archive repackaged with another instantiation token in its description: the binary

@@ -142,10 +142,16 @@ pub enum FmiError {
     UnknownVariable { fmu: String, name: String, suggestion: Option<String> },
     #[error("{fmu}: variable {name:?} is {why}")]
     NotScalar { fmu: String, name: String, why: String },
+    #[error("{fmu}: variable {name:?} is not an array this importer reads: {why}")]
+    NotArray { fmu: String, name: String, why: String },
     #[error("{fmu}: variable {name:?} is {found}, not {expected}")]
     TypeMismatch { fmu: String, name: String, expected: &'static str, found: &'static str },
     #[error("{instance}: {function}: {count} value references but {values} values")]
     LengthMismatch { instance: String, function: &'static str, count: usize, values: usize },
+    #[error("{instance}: the array of value reference {vr} has {len} elements, but room for {values} was given")]
+    ArrayLength { instance: String, vr: u32, len: usize, values: usize },
+    #[error("{instance}: an FMI 2.0 instance has no arrays")]
+    NoArrays { instance: String },
     #[error("{instance}: {function}: string value contains a NUL byte")]
     NulInString { instance: String, function: &'static str },
     #[error("{instance}: {function} returned a null pointer")]

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 
+use fmi2_schema::fmi3_read::Dimension;
 use fmi2_schema::{Causality, CoSimulation, ModelDescription, ScalarVariable, VarType};
 
 use super::archive::{self, Limits};
@@ -219,6 +220,34 @@ impl Fmu {
     pub fn var(&self, name: &str) -> Result<VarRef, FmiError> {
         let (_, v) = self.variable(name)?;
         Ok(VarRef::new(self.scalar_type(v)?, v.value_reference))
+    }
+
+    /// An FMI 3.0 `Float64` array of fixed dimensions: its handle and its dimensions, or
+    /// why it is none (a scalar, an array of another type, or one sized by a structural
+    /// parameter, whose value this importer does not read).
+    pub fn real_array(&self, name: &str) -> Result<(RealArrayRef, Vec<usize>), FmiError> {
+        let (_, v) = self.variable(name)?;
+        let not = |why: String| FmiError::NotArray { fmu: self.model_name().to_string(), name: name.to_string(), why };
+        let declared = match &v.fmi3 {
+            Some(d) if !d.dimensions.is_empty() => d,
+            _ => return Err(not(format!("it is a scalar ({})", v.type_text()))),
+        };
+        if declared.type_name != "Float64" {
+            return Err(not(format!("{}: only Float64 arrays are read", declared.type_text())));
+        }
+        let dims = declared
+            .dimensions
+            .iter()
+            .map(|d| match *d {
+                Dimension::Fixed(n) => usize::try_from(n).map_err(|_| not(format!("dimension {n} is too large"))),
+                Dimension::Variable(vr) => Err(not(format!("its size is the value of the structural parameter of value reference {vr}"))),
+            })
+            .collect::<Result<Vec<usize>, _>>()?;
+        let len = dims
+            .iter()
+            .try_fold(1usize, |n, &d| n.checked_mul(d))
+            .ok_or_else(|| not(format!("{} elements overflow", declared.type_text())))?;
+        Ok((RealArrayRef { vr: RealRef(v.value_reference), len }, dims))
     }
 
     /// The variable's type among those [`VarRef`] covers, or why it has none (an FMI 3.0

@@ -483,6 +483,19 @@ impl Instance {
         .map(drop)
     }
 
+    /// The elements of an FMI 3.0 `Float64` array, row-major, into `out` (`array.len` of
+    /// them): one `fmi3GetFloat64` of one value reference.
+    pub fn get_real_array(&mut self, array: RealArrayRef, out: &mut [f64]) -> Result<(), FmiError> {
+        if out.len() != array.len {
+            return Err(FmiError::ArrayLength { instance: self.name.clone(), vr: array.vr.0, len: array.len, values: out.len() });
+        }
+        let (vr, values, n) = (std::ptr::from_ref(&array.vr).cast(), out.as_mut_ptr(), out.len());
+        match &self.api {
+            Api::Fmi3(f) => call!(self, "fmi3GetFloat64", f.get_float64(vr, 1, values, n)).map(drop),
+            Api::Fmi2(_) => Err(FmiError::NoArrays { instance: self.name.clone() }),
+        }
+    }
+
     #[inline]
     pub fn set_reals(&mut self, vrs: &[RealRef], values: &[f64]) -> Result<(), FmiError> {
         self.lengths(("fmi2SetReal", "fmi3SetFloat64"), vrs.len(), values.len())?;

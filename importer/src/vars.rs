@@ -36,6 +36,15 @@ handle!(
     StringRef
 );
 
+/// An FMI 3.0 `Float64` array of fixed size: its value reference, and the number of its
+/// elements (the product of its dimensions), which one `fmi3GetFloat64` reads in row-major
+/// order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct RealArrayRef {
+    pub vr: RealRef,
+    pub len: usize,
+}
+
 /// A handle of any type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum VarRef {

@@ -1,9 +1,9 @@
 //! What a run records: the [`Recording`] it returns, and the plan by which each row is read.
 
-use fmi_importer::{BooleanRef, FmiError, Instance, IntegerRef, RealRef, VarRef};
+use fmi_importer::{BooleanRef, FmiError, Instance, IntegerRef, RealArrayRef, RealRef, VarRef};
 
 use crate::activity::{Activity, Call};
-use crate::system::{Link, LinkKind, Probe, Unit};
+use crate::system::{Link, LinkKind, Probe, Probed, Unit};
 
 /// What was recorded: one row per recorded communication point, `time` first.
 #[derive(Debug, Clone, Default)]
@@ -94,13 +94,16 @@ struct UnitBatches {
     reals_at: Option<usize>,
     integers: Batch<IntegerRef>,
     booleans: Batch<BooleanRef>,
+    /// FMI 3.0 arrays, one `fmi3GetFloat64` each, with the first of their consecutive columns.
+    arrays: Vec<(RealArrayRef, usize)>,
     /// The connection whose output read also reads the Real batch (see
     /// [`RecordingPlan::fold_into_links`]): `[its output, the batch...]`.
     folded: Option<(usize, Vec<RealRef>)>,
 }
 
 /// How a row is read at a recorded communication point: per unit one `fmi2GetReal`,
-/// `fmi2GetInteger` and `fmi2GetBoolean` for all its recorded variables. Real values whose
+/// `fmi2GetInteger` and `fmi2GetBoolean` for all its recorded scalars, and one
+/// `fmi3GetFloat64` per recorded array. Real values whose
 /// columns follow one another are read straight into the row, the others into a buffer and
 /// scattered. A unit's Real batch may instead ride on the read of one of its connected
 /// outputs ([`RecordingPlan::fold_into_links`]). The buffers are allocated once, so sampling
@@ -114,18 +117,21 @@ pub(crate) struct RecordingPlan {
 }
 
 impl RecordingPlan {
-    /// The plan for `probes` (column `c + 1` is probe `c`, column 0 the time) over `units`
-    /// units.
+    /// The plan for `probes` over `units` units: column 0 is the time, then the probes'
+    /// columns in order (an array's elements one after another).
     pub(crate) fn new(units: usize, probes: &[Probe]) -> Self {
         let mut batches: Vec<UnitBatches> = (0..units).map(|_| UnitBatches::default()).collect();
-        for (c, p) in probes.iter().enumerate() {
+        let mut column = 1;
+        for p in probes {
             let unit = &mut batches[p.unit];
             match p.var {
-                VarRef::Real(r) => unit.reals.push(r, c + 1),
-                VarRef::Integer(r) => unit.integers.push(r, c + 1),
-                VarRef::Boolean(r) => unit.booleans.push(r, c + 1),
-                VarRef::String(_) => unreachable!("refused in System::record"),
+                Probed::Scalar(VarRef::Real(r)) => unit.reals.push(r, column),
+                Probed::Scalar(VarRef::Integer(r)) => unit.integers.push(r, column),
+                Probed::Scalar(VarRef::Boolean(r)) => unit.booleans.push(r, column),
+                Probed::Scalar(VarRef::String(_)) => unreachable!("refused in System::record"),
+                Probed::RealArray(a) => unit.arrays.push((a, column)),
             }
+            column += p.var.columns();
         }
         for b in &mut batches {
             b.reals_at = b.reals.consecutive_from();
@@ -133,13 +139,7 @@ impl RecordingPlan {
         // One more Real for a connected output read with the batch.
         let most =
             batches.iter().map(|b| (b.reals.refs.len() + 1).max(b.integers.refs.len()).max(b.booleans.refs.len())).max().unwrap_or(0);
-        RecordingPlan {
-            units: batches,
-            width: probes.len() + 1,
-            reals: vec![0.0; most],
-            integers: vec![0; most],
-            booleans: vec![false; most],
-        }
+        RecordingPlan { units: batches, width: column, reals: vec![0.0; most], integers: vec![0; most], booleans: vec![false; most] }
     }
 
     /// Lets the read of a connected Real output also read its unit's recorded Reals, where
@@ -216,6 +216,17 @@ impl RecordingPlan {
         })
     }
 
+    /// Reads one unit's recorded FMI 3.0 arrays into their columns of `row`. Out of line:
+    /// most systems record none, and their loop should not carry this one.
+    #[inline(never)]
+    fn read_arrays(plan: &UnitBatches, u: usize, inst: &mut Instance, act: &Activity, row: &mut [f64]) -> Result<(), FmiError> {
+        for &(array, first) in &plan.arrays {
+            act.calling(u, Call::GetReal);
+            inst.get_real_array(array, &mut row[first..first + array.len])?;
+        }
+        Ok(())
+    }
+
     /// Reads one unit's recorded values into `row`, through the buffers where needed (its
     /// Reals unless `reals_read`).
     #[inline]
@@ -240,6 +251,9 @@ impl RecordingPlan {
                     }
                 }
             }
+        }
+        if !plan.arrays.is_empty() {
+            Self::read_arrays(plan, u, inst, act, row)?;
         }
         let n = plan.integers.refs.len();
         if n > 0 {

@@ -283,7 +283,7 @@ fn connectors(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<Vec<Connector>>, Ssp
         declare(ia, &va)?;
         declare(ib, &vb)?;
     }
-    for (r, _) in &exp.record {
+    for (r, line) in &exp.record {
         match r.strip_suffix(".*") {
             Some(unit) => {
                 let (i, _) = unit_of(&format!("{unit}.*"))?;
@@ -294,11 +294,29 @@ fn connectors(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<Vec<Connector>>, Ssp
             }
             None => {
                 let (i, v) = unit_of(r)?;
+                refuse_array(exp, &fmus[i], r, &v, *line)?;
                 declare(i, &v)?;
             }
         }
     }
     Ok(connectors)
+}
+
+/// A recorded FMI 3.0 array has no SSP 1.0 connector (they are scalars), so the archive
+/// could not record it: refused rather than left out.
+fn refuse_array(exp: &Experiment, fmu: &Fmu, port: &str, var: &str, line: Option<usize>) -> Result<(), SspError> {
+    let Ok((_, sv)) = fmu.variable(var) else { return Ok(()) };
+    match sv.fmi3.as_ref().filter(|d| !d.dimensions.is_empty()) {
+        None => Ok(()),
+        Some(d) => Err(SspError::Experiment(crate::experiment::ExperimentError {
+            file: exp.file.clone(),
+            line,
+            message: format!(
+                "{port} is an FMI 3.0 array ({}): SSP 1.0 connectors are scalars, so an SSP archive cannot record it",
+                d.type_text()
+            ),
+        })),
+    }
 }
 
 /// Declares `var` of component `i` as a connector, unless it is one already or has no kind.

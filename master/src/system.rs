@@ -63,6 +63,8 @@ pub enum MasterError {
     BadValue { port: String, value: String, expected: &'static str },
     #[error("{port}: a String variable cannot be recorded (only Real, Integer and Boolean)")]
     NotRecordable { port: String },
+    #[error("{port}: an array of {elements} elements is not recorded (1 to {MAX_RECORDED_ELEMENTS} elements, one column each)")]
+    ArrayNotRecordable { port: String, elements: usize },
     #[error("algebraic loop of direct feedthrough: {}", cycle.join(" -> "))]
     AlgebraicLoop { cycle: Vec<String> },
     #[error("{unit}: variable communication step sizes are needed, but the FMU does not declare canHandleVariableCommunicationStepSize")]
@@ -126,8 +128,30 @@ pub(crate) struct Start {
 
 pub(crate) struct Probe {
     pub(crate) unit: usize,
-    pub(crate) var: VarRef,
+    pub(crate) var: Probed,
 }
+
+/// What a probe reads: one scalar (one column), or every element of an FMI 3.0 `Float64`
+/// array (one column each, row-major).
+#[derive(Clone, Copy)]
+pub(crate) enum Probed {
+    Scalar(VarRef),
+    RealArray(RealArrayRef),
+}
+
+impl Probed {
+    /// The number of columns it fills.
+    pub(crate) fn columns(self) -> usize {
+        match self {
+            Probed::Scalar(_) => 1,
+            Probed::RealArray(a) => a.len,
+        }
+    }
+}
+
+/// Most elements of one recorded array: each is a column of every row, and a model
+/// description may declare any size.
+pub const MAX_RECORDED_ELEMENTS: usize = 1 << 16;
 
 /// Units, connections, start values and recorded variables, ready to run.
 #[derive(Default)]
@@ -184,18 +208,23 @@ impl System {
 
     /// Resolves `unit.variable` into (unit index, variable index, handle).
     pub fn resolve(&self, port: &str) -> Result<(usize, usize, VarRef), MasterError> {
+        let (u, index, var) = self.locate(port)?;
+        Ok((u, index, self.units[u].fmu.var(var)?))
+    }
+
+    /// The unit index, the variable index and the variable's name of `unit.variable`.
+    fn locate<'p>(&self, port: &'p str) -> Result<(usize, usize, &'p str), MasterError> {
         let (unit, var) = port.split_once('.').ok_or_else(|| MasterError::BadPort { port: port.into() })?;
         let u = self
             .units
             .iter()
             .position(|u| u.name == unit)
             .ok_or_else(|| MasterError::UnknownUnit { name: unit.into(), known: self.units.iter().map(|u| u.name.clone()).collect() })?;
-        let fmu = &self.units[u].fmu;
-        let (index, _) = fmu.variable(var).map_err(|e| match e {
+        let (index, _) = self.units[u].fmu.variable(var).map_err(|e| match e {
             FmiError::UnknownVariable { name, suggestion, .. } => FmiError::UnknownVariable { fmu: unit.to_string(), name, suggestion },
             e => e,
         })?;
-        Ok((u, index, fmu.var(var)?))
+        Ok((u, index, var))
     }
 
     fn causality(&self, unit: usize, index: usize) -> Causality {
@@ -262,13 +291,27 @@ impl System {
         Ok(())
     }
 
-    /// Records a variable (any causality) at every recorded communication point.
+    /// Records a variable (any causality) at every recorded communication point: a scalar
+    /// as the column `port`, an FMI 3.0 `Float64` array as one column per element,
+    /// `port[i]` (`port[i,j]` for two dimensions, ...; indices from 1, row-major).
     pub fn record(&mut self, port: &str) -> Result<(), MasterError> {
-        let (u, _, var) = self.resolve(port)?;
+        let (u, index, name) = self.locate(port)?;
+        let fmu = &self.units[u].fmu;
+        let is_array = fmu.variables()[index].fmi3.as_ref().is_some_and(|d| !d.dimensions.is_empty());
+        if is_array {
+            let (array, dims) = fmu.real_array(name)?;
+            if array.len == 0 || array.len > MAX_RECORDED_ELEMENTS {
+                return Err(MasterError::ArrayNotRecordable { port: port.into(), elements: array.len });
+            }
+            self.names.extend(element_names(port, &dims));
+            self.probes.push(Probe { unit: u, var: Probed::RealArray(array) });
+            return Ok(());
+        }
+        let var = fmu.var(name)?;
         if let VarRef::String(_) = var {
             return Err(MasterError::NotRecordable { port: port.into() });
         }
-        self.probes.push(Probe { unit: u, var });
+        self.probes.push(Probe { unit: u, var: Probed::Scalar(var) });
         self.names.push(port.to_string());
         Ok(())
     }
@@ -334,13 +377,48 @@ impl System {
     }
 }
 
+/// The column names of an array's elements, row-major: `port[1]`, `port[2]`, ... for one
+/// dimension, `port[1,1]`, `port[1,2]`, ... for two.
+fn element_names(port: &str, dims: &[usize]) -> Vec<String> {
+    let len: usize = dims.iter().product();
+    (0..len)
+        .map(|flat| {
+            let mut rest = flat;
+            let mut index: Vec<String> = dims
+                .iter()
+                .rev()
+                .map(|&d| {
+                    let i = rest % d;
+                    rest /= d;
+                    (i + 1).to_string()
+                })
+                .collect();
+            index.reverse();
+            format!("{port}[{}]", index.join(","))
+        })
+        .collect()
+}
+
 /// The outputs `unit.*` records: every scalar output but strings (FMI 3.0 arrays, whose
 /// elements are scalars of their own in this project's FMUs, and FMI 3.0 types without an
-/// FMI 2.0 counterpart are left out).
+/// FMI 2.0 counterpart are left out; [`System::record`] records an array named on its own).
 pub(crate) fn recordable_outputs(fmu: &Fmu) -> impl Iterator<Item = &str> {
     fmu.variables()
         .iter()
         .filter(|v| v.causality == Causality::Output && v.var_type().is_some_and(|t| t != fmi2_schema::VarType::String))
         .filter(|v| v.not_scalar_fmi2().is_none())
         .map(|v| v.name.as_str())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::element_names;
+
+    #[test]
+    fn element_names_count_from_one_in_row_major_order() {
+        assert_eq!(element_names("u.a", &[3]), ["u.a[1]", "u.a[2]", "u.a[3]"]);
+        assert_eq!(element_names("u.m", &[2, 3]), ["u.m[1,1]", "u.m[1,2]", "u.m[1,3]", "u.m[2,1]", "u.m[2,2]", "u.m[2,3]"]);
+        assert_eq!(element_names("u.c", &[2, 1, 2]), ["u.c[1,1,1]", "u.c[1,1,2]", "u.c[2,1,1]", "u.c[2,1,2]"]);
+        assert!(element_names("u.e", &[2, 0]).is_empty());
+    }
 }
