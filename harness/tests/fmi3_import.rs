@@ -161,14 +161,14 @@ fn info_shows_the_fmi3_declarations() {
     assert!(fmi2.contains("(34 of 34 functions resolved)"), "{fmi2}");
 }
 
-/// The array `theta_hat` cannot be connected, nor written to an SSP archive as a recorded
+/// The array `theta_hat` cannot be connected or set, nor written to an SSP archive as a recorded
 /// variable: the errors name it, and the line. Asked for as an array, a scalar is refused with what it is; an instance reads
 /// `theta_ls` into four values (its scalars, bit for bit) and refuses room for three.
 #[test]
 fn an_array_is_not_connected_and_a_scalar_is_not_an_array() {
     let fmu = Fmu::load(common::servo_fmus().join("fmi3/ServoIdentifier.fmu")).unwrap();
     let e = fmu.real("theta_hat").unwrap_err().to_string();
-    assert!(e.contains("\"theta_hat\" is an FMI 3.0 array (Float64[4]), and only scalars are connected"), "{e}");
+    assert!(e.contains("\"theta_hat\" is an FMI 3.0 array (Float64[4]), and only scalars are connected or set"), "{e}");
     let e = fmu.real_array("gamma1_hat").unwrap_err().to_string();
     assert!(e.contains("\"gamma1_hat\" is not an array this importer reads: it is a scalar (Float64)"), "{e}");
     let (array, dims) = fmu.real_array("theta_ls").unwrap();
@@ -188,6 +188,10 @@ fn an_array_is_not_connected_and_a_scalar_is_not_an_array() {
     let fmus = exp.load_fmus(&mut FmuCache::new()).unwrap();
     let e = exp.build(&fmus).err().expect("refused").to_string();
     assert!(e.contains(":77:") && e.contains("theta_hat") && e.contains("only scalars are connected"), "{e}");
+    let mut exp = experiment("identify_fmi3");
+    exp.fmus[1].starts.push(("theta_hat".into(), toml::Value::Float(1.0), Some(66)));
+    let e = exp.build(&fmus).err().expect("refused").to_string();
+    assert!(e.contains(":66:") && e.contains("only scalars are connected or set"), "{e}");
     // Recorded, it has no SSP 1.0 connector: `ssp` refuses it rather than leave it out.
     let mut exp = experiment("identify_fmi3");
     exp.record.push(("ident.theta_hat".into(), Some(88)));

@@ -481,7 +481,7 @@ impl ScalarVariable {
     pub fn not_scalar_fmi2(&self) -> Option<String> {
         let d = self.fmi3.as_ref()?;
         if !d.dimensions.is_empty() {
-            Some(format!("an FMI 3.0 array ({}), and only scalars are connected", d.type_text()))
+            Some(format!("an FMI 3.0 array ({}), and only scalars are connected or set", d.type_text()))
         } else if self.var_type().is_none() {
             Some(format!("of the FMI 3.0 type {}, which this importer does not read or set", d.type_name))
         } else {
