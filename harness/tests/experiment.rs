@@ -173,7 +173,7 @@ fn every_kind_of_mistake_names_the_line_and_the_variable() {
         (
             "a recorded String",
             GOOD.replace("record = [\"a.x\", \"b.*\"]", "record = [\"a.x\", \"b.label\"]"),
-            "F:8: b.label: a String variable cannot be recorded (only Real, Integer and Boolean)",
+            "F:8: b.label: a String variable cannot be recorded (only Real, Integer, Boolean and FMI 3.0 Float64 arrays)",
         ),
         ("two units of one name", GOOD.replace("name = \"b\"", "name = \"a\""), "F:15: a unit named \"a\" already exists"),
         (

@@ -9,8 +9,8 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use cosim_master::Recording;
 use cosim_master::experiment::{Experiment, FmuCache};
+use cosim_master::{Propagation, Recording};
 use fmi_importer::{FmiError, Fmu};
 
 const EXE: &str = env!("CARGO_BIN_EXE_servo-harness");
@@ -252,6 +252,41 @@ fn an_array_is_recorded_element_by_element() {
     let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 5001);
     assert!(rows.iter().all(|r| r[g1] == r[e1] && r[b] == r[e3]), "theta_hat[1] or [3] differs from gamma1_hat or b_hat in the CSV");
+}
+
+/// An array recorded just before its unit's scalars, whose Real batch rides on the read of
+/// the connected output `ident.u` (so the cell that read borrows is the array's last element),
+/// in sequential and in Jacobi propagation: every scalar column is that of the run without the
+/// array, bit for bit, and each element the scalar it mirrors.
+#[test]
+fn an_array_before_a_units_scalars_leaves_them_as_they_were_in_both_propagations() {
+    for propagation in [Propagation::Sequential, Propagation::Jacobi] {
+        let mut plain = experiment("identify_fmi3");
+        plain.stop = 2.0;
+        let mut with_array = plain.clone();
+        let first_ident = with_array.record.iter().position(|(r, _)| r.starts_with("ident.")).unwrap();
+        with_array.record.insert(first_ident, ("ident.theta_hat".into(), None));
+        let run = |exp: &Experiment| {
+            let fmus = exp.load_fmus(&mut FmuCache::new()).unwrap();
+            let mut sys = exp.build(&fmus).unwrap();
+            sys.set_propagation(propagation);
+            sys.run(exp.run_config()).unwrap()
+        };
+        let (without, with) = (run(&plain), run(&with_array));
+        assert_eq!(with.names.len(), without.names.len() + 4, "{propagation:?}");
+        assert_eq!(
+            with.names[first_ident..first_ident + 4],
+            ["ident.theta_hat[1]", "ident.theta_hat[2]", "ident.theta_hat[3]", "ident.theta_hat[4]"]
+        );
+        let bits = |rec: &Recording, name: &str| rec.column(name).unwrap().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        for name in std::iter::once("time").chain(without.names.iter().map(String::as_str)) {
+            assert_eq!(bits(&with, name), bits(&without, name), "{propagation:?}: {name}");
+        }
+        for (i, scalar) in ["gamma1_hat", "gamma2_hat", "b_hat"].iter().enumerate() {
+            let element = format!("ident.theta_hat[{}]", i + 1);
+            assert_eq!(bits(&with, &element), bits(&with, &format!("ident.{scalar}")), "{propagation:?}: {element}");
+        }
+    }
 }
 
 /// The archive repackaged with another instantiation token in its description: the binary

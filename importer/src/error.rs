@@ -150,8 +150,6 @@ pub enum FmiError {
     LengthMismatch { instance: String, function: &'static str, count: usize, values: usize },
     #[error("{instance}: the array of value reference {vr} has {len} elements, but room for {values} was given")]
     ArrayLength { instance: String, vr: u32, len: usize, values: usize },
-    #[error("{instance}: an FMI 2.0 instance has no arrays")]
-    NoArrays { instance: String },
     #[error("{instance}: {function}: string value contains a NUL byte")]
     NulInString { instance: String, function: &'static str },
     #[error("{instance}: {function} returned a null pointer")]

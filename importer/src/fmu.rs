@@ -229,7 +229,7 @@ impl Fmu {
         let (_, v) = self.variable(name)?;
         let not = |why: String| FmiError::NotArray { fmu: self.model_name().to_string(), name: name.to_string(), why };
         let declared = match &v.fmi3 {
-            Some(d) if !d.dimensions.is_empty() => d,
+            Some(d) if v.is_array() => d,
             _ => return Err(not(format!("it is a scalar ({})", v.type_text()))),
         };
         if declared.type_name != "Float64" {

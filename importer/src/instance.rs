@@ -492,7 +492,7 @@ impl Instance {
         let (vr, values, n) = (std::ptr::from_ref(&array.vr).cast(), out.as_mut_ptr(), out.len());
         match &self.api {
             Api::Fmi3(f) => call!(self, "fmi3GetFloat64", f.get_float64(vr, 1, values, n)).map(drop),
-            Api::Fmi2(_) => Err(FmiError::NoArrays { instance: self.name.clone() }),
+            Api::Fmi2(_) => Err(self.unsupported("arrays (FMI 3.0 only)")),
         }
     }
 

@@ -7,7 +7,7 @@
 //!                                   # or { schedule = [[0.0, 0.001], [10.0, 0.002]] }
 //! record_every = 1
 //! connections = ["plant.x -> ident.x", "ident.u -> plant.u"]
-//! record = ["plant.x", "ident.u", "ident.*"]   # unit.* = every output of the unit
+//! record = ["plant.x", "ident.u", "ident.*"]   # unit.* = every scalar output of the unit
 //!
 //! [[fmu]]
 //! name = "plant"

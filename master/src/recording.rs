@@ -8,7 +8,8 @@ use crate::system::{Link, LinkKind, Probe, Probed, Unit};
 /// What was recorded: one row per recorded communication point, `time` first.
 #[derive(Debug, Clone, Default)]
 pub struct Recording {
-    /// Column names without `time`, as given (`unit.variable`).
+    /// Column names without `time`, as given (`unit.variable`; an FMI 3.0 array's elements
+    /// `unit.variable[i]`).
     pub names: Vec<String>,
     /// Row-major: `[t, v_1, ..., v_n]` per row.
     pub data: Vec<f64>,

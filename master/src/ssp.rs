@@ -21,7 +21,8 @@
 //!   them when initialized with that name).
 //!
 //! Connectors are declared for every connected variable, every recorded one (so the tools that
-//! only record connectors record the same columns) and every parameter given a value. A start
+//! only record connectors record the same columns; a recorded FMI 3.0 array, which no SSP 1.0
+//! connector can carry, is refused) and every parameter given a value. A start
 //! value of an *input* that nothing drives (the disturbance `d`) is bound by the parameter set
 //! but not declared as a connector: fmpy's `simulate_ssp` sets every input connector from its
 //! connection at each step, and an input connector without a connection breaks its connection
@@ -306,7 +307,7 @@ fn connectors(exp: &Experiment, fmus: &[Fmu]) -> Result<Vec<Vec<Connector>>, Ssp
 /// could not record it: refused rather than left out.
 fn refuse_array(exp: &Experiment, fmu: &Fmu, port: &str, var: &str, line: Option<usize>) -> Result<(), SspError> {
     let Ok((_, sv)) = fmu.variable(var) else { return Ok(()) };
-    match sv.fmi3.as_ref().filter(|d| !d.dimensions.is_empty()) {
+    match sv.fmi3.as_ref().filter(|_| sv.is_array()) {
         None => Ok(()),
         Some(d) => Err(SspError::Experiment(crate::experiment::ExperimentError {
             file: exp.file.clone(),

@@ -61,7 +61,7 @@ pub enum MasterError {
     NotSettable { port: String, causality: String },
     #[error("{port}: {value} is not a valid {expected} value")]
     BadValue { port: String, value: String, expected: &'static str },
-    #[error("{port}: a String variable cannot be recorded (only Real, Integer and Boolean)")]
+    #[error("{port}: a String variable cannot be recorded (only Real, Integer, Boolean and FMI 3.0 Float64 arrays)")]
     NotRecordable { port: String },
     #[error("{port}: an array of {elements} elements is not recorded (1 to {MAX_RECORDED_ELEMENTS} elements, one column each)")]
     ArrayNotRecordable { port: String, elements: usize },
@@ -297,8 +297,7 @@ impl System {
     pub fn record(&mut self, port: &str) -> Result<(), MasterError> {
         let (u, index, name) = self.locate(port)?;
         let fmu = &self.units[u].fmu;
-        let is_array = fmu.variables()[index].fmi3.as_ref().is_some_and(|d| !d.dimensions.is_empty());
-        if is_array {
+        if fmu.variables()[index].is_array() {
             let (array, dims) = fmu.real_array(name)?;
             if array.len == 0 || array.len > MAX_RECORDED_ELEMENTS {
                 return Err(MasterError::ArrayNotRecordable { port: port.into(), elements: array.len });

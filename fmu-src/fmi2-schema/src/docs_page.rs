@@ -494,11 +494,7 @@ pub fn interface_table(md: &ModelDescription) -> String {
     let mut table = String::from("| name | type | causality | start | unit | meaning |\n|---|---|---|---|---|---|\n");
     for v in &md.model_variables.variables {
         let start = declared_start(v).unwrap_or_default();
-        let unit = match unit_and_display(md, v) {
-            Some((unit, Some(display))) => format!("{unit} (shown in {display})"),
-            Some((unit, None)) => unit.to_string(),
-            None => String::new(),
-        };
+        let unit = unit_shown(md, v, |unit, display| format!("{unit} (shown in {display})"));
         let ty = v.var_type().map_or("", |t| t.name());
         let row = [ty, v.causality.name(), &start, &unit, v.description.as_deref().unwrap_or("")].map(cell);
         table.push_str(&format!("| `{}` | {} |\n", v.name, row.join(" | ")));
@@ -531,16 +527,17 @@ fn declared_start(v: &ScalarVariable) -> Option<String> {
 
 /// The unit, with the display unit a tool shows it in (`rad, shown in deg`).
 pub fn unit_text(md: &ModelDescription, v: &ScalarVariable) -> String {
-    match unit_and_display(md, v) {
-        Some((unit, Some(display))) => format!("{unit}, shown in {display}"),
-        Some((unit, None)) => unit.to_string(),
-        None => String::new(),
-    }
+    unit_shown(md, v, |unit, display| format!("{unit}, shown in {display}"))
 }
 
-/// The variable's unit and the name of the display unit it is shown in, if it names one.
-fn unit_and_display<'a>(md: &'a ModelDescription, v: &'a ScalarVariable) -> Option<(&'a str, Option<&'a str>)> {
-    Some((v.unit()?, md.display_unit_of(v).map(|du| du.name.as_str())))
+/// The variable's unit, `shown(unit, display unit)` when it names a display unit, and empty
+/// when it has no unit.
+fn unit_shown(md: &ModelDescription, v: &ScalarVariable, shown: impl Fn(&str, &str) -> String) -> String {
+    match (v.unit(), md.display_unit_of(v)) {
+        (Some(unit), Some(du)) => shown(unit, &du.name),
+        (Some(unit), None) => unit.to_string(),
+        (None, _) => String::new(),
+    }
 }
 
 fn range_text(v: &ScalarVariable) -> String {

@@ -480,13 +480,18 @@ impl ScalarVariable {
     /// counterpart (`Float32`, `UInt8`, `Binary`, `Clock`, ...).
     pub fn not_scalar_fmi2(&self) -> Option<String> {
         let d = self.fmi3.as_ref()?;
-        if !d.dimensions.is_empty() {
+        if self.is_array() {
             Some(format!("an FMI 3.0 array ({}), and only scalars are connected or set", d.type_text()))
         } else if self.var_type().is_none() {
             Some(format!("of the FMI 3.0 type {}, which this importer does not read or set", d.type_name))
         } else {
             None
         }
+    }
+
+    /// Whether it is an FMI 3.0 array (it has dimensions).
+    pub fn is_array(&self) -> bool {
+        self.fmi3.as_ref().is_some_and(|d| !d.dimensions.is_empty())
     }
 
     /// The type as the description declares it: `Real`, or for FMI 3.0 `Float64`, `Float64[4]`.

@@ -587,7 +587,7 @@ impl Identifier {
         // Mode and reference.
         let (tracking, theta_bar, steps, r) = self.mode_and_reference(t);
         let p = &self.params;
-        let commands = self.commands(x, sin_x, [v, ve], theta_bar, &r);
+        let commands = self.commands(x, sin_x, v, ve, theta_bar, &r);
         let [xe, xe_dot] = self.model;
         // With u_delay = 1 the plant gets the previous instant's command: the model gets
         // its own previous command too, and phi carries what the model really got.
@@ -618,11 +618,10 @@ impl Identifier {
 
     /// The plant's command at instant `t_k` (PD, or the tracking law once the estimates are in
     /// charge) and the model's, from its own PD loop saturated and quantized exactly like the
-    /// plant's (docs/design.md section 2). `velocities` are the filtered `[v, ve]`.
+    /// plant's (docs/design.md section 2). `v` and `ve` are the filtered velocities.
     #[inline(always)]
-    fn commands(&self, x: f64, sin_x: f64, velocities: [f64; 2], theta_bar: Option<[f64; 4]>, r: &ReferenceSample) -> Commands {
+    fn commands(&self, x: f64, sin_x: f64, v: f64, ve: f64, theta_bar: Option<[f64; 4]>, r: &ReferenceSample) -> Commands {
         let p = &self.params;
-        let [v, ve] = velocities;
         let u = match theta_bar {
             // u = (1/b) [g1 sin x + g2 v - d + xd'' + k1 e' + k2 e]: cancels the estimated
             // nonlinearity and imposes e'' + k1 e' + k2 e = 0 if the estimates are exact.

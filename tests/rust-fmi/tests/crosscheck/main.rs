@@ -178,6 +178,9 @@ impl Wiring {
         // identify.toml lists its connections in dependency order (x -> ident.x before
         // ident.u -> plant.u), which is the order the harness propagates them in.
         let links = exp.connections.iter().map(|(a, b, _)| (port(a), port(b))).collect();
+        // One column per entry, as the harness gives a scalar: this loop does not expand
+        // `unit.*` or an FMI 3.0 array into its elements.
+        assert!(exp.record.iter().all(|(r, _)| !r.ends_with(".*")), "{}: a unit.* entry in record", exp.file.display());
         let probes = exp.record.iter().map(|(r, _)| port(r)).collect();
         Wiring { links, probes }
     }
