@@ -369,7 +369,11 @@ fn write_partial(e: &cosim_master::MasterError, path: &Path) {
     }
 }
 
-/// What a finished run prints: its time, rows and file, and the final values.
+/// Most final values `run` prints: a recorded array may add thousands of columns.
+const MAX_FINAL_VALUES: usize = 64;
+
+/// What a finished run prints: its time, rows and file, and the final values (the first
+/// [`MAX_FINAL_VALUES`] of them).
 fn print_run(exp: &Experiment, rec: &cosim_master::Recording, wall: std::time::Duration, csv: &Path) {
     let steps = ((exp.stop - exp.start)
         / match &exp.step {
@@ -389,8 +393,11 @@ fn print_run(exp: &Experiment, rec: &cosim_master::Recording, wall: std::time::D
     if rec.rows() > 0 {
         let last = rec.row(rec.rows() - 1);
         println!("final values at t = {}:", last[0]);
-        for (n, v) in rec.names.iter().zip(&last[1..]) {
+        for (n, v) in rec.names.iter().zip(&last[1..]).take(MAX_FINAL_VALUES) {
             println!("  {n:<22} {v}");
+        }
+        if rec.names.len() > MAX_FINAL_VALUES {
+            println!("  ... and {} more columns (all in the CSV)", rec.names.len() - MAX_FINAL_VALUES);
         }
     }
 }
