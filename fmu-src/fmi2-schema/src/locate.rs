@@ -389,8 +389,17 @@ fn check_syntax(xml: &str) -> Result<(), SchemaError> {
             _ => {}
         }
     }
+    let open: Vec<&str> = open.iter().map(String::as_str).collect();
+    check_complete(depth, &open, seen_root, lines.line(xml.len()))
+}
+
+/// The end of the document: every element closed (`open` names the unclosed ones, outermost
+/// first; the message names them innermost first, `<ModelVariables> in <fmiModelDescription>`;
+/// `last_line` is the document's last line), and one root seen.
+fn check_complete(depth: usize, open: &[&str], seen_root: bool, last_line: usize) -> Result<(), SchemaError> {
     if depth > 0 {
-        return Err(SchemaError::Syntax { line: lines.line(xml.len()), message: format!("unclosed element <{}>", open.join("> in <")) });
+        let innermost_first: Vec<&str> = open.iter().rev().copied().collect();
+        return Err(SchemaError::Syntax { line: last_line, message: format!("unclosed element <{}>", innermost_first.join("> in <")) });
     }
     if !seen_root {
         return Err(SchemaError::Syntax { line: 1, message: "no root element".into() });
@@ -574,13 +583,8 @@ impl Scanner<'_> {
 
     /// At the end of the document: nothing left open, and a root seen.
     fn finish(self, last_line: usize) -> Result<Positions, SchemaError> {
-        if !self.stack.is_empty() {
-            let open: Vec<&str> = self.stack.iter().map(|f| f.name.as_str()).collect();
-            return Err(SchemaError::Syntax { line: last_line, message: format!("unclosed element <{}>", open.join("> in <")) });
-        }
-        if !self.seen_root {
-            return Err(SchemaError::Syntax { line: 1, message: "no root element".into() });
-        }
+        let open: Vec<&str> = self.stack.iter().map(|f| f.name.as_str()).collect();
+        check_complete(open.len(), &open, self.seen_root, last_line)?;
         Ok(self.pos)
     }
 }

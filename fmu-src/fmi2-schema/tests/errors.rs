@@ -74,6 +74,8 @@ fn a_document_that_is_not_a_model_description_is_refused() {
     assert!(
         err("<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\"/><x/>").to_string().contains("more than one root element")
     );
+    let unclosed = err("<fmiModelDescription fmiVersion=\"2.0\">\n<ModelVariables>\n").to_string();
+    assert_eq!(unclosed, "line 3: unclosed element <ModelVariables> in <fmiModelDescription>");
 }
 
 /// GOOD with unit definitions, and `u` shown in degrees.
