@@ -172,9 +172,10 @@ struct Job {
     fmus: Vec<Fmu>,
 }
 
-/// Runs `jobs` on `threads` worker threads, writing each CSV as soon as its run finishes.
+/// One experiment's recording and wall time, or why it failed.
 type JobResult = Result<(Recording, Duration), CliError>;
 
+/// Runs `jobs` on `threads` worker threads, writing each CSV as soon as its run finishes.
 /// The workers are a rayon pool of their own, so that the parallel formatting of each CSV
 /// (`Recording::write_csv`) runs on the same threads as the experiments, instead of doubling
 /// the threads on the cores.

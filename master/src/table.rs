@@ -73,7 +73,7 @@ pub fn write_number_rows(w: &mut RowWriter<'_>, data: &[f64], width: usize) -> s
 /// The lines of `rows` (`width` numbers each), one buffer.
 fn format_rows(rows: &[f64], width: usize) -> Vec<u8> {
     let mut buf = ryu::Buffer::new();
-    // At most 24 bytes a number and its separator (ryu's longest form is 24 characters, the
+    // At most 25 bytes a number: ryu's longest form is 24 characters, and its separator (the
     // identification run's average is 19): the buffer does not grow while it is filled.
     let mut text = Vec::with_capacity(rows.len() * 25);
     for row in rows.chunks_exact(width.max(1)) {
