@@ -88,3 +88,35 @@ fn friction_brings_gamma2_within_one_percent_and_reaches_the_calibrated_plant() 
     inst.enter_initialization_mode().unwrap();
     assert_eq!(inst.get_real(plant.real("coulomb").unwrap()).unwrap(), coulomb);
 }
+
+/// `--refine` with friction refines the Coulomb friction with the other parameters: on
+/// unmodelled.csv (Coulomb 3 rad/s2, and an armature time constant of 5 ms the model lacks) the
+/// online estimate it starts from is 10 % low (2.71) and fits 89.6 %; the refined friction is
+/// within 5 % of the bench's and the refined fit passes 90 %, and the calibrated plant gets it.
+#[test]
+fn the_refinement_finds_the_friction_and_fits_unmodelled_to_ninety_percent() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let mut a = args(&out, &["friction=true"]);
+    a.data = harness::package::workspace_root().join("tests/data/bench/unmodelled.csv");
+    a.refine = true;
+    identify::main(&a).unwrap();
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let n = |path: &str| number(&s, path);
+    let start = s["refined"]["start"].as_str().unwrap().to_string();
+    let (online_fc, fc) = (n(&format!("{start}.fc")), n("refined.fc"));
+    assert!((fc / 3.0 - 1.0).abs() < 0.05 && (online_fc / 3.0 - 1.0).abs() > 0.05, "refined fc {fc}, online {online_fc}");
+    assert!(n("refined.std.fc") > 0.0 && n("refined.std.fc") < 0.01 * fc);
+    let (fit, online) = (n("refined.fit.percent"), n(&format!("{start}.fit.percent")));
+    assert!(fit >= 90.0 && online < 90.0, "refined fit {fit} %, online {online} %");
+    assert_eq!(s["chosen"], "refined");
+    test_fmus::assert_documented(
+        "docs/identify.md",
+        &format!(
+            "(`fc` {online_fc:.3}, fit {online:.1} %) and fits {fit:.2} % with `fc` {fc:.3} (the bench's 3), {} iterations",
+            n("refined.iterations")
+        ),
+    );
+    let ssv = std::fs::read_to_string(out.join("identified.ssv")).unwrap();
+    assert!(ssv.contains(&format!("name=\"coulomb\"><ssv:Real value=\"{fc}\"")), "{ssv}");
+}

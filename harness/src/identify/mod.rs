@@ -285,20 +285,32 @@ fn refine_best(
     let label = ["proposed", "ls"][best];
     let model = refine::LoopModel::new(c.setup.ident_sets, identification.u_max, identification.dac_bits)?;
     let record = refine::Record::load(&c.args.data, c.units, c.starts)?;
-    let mut refined = refine::refine(&model, &record, &estimates[best], label, identification.bias)
-        .map_err(|e| IdentifyError::Output(format!("--refine: {e}")))?;
+    let mut refined = refine::refine(
+        &model,
+        &record,
+        &estimates[best],
+        label,
+        refine::Free { bias: identification.bias, friction: identification.friction },
+    )
+    .map_err(|e| IdentifyError::Output(format!("--refine: {e}")))?;
     let fit = replay::validate(&c.args.data, c.units, c.overview, c.starts, c.setup, &[refined.estimate()])?.remove(0);
     let (percent, rms) = replay::fit_numbers(&fit, c.overview);
     refined.fit = Some(refine::FitSummary { percent, rms });
+    let extra = |name: &str, value: Option<f64>, se: Option<f64>| match (value, se) {
+        (Some(v), Some(se)) => format!(", {name} {v:.4} +- {se:.2e}"),
+        _ => String::new(),
+    };
     println!(
-        "refined from {label}: gamma1 {:.4} +- {:.2e}, gamma2 {:.4} +- {:.2e}, b {:.4} +- {:.2e} (fit {percent:.2} %); {} iterations, {} \
-         simulations, {:.2} s",
+        "refined from {label}: gamma1 {:.4} +- {:.2e}, gamma2 {:.4} +- {:.2e}, b {:.4} +- {:.2e}{}{} (fit {percent:.2} %); {} iterations, \
+         {} simulations, {:.2} s",
         refined.gamma1,
         refined.std.gamma1,
         refined.gamma2,
         refined.std.gamma2,
         refined.b,
         refined.std.b,
+        extra("d", refined.d, refined.std.d),
+        extra("fc", refined.fc, refined.std.fc),
         refined.iterations,
         refined.simulations,
         refined.seconds

@@ -1,5 +1,5 @@
 //! `identify --refine`: output-error refinement. From the better online estimate, the
-//! parameters (`gamma1`, `gamma2`, `b`, and `d` with `bias`) that minimize the simulation error
+//! parameters (`gamma1`, `gamma2`, `b`, `d` with `bias`, `fc` with `friction`) that minimize the simulation error
 //! `sum (x - x_sim)^2` of the closed loop over the record, by Levenberg-Marquardt (the
 //! `levenberg-marquardt` crate, MINPACK's algorithm on nalgebra).
 //!
@@ -140,8 +140,8 @@ pub struct Refined {
     pub b: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub d: Option<f64>,
-    /// With the identifier's `friction`: the plant's Coulomb friction, held at the starting
-    /// estimate's value (not refined).
+    /// With the identifier's `friction`: the plant's Coulomb friction [rad/s2], refined from
+    /// the starting estimate's (its magnitude: the plant's friction cannot be negative).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fc: Option<f64>,
     /// Standard errors from the Jacobian at the optimum, `sqrt(diag(s^2 (J^T J)^-1))` with
@@ -165,14 +165,32 @@ pub struct RefinedStd {
     pub b: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub d: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fc: Option<f64>,
+}
+
+/// Which parameters besides `gamma1`, `gamma2`, `b` are refined: the identifier's `bias` (the
+/// disturbance `d`) and `friction` (the Coulomb friction `fc`), in that order after them.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Free {
+    pub bias: bool,
+    pub friction: bool,
+}
+
+impl Free {
+    fn d(&self) -> Option<usize> {
+        self.bias.then_some(3)
+    }
+
+    fn fc(&self) -> Option<usize> {
+        self.friction.then_some(3 + self.bias as usize)
+    }
 }
 
 struct Problem<'a> {
     model: &'a LoopModel,
     rec: &'a Record,
-    bias: bool,
-    /// The plant's Coulomb friction, held at the starting estimate's.
-    coulomb: f64,
+    free: Free,
     params: DVector<f64>,
     residuals: Option<DVector<f64>>,
     simulations: AtomicUsize,
@@ -181,7 +199,10 @@ struct Problem<'a> {
 
 impl Problem<'_> {
     fn estimate(&self, p: &DVector<f64>) -> PlantEstimate {
-        PlantEstimate { gamma1: p[0], gamma2: p[1], b: p[2], d: if self.bias { p[3] } else { 0.0 }, coulomb: self.coulomb }
+        let at = |i: Option<usize>| i.map_or(0.0, |i| p[i]);
+        // |fc|: a step of the optimizer below zero simulates the friction of the same size
+        // (the objective is even in fc), not a refusal of the plant.
+        PlantEstimate { gamma1: p[0], gamma2: p[1], b: p[2], d: at(self.free.d()), coulomb: at(self.free.fc()).abs() }
     }
 
     fn residuals_at(&self, p: &DVector<f64>) -> Option<DVector<f64>> {
@@ -196,6 +217,14 @@ impl Problem<'_> {
 /// quantization of the command does not make the difference quotient noise.
 fn step_of(p: f64) -> f64 {
     1e-5 * p.abs().max(1e-2)
+}
+
+/// The Coulomb friction's step is a thousand times larger: the simulated position depends on
+/// `fc` through where the shaft sticks and slips, so the sum of squares is rough at small
+/// scales (on unmodelled.csv it rises from fc 2.7113 to 2.7114 while it falls 15 % from 2.7
+/// to 2.8); a step of 1e-5 would follow that roughness and stall at the start.
+fn friction_step_of(fc: f64) -> f64 {
+    1e-2 * fc.abs().max(1e-1)
 }
 
 impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
@@ -223,7 +252,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         let columns: Vec<Option<DVector<f64>>> = (0..self.params.len())
             .into_par_iter()
             .map(|i| {
-                let h = step_of(self.params[i]);
+                let h = if Some(i) == self.free.fc() { friction_step_of(self.params[i]) } else { step_of(self.params[i]) };
                 let mut p = self.params.clone();
                 p[i] += h;
                 self.residuals_at(&p).map(|r| (r - r0) / h)
@@ -235,17 +264,19 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
 }
 
 /// Refines `start` (named `label`) on the record; why not when the simulation fails.
-pub fn refine(model: &LoopModel, rec: &Record, start: &PlantEstimate, label: &str, bias: bool) -> Result<Refined, String> {
+pub fn refine(model: &LoopModel, rec: &Record, start: &PlantEstimate, label: &str, free: Free) -> Result<Refined, String> {
     let clock = Instant::now();
     let mut initial = vec![start.gamma1, start.gamma2, start.b];
-    if bias {
+    if free.bias {
         initial.push(start.d);
+    }
+    if free.friction {
+        initial.push(start.coulomb);
     }
     let mut problem = Problem {
         model,
         rec,
-        bias,
-        coulomb: start.coulomb,
+        free,
         params: DVector::zeros(0),
         residuals: None,
         simulations: AtomicUsize::new(0),
@@ -271,9 +302,9 @@ pub fn refine(model: &LoopModel, rec: &Record, start: &PlantEstimate, label: &st
         gamma1: p[0],
         gamma2: p[1],
         b: p[2],
-        d: bias.then(|| p[3]),
-        fc: (start.coulomb != 0.0).then_some(start.coulomb),
-        std: RefinedStd { gamma1: se(0), gamma2: se(1), b: se(2), d: bias.then(|| se(3)) },
+        d: free.d().map(|i| p[i]),
+        fc: free.fc().map(|i| p[i].abs()),
+        std: RefinedStd { gamma1: se(0), gamma2: se(1), b: se(2), d: free.d().map(se), fc: free.fc().map(se) },
         fit: None,
         start: label.to_string(),
         iterations,
