@@ -183,3 +183,28 @@ def test_coulomb_friction_stops_the_shaft_at_a_state_event(version):
     # Control: without friction the same swing is still moving at 3 s.
     free = simulate_fmu(archive(version), fmi_type="ModelExchange", relative_tolerance=RTOL, start_values={**start, "coulomb": 0.0}, **kw)
     assert abs(free["v_true"][-1]) > 1e-2
+
+
+def test_bench_measures_fmpys_model_exchange_simulation_beside_the_harness():
+    """`bench` times fmpy's own Model Exchange simulation of the plant (CVODE and fmpy's Euler)
+    beside the harness's integrators on the same runs: fmpy's CVODE ends where the harness's
+    dopri5 does within the tolerance, and the two explicit Eulers at the communication step
+    end on the same value to rounding (they take the same steps of the same model)."""
+    import json
+    from servo_testkit import interop
+
+    proc = interop.run([interop.harness_bin(), "bench", "--no-build", "--dist", paths.fmu_dir(), "--duration", "0.2",
+                        "--repeats", "1", "--latency-steps", "1000", "--json"])
+    me = json.loads(proc.stdout)["model_exchange"]
+    assert me["fmpy_note"] is None, me["fmpy_note"]
+    ours = {p["path"]: p for p in me["plant_alone"]}
+    assert list(ours) == ["co-simulation", "me euler", "me rk4", "me dopri5"]
+    fmpy = {f["solver"]: f for f in me["fmpy"]}
+    assert sorted(fmpy) == ["cvode", "euler"]
+    # CVODE at rtol 1e-6 ends 6.7e-6 rad from dopri5 (and from the co-simulation plant's RK4).
+    assert abs(fmpy["cvode"]["final_x_true"] - ours["me dopri5"]["final_x_true"]) < 2e-5
+    assert abs(fmpy["euler"]["final_x_true"] - ours["me euler"]["final_x_true"]) < 1e-12
+    # Euler is not RK4: the comparison above would see a different integrator.
+    assert abs(ours["me euler"]["final_x_true"] - ours["me rk4"]["final_x_true"]) > 1e-6
+    for f in fmpy.values():
+        assert f["ns_per_point"] > 0 and f["over_harness"] > 0

@@ -33,6 +33,9 @@
 //! Then `step_latency_ns`, the distribution of the wall time of each unit's `fmi2DoStep` and of
 //! a whole communication step over `latency_steps` steps, and `master_overhead`: the master
 //! with two trivial FMUs, its own cost per step (both in [`crate::bench_latency`]).
+//!
+//! Last, `model_exchange`: the plant taken as Model Exchange with each of the master's
+//! integrators, beside co-simulation and fmpy's Model Exchange simulation ([`crate::bench_me`]).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -176,6 +179,9 @@ pub struct BenchReport {
     pub fmpy_note: Option<String>,
     /// What the figures were measured on: they move with the processor and the load.
     pub machine: Machine,
+    /// The plant as Model Exchange with each integrator, beside co-simulation and fmpy
+    /// ([`crate::bench_me`]).
+    pub model_exchange: Option<crate::bench_me::MeReport>,
 }
 
 /// The processor, its cores and how busy the machine was when the bench started.
@@ -621,6 +627,7 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
         None => None,
     };
     let (fmpy_python, fmpy_note) = measure_fmpy(opts, &hs, &mut s, &mut progress)?;
+    let model_exchange = crate::bench_me::measure(opts, &ident, &mut progress)?;
 
     let figures = Figures { steps, load, wall_recorded, identical, logging_on };
     let mut report = report_from(opts, s, figures);
@@ -631,6 +638,7 @@ pub fn bench(opts: &BenchOptions, mut progress: impl FnMut(&str)) -> Result<Benc
     report.fmpy_python = fmpy_python;
     report.fmpy_note = fmpy_note;
     report.machine = machine;
+    report.model_exchange = Some(model_exchange);
     Ok(report)
 }
 
@@ -696,6 +704,7 @@ fn report_from(opts: &BenchOptions, s: Samples, f: Figures) -> BenchReport {
         fmpy_python: None,
         fmpy_note: None,
         machine: Machine::default(),
+        model_exchange: None,
     }
 }
 
@@ -709,6 +718,9 @@ pub fn report_text(r: &BenchReport) -> String {
     let mut s = paths_text(r);
     s.push_str(&ratios_text(r));
     s.push_str(&latency_text(r));
+    if let Some(me) = &r.model_exchange {
+        s.push_str(&crate::bench_me::report_text(me));
+    }
     if let Some(n) = &r.fmpy_note {
         let _ = writeln!(s, "fmpy: {n}");
     }

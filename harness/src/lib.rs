@@ -10,6 +10,7 @@
 
 pub mod bench;
 pub mod bench_latency;
+pub mod bench_me;
 pub mod cli;
 pub mod error;
 pub mod experiments;

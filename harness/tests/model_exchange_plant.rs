@@ -44,8 +44,9 @@ fn worst_estimate(rec: &Recording) -> (String, f64) {
         for m in ["hat", "ls"] {
             let name = format!("ident.{p}_{m}");
             let value = *column(rec, &name).last().unwrap();
+            // A NaN estimate counts as the worst.
             let error = (value / truth - 1.0).abs();
-            if !(error <= worst.1) {
+            if error.is_nan() || error > worst.1 {
                 worst = (format!("{name} = {value}"), error);
             }
         }

@@ -400,6 +400,22 @@ fn bench_runs_and_reports_every_figure() {
     assert_eq!(m.over_direct, m.ns_per_step / r.direct_ns_per_step);
     assert!(bench::report_text(&r).contains("trivial pair"));
 
+    // The plant as Model Exchange with each integrator, beside co-simulation, in both runs;
+    // the ME paths integrate the same plant (RK4 at the communication step is the co-simulation
+    // plant's own integrator, to rounding; dopri5 at 1e-6 within 1e-6 rad; Euler off by more).
+    let me = r.model_exchange.as_ref().expect("the Model Exchange figures");
+    for paths in [&me.plant_alone, &me.identification] {
+        let names: Vec<&str> = paths.iter().map(|p| p.path.as_str()).collect();
+        assert_eq!(names, ["co-simulation", "me euler", "me rk4", "me dopri5"]);
+        assert!(paths.iter().all(|p| p.ns_per_point > 0.0 && p.samples.len() == 2), "{paths:?}");
+        assert_eq!(paths[0].over_co_simulation, 1.0);
+        let x = |i: usize| paths[i].final_x_true;
+        assert!((x(2) - x(0)).abs() < 1e-12 && (x(3) - x(0)).abs() < 1e-6 && (x(1) - x(0)).abs() > 1e-9, "{paths:?}");
+    }
+    assert!(me.fmpy.is_empty() && me.fmpy_note.is_some());
+    assert!(bench::report_text(&r).contains("me dopri5"));
+    assert!(json["model_exchange"]["plant_alone"].is_array());
+
     // An interpreter without fmpy: reported as null with the reason, not an error.
     let no_fmpy = BenchOptions { fmpy: FmpyMode::Python(PathBuf::from("/nonexistent/python")), repeats: 1, ..opts };
     let r = bench::bench(&no_fmpy, |_| {}).unwrap();
