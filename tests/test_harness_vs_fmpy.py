@@ -22,7 +22,7 @@ from fmpy.fmi2 import fmi2True
 
 from servo_testkit.cosim import COLUMNS, ClosedLoop
 
-HARNESS = paths.REPO_ROOT / "target" / "release" / "servo-harness"
+HARNESS = paths.release_bin("servo-harness")
 EXPERIMENT = paths.REPO_ROOT / "harness" / "experiments" / "identify.toml"
 STEPS = 60_000
 

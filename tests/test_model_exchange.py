@@ -29,7 +29,7 @@ def documented(model: str, harness_error: float, fmpy_error: float):
 
 @pytest.fixture(scope="module")
 def me_fmus(tmp_path_factory):
-    exe = paths.REPO_ROOT / "target" / "release" / "write-me-fmus"
+    exe = paths.release_bin("write-me-fmus")
     if not exe.is_file():
         pytest.fail(f"{exe} is missing: run `cargo build --release --workspace` (scripts/test.sh does)", pytrace=False)
     out = tmp_path_factory.mktemp("me-fmus")

@@ -21,10 +21,7 @@ VENV_BIN = Path(sys.executable).parent
 
 def harness_bin() -> Path:
     """target/release/servo-harness (scripts/test.sh builds the workspace first)."""
-    target = Path(os.environ.get("CARGO_TARGET_DIR", paths.REPO_ROOT / "target"))
-    if not target.is_absolute():
-        target = paths.REPO_ROOT / target
-    exe = target / "release" / "servo-harness"
+    exe = paths.release_bin("servo-harness")
     if not exe.is_file():
         pytest.fail(f"{exe} is missing: run `cargo build --release -p harness` (scripts/test.sh does)", pytrace=False)
     return exe

@@ -18,3 +18,13 @@ def fmu_dir() -> Path:
     """
     override = os.environ.get("SERVO_FMU_DIR")
     return Path(override).resolve() if override else REPO_ROOT / "dist"
+
+
+def release_bin(name: str) -> Path:
+    """A binary of the workspace's release build: ``$CARGO_TARGET_DIR/release/NAME``, or
+    ``target/release/NAME`` at the repository root (a relative ``CARGO_TARGET_DIR`` is taken
+    from the root, as cargo does)."""
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO_ROOT / "target"))
+    if not target.is_absolute():
+        target = REPO_ROOT / target
+    return target / "release" / name

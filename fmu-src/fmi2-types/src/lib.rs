@@ -225,18 +225,12 @@ pub type fmi2GetEventIndicatorsTYPE = fmi2GetRealVectorTYPE;
 pub type fmi2GetContinuousStatesTYPE = fmi2GetRealVectorTYPE;
 pub type fmi2GetNominalsOfContinuousStatesTYPE = fmi2GetRealVectorTYPE;
 
-/// The names of the FMI 2.0 functions of co-simulation only (the last 9 of [`FUNCTION_NAMES`]).
-pub const CO_SIMULATION_NAMES: [&str; 9] = [
-    "fmi2SetRealInputDerivatives",
-    "fmi2GetRealOutputDerivatives",
-    "fmi2DoStep",
-    "fmi2CancelStep",
-    "fmi2GetStatus",
-    "fmi2GetRealStatus",
-    "fmi2GetIntegerStatus",
-    "fmi2GetBooleanStatus",
-    "fmi2GetStringStatus",
-];
+/// How many of [`FUNCTION_NAMES`] both interfaces share (the common API); the rest are
+/// co-simulation's.
+pub const COMMON_FUNCTION_COUNT: usize = 25;
+
+/// The names of the FMI 2.0 functions of co-simulation only: the tail of [`FUNCTION_NAMES`].
+pub const CO_SIMULATION_NAMES: &[&str] = FUNCTION_NAMES.as_slice().split_at(COMMON_FUNCTION_COUNT).1;
 
 /// The names of the 10 functions of FMI 2.0 Model Exchange only, in the header's order.
 pub const MODEL_EXCHANGE_NAMES: [&str; 10] = [
