@@ -136,6 +136,35 @@ def test_stair_time_events_are_exact_in_both(me_fmus, tmp_path, version):
     assert steps == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
 
 
+@pytest.mark.parametrize("version", VERSIONS)
+def test_a_unit_without_states_in_both(me_fmus, tmp_path, version):
+    """Ticker has no continuous state and answers any state-vector call with an error (control:
+    fmpy's fmi*GetContinuousStates on it fails), as FMUs without states may: it validates, and
+    the harness and fmpy count its time events alike."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.fmi3 import FMU3Model
+    from fmpy.validation import validate_fmu
+
+    fmu = me_fmus / f"Ticker{version}.fmu"
+    assert validate_fmu(str(fmu)) == []
+    h = harness(fmu, tmp_path, 3.0, 0.3, ["y"])
+    assert np.array_equal(h["m.y"], np.floor(h["time"] / 0.5))
+    r = on_grid(fmpy_me(fmu, 3.0, 0.3, ["y"]), 0.3)
+    assert np.array_equal(r["y"], h["m.y"])
+    md = read_model_description(str(fmu))
+    unzipdir = extract(str(fmu))
+    cls = FMU3Model if version else FMU2Model
+    m = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="Ticker", instanceName="control")
+    m.instantiate()
+    with pytest.raises(Exception, match="GetContinuousStates"):
+        if version:
+            m.getContinuousStates(None, 0)
+        else:
+            m.fmi2GetContinuousStates(m.component, None, 0)
+    m.freeInstance()
+
+
 def test_step_events_in_both(me_fmus, tmp_path):
     """FMI 2.0 only: fmpy 0.3's FMI 3.0 Model Exchange loop does not act on the step events
     fmi3CompletedIntegratorStep asks for (its y stays 0). A step event comes at the end of

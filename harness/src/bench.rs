@@ -47,86 +47,13 @@ use serde::Serialize;
 use servo_models::{ClosedLoop, IdentifierParams, PlantParams};
 
 use crate::bench_latency::{self, Latency, StepLatency};
+pub use crate::bench_setup::{
+    BenchOptions, FINAL, FmpyMode, IDENTIFY_RECORD, find_python, identify_system, identify_system_with, time_grid,
+};
 use crate::error::CliError;
 use crate::stats;
-use cosim_master::{Recording, RunConfig, StepPlan, System};
-use fmi_importer::{Fmu, InstanceOptions, LogRecord, LogSink, Value};
-
-/// The columns the identify experiment records (harness/experiments/identify.toml).
-pub const IDENTIFY_RECORD: [&str; 15] = [
-    "plant.x",
-    "plant.x_true",
-    "plant.v_true",
-    "plant.u_applied",
-    "ident.xd",
-    "ident.u",
-    "ident.xe",
-    "ident.eps",
-    "ident.gamma1_hat",
-    "ident.gamma2_hat",
-    "ident.b_hat",
-    "ident.gamma1_ls",
-    "ident.gamma2_ls",
-    "ident.b_ls",
-    "ident.excitation",
-];
-
-/// What the bench compares at the end of a run, in this order.
-const FINAL: [&str; 8] = [
-    "plant.x_true",
-    "plant.v_true",
-    "ident.gamma1_hat",
-    "ident.gamma2_hat",
-    "ident.b_hat",
-    "ident.gamma1_ls",
-    "ident.gamma2_ls",
-    "ident.b_ls",
-];
-
-/// How to find Python for the fmpy measurement.
-#[derive(Debug, Clone, PartialEq)]
-pub enum FmpyMode {
-    /// `.venv/bin/python` at the workspace root, then `python3`; skipped if neither imports fmpy.
-    Auto,
-    /// This interpreter.
-    Python(PathBuf),
-    /// Do not measure fmpy.
-    Off,
-}
-
-#[derive(Debug, Clone)]
-pub struct BenchOptions {
-    /// Where `ServoPlant.fmu` and `ServoIdentifier.fmu` are (and are packaged to).
-    pub dist: PathBuf,
-    /// Build and package the FMUs first (`servo-harness package`).
-    pub build: bool,
-    /// Simulated time per run [s].
-    pub duration: f64,
-    /// Communication step [s].
-    pub step: f64,
-    /// Runs per path; figures are medians.
-    pub repeats: usize,
-    pub fmpy: FmpyMode,
-    /// Runs of the (slow) fmpy path.
-    pub fmpy_repeats: usize,
-    /// Communication steps of the latency runs (timed after 1 % more untimed).
-    pub latency_steps: u64,
-}
-
-impl Default for BenchOptions {
-    fn default() -> Self {
-        BenchOptions {
-            dist: PathBuf::from("dist"),
-            build: true,
-            duration: 60.0,
-            step: 1e-3,
-            repeats: 7,
-            fmpy: FmpyMode::Auto,
-            fmpy_repeats: 1,
-            latency_steps: 1_000_000,
-        }
-    }
-}
+use cosim_master::{Recording, RunConfig, StepPlan};
+use fmi_importer::{Fmu, InstanceOptions, LogRecord, LogSink};
 
 /// Everything `bench --json` prints. Times per step are nanoseconds of wall time per
 /// communication step (one step of both units); per simulated second, milliseconds.
@@ -276,22 +203,6 @@ fn min_of(xs: &[f64]) -> f64 {
 
 pub use crate::stats::median;
 
-/// The master's communication points for a fixed step: `t_k = start + k h`, the last one
-/// clamped to the stop time (see `master::Stepper`). Returns the step sizes.
-pub fn time_grid(duration: f64, h: f64) -> Vec<f64> {
-    let mut hs = Vec::with_capacity((duration / h).ceil() as usize + 1);
-    let mut t = 0.0;
-    let mut k: u64 = 0;
-    while t < duration {
-        let next = (k + 1) as f64 * h;
-        let next = if next >= duration || duration - next < 1e-9 * h { duration } else { next };
-        hs.push(next - t);
-        t = next;
-        k += 1;
-    }
-    hs
-}
-
 /// The paper's identification setup on the direct path.
 pub fn direct_loop() -> Result<ClosedLoop, String> {
     let plant = PlantParams { gamma1: 26.0, gamma2: 10.0, b: 3.0, ..PlantParams::default() };
@@ -347,31 +258,6 @@ pub fn run_direct(hs: &[f64], recorded: bool) -> Result<(f64, [f64; 8]), CliErro
     let o = *cl.ident.outputs();
     let p = &cl.plant;
     Ok((wall, [p.x_true(), p.v_true(), o.gamma1_hat, o.gamma2_hat, o.b_hat, o.gamma1_ls, o.gamma2_ls, o.b_ls]))
-}
-
-/// The two units connected as in the identify experiment, with its start values; records
-/// `record` (at every step) or, if empty, only the final values (first and last point).
-pub fn identify_system(plant: &Fmu, ident: &Fmu, record: &[&str]) -> Result<System, CliError> {
-    identify_system_with(plant, ident, record, &InstanceOptions::default())
-}
-
-/// [`identify_system`] with both units instantiated with `opts`.
-pub fn identify_system_with(plant: &Fmu, ident: &Fmu, record: &[&str], opts: &InstanceOptions) -> Result<System, CliError> {
-    let mut sys = System::new();
-    sys.add_unit_with("plant", plant, opts)?;
-    sys.add_unit_with("ident", ident, opts)?;
-    for (name, v) in [("gamma1", 26.0), ("gamma2", 10.0), ("b", 3.0)] {
-        sys.set_start(&format!("plant.{name}"), Value::Real(v))?;
-    }
-    sys.set_start("ident.reference", Value::Integer(1))?;
-    sys.set_start("ident.track", Value::Integer(0))?;
-    sys.connect("plant.x", "ident.x")?;
-    sys.connect("ident.u", "plant.u")?;
-    let cols: &[&str] = if record.is_empty() { &FINAL } else { record };
-    for c in cols {
-        sys.record(c)?;
-    }
-    Ok(sys)
 }
 
 fn final_values(rec: &Recording) -> Result<[f64; 8], CliError> {
@@ -445,38 +331,6 @@ pub fn load_fmus(dist: &Path, build: bool) -> Result<(Fmu, Fmu, f64), CliError> 
 /// The script driving the FMUs from Python.
 pub fn fmpy_script() -> PathBuf {
     crate::package::workspace_root().join("scripts").join("bench_fmpy.py")
-}
-
-fn python_has_fmpy(python: &Path) -> bool {
-    Command::new(python)
-        .args(["-c", "import fmpy, fmpy.fmi2"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-/// The interpreter to use, or why there is none.
-pub fn find_python(mode: &FmpyMode) -> Result<PathBuf, String> {
-    match mode {
-        FmpyMode::Off => Err("fmpy measurement switched off (--no-fmpy)".into()),
-        FmpyMode::Python(p) => {
-            if python_has_fmpy(p) {
-                Ok(p.clone())
-            } else {
-                Err(format!("{} cannot import fmpy", p.display()))
-            }
-        }
-        FmpyMode::Auto => {
-            let venv = crate::package::workspace_root().join(".venv").join("bin").join("python");
-            for p in [venv, PathBuf::from("python3")] {
-                if python_has_fmpy(&p) {
-                    return Ok(p);
-                }
-            }
-            Err("no Python with fmpy found (tried .venv/bin/python and python3)".into())
-        }
-    }
 }
 
 #[derive(serde::Deserialize)]

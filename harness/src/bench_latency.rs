@@ -87,6 +87,7 @@ fn step(inst: &mut Instance, t: f64, h: f64) -> Result<(), CliError> {
     match inst.do_step(t, h, true)? {
         StepStatus::Ok | StepStatus::Warning => Ok(()),
         StepStatus::Discard => Err(CliError::Other(format!("{} discarded the step at t = {t}", inst.name()))),
+        StepStatus::Terminate => Err(CliError::Other(format!("{} asked to end the simulation at t = {t}", inst.name()))),
     }
 }
 

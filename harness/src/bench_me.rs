@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::bench::{self, BenchOptions};
+use crate::bench_setup::{self as bench, BenchOptions};
 use crate::error::CliError;
 use crate::stats::median;
 use cosim_master::{RunConfig, Solver, StepPlan, System};

@@ -570,7 +570,7 @@ fn print_run(exp: &Experiment, rec: &cosim_master::Recording, wall: std::time::D
         let last = rec.row(rec.rows() - 1);
         println!("final values at t = {}:", last[0]);
         for (n, v) in rec.names.iter().zip(&last[1..]).take(MAX_FINAL_VALUES) {
-            println!("  {n:<22} {v}");
+            println!("  {n:<22} {}", shortest(*v));
         }
         if rec.names.len() > MAX_FINAL_VALUES {
             println!("  ... and {} more columns (all in the CSV)", rec.names.len() - MAX_FINAL_VALUES);
@@ -578,6 +578,29 @@ fn print_run(exp: &Experiment, rec: &cosim_master::Recording, wall: std::time::D
     }
 }
 
+/// A value as `{}` prints it (the shortest text that reads back as the same number), in
+/// exponent form where that would spell out more than a few zeros (a ball at rest on the
+/// floor at 2.2e-308 m printed 310 characters).
+fn shortest(v: f64) -> String {
+    let magnitude = v.abs();
+    if magnitude != 0.0 && !(1e-5..1e16).contains(&magnitude) { format!("{v:e}") } else { v.to_string() }
+}
+
 pub fn paper(out: &Path, dist: &Path, build: bool, threads: Option<usize>) -> Result<(), CliError> {
     crate::paper::run_paper(out, dist, build, threads)
+}
+
+#[cfg(test)]
+mod tests {
+    /// Short, and read back to the same bits; ordinary values as before.
+    #[test]
+    fn final_values_print_short_and_exact() {
+        for v in [0.0, 1.0, 25.972457929893526, -3.22265625, 2.2250738585072014e-308, 1e20, -4.2e-7, 0.00001] {
+            let s = super::shortest(v);
+            assert!(s.len() <= 24, "{s}");
+            assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{s}");
+        }
+        assert_eq!(super::shortest(25.972457929893526), "25.972457929893526");
+        assert_eq!(super::shortest(2.2250738585072014e-308), "2.2250738585072014e-308");
+    }
 }

@@ -11,6 +11,7 @@
 pub mod bench;
 pub mod bench_latency;
 pub mod bench_me;
+pub mod bench_setup;
 pub mod cli;
 pub mod error;
 pub mod experiments;

@@ -56,6 +56,11 @@ pub enum StepStatus {
     /// The FMU could not complete the step (FMI 3.0: `fmi3Discard`, or an early return);
     /// see [`Instance::last_successful_time`].
     Discard,
+    /// The FMU asks to end the simulation: FMI 2.0 `fmi2Discard` with
+    /// `fmi2GetBooleanStatus(fmi2Terminated)` true, FMI 3.0 `terminateSimulation` set by
+    /// `fmi3DoStep`. It got as far as [`Instance::last_successful_time`]; the importer is to call
+    /// `terminate` next, not another step.
+    Terminate,
 }
 
 /// The experiment `setup_experiment` was given; FMI 3.0 passes it on entering
@@ -757,7 +762,8 @@ impl Instance {
 
     /// Advances from `t` by `h`. A discarded step comes back as `Ok(StepStatus::Discard)`;
     /// so does an FMI 3.0 early return (`earlyReturn`), which the importer never allows but
-    /// an FMU might still report. FMI 3.0's `eventHandlingNeeded` is refused: instances are
+    /// an FMU might still report; a request to end the simulation as
+    /// `Ok(StepStatus::Terminate)`. FMI 3.0's `eventHandlingNeeded` is refused: instances are
     /// made without event mode.
     #[inline]
     pub fn do_step(&mut self, t: f64, h: f64, no_set_prior: bool) -> Result<StepStatus, FmiError> {
@@ -779,15 +785,22 @@ impl Instance {
         self.step_outcome(raw, early, t + h)
     }
 
-    /// What a step that did not simply succeed means: a discard, a warning (the instance
-    /// then at `end`), or an error. Out of line: the master's loop inlines `do_step`.
+    /// What a step that did not simply succeed means: a discard, a request to end the
+    /// simulation, a warning (the instance then at `end`), or an error. Out of line: the master's loop inlines `do_step`.
     #[cold]
     #[inline(never)]
     fn step_outcome(&mut self, raw: c_int, early: bool, end: f64) -> Result<StepStatus, FmiError> {
         if raw == fmi2Status::fmi2Discard as c_int {
-            return Ok(StepStatus::Discard);
+            // An FMU without the status functions (they may answer fmi2Discard) only discarded.
+            let terminated = matches!(self.terminated_status(), Ok(true));
+            return Ok(if terminated { StepStatus::Terminate } else { StepStatus::Discard });
         }
         let s = self.check(self.name_of("fmi2DoStep", "fmi3DoStep"), raw)?;
+        if self.last_step.terminate {
+            let last = self.last_step.last_successful_time;
+            self.time = if last.is_finite() { last } else { end };
+            return Ok(StepStatus::Terminate);
+        }
         if early {
             return Ok(StepStatus::Discard);
         }
@@ -795,8 +808,8 @@ impl Instance {
         Ok(if s == fmi2Status::fmi2Warning { StepStatus::Warning } else { StepStatus::Ok })
     }
 
-    /// `fmi3DoStep` with its out-arguments: the raw status and whether the step returned
-    /// early. Out of line, so that the FMI 2.0 path of `do_step` stays a short function (its
+    /// `fmi3DoStep` with its out-arguments: the raw status and whether the step needs a second
+    /// look (it returned early, or asked to end the simulation). Out of line, so that the FMI 2.0 path of `do_step` stays a short function (its
     /// four out-arguments cost every caller of an inlined `do_step` register saves).
     #[inline(never)]
     fn do_step_fmi3(&mut self, do_step: fmi3_types::fmi3DoStepTYPE, t: f64, h: f64, no_set_prior: bool) -> Result<(c_int, bool), FmiError> {
@@ -808,7 +821,7 @@ impl Instance {
         if event != 0 && raw <= fmi2Status::fmi2Warning as c_int {
             return Err(self.unsupported("event mode (fmi3DoStep set eventHandlingNeeded, but the instance was made without it)"));
         }
-        Ok((raw, early != 0))
+        Ok((raw, early != 0 || terminate != 0))
     }
 
     /// `fmi2CancelStep`; FMI 3.0 has no such function.

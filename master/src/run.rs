@@ -396,9 +396,9 @@ impl<'r, 'c> Loop<'r, 'c> {
         }
     }
 
-    /// The first Model Exchange unit that asked to terminate the simulation, and when.
+    /// The first unit that asked to terminate the simulation, and when.
     fn terminated(&self) -> Option<(&str, f64)> {
-        self.units.iter().find_map(|u| u.me.as_ref().and_then(|m| m.terminated).map(|t| (u.name.as_str(), t)))
+        self.units.iter().find_map(|u| u.terminated.or_else(|| u.me.as_ref().and_then(|m| m.terminated)).map(|t| (u.name.as_str(), t)))
     }
 
     /// Propagates the connections at the `k`-th communication point, as `propagation` says.
@@ -494,9 +494,10 @@ impl<'r, 'c> Loop<'r, 'c> {
     }
 
     /// `fmi2DoStep(t, h, fmi2True)` on every unit in the order they were added (a Model
-    /// Exchange unit integrated over the step instead); whether a Model Exchange unit asked
-    /// to terminate the simulation (a flag, so that the co-simulation loop does not search
-    /// the units for it at every step).
+    /// Exchange unit integrated over the step instead); whether a unit asked to terminate the
+    /// simulation (a flag, so that the co-simulation loop does not search the units for it at
+    /// every step). The other units still take the step, as they do when a Model Exchange
+    /// unit terminates inside it: the point stepped to is the run's last.
     #[inline]
     fn step(&mut self, t: f64, h: f64) -> Result<bool, Stop> {
         let mut terminated = false;
@@ -511,9 +512,13 @@ impl<'r, 'c> Loop<'r, 'c> {
             self.act.calling(i, Call::DoStep);
             let status = u.inst.do_step(t, h, true)?;
             self.act.step_returned();
-            if status == StepStatus::Discard {
+            if status != StepStatus::Ok && status != StepStatus::Warning {
                 let last_successful = u.inst.last_successful_time().ok().filter(|t| !t.is_nan());
-                return Err(Stop::Discarded { unit: i, h, last_successful });
+                if status == StepStatus::Discard {
+                    return Err(Stop::Discarded { unit: i, h, last_successful });
+                }
+                u.terminated = Some(last_successful.unwrap_or(t + h));
+                terminated = true;
             }
         }
         Ok(terminated)

@@ -94,7 +94,7 @@ impl System {
             return Err(MasterError::DuplicateUnit(name.into()));
         }
         let inst = fmu.instantiate_with(name, opts)?;
-        self.units.push(Unit { name: name.to_string(), fmu: fmu.clone(), inst, me: None });
+        self.units.push(Unit { name: name.to_string(), fmu: fmu.clone(), inst, me: None, terminated: None });
         Ok(self.units.len() - 1)
     }
 

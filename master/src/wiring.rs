@@ -44,6 +44,9 @@ pub(crate) struct Unit {
     pub(crate) inst: Instance,
     /// A Model Exchange unit's integration (made when the run starts).
     pub(crate) me: Option<Box<crate::model_exchange::MeUnit>>,
+    /// Where a co-simulation unit asked to end the simulation (`StepStatus::Terminate`): its
+    /// last successful time.
+    pub(crate) terminated: Option<f64>,
 }
 
 pub(crate) struct Start {

@@ -247,6 +247,38 @@ fn a_discarded_step_is_reported_with_the_last_successful_time() {
     assert!(text.contains("last successful time 0.5"), "{text}");
 }
 
+/// A co-simulation unit that asks to end the simulation (gain mode 11 from t = 0.5: FMI 2.0
+/// `fmi2Discard` with `fmi2Terminated` true, FMI 3.0 `terminateSimulation` on an OK step)
+/// ends the run there, as fmpy does: no error, the other units take the step too, and the
+/// point stepped to (0.6) is the last row. Without the request (mode 2, a plain discard) the
+/// same step is an error.
+#[test]
+fn a_unit_that_asks_to_terminate_ends_the_run_at_that_point() {
+    let dir = tempfile::tempdir().unwrap();
+    for fmi3 in [false, true] {
+        let path = dir.path().join(format!("Gain{}.fmu", if fmi3 { 3 } else { 2 }));
+        if fmi3 {
+            gain_fmu3(&path)
+        } else {
+            gain_fmu(&path)
+        };
+        let fmu = Fmu::load(&path).unwrap();
+        let mut sys = chain(&fmu);
+        sys.set_start("a.mode", Value::Integer(11)).unwrap();
+        sys.record("a.x").unwrap();
+        sys.record("c.count").unwrap();
+        let rec = sys.run(cfg(1.0, 0.1)).unwrap_or_else(|e| panic!("fmi3 {fmi3}: {e}"));
+        assert_eq!(rec.rows(), 7, "fmi3 {fmi3}");
+        let last = rec.row(6);
+        assert!((last[0] - 0.6).abs() < 1e-12 && (last[1] - 0.6).abs() < 1e-12, "fmi3 {fmi3}: {last:?}");
+        assert_eq!(last[2], 6.0, "fmi3 {fmi3}: c took the step too");
+    }
+    let (_d, fmu) = gain();
+    let mut sys = chain(&fmu);
+    sys.set_start("a.mode", Value::Integer(2)).unwrap();
+    assert!(matches!(sys.run(cfg(1.0, 0.1)), Err(MasterError::Discarded { .. })));
+}
+
 #[test]
 fn a_hanging_step_is_reported_by_the_watchdog() {
     let (_d, fmu) = gain();

@@ -146,6 +146,24 @@ fn time_events_are_hit_exactly() {
     }
 }
 
+/// Ticker has no continuous state, and answers any call of a state vector with an error (as
+/// the Reference FMUs without states do): the importer makes none, and its time events still
+/// count, both versions, with each integrator.
+#[test]
+fn a_unit_without_continuous_states_runs_on_its_time_events() {
+    for fmi3 in VERSIONS {
+        let l = load(&me::TICKER, fmi3);
+        for solver in [Solver::Dopri5, Solver::Rk4 { step: None }, Solver::Euler { step: None }] {
+            let mut c = cfg(3.0, 0.3, solver, 1e-6);
+            let seen = events(&mut c);
+            let rec = system(&l.fmu, &["y"], &[]).run(c).unwrap_or_else(|e| panic!("fmi3 {fmi3}, {solver:?}: {e}"));
+            let times: Vec<f64> = seen.lock().unwrap().iter().map(|e| e.1).collect();
+            assert_eq!(times, [0.5, 1.0, 1.5, 2.0, 2.5, 3.0], "fmi3 {fmi3}, {solver:?}");
+            assert!(max_error(&rec, "m.y", |t| (t / 0.5).floor()) == 0.0);
+        }
+    }
+}
+
 /// StepEvent asks for event mode after the first step that reaches each level (0.3, 0.6, ...):
 /// with RK4 at 0.1 s the steps end on the grid k * 0.1, so the events are at 0.3, 0.6, 0.9, ...
 /// (to rounding: x is summed step by step).

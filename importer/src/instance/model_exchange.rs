@@ -76,10 +76,16 @@ impl Instance {
         match self.iface {
             InterfaceApi::Me2(f) => {
                 self.vector("fmi2SetContinuousStates", Vector::States, n)?;
+                if n == 0 {
+                    return Ok(());
+                }
                 call!(self, "fmi2SetContinuousStates", f.set_continuous_states(p, n))
             }
             InterfaceApi::Me3(f) => {
                 self.vector("fmi3SetContinuousStates", Vector::States, n)?;
+                if n == 0 {
+                    return Ok(());
+                }
                 call!(self, "fmi3SetContinuousStates", f.set_continuous_states(p, n))
             }
             _ => return Err(self.not_model_exchange()),
@@ -88,11 +94,17 @@ impl Instance {
     }
 
     /// One of the four getters of a vector: FMI 2.0's function `names.0` or FMI 3.0's `names.1`.
+    /// An empty vector is not asked for (nor set by `set_continuous_states`): there is nothing
+    /// to transfer, fmpy makes no such call either, and FMUs without states answer it with an
+    /// error (the Reference FMUs' `fmi3GetContinuousStates` built without states does).
     fn get_vector(&mut self, which: Vector, names: (&'static str, &'static str), out: &mut [f64], pick: Pick) -> Result<(), FmiError> {
         let (p, n) = (out.as_mut_ptr(), out.len());
         match self.iface {
             InterfaceApi::Me2(f) => {
                 self.vector(names.0, which, n)?;
+                if n == 0 {
+                    return Ok(());
+                }
                 let get = match pick {
                     Pick::Derivatives => f.get_derivatives,
                     Pick::EventIndicators => f.get_event_indicators,
@@ -106,6 +118,9 @@ impl Instance {
             }
             InterfaceApi::Me3(f) => {
                 self.vector(names.1, which, n)?;
+                if n == 0 {
+                    return Ok(());
+                }
                 let get = match pick {
                     Pick::Derivatives => f.get_continuous_state_derivatives,
                     Pick::EventIndicators => f.get_event_indicators,

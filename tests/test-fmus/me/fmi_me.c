@@ -96,20 +96,31 @@ static int vector(Inst *s, const char *f, size_t n, size_t want) {
     return 0;
 }
 
+/* A model without continuous states answers every call of a state vector with an error, as
+ * the Reference FMUs built without states do (their fmi3GetContinuousStates returns fmi3Error
+ * whatever n is): an importer that calls one anyway fails on such FMUs. */
+static int states(Inst *s, const char *f, size_t n) {
+    if (MODEL_NX == 0) {
+        logf_(s, ERROR, "%s: the model has no continuous states", f);
+        return 0;
+    }
+    return vector(s, f, n, MODEL_NX);
+}
+
 static int get_states(Inst *s, double *x, size_t n) {
-    if (!in(s, "getContinuousStates", RUNNING | (1 << TERMINATED)) || !vector(s, "getContinuousStates", n, MODEL_NX)) return ERROR;
+    if (!in(s, "getContinuousStates", RUNNING | (1 << TERMINATED)) || !states(s, "getContinuousStates", n)) return ERROR;
     for (size_t i = 0; i < n; i++) x[i] = s->m.r[STATE_VR[i]];
     return OK;
 }
 
 static int set_states(Inst *s, const double *x, size_t n) {
-    if (!in(s, "setContinuousStates", 1 << CONT) || !vector(s, "setContinuousStates", n, MODEL_NX)) return ERROR;
+    if (!in(s, "setContinuousStates", 1 << CONT) || !states(s, "setContinuousStates", n)) return ERROR;
     for (size_t i = 0; i < n; i++) s->m.r[STATE_VR[i]] = x[i];
     return OK;
 }
 
 static int get_derivatives(Inst *s, double *dx, size_t n) {
-    if (!in(s, "getDerivatives", RUNNING) || !vector(s, "getDerivatives", n, MODEL_NX)) return ERROR;
+    if (!in(s, "getDerivatives", RUNNING) || !states(s, "getDerivatives", n)) return ERROR;
     model_calc(&s->m);
     for (size_t i = 0; i < n; i++) dx[i] = s->m.r[DER_VR[i]];
     return OK;
@@ -122,7 +133,7 @@ static int get_indicators(Inst *s, double *z, size_t n) {
 }
 
 static int get_nominals(Inst *s, double *x, size_t n) {
-    if (!in(s, "getNominalsOfContinuousStates", ANY) || !vector(s, "getNominalsOfContinuousStates", n, MODEL_NX)) return ERROR;
+    if (!in(s, "getNominalsOfContinuousStates", ANY) || !states(s, "getNominalsOfContinuousStates", n)) return ERROR;
     for (size_t i = 0; i < n; i++) x[i] = 1.0;
     return OK;
 }

@@ -125,8 +125,19 @@ pub const FAULTY: MeModel = MeModel {
     tolerance: 1e-6,
 };
 
+/// No continuous state: `y` counts the time events at `T`, `2 T`, ... (its state-vector
+/// functions answer an error to any call).
+pub const TICKER: MeModel = MeModel {
+    name: "Ticker",
+    source: "ticker.c",
+    vars: &[discrete("y", 0, "output"), param("T", 1, 0.5)],
+    indicators: &[],
+    stop: 3.0,
+    tolerance: 1e-6,
+};
+
 /// Every Model Exchange test model.
-pub const MODELS: [MeModel; 6] = [BOUNCING_BALL, DAHLQUIST, STAIR, STEP_EVENT, VAN_DER_POL, FAULTY];
+pub const MODELS: [MeModel; 7] = [BOUNCING_BALL, DAHLQUIST, STAIR, STEP_EVENT, VAN_DER_POL, FAULTY, TICKER];
 
 /// The value reference of FMI 3.0's independent variable `time` (model.h's `VR_TIME`).
 const VR_TIME: u32 = 15;
@@ -169,6 +180,14 @@ pub fn xml2(m: &MeModel) -> String {
     let outputs = list(&|v| v.causality == "output", " dependencies=\"\"");
     let derivatives = list(&|v| v.derivative_of.is_some(), "");
     let initial_unknowns = list(&|v| v.derivative_of.is_some() || (v.causality == "output" && v.start.is_none()), "");
+    // The schema wants at least one Unknown in each list that is there: an empty one is left out.
+    let section = |name: &str, unknowns: String| {
+        if unknowns.is_empty() { String::new() } else { format!("    <{name}>\n{unknowns}    </{name}>\n") }
+    };
+    let structure = [("Outputs", outputs), ("Derivatives", derivatives), ("InitialUnknowns", initial_unknowns)]
+        .into_iter()
+        .map(|(name, unknowns)| section(name, unknowns))
+        .collect::<String>();
     format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="{name}" guid="{guid}" generationTool="test-fmus" numberOfEventIndicators="{nz}">
@@ -177,13 +196,7 @@ pub fn xml2(m: &MeModel) -> String {
   <ModelVariables>
 {vars}  </ModelVariables>
   <ModelStructure>
-    <Outputs>
-{outputs}    </Outputs>
-    <Derivatives>
-{derivatives}    </Derivatives>
-    <InitialUnknowns>
-{initial_unknowns}    </InitialUnknowns>
-  </ModelStructure>
+{structure}  </ModelStructure>
 </fmiModelDescription>
 "#,
         name = m.name,
