@@ -551,16 +551,19 @@ const MAX_FINAL_VALUES: usize = 64;
 /// What a finished run prints: its time, rows and file, and the final values (the first
 /// [`MAX_FINAL_VALUES`] of them).
 fn print_run(exp: &Experiment, rec: &cosim_master::Recording, wall: std::time::Duration, csv: &Path) {
-    let steps = ((exp.stop - exp.start)
+    // A unit that asked to end the simulation ended the run before the stop time.
+    let end = if rec.rows() > 0 { rec.row(rec.rows() - 1)[0] } else { exp.stop };
+    let ended_early = if end < exp.stop { format!(", ended at t = {end} at a unit's request") } else { String::new() };
+    let steps = ((end - exp.start)
         / match &exp.step {
             cosim_master::StepPlan::Fixed(h) | cosim_master::StepPlan::Jitter { h, .. } => *h,
             cosim_master::StepPlan::Schedule(s) => s[0].1,
         })
     .round();
     println!(
-        "{}: {} s simulated in {:.1} ms wall ({} rows, about {:.0} steps), wrote {}",
+        "{}: {} s simulated{ended_early} in {:.1} ms wall ({} rows, about {:.0} steps), wrote {}",
         exp.name,
-        exp.stop - exp.start,
+        end - exp.start,
         wall.as_secs_f64() * 1e3,
         rec.rows(),
         steps,
