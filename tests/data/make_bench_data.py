@@ -122,6 +122,11 @@ def main():
     write("nominal.csv", run(paper, 30.0, seed=1))
     write("disturbed.csv", run(paper, 30.0, seed=2, d=0.5))
     write("unmodelled.csv", run(paper, 30.0, seed=3, tau_e=5e-3, coulomb=3.0, noise_counts=3.0))
+    # The same benches run again with other seeds (another reference, noise and jitter): logs
+    # the estimates are validated on without having been identified from (--validate).
+    write("nominal_validation.csv", run(paper, 30.0, seed=11))
+    write("disturbed_validation.csv", run(paper, 30.0, seed=12, d=0.5))
+    write("unmodelled_validation.csv", run(paper, 30.0, seed=13, tau_e=5e-3, coulomb=3.0, noise_counts=3.0))
     # A log with two gaps of 0.4 s (the logger dropped samples), for --split-gaps.
     rows = run(paper, 20.0, seed=4)
     write("gaps.csv", [r for r in rows if not (6.0 <= r[0] < 6.4 or 13.0 <= r[0] < 13.4)])
