@@ -27,6 +27,7 @@ fn args(file: &Path, out: &Path, sets: &[&str]) -> IdentifyArgs {
         force: false,
         columns: None,
         refine: false,
+        validate: None,
     }
 }
 

@@ -25,6 +25,7 @@ fn args(out: &Path, sets: &[&str]) -> IdentifyArgs {
         force: false,
         columns: None,
         refine: false,
+        validate: None,
     }
 }
 

@@ -9,10 +9,12 @@
 //! ([`crate::out_dir::replace`]).
 
 pub mod bench_loop;
+pub mod compare;
 pub mod data;
 pub mod refine;
 pub mod replay;
 pub mod report;
+pub mod resid;
 pub mod scan;
 
 use std::path::PathBuf;
@@ -91,6 +93,12 @@ pub struct IdentifyArgs {
     /// the closed-loop simulation error over the record (Levenberg-Marquardt).
     #[arg(long)]
     pub refine: bool,
+    /// A second log of the same servo (read as DATA is, with the same --columns and
+    /// --counts-per-rev): every estimate is also simulated in closed loop against its recorded
+    /// reference, with DATA's loop settings; its fits then choose the calibrated plant, and the
+    /// residual analysis is made on it.
+    #[arg(long, value_name = "OTHER.csv")]
+    pub validate: Option<PathBuf>,
 }
 
 impl IdentifyArgs {
@@ -122,6 +130,9 @@ impl IdentifyArgs {
         }
         if self.refine {
             words.push("--refine".into());
+        }
+        if let Some(v) = &self.validate {
+            words.push(format!("--validate {}", v.display()));
         }
         words.join(" ")
     }
@@ -219,6 +230,7 @@ pub fn main(args: &IdentifyArgs) -> Result<(), IdentifyError> {
     doubts.check(overview.unit_doubt())?;
     let starts = scan::part_starts(&args.data, &units, &overview, args.max_gap, args.split_gaps)?;
     doubts.check(report::too_little(&args.data, &overview))?;
+    let other = args.validate.as_deref().map(|path| ValidationLog::scan(path, args, &units, &mut doubts)).transpose()?;
     let (found_loop, loop_sets) = find_loop(args, &units, &overview, &starts, &ident_fmu, &user_sets, &mut doubts)?;
     let ident_sets: Vec<(String, String)> = user_sets.iter().cloned().chain(loop_sets).collect();
     let sets = replay::identifier_sets(&ident_sets, &[]);
@@ -234,14 +246,9 @@ pub fn main(args: &IdentifyArgs) -> Result<(), IdentifyError> {
     };
     let mut fits = replay::validate(&args.data, &units, &overview, &starts, &setup, &estimates)?;
     doubts.check(report::no_result(&overview, &identification, &fits, args.min_excitation))?;
-    let refined = if args.refine {
-        let context = Context { args, units: &units, overview: &overview, starts: &starts, setup: &setup };
-        let (refined, fit) = refine_best(&context, &identification, &estimates, &fits)?;
-        fits.push(fit);
-        Some(refined)
-    } else {
-        None
-    };
+    let context = Context { args, units: &units, overview: &overview, starts: &starts, setup: &setup };
+    let refined = args.refine.then(|| refine_best(&context, &identification, &estimates, &mut fits)).transpose()?;
+    let validation = other.as_ref().map(|log| log.validate(&units, &setup, &estimates, refined.as_ref())).transpose()?;
     let run = report::Run {
         args,
         sets: &user_sets,
@@ -253,15 +260,48 @@ pub fn main(args: &IdentifyArgs) -> Result<(), IdentifyError> {
         found_loop: found_loop.as_ref(),
         unreliable: &doubts.forced,
         refined: refined.as_ref(),
+        validation: validation.as_ref(),
     };
     let summary = report::summary(&run);
     if let Some(warning) = &summary.u_warning {
         log::warn!("{warning}");
     }
     crate::out_dir::replace(&args.out, &outputs, &inputs, |dir| report::write(dir, &run, &summary, &plant_fmu))?;
-    println!("{}", report::one_line(&summary));
-    println!("wrote {}", args.out.display());
+    let validation_line = report::validation_line(&summary).map(|l| format!("{l}\n")).unwrap_or_default();
+    println!("{}\n{validation_line}wrote {}", report::one_line(&summary), args.out.display());
     Ok(())
+}
+
+/// The `--validate` log, scanned as DATA is (length, spread of `x`, median step, parts).
+pub struct ValidationLog {
+    pub path: PathBuf,
+    pub overview: scan::Overview,
+    pub starts: Vec<f64>,
+}
+
+impl ValidationLog {
+    fn scan(path: &std::path::Path, args: &IdentifyArgs, units: &ReadOptions, doubts: &mut Doubts) -> Result<Self, IdentifyError> {
+        let overview = scan::overview(path, units)?;
+        doubts.check(overview.unit_doubt().map(|d| format!("--validate {}: {d}", path.display())))?;
+        let starts = scan::part_starts(path, units, &overview, args.max_gap, args.split_gaps)?;
+        doubts.check(report::too_little(path, &overview))?;
+        Ok(ValidationLog { path: path.to_path_buf(), overview, starts })
+    }
+}
+
+impl ValidationLog {
+    /// Every estimate (proposed, LS, then refined) in closed loop against this log.
+    fn validate<'a>(
+        &'a self,
+        units: &ReadOptions,
+        setup: &replay::ValidationSetup<'_>,
+        online: &[replay::PlantEstimate],
+        refined: Option<&refine::Refined>,
+    ) -> Result<compare::Validation<'a>, IdentifyError> {
+        let all: Vec<replay::PlantEstimate> = online.iter().copied().chain(refined.map(refine::Refined::estimate)).collect();
+        let fits = replay::validate(&self.path, units, &self.overview, &self.starts, setup, &all)?;
+        Ok(compare::Validation { log: self, fits })
+    }
 }
 
 /// What the refinement's validation needs.
@@ -273,14 +313,14 @@ struct Context<'a> {
     setup: &'a replay::ValidationSetup<'a>,
 }
 
-/// `--refine`: the better online estimate refined, and its validation fit (through the FMUs,
-/// as the others').
+/// `--refine`: the better online estimate refined, its validation fit (through the FMUs, as
+/// the others') pushed onto `fits`.
 fn refine_best(
     c: &Context<'_>,
     identification: &replay::Identification,
     estimates: &[replay::PlantEstimate],
-    fits: &[replay::Fit],
-) -> Result<(refine::Refined, replay::Fit), IdentifyError> {
+    fits: &mut Vec<replay::Fit>,
+) -> Result<refine::Refined, IdentifyError> {
     let best = if fits[1].error_sq <= fits[0].error_sq { 1 } else { 0 };
     let label = ["proposed", "ls"][best];
     let model = refine::LoopModel::new(c.setup.ident_sets, identification.u_max, identification.dac_bits)?;
@@ -315,7 +355,8 @@ fn refine_best(
         refined.simulations,
         refined.seconds
     );
-    Ok((refined, fit))
+    fits.push(fit);
+    Ok(refined)
 }
 
 /// Identifier settings, `(name, value)`.
@@ -371,18 +412,21 @@ fn find_loop(
 
 /// The files `identify` writes into `--out` (`fmi3/` only when the FMI 3.0 ServoPlant is
 /// packaged).
-pub const OUTPUT_FILES: [&str; 7] = [
+pub const OUTPUT_FILES: [&str; 8] = [
     "summary.json",
     "summary.md",
     "estimates.png",
     "validation.png",
+    "residuals.png",
     "identified.ssv",
     "ServoPlant-identified.fmu",
     "fmi3/ServoPlant-identified.fmu",
 ];
 
 /// What `--out` holds and what it must not touch.
-fn out_rules(args: &IdentifyArgs) -> (crate::out_dir::Outputs, [crate::out_dir::Input; 2]) {
+fn out_rules(args: &IdentifyArgs) -> (crate::out_dir::Outputs, Vec<crate::out_dir::Input>) {
     use crate::out_dir::{Input, Kind, Outputs};
-    (Outputs::new("identify", Kind::Owned, OUTPUT_FILES), [Input::new("the input log", &args.data), Input::new("--dist", &args.dist)])
+    let mut inputs = vec![Input::new("the input log", &args.data), Input::new("--dist", &args.dist)];
+    inputs.extend(args.validate.as_ref().map(|v| Input::new("the validation log", v)));
+    (Outputs::new("identify", Kind::Owned, OUTPUT_FILES), inputs)
 }

@@ -149,6 +149,8 @@ pub struct Refined {
     pub std: RefinedStd,
     /// The validation fit (filled in by the validation, the same simulation through the FMUs).
     pub fit: Option<FitSummary>,
+    /// The fit on `--validate`'s log (`null` without it).
+    pub validation_fit: Option<FitSummary>,
     /// The estimate it started from (`ls` or `proposed`); the iterations (Jacobians), the
     /// closed-loop simulations of the record, the time [s] and why it stopped.
     pub start: String,
@@ -306,6 +308,7 @@ pub fn refine(model: &LoopModel, rec: &Record, start: &PlantEstimate, label: &st
         fc: free.fc().map(|i| p[i].abs()),
         std: RefinedStd { gamma1: se(0), gamma2: se(1), b: se(2), d: free.d().map(se), fc: free.fc().map(se) },
         fit: None,
+        validation_fit: None,
         start: label.to_string(),
         iterations,
         simulations: problem.simulations.load(Ordering::Relaxed),

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use super::IdentifyError;
 use super::data::{ReadOptions, Reader, Sample};
+use super::resid::Correlator;
 use super::scan::Overview;
 use fmi_importer::{Fmu, Instance, RealRef, VarRef};
 
@@ -280,6 +281,71 @@ pub struct Fit {
     pub n: u64,
     /// Thinned `(t, x measured, x simulated)` for the figure.
     pub plot: Vec<[f64; 3]>,
+    /// The residual's correlations (with the recorded `u`, or the simulated command without a
+    /// `u` column).
+    pub correlator: Correlator,
+    /// Every sample of the stretch where the residual is largest, for the zoomed figure.
+    pub zoom: Zoom,
+}
+
+/// The length of the zoomed window of validation.png [s].
+pub const ZOOM_SECONDS: f64 = 2.0;
+
+/// The stretch of about [`ZOOM_SECONDS`] around the largest `|x - x_sim|`, kept while
+/// streaming: the samples in blocks of a third of the window, the window being the block
+/// holding the largest residual with the blocks before and after it. At most four blocks are
+/// held (a few thousand samples at 1 kHz), and each sample is copied at most three times.
+#[derive(Debug, Clone, Default)]
+pub struct Zoom {
+    block: usize,
+    previous: Vec<[f64; 3]>,
+    current: Vec<[f64; 3]>,
+    current_peak: f64,
+    /// `(t, x, x_sim)` of the window.
+    pub window: Vec<[f64; 3]>,
+    /// The largest `|x - x_sim|`.
+    pub peak: f64,
+    /// The block after the window's is still to come.
+    pending: bool,
+}
+
+impl Zoom {
+    pub fn new(median_step: f64, rows: u64) -> Zoom {
+        let block = ((ZOOM_SECONDS / 3.0 / median_step).ceil() as u64).clamp(1, (rows / 3).max(1)) as usize;
+        Zoom { block, ..Default::default() }
+    }
+
+    pub fn push(&mut self, sample: [f64; 3]) {
+        self.current_peak = self.current_peak.max((sample[1] - sample[2]).abs());
+        self.current.push(sample);
+        if self.current.len() >= self.block {
+            self.end_block();
+        }
+    }
+
+    fn end_block(&mut self) {
+        if self.pending {
+            self.window.extend_from_slice(&self.current);
+            self.pending = false;
+        }
+        if self.current_peak > self.peak || self.window.is_empty() {
+            self.peak = self.current_peak;
+            self.window.clear();
+            self.window.extend_from_slice(&self.previous);
+            self.window.extend_from_slice(&self.current);
+            self.pending = true;
+        }
+        std::mem::swap(&mut self.previous, &mut self.current);
+        self.current.clear();
+        self.current_peak = 0.0;
+    }
+
+    /// The end of the log: the last, partial block counts.
+    pub fn finish(&mut self) {
+        if !self.current.is_empty() {
+            self.end_block();
+        }
+    }
 }
 
 /// One identified plant in closed loop with the identifier's PD loop (adapt = false).
@@ -310,15 +376,16 @@ impl Loop {
         Ok(Loop { plant, controller, plant_x, plant_u, refs: IdentifierRefs::new(setup.ident_fmu)? })
     }
 
-    /// Advances to the sample's time, closes the loop there and returns the simulated `x`.
-    fn advance(&mut self, previous: Option<f64>, s: &Sample) -> Result<f64, IdentifyError> {
+    /// Advances to the sample's time, closes the loop there and returns the simulated `x` and
+    /// the command computed from it.
+    fn advance(&mut self, previous: Option<f64>, s: &Sample) -> Result<(f64, f64), IdentifyError> {
         step_to(&mut self.plant, previous, s.t)?;
         step_to(&mut self.controller, previous, s.t)?;
         let x = self.plant.get_real(self.plant_x)?;
         self.controller.set_reals(&[self.refs.x, self.refs.xd_in], &[x, s.xd])?;
         let u = self.controller.get_real(self.refs.u)?;
         self.plant.set_real(self.plant_u, u)?;
-        Ok(x)
+        Ok((x, u))
     }
 
     fn finish(mut self) -> Result<(), IdentifyError> {
@@ -339,7 +406,8 @@ pub fn validate(
     setup: &ValidationSetup<'_>,
     estimates: &[PlantEstimate],
 ) -> Result<Vec<Fit>, IdentifyError> {
-    let mut fits = vec![Fit::default(); estimates.len()];
+    let fit = Fit { zoom: Zoom::new(overview.median_step, overview.rows), ..Default::default() };
+    let mut fits = vec![fit; estimates.len()];
     let mut loops: Vec<Loop> = Vec::new();
     let thin = overview.rows.div_ceil(PLOT_POINTS as u64).max(1);
     let mut reader = Reader::open(file, units)?;
@@ -350,13 +418,16 @@ pub fn validate(
                 l.finish()?;
             }
             loops = estimates.iter().map(|e| Loop::start(setup, e, s.t, s.x)).collect::<Result<_, _>>()?;
+            fits.iter_mut().for_each(|f| f.correlator.new_part());
             previous = None;
             next_part += 1;
         }
         for (l, fit) in loops.iter_mut().zip(fits.iter_mut()) {
-            let x_sim = l.advance(previous, &s)?;
+            let (x_sim, u_sim) = l.advance(previous, &s)?;
             fit.error_sq += (s.x - x_sim).powi(2);
             fit.n += 1;
+            fit.correlator.push(s.x - x_sim, s.u.unwrap_or(u_sim));
+            fit.zoom.push([s.t, s.x, x_sim]);
             if k % thin == 0 {
                 fit.plot.push([s.t, s.x, x_sim]);
             }
@@ -367,6 +438,7 @@ pub fn validate(
     for l in loops {
         l.finish()?;
     }
+    fits.iter_mut().for_each(|f| f.zoom.finish());
     Ok(fits)
 }
 
@@ -374,4 +446,39 @@ pub fn validate(
 pub fn fit_numbers(fit: &Fit, overview: &Overview) -> (f64, f64) {
     let percent = 100.0 * (1.0 - (fit.error_sq / overview.x_sum_sq).sqrt());
     (percent, (fit.error_sq / fit.n as f64).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Zoom;
+
+    #[test]
+    fn the_zoom_holds_the_blocks_around_the_largest_residual() {
+        // 1 ms steps: blocks of 667 samples, a window of three.
+        let mut zoom = Zoom::new(1e-3, 10_000);
+        let peak_at = 5_000;
+        for k in 0..10_000 {
+            let e = if k == peak_at {
+                1.0
+            } else if k == 9_000 {
+                0.5
+            } else {
+                1e-3 * ((k % 7) as f64)
+            };
+            zoom.push([k as f64, e, 0.0]);
+        }
+        zoom.finish();
+        let (first, last) = (zoom.window[0][0] as usize, zoom.window.last().unwrap()[0] as usize);
+        assert_eq!(zoom.peak, 1.0);
+        assert!(first < peak_at && peak_at < last, "{first}..{last}");
+        assert_eq!(zoom.window.len(), 3 * 667);
+        assert!(zoom.window.windows(2).all(|w| w[1][0] == w[0][0] + 1.0), "every sample, in order");
+        // The control: a peak in the last, partial block is found too.
+        let mut late = Zoom::new(1e-3, 10_000);
+        for k in 0..10_000 {
+            late.push([k as f64, if k == 9_990 { 2.0 } else { 0.0 }, 0.0]);
+        }
+        late.finish();
+        assert!(late.window.iter().any(|s| s[0] == 9_990.0) && late.peak == 2.0);
+    }
 }

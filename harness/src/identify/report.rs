@@ -9,6 +9,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::bench_loop::FoundLoop;
+use super::compare::{self, ResidualSummary, Validation, ValidationSummary};
 use super::refine::{FitSummary, Refined};
 use super::replay::{self, Fit, Identification, PlantEstimate, Spread};
 use super::scan::Overview;
@@ -40,6 +41,8 @@ pub struct Run<'a> {
     pub unreliable: &'a [String],
     /// `--refine`'s result; its validation fit is `fits[2]`.
     pub refined: Option<&'a Refined>,
+    /// `--validate`'s log and the fits on it.
+    pub validation: Option<&'a Validation<'a>>,
 }
 
 /// Fewest samples identified from: the tail over which the estimates are averaged then holds
@@ -163,6 +166,8 @@ pub struct Estimator {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub std: Option<Parameters>,
     pub fit: FitSummary,
+    /// The fit on `--validate`'s log (`null` without it).
+    pub validation_fit: Option<FitSummary>,
 }
 
 #[derive(Debug, Serialize)]
@@ -196,6 +201,12 @@ pub struct Summary {
     /// `ls`, `proposed` or `refined`: the best validation fit, written to identified.ssv and the
     /// FMU.
     pub chosen: String,
+    /// `data` or `validation`: the log whose fits chose it.
+    pub chosen_by: String,
+    /// `--validate`'s log (`null` without it).
+    pub validation: Option<ValidationSummary>,
+    /// The residual analysis of the chosen estimate (on the validation log when given).
+    pub residuals: ResidualSummary,
     pub excitation: Excitation,
     /// RMS of the recorded `u` minus the identifier's, relative to the recorded RMS.
     pub u_mismatch: Option<f64>,
@@ -237,6 +248,7 @@ fn estimator(run: &Run<'_>, offset: usize, fit: &Fit, ls: bool) -> Estimator {
         spread: parameters(pick(&|i| relative_spread(&id.tail[offset + i])), id.bias),
         std: ls.then(|| parameters(pick(&|i| id.last[8 + i]), id.bias)),
         fit: FitSummary { percent, rms },
+        validation_fit: compare::validation_fit(run, if ls { "ls" } else { "proposed" }),
     }
 }
 
@@ -278,12 +290,10 @@ pub fn summary(run: &Run<'_>) -> Summary {
     let o = run.overview;
     let ls = estimator(run, 4, &run.fits[1], true);
     let proposed = estimator(run, 0, &run.fits[0], false);
-    let mut chosen = if ls.fit.percent >= proposed.fit.percent { "ls" } else { "proposed" };
-    let best_online = ls.fit.percent.max(proposed.fit.percent);
-    if let Some(r) = run.refined
-        && r.fit.as_ref().is_some_and(|f| f.percent > best_online)
-    {
-        chosen = "refined";
+    let (chosen, chosen_by) = compare::choose(run);
+    let mut refined = run.refined.cloned();
+    if let Some(r) = &mut refined {
+        r.validation_fit = compare::validation_fit(run, "refined");
     }
     let (u_mismatch, u_warning) = u_check(run.identification);
     Summary {
@@ -300,6 +310,9 @@ pub fn summary(run: &Run<'_>) -> Summary {
         ls,
         proposed,
         chosen: chosen.into(),
+        chosen_by: chosen_by.into(),
+        validation: compare::validation_summary(run),
+        residuals: compare::residuals(run, chosen),
         excitation: excitation(run),
         u_mismatch,
         u_warning,
@@ -307,8 +320,23 @@ pub fn summary(run: &Run<'_>) -> Summary {
         warnings: run.warnings.to_vec(),
         bench_loop: run.found_loop.cloned(),
         unreliable: !run.unreliable.is_empty(),
-        refined: run.refined.cloned(),
+        refined,
     }
+}
+
+/// The fits on `--validate`'s log beside those on the data, in one line (`None` without it).
+pub fn validation_line(s: &Summary) -> Option<String> {
+    let v = s.validation.as_ref()?;
+    let pair = |name: &str, data: &FitSummary, other: &Option<FitSummary>| {
+        format!("{name} {:.1} % (on the data {:.1} %)", other.as_ref().map_or(f64::NAN, |f| f.percent), data.percent)
+    };
+    let mut parts = vec![pair("LS", &s.ls.fit, &s.ls.validation_fit), pair("proposed", &s.proposed.fit, &s.proposed.validation_fit)];
+    if let Some(r) = &s.refined
+        && let Some(f) = &r.fit
+    {
+        parts.push(pair("refined", f, &r.validation_fit));
+    }
+    Some(format!("fit on the validation log {}: {}; chosen: {}", v.file, parts.join(", "), s.chosen))
 }
 
 pub fn one_line(s: &Summary) -> String {
@@ -431,14 +459,25 @@ fn fit_md(m: &mut String, s: &Summary) {
         m,
         "The ServoPlant with each set of estimates, in closed loop with the identifier's PD loop and the recorded reference:\n"
     );
-    let _ = writeln!(m, "| | fit | RMS of x - x_sim |\n|---|---:|---:|");
+    let other = |f: &Option<FitSummary>| match (&s.validation, f) {
+        (Some(_), Some(f)) => format!(" {:.1} % | {:.3} mrad |", f.percent, 1e3 * f.rms),
+        _ => String::new(),
+    };
+    match &s.validation {
+        Some(v) => {
+            let _ = writeln!(m, "| | fit | RMS of x - x_sim | fit on `{}` | RMS there |\n|---|---:|---:|---:|---:|", v.file);
+        }
+        None => {
+            let _ = writeln!(m, "| | fit | RMS of x - x_sim |\n|---|---:|---:|");
+        }
+    }
     for (label, e) in [("LS", &s.ls), ("proposed", &s.proposed)] {
-        let _ = writeln!(m, "| {label} | {:.1} % | {:.3} mrad |", e.fit.percent, 1e3 * e.fit.rms);
+        let _ = writeln!(m, "| {label} | {:.1} % | {:.3} mrad |{}", e.fit.percent, 1e3 * e.fit.rms, other(&e.validation_fit));
     }
     if let Some(r) = &s.refined
         && let Some(f) = &r.fit
     {
-        let _ = writeln!(m, "| refined (output error) | {:.1} % | {:.3} mrad |", f.percent, 1e3 * f.rms);
+        let _ = writeln!(m, "| refined (output error) | {:.1} % | {:.3} mrad |{}", f.percent, 1e3 * f.rms, other(&r.validation_fit));
         let d = r.d.map(|d| format!(", d = {d:.4} +- {:.2e}", r.std.d.unwrap_or(f64::NAN))).unwrap_or_default();
         let _ = writeln!(
             m,
@@ -448,11 +487,24 @@ fn fit_md(m: &mut String, s: &Summary) {
             r.start, r.gamma1, r.std.gamma1, r.gamma2, r.std.gamma2, r.b, r.std.b, r.iterations, r.simulations, r.seconds, r.termination
         );
     }
+    let why = match &s.validation {
+        Some(v) => format!("the best fit on the validation log `{}`, which the estimates were not identified from", v.file),
+        None => "the better fit".to_string(),
+    };
     let _ = writeln!(
         m,
-        "\nfit = 100 (1 - |x - x_sim| / |x - mean x|). `identified.ssv` and `ServoPlant-identified.fmu` carry the {} estimates (the better fit).\n",
+        "\nfit = 100 (1 - |x - x_sim| / |x - mean x|). `identified.ssv` and `ServoPlant-identified.fmu` carry the {} estimates ({why}).\n",
         s.chosen
     );
+    let chosen_fit = match (s.chosen.as_str(), &s.validation) {
+        ("refined", Some(_)) => s.refined.as_ref().and_then(|r| r.validation_fit.as_ref()),
+        ("refined", None) => s.refined.as_ref().and_then(|r| r.fit.as_ref()),
+        (name, v) => {
+            let e = if name == "ls" { &s.ls } else { &s.proposed };
+            if v.is_some() { e.validation_fit.as_ref() } else { Some(&e.fit) }
+        }
+    };
+    compare::residuals_md(m, s, chosen_fit.map_or(f64::NAN, |f| f.percent));
     let _ = writeln!(m, "## Was the data rich enough?\n\n{}.\n", capitalize(&s.excitation.verdict));
 }
 
@@ -499,7 +551,7 @@ fn checks_md(m: &mut String, run: &Run<'_>, s: &Summary) {
     );
     let _ = writeln!(
         m,
-        "\nFigures: `estimates.png` (estimates over time), `validation.png` (measured against simulated position). Run: `servo-harness {}`.",
+        "\nFigures: `estimates.png` (estimates over time), `validation.png` (measured against simulated position, a zoom where the residual is largest, the residuals), `residuals.png` (the residual analysis). Run: `servo-harness {}`.",
         run.args.command_line()
     );
 }
@@ -554,7 +606,8 @@ fn figures(dir: &Path, run: &Run<'_>, s: &Summary) -> Result<(), IdentifyError> 
         lines: vec![Line { label: "excitation".into(), x: &t, y: &excitation, color: plot::GREEN, dashed: false, width: 1 }],
     });
     plot::draw(&dir.join("estimates.png"), "Estimates over time", &panels, 2, 2, (1400, 900)).map_err(IdentifyError::Output)?;
-    validation_figure(dir, run, s)
+    compare::validation_figure(dir, run, s)?;
+    compare::residuals_figure(dir, s)
 }
 
 fn est(e: &Estimator, name: &str) -> f64 {
@@ -563,28 +616,6 @@ fn est(e: &Estimator, name: &str) -> f64 {
         "gamma2" => e.gamma2,
         _ => e.b,
     }
-}
-
-fn validation_figure(dir: &Path, run: &Run<'_>, s: &Summary) -> Result<(), IdentifyError> {
-    let pick = |fit: &Fit, i: usize| fit.plot.iter().map(|r| r[i]).collect::<Vec<f64>>();
-    let (proposed, ls) = (&run.fits[0], &run.fits[1]);
-    let t = pick(ls, 0);
-    let measured = pick(ls, 1);
-    let (x_ls, x_proposed) = (pick(ls, 2), pick(proposed, 2));
-    let panel = Panel {
-        title: format!("fit: LS {:.1} %, proposed {:.1} %", s.ls.fit.percent, s.proposed.fit.percent),
-        x_label: "t [s]".into(),
-        y_label: "x [rad]".into(),
-        x_range: (run.overview.t_first, run.overview.t_last),
-        y_range: None,
-        lines: vec![
-            Line { label: "measured".into(), x: &t, y: &measured, color: plot::DARK, dashed: false, width: 2 },
-            Line { label: "simulated, LS".into(), x: &t, y: &x_ls, color: plot::ORANGE, dashed: false, width: 1 },
-            Line { label: "simulated, proposed".into(), x: &t, y: &x_proposed, color: plot::BLUE, dashed: true, width: 1 },
-        ],
-    };
-    plot::draw(&dir.join("validation.png"), "Measured against simulated position", &[panel], 1, 1, (1400, 600))
-        .map_err(IdentifyError::Output)
 }
 
 /// `xml` with the `start` attribute of each named ScalarVariable replaced.
