@@ -138,6 +138,8 @@ fn replaying_the_loop_through_the_fmu_gives_the_identifier_s_own_estimates() {
         assert!((got - expected).abs() <= 1e-9 * expected.abs(), "{path}: {got} vs the loop's {expected}");
     }
     assert_eq!(s["u_mismatch"], serde_json::Value::Null, "no u column, no check");
+    // Without a u column the residuals are correlated with the simulated command.
+    assert_eq!(s["residuals"]["u"], "simulated");
 }
 
 #[test]

@@ -117,13 +117,12 @@ fn lag_list(lags: &[i64]) -> String {
 }
 
 fn lags_md(name: &str, l: &Lags, bound: f64, total: usize) -> String {
-    format!(
-        "{name} outside the bounds at {} of {total} lags{} (the largest: {:.3} at lag {})",
-        l.outside,
-        if l.outside > 0 { format!(" ({})", lag_list(&l.outside_lags(bound))) } else { String::new() },
-        l.worst,
-        l.worst_lag
-    )
+    let at = match l.outside {
+        0 => format!("at none of the {total} lags"),
+        n if n == total => format!("at all {total} lags"),
+        n => format!("at {n} of {total} lags ({})", lag_list(&l.outside_lags(bound))),
+    };
+    format!("{name} outside the bounds {at} (the largest: {:.3} at lag {})", l.worst, l.worst_lag)
 }
 
 /// summary.md's residual section.
