@@ -142,26 +142,34 @@ fn the_bench_logs_validated_on_their_twins_are_what_the_tables_say() {
             test_fmus::assert_documented("docs/identify.md", &prose);
         }
         if log == "unmodelled" {
-            // The goal of a 90 % fit is not reached: summary.md says why, from the residuals.
-            let (s, n) = (&runs[1], |path: &str| number(&runs[1], path));
-            assert!(n("refined.validation_fit.percent") < 90.0);
+            // Without friction the best fit on the twin stays below 90 %: summary.md says why,
+            // from the residuals; with friction the refinement passes 90 % and it says nothing.
+            let n = |s: &serde_json::Value, path: &str| number(s, path);
+            let chosen = runs[0]["chosen"].as_str().unwrap();
+            assert!(n(&runs[0], &format!("{chosen}.validation_fit.percent")) < 90.0);
+            assert!(n(&runs[1], "refined.validation_fit.percent") > 90.0);
             let prose = format!(
-                "{:.2} stays with friction: its refined fit, {:.2} % ({:.2} % on the twin)",
-                n("residuals.autocorrelation.values.0"),
-                n("refined.fit.percent"),
-                n("refined.validation_fit.percent")
+                "without friction the best fit on the twin is {:.2} % ({chosen}), and `summary.md` says the residual is not white \
+                 ({:.2} at lag 1)",
+                n(&runs[0], &format!("{chosen}.validation_fit.percent")),
+                n(&runs[0], "residuals.autocorrelation.values.0")
             );
             test_fmus::assert_documented("docs/identify.md", &prose);
-            let md = std::fs::read_to_string(dir.path().join("unmodelled-friction/summary.md")).unwrap();
+            let prose = format!(
+                "the refinement reaches {:.2} % on the log and {:.2} % on the twin, yet {:.2} of the residual stays correlated at lag 1",
+                n(&runs[1], "refined.fit.percent"),
+                n(&runs[1], "refined.validation_fit.percent"),
+                n(&runs[1], "residuals.autocorrelation.values.0")
+            );
+            test_fmus::assert_documented("docs/identify.md", &prose);
+            let md = std::fs::read_to_string(dir.path().join("unmodelled-plain/summary.md")).unwrap();
             let said = format!(
                 "stays below 90 %, and the residual is not white noise:** its autocorrelation is {:.2} at lag 1",
-                n("residuals.autocorrelation.values.0")
+                n(&runs[0], "residuals.autocorrelation.values.0")
             );
-            assert!(md.contains(&said), "{md}");
-            assert_eq!(s["chosen"], "refined");
-            // The control: nominal's fits are above 90 % and its summary.md says nothing of it.
-            let nominal = std::fs::read_to_string(dir.path().join("nominal-friction/summary.md")).unwrap();
-            assert!(!nominal.contains("stays below 90 %"), "{nominal}");
+            assert!(md.contains(&said) && md.contains("or friction (`--set friction=true` estimates Coulomb friction)"), "{md}");
+            let with_friction = std::fs::read_to_string(dir.path().join("unmodelled-friction/summary.md")).unwrap();
+            assert!(!with_friction.contains("stays below 90 %"), "{with_friction}");
         }
     }
 }

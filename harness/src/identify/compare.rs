@@ -10,16 +10,25 @@ use serde::Serialize;
 
 use super::refine::FitSummary;
 use super::replay::{self, Fit};
-use super::report::{Run, Summary};
 use super::resid::{Correlations, Lags, MAX_LAG};
+use super::scan::Overview;
 use super::{IdentifyError, ValidationLog};
 use crate::plot::{self, Line, Panel};
 
 /// `--validate`'s log and the fits of the estimates on it: proposed, LS, then refined (as
-/// [`Run::fits`]).
+/// [`Logs::fits`]).
 pub struct Validation<'a> {
     pub log: &'a ValidationLog,
     pub fits: Vec<Fit>,
+}
+
+/// What a run validated on: the data (its file, overview and the fits of the estimates,
+/// proposed, LS, then refined) and `--validate`'s log.
+pub struct Logs<'a> {
+    pub data: &'a Path,
+    pub overview: &'a Overview,
+    pub fits: &'a [Fit],
+    pub validation: Option<&'a Validation<'a>>,
 }
 
 /// summary.json's `validation`: the log the estimates were validated on.
@@ -47,24 +56,24 @@ pub struct ResidualSummary {
 /// The estimates in the order of [`Run::fits`], with their names in summary.json.
 const LABELS: [&str; 3] = ["proposed", "ls", "refined"];
 
-pub fn fit_summary(fit: &Fit, overview: &super::scan::Overview) -> FitSummary {
+pub fn fit_summary(fit: &Fit, overview: &Overview) -> FitSummary {
     let (percent, rms) = replay::fit_numbers(fit, overview);
     FitSummary { percent, rms }
 }
 
 /// The validation log's fits, by estimate name.
-pub fn validation_fit(run: &Run<'_>, label: &str) -> Option<FitSummary> {
-    let v = run.validation?;
+pub fn validation_fit(logs: &Logs<'_>, label: &str) -> Option<FitSummary> {
+    let v = logs.validation?;
     let i = LABELS.iter().position(|l| *l == label)?;
     v.fits.get(i).map(|f| fit_summary(f, &v.log.overview))
 }
 
 /// The calibrated plant's estimate and what chose it: the best fit on the validation log when
 /// there is one, else on the data (LS first on a tie, refined only when strictly better).
-pub fn choose(run: &Run<'_>) -> (&'static str, &'static str) {
-    let (fits, overview, by) = match run.validation {
-        Some(v) => (&v.fits, &v.log.overview, "validation"),
-        None => (&run.fits.to_vec(), run.overview, "data"),
+pub fn choose(logs: &Logs<'_>) -> (&'static str, &'static str) {
+    let (fits, overview, by) = match logs.validation {
+        Some(v) => (&v.fits[..], &v.log.overview, "validation"),
+        None => (logs.fits, logs.overview, "data"),
     };
     let percent = |i: usize| replay::fit_numbers(&fits[i], overview).0;
     let mut best = 1;
@@ -81,11 +90,11 @@ fn index_of(label: &str) -> usize {
 }
 
 /// The residual analysis of the chosen estimate, on the validation log when given.
-pub fn residuals(run: &Run<'_>, chosen: &str) -> ResidualSummary {
+pub fn residuals(logs: &Logs<'_>, chosen: &str) -> ResidualSummary {
     let i = index_of(chosen);
-    let (fit, file, has_u) = match run.validation {
+    let (fit, file, has_u) = match logs.validation {
         Some(v) => (&v.fits[i], v.log.path.display().to_string(), v.log.overview.has_u),
-        None => (&run.fits[i], run.args.data.display().to_string(), run.overview.has_u),
+        None => (&logs.fits[i], logs.data.display().to_string(), logs.overview.has_u),
     };
     ResidualSummary {
         file,
@@ -95,8 +104,8 @@ pub fn residuals(run: &Run<'_>, chosen: &str) -> ResidualSummary {
     }
 }
 
-pub fn validation_summary(run: &Run<'_>) -> Option<ValidationSummary> {
-    let v = run.validation?;
+pub fn validation_summary(logs: &Logs<'_>) -> Option<ValidationSummary> {
+    let v = logs.validation?;
     let o = &v.log.overview;
     Some(ValidationSummary {
         file: v.log.path.display().to_string(),
@@ -125,9 +134,8 @@ fn lags_md(name: &str, l: &Lags, bound: f64, total: usize) -> String {
     format!("{name} outside the bounds {at} (the largest: {:.3} at lag {})", l.worst, l.worst_lag)
 }
 
-/// summary.md's residual section.
-pub fn residuals_md(m: &mut String, s: &Summary, chosen_fit: f64) {
-    let r = &s.residuals;
+/// summary.md's residual section (`friction`: whether the model had Coulomb friction).
+pub fn residuals_md(m: &mut String, r: &ResidualSummary, chosen_fit: f64, friction: bool) {
     let c = &r.correlations;
     let u = if r.u == "recorded" { "the recorded u" } else { "the simulated command u (the log has no u)" };
     let _ = writeln!(m, "## Residuals\n");
@@ -144,7 +152,7 @@ pub fn residuals_md(m: &mut String, s: &Summary, chosen_fit: f64) {
         lags_md("is", &c.cross_correlation, c.bound, 2 * MAX_LAG + 1),
     );
     if chosen_fit < GOOD_FIT {
-        let _ = writeln!(m, "{}\n", lacking(c, chosen_fit, s.ls.fc.is_some()));
+        let _ = writeln!(m, "{}\n", lacking(c, chosen_fit, friction));
     }
 }
 
@@ -155,8 +163,8 @@ fn lacking(c: &Correlations, fit: f64, friction: bool) -> String {
     let mut text = format!(
         "**The fit, {fit:.1} %, stays below {GOOD_FIT:.0} %, and the residual is not white noise:** its autocorrelation is {:.2} at \
          lag 1 and {:.2} at lag {MAX_LAG} (outside the bounds at {} of {MAX_LAG} lags): the error is slow against the sampling, a \
-         response the model does not produce, not measurement noise. Other values of gamma1, gamma2, b do not remove it (the \
-         refinement minimizes this very error): the model x'' = -gamma1 sin x - gamma2 x' + b u{} lacks an effect of the servo.",
+         response the model does not produce, not measurement noise. Other values of the parameters do not remove it (the \
+         output-error refinement, `--refine`, minimizes this very error): the model x'' = -gamma1 sin x - gamma2 x' + b u{} lacks an effect of the servo.",
         auto[0],
         auto[MAX_LAG - 1],
         c.autocorrelation.outside,
@@ -179,7 +187,7 @@ fn lacking(c: &Correlations, fit: f64, friction: bool) -> String {
 
 /// validation.png: measured against simulated over the whole run, the zoom where the chosen
 /// estimate's residual is largest, and the residuals of every estimate.
-pub fn validation_figure(dir: &Path, run: &Run<'_>, s: &Summary) -> Result<(), IdentifyError> {
+pub fn validation_figure(dir: &Path, run: &Logs<'_>, chosen: &str) -> Result<(), IdentifyError> {
     let pick = |rows: &[[f64; 3]], i: usize| rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
     let t = pick(&run.fits[1].plot, 0);
     let measured = pick(&run.fits[1].plot, 1);
@@ -194,7 +202,7 @@ pub fn validation_figure(dir: &Path, run: &Run<'_>, s: &Summary) -> Result<(), I
     }
     let fits: Vec<String> =
         run.fits.iter().zip(NAMES).map(|(f, n)| format!("{n} {:.1} %", replay::fit_numbers(f, run.overview).0)).collect();
-    let chosen = index_of(&s.chosen);
+    let chosen = index_of(chosen);
     let window = &run.fits[chosen].zoom.window;
     let zoom = [pick(window, 0), pick(window, 1), pick(window, 2)];
     let panels = [
@@ -254,8 +262,8 @@ fn zoom_panel<'a>(zoom: &'a [Vec<f64>; 3], peak: f64, chosen: usize, full: (f64,
 }
 
 /// residuals.png: the autocorrelation and the cross-correlation with u, with the 99 % bounds.
-pub fn residuals_figure(dir: &Path, s: &Summary) -> Result<(), IdentifyError> {
-    let c = &s.residuals.correlations;
+pub fn residuals_figure(dir: &Path, r: &ResidualSummary) -> Result<(), IdentifyError> {
+    let c = &r.correlations;
     let (b, m) = (c.bound, MAX_LAG as f64);
     let specs = [
         (
@@ -264,12 +272,7 @@ pub fn residuals_figure(dir: &Path, s: &Summary) -> Result<(), IdentifyError> {
             [[0.0, m + 1.0], [b, b], [-b, -b]],
         ),
         (
-            format!(
-                "cross-correlation of e with u ({}): {} of {} lags outside",
-                s.residuals.u,
-                c.cross_correlation.outside,
-                2 * MAX_LAG + 1
-            ),
+            format!("cross-correlation of e with u ({}): {} of {} lags outside", r.u, c.cross_correlation.outside, 2 * MAX_LAG + 1),
             &c.cross_correlation,
             [[-m - 1.0, m + 1.0], [b, b], [-b, -b]],
         ),
@@ -291,6 +294,6 @@ pub fn residuals_figure(dir: &Path, s: &Summary) -> Result<(), IdentifyError> {
             ],
         })
         .collect();
-    let title = format!("Residuals of the {} estimates on {}", s.residuals.estimate, s.residuals.file);
+    let title = format!("Residuals of the {} estimates on {}", r.estimate, r.file);
     plot::draw(&dir.join("residuals.png"), &title, &panels, 2, 1, (1400, 900)).map_err(IdentifyError::Output)
 }

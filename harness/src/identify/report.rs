@@ -248,7 +248,7 @@ fn estimator(run: &Run<'_>, offset: usize, fit: &Fit, ls: bool) -> Estimator {
         spread: parameters(pick(&|i| relative_spread(&id.tail[offset + i])), id.bias),
         std: ls.then(|| parameters(pick(&|i| id.last[8 + i]), id.bias)),
         fit: FitSummary { percent, rms },
-        validation_fit: compare::validation_fit(run, if ls { "ls" } else { "proposed" }),
+        validation_fit: compare::validation_fit(&logs(run), if ls { "ls" } else { "proposed" }),
     }
 }
 
@@ -286,14 +286,20 @@ fn u_check(id: &Identification) -> (Option<f64>, Option<String>) {
     (Some(mismatch), warning)
 }
 
+/// What the run validated on, for [`compare`].
+fn logs<'a>(run: &Run<'a>) -> compare::Logs<'a> {
+    compare::Logs { data: &run.args.data, overview: run.overview, fits: run.fits, validation: run.validation }
+}
+
 pub fn summary(run: &Run<'_>) -> Summary {
     let o = run.overview;
     let ls = estimator(run, 4, &run.fits[1], true);
     let proposed = estimator(run, 0, &run.fits[0], false);
-    let (chosen, chosen_by) = compare::choose(run);
+    let logs = logs(run);
+    let (chosen, chosen_by) = compare::choose(&logs);
     let mut refined = run.refined.cloned();
     if let Some(r) = &mut refined {
-        r.validation_fit = compare::validation_fit(run, "refined");
+        r.validation_fit = compare::validation_fit(&logs, "refined");
     }
     let (u_mismatch, u_warning) = u_check(run.identification);
     Summary {
@@ -311,8 +317,8 @@ pub fn summary(run: &Run<'_>) -> Summary {
         proposed,
         chosen: chosen.into(),
         chosen_by: chosen_by.into(),
-        validation: compare::validation_summary(run),
-        residuals: compare::residuals(run, chosen),
+        validation: compare::validation_summary(&logs),
+        residuals: compare::residuals(&logs, chosen),
         excitation: excitation(run),
         u_mismatch,
         u_warning,
@@ -504,7 +510,7 @@ fn fit_md(m: &mut String, s: &Summary) {
             if v.is_some() { e.validation_fit.as_ref() } else { Some(&e.fit) }
         }
     };
-    compare::residuals_md(m, s, chosen_fit.map_or(f64::NAN, |f| f.percent));
+    compare::residuals_md(m, &s.residuals, chosen_fit.map_or(f64::NAN, |f| f.percent), s.ls.fc.is_some());
     let _ = writeln!(m, "## Was the data rich enough?\n\n{}.\n", capitalize(&s.excitation.verdict));
 }
 
@@ -606,8 +612,8 @@ fn figures(dir: &Path, run: &Run<'_>, s: &Summary) -> Result<(), IdentifyError> 
         lines: vec![Line { label: "excitation".into(), x: &t, y: &excitation, color: plot::GREEN, dashed: false, width: 1 }],
     });
     plot::draw(&dir.join("estimates.png"), "Estimates over time", &panels, 2, 2, (1400, 900)).map_err(IdentifyError::Output)?;
-    compare::validation_figure(dir, run, s)?;
-    compare::residuals_figure(dir, s)
+    compare::validation_figure(dir, &logs(run), &s.chosen)?;
+    compare::residuals_figure(dir, &s.residuals)
 }
 
 fn est(e: &Estimator, name: &str) -> f64 {
