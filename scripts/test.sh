@@ -96,7 +96,13 @@ elapsed "checks" "$t"
 # ---------------------------------------------------------------------------------------
 section "4/7 package the FMUs into dist/"
 t=$SECONDS
-cargo run --release --locked -p harness -- package
+# The binary of step 2, not `cargo run -p harness`: building the harness alone unifies its
+# dependencies' features differently from the workspace build, and so compiled some sixty
+# crates a second time. (`package` still builds the two FMU crates on their own, as a user's
+# `package` does.)
+target_dir=${CARGO_TARGET_DIR:-$ROOT/target}
+[[ $target_dir == /* ]] || target_dir=$ROOT/$target_dir
+"$target_dir/release/servo-harness" package
 for fmu in dist/ServoPlant.fmu dist/ServoIdentifier.fmu dist/fmi3/ServoPlant.fmu dist/fmi3/ServoIdentifier.fmu; do
     if [[ ! -s $fmu ]]; then
         echo "error: servo-harness package did not write $fmu" >&2

@@ -16,18 +16,9 @@ fn data(name: &str) -> PathBuf {
 
 fn args(file: &Path, out: &Path, sets: &[&str]) -> IdentifyArgs {
     IdentifyArgs {
-        data: file.to_path_buf(),
-        out: out.to_path_buf(),
         sets: sets.iter().map(|s| s.to_string()).collect(),
         counts_per_rev: Some(10000.0),
-        max_gap: 10.0,
-        split_gaps: false,
-        dist: common::servo_fmus().to_path_buf(),
-        min_excitation: identify::report::DEFAULT_MIN_EXCITATION,
-        force: false,
-        columns: None,
-        refine: false,
-        validate: None,
+        ..IdentifyArgs::new(file, out, common::servo_fmus())
     }
 }
 

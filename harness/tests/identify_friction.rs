@@ -14,18 +14,9 @@ fn nominal() -> PathBuf {
 
 fn args(out: &Path, sets: &[&str]) -> IdentifyArgs {
     IdentifyArgs {
-        data: nominal(),
-        out: out.to_path_buf(),
         sets: sets.iter().map(|s| s.to_string()).collect(),
         counts_per_rev: Some(10000.0),
-        max_gap: 10.0,
-        split_gaps: false,
-        dist: common::servo_fmus().to_path_buf(),
-        min_excitation: identify::report::DEFAULT_MIN_EXCITATION,
-        force: false,
-        columns: None,
-        refine: false,
-        validate: None,
+        ..IdentifyArgs::new(nominal(), out, common::servo_fmus())
     }
 }
 

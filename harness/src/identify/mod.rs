@@ -102,6 +102,25 @@ pub struct IdentifyArgs {
 }
 
 impl IdentifyArgs {
+    /// `identify DATA --out OUT --dist DIST` with every other option at the command line's
+    /// default (for callers that set a few fields over it).
+    pub fn new(data: impl Into<PathBuf>, out: impl Into<PathBuf>, dist: impl Into<PathBuf>) -> IdentifyArgs {
+        IdentifyArgs {
+            data: data.into(),
+            columns: None,
+            out: out.into(),
+            sets: Vec::new(),
+            counts_per_rev: None,
+            max_gap: DEFAULT_MAX_GAP,
+            split_gaps: false,
+            dist: dist.into(),
+            min_excitation: report::DEFAULT_MIN_EXCITATION,
+            force: false,
+            refine: false,
+            validate: None,
+        }
+    }
+
     /// The command that gives these results again: the data and every option that changes
     /// them (not `--out`), as given.
     pub fn command_line(&self) -> String {
@@ -429,4 +448,22 @@ fn out_rules(args: &IdentifyArgs) -> (crate::out_dir::Outputs, Vec<crate::out_di
     let mut inputs = vec![Input::new("the input log", &args.data), Input::new("--dist", &args.dist)];
     inputs.extend(args.validate.as_ref().map(|v| Input::new("the validation log", v)));
     (Outputs::new("identify", Kind::Owned, OUTPUT_FILES), inputs)
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: super::IdentifyArgs,
+    }
+
+    /// `IdentifyArgs::new` and the command line agree on every default.
+    #[test]
+    fn new_gives_the_command_lines_defaults() {
+        let parsed = Cli::parse_from(["identify", "log.csv", "--out", "out", "--dist", "fmus"]).args;
+        assert_eq!(format!("{parsed:?}"), format!("{:?}", super::IdentifyArgs::new("log.csv", "out", "fmus")));
+    }
 }
