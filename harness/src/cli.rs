@@ -206,7 +206,7 @@ fn describe_variables(w: &mut String, md: &fmi_description::ModelDescription) {
                 v.causality.name().to_string(),
                 v.variability.name().to_string(),
                 start,
-                v.unit().unwrap_or("").to_string(),
+                md.unit_of(v).unwrap_or("").to_string(),
                 crate::info_units::display_unit_cell(md, v),
                 v.description.clone().unwrap_or_default(),
             ]

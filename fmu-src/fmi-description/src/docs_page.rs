@@ -534,7 +534,7 @@ pub fn unit_text(md: &ModelDescription, v: &ScalarVariable) -> String {
 /// The variable's unit, `shown(unit, display unit)` when it names a display unit, and empty
 /// when it has no unit.
 fn unit_shown(md: &ModelDescription, v: &ScalarVariable, shown: impl Fn(&str, &str) -> String) -> String {
-    match (v.unit(), md.display_unit_of(v)) {
+    match (md.unit_of(v), md.display_unit_of(v)) {
         (Some(unit), Some(du)) => shown(unit, &du.name),
         (Some(unit), None) => unit.to_string(),
         (None, _) => String::new(),
@@ -673,7 +673,7 @@ fn units_table(md: &ModelDescription) -> String {
             .model_variables
             .variables
             .iter()
-            .filter(|v| v.unit() == Some(unit.name.as_str()))
+            .filter(|v| md.unit_of(v) == Some(unit.name.as_str()))
             .map(|v| format!("<code>{}</code>", escape(&v.name)))
             .collect();
         rows.push_str(&row(&[("unit", escape(&unit.name)), ("base", base), ("display", shown.join("<br/>")), ("users", users.join(", "))]));

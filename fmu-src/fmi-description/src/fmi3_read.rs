@@ -255,6 +255,8 @@ struct Document {
     scheduled_execution: Option<ScheduledExecution3>,
     #[serde(rename = "UnitDefinitions", default)]
     unit_definitions: Option<UnitDefinitions>,
+    #[serde(rename = "TypeDefinitions", default)]
+    type_definitions: Option<TypeDefinitions3>,
     #[serde(rename = "LogCategories", default)]
     log_categories: Option<LogCategories>,
     #[serde(rename = "DefaultExperiment", default)]
@@ -377,6 +379,34 @@ impl Typed {
 /// The attributes of every variable type in one struct (each type uses some of them; the
 /// scan checked their values by type). Numbers are kept as text until normalization, since
 /// their type depends on the element.
+/// FMI 3.0's `TypeDefinitions`: of its types only `Float64Type` has what [`RealType`] keeps.
+#[derive(Debug, Default, Deserialize)]
+struct TypeDefinitions3 {
+    #[serde(rename = "Float64Type", default)]
+    float64: Vec<Float64Type>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Float64Type {
+    #[serde(rename = "@name")]
+    name: String,
+    #[serde(rename = "@unit", default)]
+    unit: Option<String>,
+    #[serde(rename = "@displayUnit", default)]
+    display_unit: Option<String>,
+}
+
+impl TypeDefinitions3 {
+    fn into_types(self) -> TypeDefinitions {
+        let simple_types = self
+            .float64
+            .into_iter()
+            .map(|t| SimpleType { name: t.name, real: Some(RealType { unit: t.unit, display_unit: t.display_unit }) })
+            .collect();
+        TypeDefinitions { simple_types }
+    }
+}
+
 #[derive(Debug, Deserialize)]
 struct Variable {
     #[serde(rename = "@name")]
@@ -597,6 +627,7 @@ fn normalize(doc: Document) -> Result<ModelDescription, SchemaError> {
         co_simulation: doc.co_simulation.map(co_simulation),
         model_exchange: doc.model_exchange.map(model_exchange),
         unit_definitions: doc.unit_definitions,
+        type_definitions: doc.type_definitions.map(TypeDefinitions3::into_types),
         log_categories: doc.log_categories,
         default_experiment: doc.default_experiment,
         fmi3_arrays: Vec::new(),

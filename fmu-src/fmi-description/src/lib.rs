@@ -74,11 +74,29 @@ impl ModelDescription {
         self.unit_definitions.iter().flat_map(|d| &d.units).find(|u| u.name == name)
     }
 
-    /// The display unit a variable asks to be shown in (`displayUnit`), from its unit's
-    /// definition; `None` when it names none (validation refused one that does not exist).
+    /// The Real type a variable declares with `declaredType`, if it is one of `TypeDefinitions`.
+    fn declared_real_type(&self, v: &ScalarVariable) -> Option<&RealType> {
+        let name = v.real.as_ref()?.declared_type.as_deref()?;
+        self.type_definitions.iter().flat_map(|d| &d.simple_types).find(|t| t.name == name)?.real.as_ref()
+    }
+
+    /// A Real variable's unit: its own `unit`, else its declared type's (FMI 2.0 section
+    /// 2.2.7: the variable's attribute, when present, overrides the type's).
+    pub fn unit_of<'a>(&'a self, v: &'a ScalarVariable) -> Option<&'a str> {
+        v.unit().or_else(|| self.declared_real_type(v)?.unit.as_deref())
+    }
+
+    /// The `displayUnit` a Real variable gives, else its declared type's.
+    pub fn display_unit_name_of<'a>(&'a self, v: &'a ScalarVariable) -> Option<&'a str> {
+        v.display_unit().or_else(|| self.declared_real_type(v)?.display_unit.as_deref())
+    }
+
+    /// The display unit a variable asks to be shown in (`displayUnit`, its own or its type's),
+    /// from its unit's definition; `None` when it names none (validation refused one that does
+    /// not exist).
     pub fn display_unit_of(&self, v: &ScalarVariable) -> Option<&DisplayUnit> {
-        let shown = v.display_unit()?;
-        self.unit_definition(v.unit()?)?.display_units.iter().find(|d| d.name == shown)
+        let shown = self.display_unit_name_of(v)?;
+        self.unit_definition(self.unit_of(v)?)?.display_units.iter().find(|d| d.name == shown)
     }
 }
 

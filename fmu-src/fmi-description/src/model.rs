@@ -29,6 +29,10 @@ pub struct ModelDescription {
     pub model_exchange: Option<ModelExchange>,
     #[serde(rename = "UnitDefinitions", default)]
     pub unit_definitions: Option<UnitDefinitions>,
+    /// The declared types of Real variables (FMI 3.0: `Float64Type`), for the unit a variable
+    /// takes from its `declaredType`.
+    #[serde(rename = "TypeDefinitions", default)]
+    pub type_definitions: Option<TypeDefinitions>,
     #[serde(rename = "LogCategories", default)]
     pub log_categories: Option<LogCategories>,
     #[serde(rename = "DefaultExperiment", default)]
@@ -132,6 +136,32 @@ impl ModelExchange {
             ("needsExecutionTool", self.needs_execution_tool),
         ]
     }
+}
+
+/// `TypeDefinitions`: the types variables declare with `declaredType`. Only what a Real
+/// variable inherits from its type and this crate uses is kept: the unit and the display unit.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct TypeDefinitions {
+    #[serde(rename = "SimpleType", default)]
+    pub simple_types: Vec<SimpleType>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct SimpleType {
+    #[serde(rename = "@name")]
+    pub name: String,
+    /// `None` for the other kinds of type (Integer, Boolean, String, Enumeration).
+    #[serde(rename = "Real", default)]
+    pub real: Option<RealType>,
+}
+
+/// A Real type's `unit` and `displayUnit`, which its variables take when they give none.
+#[derive(Debug, Clone, Default, Deserialize)]
+pub struct RealType {
+    #[serde(rename = "@unit", default)]
+    pub unit: Option<String>,
+    #[serde(rename = "@displayUnit", default)]
+    pub display_unit: Option<String>,
 }
 
 /// `UnitDefinitions`: the units variables refer to by name, each with its SI base-unit
@@ -557,6 +587,8 @@ impl ScalarVariable {
     pub fn max_real(&self) -> Option<f64> {
         self.real.as_ref().and_then(|r| r.max)
     }
+    /// The variable's own `unit` attribute; [`ModelDescription::unit_of`] also looks at its
+    /// `declaredType`.
     pub fn unit(&self) -> Option<&str> {
         self.real.as_ref().and_then(|r| r.unit.as_deref())
     }

@@ -252,15 +252,10 @@ impl ModelDescription {
     /// A variable's `displayUnit` must be one of the display units of its `unit`.
     fn validate_display_units(&self) -> Result<(), SchemaError> {
         for v in &self.model_variables.variables {
-            let Some(shown) = v.display_unit() else { continue };
+            let Some(shown) = self.display_unit_name_of(v) else { continue };
             let bad = |problem: String| SchemaError::Variable { name: v.name.clone(), problem };
-            let Some(unit) = v.unit() else {
-                // With a declaredType the unit may come from TypeDefinitions, which this
-                // crate does not read: nothing to check against then.
-                if v.real.as_ref().is_some_and(|r| r.declared_type.is_some()) {
-                    continue;
-                }
-                return Err(bad(format!("displayUnit \"{shown}\" without a unit")));
+            let Some(unit) = self.unit_of(v) else {
+                return Err(bad(format!("displayUnit \"{shown}\" without a unit (of its own or of its declaredType)")));
             };
             let Some(definition) = self.unit_definition(unit) else {
                 return Err(bad(format!("displayUnit \"{shown}\": unit \"{unit}\" is not defined in UnitDefinitions")));

@@ -114,7 +114,7 @@ fn a_display_unit_must_exist_in_its_units_definition() {
     assert!(e.to_string().ends_with(r#"displayUnit "mm": unit "m" is not defined in UnitDefinitions"#), "{e}");
     let e = err(&with_units(r#"<Real displayUnit="deg" start="0"/>"#));
     assert_eq!(e.line(), Some(10), "{e}");
-    assert!(e.to_string().ends_with(r#"displayUnit "deg" without a unit"#), "{e}");
+    assert!(e.to_string().ends_with(r#"displayUnit "deg" without a unit (of its own or of its declaredType)"#), "{e}");
     // Without UnitDefinitions at all.
     let e = err(&GOOD.replace(r#"<Real start="0"/>"#, r#"<Real unit="rad" displayUnit="deg" start="0"/>"#));
     assert_eq!(e.line(), Some(6), "{e}");
