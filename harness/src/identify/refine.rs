@@ -288,10 +288,11 @@ pub fn refine(model: &LoopModel, rec: &Record, start: &PlantEstimate, label: &st
     if problem.residuals.is_none() {
         return Err(format!("the closed-loop simulation of the {label} estimate does not run to the end of the record"));
     }
-    // Relative tolerances of 1e-6 on the sum of squares and the parameters: far below the
-    // standard errors (1e-4 of the values and more), and a third of the iterations MINPACK's
-    // default (1.5e-8) takes for digits the data does not hold.
-    let (problem, report) = LevenbergMarquardt::new().with_ftol(1e-6).with_xtol(1e-6).minimize(problem);
+    // Relative tolerances of 1e-5 on the sum of squares and the parameters: below the standard
+    // errors (1e-4 of the values and more). At 1e-6 the rough objective in fc kept a 60 000-row
+    // log with friction iterating 26 times (11.8 s) for changes under one standard error; at 1e-5
+    // it stops after 8 (4.6 s). MINPACK's default (1.5e-8) chases digits the data does not hold.
+    let (problem, report) = LevenbergMarquardt::new().with_ftol(1e-5).with_xtol(1e-5).minimize(problem);
     let p = problem.params.clone();
     let iterations = problem.jacobians.load(Ordering::Relaxed);
     let r = problem.residuals.clone().ok_or("the refinement ended where the simulation fails")?;
