@@ -38,7 +38,6 @@
 //! integrators, beside co-simulation and fmpy's Model Exchange simulation ([`crate::bench_me`]).
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -328,11 +327,6 @@ pub fn load_fmus(dist: &Path, build: bool) -> Result<(Fmu, Fmu, f64), CliError> 
     Ok((plant, ident, t0.elapsed().as_secs_f64()))
 }
 
-/// The script driving the FMUs from Python.
-pub fn fmpy_script() -> PathBuf {
-    crate::package::workspace_root().join("scripts").join("bench_fmpy.py")
-}
-
 #[derive(serde::Deserialize)]
 struct FmpyOutput {
     samples_ns_per_step: Vec<f64>,
@@ -342,21 +336,19 @@ struct FmpyOutput {
 
 /// Runs `scripts/bench_fmpy.py`; returns ns per step of every repeat and the final values.
 fn run_fmpy(python: &Path, dist: &Path, duration: f64, h: f64, repeats: usize) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let out = Command::new(python)
-        .arg(fmpy_script())
-        .arg("--plant")
-        .arg(dist.join("ServoPlant.fmu"))
-        .arg("--ident")
-        .arg(dist.join("ServoIdentifier.fmu"))
-        .args(["--duration", &duration.to_string(), "--step", &h.to_string(), "--repeats", &repeats.to_string()])
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", python.display()))?;
-    if !out.status.success() {
-        return Err(format!("bench_fmpy.py failed ({}): {}", out.status, String::from_utf8_lossy(&out.stderr).trim()));
-    }
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("");
-    let parsed: FmpyOutput = serde_json::from_str(line).map_err(|e| format!("bench_fmpy.py printed no result ({e}): {text}"))?;
+    let args = [
+        "--plant".into(),
+        dist.join("ServoPlant.fmu").into_os_string(),
+        "--ident".into(),
+        dist.join("ServoIdentifier.fmu").into_os_string(),
+        "--duration".into(),
+        duration.to_string().into(),
+        "--step".into(),
+        h.to_string().into(),
+        "--repeats".into(),
+        repeats.to_string().into(),
+    ];
+    let parsed: FmpyOutput = crate::bench_setup::run_python_script(python, "bench_fmpy.py", &args)?;
     Ok((parsed.samples_ns_per_step, parsed.final_bits.into_iter().map(f64::from_bits).collect()))
 }
 

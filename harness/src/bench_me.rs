@@ -15,7 +15,6 @@
 //! paths; figures are medians, in nanoseconds of wall time per communication point.
 
 use std::path::Path;
-use std::process::Command;
 use std::time::Instant;
 
 use serde::Serialize;
@@ -202,21 +201,19 @@ fn measure_fmpy(opts: &BenchOptions, harness: &[MePath], progress: &mut impl FnM
 }
 
 fn run_fmpy(python: &Path, opts: &BenchOptions) -> Result<std::collections::HashMap<String, FmpySolverOutput>, String> {
-    let script = crate::package::workspace_root().join("scripts").join("bench_fmpy_me.py");
-    let out = Command::new(python)
-        .arg(&script)
-        .arg("--plant")
-        .arg(opts.dist.join("ServoPlant.fmu"))
-        .args(["--duration", &opts.duration.to_string(), "--step", &opts.step.to_string()])
-        .args(["--tolerance", &TOLERANCE.to_string(), "--repeats", &opts.fmpy_repeats.max(1).to_string()])
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", python.display()))?;
-    if !out.status.success() {
-        return Err(format!("bench_fmpy_me.py failed ({}): {}", out.status, String::from_utf8_lossy(&out.stderr).trim()));
-    }
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("");
-    serde_json::from_str(line).map_err(|e| format!("bench_fmpy_me.py printed no result ({e}): {text}"))
+    let args = [
+        "--plant".into(),
+        opts.dist.join("ServoPlant.fmu").into_os_string(),
+        "--duration".into(),
+        opts.duration.to_string().into(),
+        "--step".into(),
+        opts.step.to_string().into(),
+        "--tolerance".into(),
+        TOLERANCE.to_string().into(),
+        "--repeats".into(),
+        opts.fmpy_repeats.max(1).to_string().into(),
+    ];
+    bench::run_python_script(python, "bench_fmpy_me.py", &args)
 }
 
 /// The lines `bench` prints for these figures.

@@ -157,3 +157,17 @@ pub fn find_python(mode: &FmpyMode) -> Result<PathBuf, String> {
         }
     }
 }
+
+/// Runs a script of `scripts/` with `python` and reads the JSON object on the last line that
+/// starts with `{` (what the fmpy sides of the bench print); the error says which script failed
+/// and why.
+pub fn run_python_script<T: serde::de::DeserializeOwned>(python: &Path, script: &str, args: &[std::ffi::OsString]) -> Result<T, String> {
+    let path = crate::package::workspace_root().join("scripts").join(script);
+    let out = Command::new(python).arg(&path).args(args).output().map_err(|e| format!("cannot run {}: {e}", python.display()))?;
+    if !out.status.success() {
+        return Err(format!("{script} failed ({}): {}", out.status, String::from_utf8_lossy(&out.stderr).trim()));
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("");
+    serde_json::from_str(line).map_err(|e| format!("{script} printed no result ({e}): {text}"))
+}

@@ -4,16 +4,19 @@
 
 use fmi_description::ModelDescription;
 
+/// Both versions' units: metres with centimetres to show, and metres per second.
+const UNITS: &str = r#"  <UnitDefinitions>
+    <Unit name="m"><BaseUnit m="1"/><DisplayUnit name="cm" factor="0.01"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+  </UnitDefinitions>
+"#;
+
 fn fmi2(types: &str) -> String {
     format!(
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="Ball" guid="{{ball}}">
   <CoSimulation modelIdentifier="Ball"/>
-  <UnitDefinitions>
-    <Unit name="m"><BaseUnit m="1"/><DisplayUnit name="cm" factor="0.01"/></Unit>
-    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
-  </UnitDefinitions>
-  <TypeDefinitions>
+{UNITS}  <TypeDefinitions>
 {types}    <SimpleType name="Velocity"><Real unit="m/s"/></SimpleType>
     <SimpleType name="Count"><Integer/></SimpleType>
   </TypeDefinitions>
@@ -34,11 +37,7 @@ fn fmi3(types: &str) -> String {
         r#"<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="Ball" instantiationToken="{{ball}}">
   <CoSimulation modelIdentifier="Ball"/>
-  <UnitDefinitions>
-    <Unit name="m"><BaseUnit m="1"/><DisplayUnit name="cm" factor="0.01"/></Unit>
-    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
-  </UnitDefinitions>
-  <TypeDefinitions>
+{UNITS}  <TypeDefinitions>
 {types}    <Float64Type name="Velocity" unit="m/s"/>
     <Int32Type name="Count"/>
   </TypeDefinitions>
