@@ -85,6 +85,10 @@ fn check_outputs(out: &Path, s: &serde_json::Value, validation: &Path) {
         .map(|e| number(s, &format!("{e}.validation_fit.percent")))
         .fold(f64::NEG_INFINITY, f64::max);
     assert_eq!(number(s, &format!("{}.validation_fit.percent", s["chosen"].as_str().unwrap())), best);
+    // `validation` gathers the same fits by estimate.
+    for e in ["ls", "proposed", "refined"].into_iter().filter(|e| !s[*e].is_null()) {
+        assert_eq!(s["validation"][e], s[e]["validation_fit"], "{e}");
+    }
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains(&format!("(the best fit on the validation log `{}`", validation.display())), "{md}");
     assert!(md.contains("## Residuals") && md.contains("residuals.png"), "{md}");

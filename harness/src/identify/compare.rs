@@ -31,7 +31,9 @@ pub struct Logs<'a> {
     pub validation: Option<&'a Validation<'a>>,
 }
 
-/// summary.json's `validation`: the log the estimates were validated on.
+/// summary.json's `validation`: the log the estimates were validated on, and the fits on it
+/// by estimate (`ls`, `proposed`, and `refined` with `--refine`; each also the estimate's
+/// `validation_fit`).
 #[derive(Debug, Serialize)]
 pub struct ValidationSummary {
     pub file: String,
@@ -39,6 +41,10 @@ pub struct ValidationSummary {
     pub t_first: f64,
     pub t_last: f64,
     pub part_starts: Vec<f64>,
+    pub ls: Option<FitSummary>,
+    pub proposed: Option<FitSummary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refined: Option<FitSummary>,
 }
 
 /// summary.json's `residuals`: the correlations of the chosen estimate's simulation error.
@@ -113,6 +119,9 @@ pub fn validation_summary(logs: &Logs<'_>) -> Option<ValidationSummary> {
         t_first: o.t_first,
         t_last: o.t_last,
         part_starts: v.log.starts.clone(),
+        ls: validation_fit(logs, "ls"),
+        proposed: validation_fit(logs, "proposed"),
+        refined: validation_fit(logs, "refined"),
     })
 }
 
