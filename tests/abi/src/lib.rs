@@ -114,6 +114,31 @@ impl MeApi {
     }
 }
 
+/// The states of a Model Exchange instance, the same in FMI 2.0 (section 3.2.3) and FMI 3.0
+/// (section 3.2): both versions' call-state matrices walk them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Me {
+    Instantiated,
+    InitializationMode,
+    EventMode,
+    ContinuousTimeMode,
+    Terminated,
+    Error,
+}
+pub const ME_STATES: [Me; 6] = [Me::Instantiated, Me::InitializationMode, Me::EventMode, Me::ContinuousTimeMode, Me::Terminated, Me::Error];
+
+/// The index of the state in the FMU state bytes, either version's (see `Raw::state_index`).
+pub fn me_index(s: Me) -> u8 {
+    match s {
+        Me::Instantiated => 0,
+        Me::InitializationMode => 1,
+        Me::Terminated => 3,
+        Me::Error => 4,
+        Me::EventMode => 5,
+        Me::ContinuousTimeMode => 6,
+    }
+}
+
 pub const OK: c_int = fmi2Status::fmi2OK as c_int;
 pub const DISCARD: c_int = fmi2Status::fmi2Discard as c_int;
 pub const ERROR: c_int = fmi2Status::fmi2Error as c_int;

@@ -7,7 +7,7 @@
 use std::ffi::{c_char, c_int, c_void};
 
 use fmu_abi_tests::fmi3::*;
-use fmu_abi_tests::{ERROR, OK, assert_documented, blow_up_input, blow_up_parameters, grouped};
+use fmu_abi_tests::{ERROR, ME_STATES, Me, OK, assert_documented, blow_up_input, blow_up_parameters, grouped, me_index};
 
 const FMUS: [&str; 2] = ["ServoPlant", "ServoIdentifier"];
 
@@ -713,22 +713,6 @@ fn the_estimate_arrays_read_as_their_elements() {
 }
 
 // ---- the FMI 3.0 Model Exchange state machine ----
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Me {
-    Instantiated,
-    InitializationMode,
-    EventMode,
-    ContinuousTimeMode,
-    Terminated,
-    Error,
-}
-const ME_STATES: [Me; 6] = [Me::Instantiated, Me::InitializationMode, Me::EventMode, Me::ContinuousTimeMode, Me::Terminated, Me::Error];
-
-/// The state's index in the FMU state bytes (after the 24-byte header).
-fn me_index(s: Me) -> u8 {
-    [0, 1, 5, 6, 3, 4][s as usize]
-}
 
 /// A fresh Model Exchange instance driven into `state`; into the error state by a derivative
 /// that is not finite (a velocity of 1e10 rad/s under gamma2 = -1e300).

@@ -323,29 +323,6 @@ fn every_function_in_every_state_servo_identifier() {
 
 // ---- the Model Exchange state machine (FMI 2.0, section 3.2.3) ----
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Me {
-    Instantiated,
-    InitializationMode,
-    EventMode,
-    ContinuousTimeMode,
-    Terminated,
-    Error,
-}
-const ME_STATES: [Me; 6] = [Me::Instantiated, Me::InitializationMode, Me::EventMode, Me::ContinuousTimeMode, Me::Terminated, Me::Error];
-
-/// The index of the state in the FMU state bytes (see `Raw::state_index`).
-fn me_index(s: Me) -> u8 {
-    match s {
-        Me::Instantiated => 0,
-        Me::InitializationMode => 1,
-        Me::Terminated => 3,
-        Me::Error => 4,
-        Me::EventMode => 5,
-        Me::ContinuousTimeMode => 6,
-    }
-}
-
 /// Drives a fresh Model Exchange instance into `state`; into the error state by a
 /// derivative that is not finite (a state of 1e10 rad/s under gamma2 = -1e300).
 fn reach_me(fmu: &Fmu, state: Me) -> Raw<'_> {
